@@ -1,0 +1,623 @@
+//! Typed configuration of the experiment.
+//!
+//! Every number of the study is a field here, named with its unit, and
+//! defaults to the value in `SPEC.md` (the paper's, or the marked decision
+//! where paper and original code disagree). Files are TOML; unknown keys,
+//! wrong types and impossible values are refused with an error that names
+//! the file, the key and the reason.
+
+use std::fmt::Display;
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+/// A configuration or input file that could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{path}: key `{key}`: {reason}")]
+    Invalid {
+        path: PathBuf,
+        key: String,
+        reason: String,
+    },
+}
+
+/// A value that fails validation: the dotted key and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Invalid {
+    pub key: String,
+    pub reason: String,
+}
+
+impl Invalid {
+    pub fn new(key: impl Into<String>, reason: impl Display) -> Self {
+        Self {
+            key: key.into(),
+            reason: reason.to_string(),
+        }
+    }
+
+    pub fn in_file(self, path: &Path) -> ConfigError {
+        ConfigError::Invalid {
+            path: path.to_path_buf(),
+            key: self.key,
+            reason: self.reason,
+        }
+    }
+}
+
+/// Checks on individual values, used by every `validate`.
+pub(crate) mod check {
+    use super::Invalid;
+
+    pub fn positive(key: &str, v: f64) -> Result<(), Invalid> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Invalid::new(key, format!("must be a positive number, got {v}")))
+        }
+    }
+
+    pub fn non_negative(key: &str, v: f64) -> Result<(), Invalid> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(Invalid::new(key, format!("must be ≥ 0, got {v}")))
+        }
+    }
+
+    pub fn probability_open(key: &str, v: f64) -> Result<(), Invalid> {
+        if v.is_finite() && v > 0.0 && v < 1.0 {
+            Ok(())
+        } else {
+            Err(Invalid::new(key, format!("must be in (0, 1), got {v}")))
+        }
+    }
+
+    pub fn at_least(key: &str, v: usize, min: usize) -> Result<(), Invalid> {
+        if v >= min {
+            Ok(())
+        } else {
+            Err(Invalid::new(key, format!("must be ≥ {min}, got {v}")))
+        }
+    }
+
+    pub fn ordered(key: &str, lo: f64, hi: f64) -> Result<(), Invalid> {
+        if lo <= hi {
+            Ok(())
+        } else {
+            Err(Invalid::new(
+                key,
+                format!("minimum {lo} is larger than maximum {hi}"),
+            ))
+        }
+    }
+}
+
+/// Reads a TOML file into `T`, naming the file in every error.
+pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse_toml(&text, path)
+}
+
+/// Parses TOML text; `path` is only used to name the source in errors.
+pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| ConfigError::Parse {
+        path: path.to_path_buf(),
+        message: e.to_string().trim_end().to_string(),
+    })
+}
+
+/// The world and its random maps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Side of the square world centred on the origin, m.
+    pub size_m: f64,
+    /// Thickness of the four boundary walls, which lie inside the world, m.
+    pub wall_thickness_m: f64,
+    /// Cell side of the obstacle grid and its distance field, m.
+    pub grid_cell_m: f64,
+    /// Cell side of the belief (target) map, m.
+    pub belief_cell_m: f64,
+    /// A belief cell is free when the distance field at its centre is at least this, m.
+    pub free_cell_min_edf_m: f64,
+    /// Smallest and largest obstacle width (integer metres, uniform), m.
+    pub obstacle_width_min_m: u32,
+    pub obstacle_width_max_m: u32,
+    /// Smallest and largest obstacle height (integer metres, uniform), m.
+    pub obstacle_height_min_m: u32,
+    pub obstacle_height_max_m: u32,
+    /// Start and targets are drawn uniformly in [-h, h]², m.
+    pub spawn_half_extent_m: f64,
+    /// Start and targets are redrawn while inside an obstacle's bounding box
+    /// grown by the robot radius plus this margin, m.
+    pub spawn_margin_m: f64,
+    /// Number of targets per map.
+    pub targets: usize,
+    /// Radius of a target, m.
+    pub target_radius_m: f64,
+    /// Maps are redrawn until every free belief cell is observable from a
+    /// reachable pose (SPEC decision); at most this many draws per map.
+    pub max_map_draws: usize,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            size_m: 20.0,
+            wall_thickness_m: 0.2,
+            grid_cell_m: 0.1,
+            belief_cell_m: 1.0,
+            free_cell_min_edf_m: 0.001,
+            obstacle_width_min_m: 3,
+            obstacle_width_max_m: 14,
+            obstacle_height_min_m: 1,
+            obstacle_height_max_m: 4,
+            spawn_half_extent_m: 8.2,
+            spawn_margin_m: 0.2,
+            targets: 3,
+            target_radius_m: 0.2,
+            max_map_draws: 10_000,
+        }
+    }
+}
+
+impl WorldConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::positive("world.size_m", self.size_m)?;
+        check::positive("world.wall_thickness_m", self.wall_thickness_m)?;
+        check::positive("world.grid_cell_m", self.grid_cell_m)?;
+        check::positive("world.belief_cell_m", self.belief_cell_m)?;
+        check::non_negative("world.free_cell_min_edf_m", self.free_cell_min_edf_m)?;
+        check::positive("world.spawn_half_extent_m", self.spawn_half_extent_m)?;
+        check::non_negative("world.spawn_margin_m", self.spawn_margin_m)?;
+        check::positive("world.target_radius_m", self.target_radius_m)?;
+        check::at_least("world.max_map_draws", self.max_map_draws, 1)?;
+        if self.obstacle_width_min_m == 0 || self.obstacle_height_min_m == 0 {
+            return Err(Invalid::new(
+                "world.obstacle_width_min_m",
+                "obstacle sizes must be at least 1 m",
+            ));
+        }
+        check::ordered(
+            "world.obstacle_width_max_m",
+            self.obstacle_width_min_m as f64,
+            self.obstacle_width_max_m as f64,
+        )?;
+        check::ordered(
+            "world.obstacle_height_max_m",
+            self.obstacle_height_min_m as f64,
+            self.obstacle_height_max_m as f64,
+        )?;
+        let inner = self.size_m / 2.0 - self.wall_thickness_m;
+        if self.spawn_half_extent_m >= inner {
+            return Err(Invalid::new(
+                "world.spawn_half_extent_m",
+                format!("must be smaller than the free half-width inside the walls ({inner} m)"),
+            ));
+        }
+        if self.obstacle_width_max_m as f64 >= self.size_m {
+            return Err(Invalid::new(
+                "world.obstacle_width_max_m",
+                "obstacles must fit in the world",
+            ));
+        }
+        let belief_cells = self.size_m / self.belief_cell_m;
+        if (belief_cells.round() as usize).pow(2) > crate::cells::MAX_CELLS {
+            return Err(Invalid::new(
+                "world.belief_cell_m",
+                format!("at most {} belief cells are supported", crate::cells::MAX_CELLS),
+            ));
+        }
+        let grid_cells = self.size_m / self.grid_cell_m;
+        for (key, n) in [
+            ("world.belief_cell_m", belief_cells),
+            ("world.grid_cell_m", grid_cells),
+        ] {
+            if (n - n.round()).abs() > 1e-9 {
+                return Err(Invalid::new(key, "must divide world.size_m evenly"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Cells per side of the belief map.
+    pub fn belief_side(&self) -> usize {
+        (self.size_m / self.belief_cell_m).round() as usize
+    }
+
+    /// Cells per side of the obstacle grid.
+    pub fn grid_side(&self) -> usize {
+        (self.size_m / self.grid_cell_m).round() as usize
+    }
+}
+
+/// The range sensor and its error model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    /// Cells whose centre is strictly closer than this are in range, m (360° field of view).
+    pub range_m: f64,
+    /// Probability of missing a target in a visible cell.
+    pub p_false_negative: f64,
+    /// Probability of a false alarm in a visible empty cell.
+    pub p_false_positive: f64,
+    /// Odds ratio of a positive measurement (l_occ = ln r).
+    pub odds_occupied: f64,
+    /// Odds ratio of a negative measurement (l_emp = ln r).
+    pub odds_empty: f64,
+    /// A visible cell is measured positive when a detected target lies within this of its centre, m
+    /// (√0.5 + 0.01: the half diagonal of a 1 m cell plus a little).
+    pub target_association_m: f64,
+    /// Log-odds are clipped to ±this; MI is 0 at the clip.
+    pub logodds_clip: f64,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self {
+            range_m: 3.5,
+            p_false_negative: 0.1,
+            p_false_positive: 0.05,
+            odds_occupied: 3.0,
+            odds_empty: 0.33,
+            target_association_m: 0.5f64.sqrt() + 0.01,
+            logodds_clip: 30.0,
+        }
+    }
+}
+
+impl SensorConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::positive("sensor.range_m", self.range_m)?;
+        check::probability_open("sensor.p_false_negative", self.p_false_negative)?;
+        check::probability_open("sensor.p_false_positive", self.p_false_positive)?;
+        check::positive("sensor.odds_occupied", self.odds_occupied)?;
+        check::positive("sensor.odds_empty", self.odds_empty)?;
+        if self.odds_occupied <= 1.0 || self.odds_empty >= 1.0 {
+            return Err(Invalid::new(
+                "sensor.odds_occupied",
+                "a positive measurement needs odds > 1 and a negative one odds < 1",
+            ));
+        }
+        check::positive("sensor.target_association_m", self.target_association_m)?;
+        check::positive("sensor.logodds_clip", self.logodds_clip)
+    }
+}
+
+/// The per-policy-step reward.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Subtracted every policy step, nats.
+    pub step_penalty: f64,
+    /// Subtracted more on a collision, nats.
+    pub collision_penalty: f64,
+    /// The raw step reward is clipped to [clip_min, clip_max] …
+    pub clip_min: f64,
+    pub clip_max: f64,
+    /// … then divided by this.
+    pub normaliser: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            step_penalty: 0.1,
+            collision_penalty: 0.25,
+            clip_min: -0.35,
+            clip_max: 3.9,
+            normaliser: 4.25,
+        }
+    }
+}
+
+impl RewardConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::non_negative("reward.step_penalty", self.step_penalty)?;
+        check::non_negative("reward.collision_penalty", self.collision_penalty)?;
+        check::ordered("reward.clip_max", self.clip_min, self.clip_max)?;
+        check::positive("reward.normaliser", self.normaliser)
+    }
+
+    /// Normalised reward of one policy step from the information gained (nats).
+    pub fn step_reward(&self, information_nats: f64, collided: bool) -> f64 {
+        let mut r = information_nats - self.step_penalty;
+        if collided {
+            r -= self.collision_penalty;
+        }
+        r.clamp(self.clip_min, self.clip_max) / self.normaliser
+    }
+}
+
+/// The robot: a disc with second-order unicycle dynamics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// Disc radius, m.
+    pub radius_m: f64,
+    /// Integration step, s.
+    pub dt_s: f64,
+    /// Forward speed bounds, m/s.
+    pub speed_min_mps: f64,
+    pub speed_max_mps: f64,
+    /// Yaw-rate bound (symmetric), rad/s.
+    pub yaw_rate_max_radps: f64,
+    /// Acceleration input bound (symmetric), m/s².
+    pub accel_max_mps2: f64,
+    /// Angular acceleration input bound (symmetric), rad/s².
+    pub yaw_accel_max_radps2: f64,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            radius_m: 0.5,
+            dt_s: 0.1,
+            speed_min_mps: 0.0,
+            speed_max_mps: 2.0,
+            yaw_rate_max_radps: 3.0,
+            accel_max_mps2: 2.0,
+            yaw_accel_max_radps2: 3.0,
+        }
+    }
+}
+
+impl RobotConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::positive("robot.radius_m", self.radius_m)?;
+        check::positive("robot.dt_s", self.dt_s)?;
+        check::non_negative("robot.speed_min_mps", self.speed_min_mps)?;
+        check::ordered("robot.speed_max_mps", self.speed_min_mps, self.speed_max_mps)?;
+        check::positive("robot.speed_max_mps", self.speed_max_mps)?;
+        check::positive("robot.yaw_rate_max_radps", self.yaw_rate_max_radps)?;
+        check::positive("robot.accel_max_mps2", self.accel_max_mps2)?;
+        check::positive("robot.yaw_accel_max_radps2", self.yaw_accel_max_radps2)
+    }
+}
+
+/// The episode: policy rate, horizon and the coverage goal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Simulation steps per policy step (N_a).
+    pub policy_period_steps: usize,
+    /// Timeout in simulated time, s (SPEC decision: 128 s, the original code's).
+    pub t_max_s: f64,
+    /// Coverage goal: success when H(free) ≤ (1 − β)·H0(free).
+    pub coverage_beta: f64,
+    /// Recommended references lie in the robot position ± this square, m.
+    pub action_half_extent_m: f64,
+    /// Cells per side of the egocentric obstacle grid handed to planners.
+    pub local_grid_cells: usize,
+    /// Cell side of the egocentric obstacle grid, m.
+    pub local_grid_cell_m: f64,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            policy_period_steps: 5,
+            t_max_s: 128.0,
+            coverage_beta: 0.9,
+            action_half_extent_m: 4.0,
+            local_grid_cells: 40,
+            local_grid_cell_m: 0.1,
+        }
+    }
+}
+
+impl EpisodeConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::at_least("episode.policy_period_steps", self.policy_period_steps, 1)?;
+        check::positive("episode.t_max_s", self.t_max_s)?;
+        if !(self.coverage_beta >= 0.0 && self.coverage_beta < 1.0) {
+            return Err(Invalid::new(
+                "episode.coverage_beta",
+                format!("must be in [0, 1), got {}", self.coverage_beta),
+            ));
+        }
+        check::positive("episode.action_half_extent_m", self.action_half_extent_m)?;
+        check::at_least("episode.local_grid_cells", self.local_grid_cells, 1)?;
+        check::positive("episode.local_grid_cell_m", self.local_grid_cell_m)
+    }
+
+    /// Number of simulation steps before a timeout.
+    pub fn max_steps(&self, dt_s: f64) -> usize {
+        (self.t_max_s / dt_s).round() as usize
+    }
+}
+
+/// The shared model-predictive controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MpcConfig {
+    /// Prediction horizon, steps of `robot.dt_s`.
+    pub horizon_steps: usize,
+    /// Terminal position weight per axis, divided by max(‖p_t − p_ref‖, normalisation floor).
+    pub terminal_weight: f64,
+    /// Floor of the terminal-cost normalisation distance, m.
+    pub terminal_normalisation_floor_m: f64,
+    /// Weight of u_a², (m/s²)⁻².
+    pub accel_weight: f64,
+    /// Weight of u_α², (rad/s²)⁻².
+    pub yaw_accel_weight: f64,
+    /// Weight of ω², (rad/s)⁻².
+    pub yaw_rate_weight: f64,
+    /// Obstacles (walls included) constrained at each stage.
+    pub constrained_obstacles: usize,
+    /// Linear weight of the collision slack, per metre of violation.
+    pub slack_weight: f64,
+    /// Quadratic weight of the collision slack, per m².
+    pub slack_weight_quadratic: f64,
+    /// QP iterations per control step (1 = real-time iteration).
+    pub sqp_iterations: usize,
+    /// Clarabel iteration cap per QP.
+    pub max_solver_iterations: u32,
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        Self {
+            horizon_steps: 15,
+            terminal_weight: 5.0,
+            terminal_normalisation_floor_m: 0.2,
+            accel_weight: 0.003,
+            yaw_accel_weight: 0.003,
+            yaw_rate_weight: 0.001,
+            constrained_obstacles: 4,
+            slack_weight: 1e4,
+            slack_weight_quadratic: 1e4,
+            sqp_iterations: 1,
+            max_solver_iterations: 50,
+        }
+    }
+}
+
+impl MpcConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::at_least("mpc.horizon_steps", self.horizon_steps, 1)?;
+        check::positive("mpc.terminal_weight", self.terminal_weight)?;
+        check::positive(
+            "mpc.terminal_normalisation_floor_m",
+            self.terminal_normalisation_floor_m,
+        )?;
+        check::non_negative("mpc.accel_weight", self.accel_weight)?;
+        check::non_negative("mpc.yaw_accel_weight", self.yaw_accel_weight)?;
+        check::non_negative("mpc.yaw_rate_weight", self.yaw_rate_weight)?;
+        check::positive("mpc.slack_weight", self.slack_weight)?;
+        check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
+        check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
+        check::at_least(
+            "mpc.max_solver_iterations",
+            self.max_solver_iterations as usize,
+            1,
+        )
+    }
+}
+
+/// Everything that defines the simulated experiment, shared by all planners.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentConfig {
+    pub world: WorldConfig,
+    pub sensor: SensorConfig,
+    pub reward: RewardConfig,
+    pub robot: RobotConfig,
+    pub episode: EpisodeConfig,
+    pub mpc: MpcConfig,
+}
+
+impl ExperimentConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        self.world.validate()?;
+        self.sensor.validate()?;
+        self.reward.validate()?;
+        self.robot.validate()?;
+        self.episode.validate()?;
+        self.mpc.validate()
+    }
+}
+
+/// A scenario set: which maps to draw and under which experiment settings.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Scenario {
+    /// Short name, shown in reports.
+    pub name: String,
+    /// Seed of the map generator; map i of obstacle count n is a pure function of (seed, n, i).
+    pub seed: u64,
+    /// Maps per obstacle count.
+    pub maps_per_count: usize,
+    /// Obstacle counts to sweep.
+    pub obstacle_counts: Vec<usize>,
+    /// Experiment settings; omitted sections and keys take the SPEC defaults.
+    pub experiment: ExperimentConfig,
+}
+
+/// The on-disk form of a scenario: header keys and the experiment sections side by side.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: String,
+    seed: u64,
+    maps_per_count: usize,
+    obstacle_counts: Vec<usize>,
+    #[serde(default)]
+    world: WorldConfig,
+    #[serde(default)]
+    sensor: SensorConfig,
+    #[serde(default)]
+    reward: RewardConfig,
+    #[serde(default)]
+    robot: RobotConfig,
+    #[serde(default)]
+    episode: EpisodeConfig,
+    #[serde(default)]
+    mpc: MpcConfig,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            name: "paper".into(),
+            seed: 2022,
+            maps_per_count: 100,
+            obstacle_counts: vec![1, 2, 3],
+            experiment: ExperimentConfig::default(),
+        }
+    }
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file: ScenarioFile = read_toml(path)?;
+        let scenario = Scenario {
+            name: file.name,
+            seed: file.seed,
+            maps_per_count: file.maps_per_count,
+            obstacle_counts: file.obstacle_counts,
+            experiment: ExperimentConfig {
+                world: file.world,
+                sensor: file.sensor,
+                reward: file.reward,
+                robot: file.robot,
+                episode: file.episode,
+                mpc: file.mpc,
+            },
+        };
+        scenario.validate().map_err(|e| e.in_file(path))?;
+        Ok(scenario)
+    }
+
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::at_least("maps_per_count", self.maps_per_count, 1)?;
+        if self.obstacle_counts.is_empty() {
+            return Err(Invalid::new("obstacle_counts", "must list at least one count"));
+        }
+        if let Some(&n) = self.obstacle_counts.iter().find(|&&n| n > 16) {
+            return Err(Invalid::new(
+                "obstacle_counts",
+                format!("{n} obstacles do not fit a random map (at most 16)"),
+            ));
+        }
+        self.experiment.validate()
+    }
+}
+
+/// The default scenario file shipped with the project.
+pub fn default_scenario_path() -> PathBuf {
+    PathBuf::from("scenarios/paper.toml")
+}

@@ -1,0 +1,67 @@
+//! A pure-pursuit style controller with no obstacle avoidance at all. It
+//! exists for tests that need a controller that does exactly what it is
+//! told (driving into a wall, for instance), not for experiments.
+
+use serde::{Deserialize, Serialize};
+
+use super::{ControlStats, Controller};
+use crate::config::RobotConfig;
+use crate::geometry::Vec2;
+use crate::robot::{Input, RobotState};
+use crate::world::World;
+
+/// Gains of the pursuit controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PursuitConfig {
+    /// Desired yaw rate per radian of heading error, 1/s.
+    pub heading_gain_per_s: f64,
+    /// Desired speed per metre of distance to the reference, 1/s.
+    pub speed_gain_per_s: f64,
+}
+
+impl Default for PursuitConfig {
+    fn default() -> Self {
+        Self {
+            heading_gain_per_s: 3.0,
+            speed_gain_per_s: 1.0,
+        }
+    }
+}
+
+pub struct PursuitController {
+    gains: PursuitConfig,
+    robot: RobotConfig,
+}
+
+impl PursuitController {
+    pub fn new(gains: PursuitConfig, robot: RobotConfig) -> Self {
+        Self { gains, robot }
+    }
+}
+
+impl Controller for PursuitController {
+    fn reset(&mut self, _world: &World, _state: &RobotState) {}
+
+    fn control(&mut self, _world: &World, state: &RobotState, reference: Vec2) -> Input {
+        let d = reference - state.position;
+        let wanted = d.y.atan2(d.x);
+        let error = (wanted - state.heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let r = &self.robot;
+        let yaw_rate = (self.gains.heading_gain_per_s * error).clamp(-r.yaw_rate_max_radps, r.yaw_rate_max_radps);
+        let speed = (self.gains.speed_gain_per_s * d.norm()).min(r.speed_max_mps) * error.cos().max(0.0);
+        Input {
+            accel: (speed - state.speed) / r.dt_s,
+            yaw_accel: (yaw_rate - state.yaw_rate) / r.dt_s,
+        }
+        .clipped(r)
+    }
+
+    fn plan(&self) -> &[Vec2] {
+        &[]
+    }
+
+    fn stats(&self) -> ControlStats {
+        ControlStats::default()
+    }
+}

@@ -1,0 +1,323 @@
+//! The episode loop: 0.1 s simulation steps; every N_a steps the robot
+//! measures, the belief is updated, the reward is counted and the
+//! recommender is asked for a new reference; a controller drives towards it.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::belief::BeliefMap;
+use crate::config::ExperimentConfig;
+use crate::control::{ControlStats, Controller};
+use crate::generator::mix_seed;
+use crate::geometry::Vec2;
+use crate::observation::LocalGrid;
+use crate::recommender::{PlanningContext, ViewpointRecommender};
+use crate::robot::{self, RobotState};
+use crate::sensing;
+use crate::world::{Fnv1a, Scene};
+
+/// How an episode failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Failure {
+    None,
+    Timeout,
+    Collision,
+}
+
+impl Failure {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Failure::None => "none",
+            Failure::Timeout => "timeout",
+            Failure::Collision => "collision",
+        }
+    }
+}
+
+/// The outcome of one episode: one row of `episodes.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRecord {
+    pub planner: String,
+    pub obstacles: usize,
+    pub map: usize,
+    pub map_hash: String,
+    pub success: bool,
+    pub failure: Failure,
+    /// Sum of normalised step rewards.
+    pub reward: f64,
+    /// Simulated time to success, s; `None` on failure.
+    pub completion_time_s: Option<f64>,
+    /// Simulated time when the episode ended, s.
+    pub sim_time_s: f64,
+    pub policy_steps: usize,
+    /// Wall time of one recommender call, mean and max, s.
+    pub runtime_mean_s: f64,
+    pub runtime_max_s: f64,
+    /// Mean wall time of one controller solve, s (0 for non-optimising controllers).
+    pub mpc_mean_s: f64,
+    /// Controller steps that fell back to a previous plan or braking.
+    pub mpc_fallbacks: usize,
+    /// Entropy of the free cells at the end over their prior entropy.
+    pub entropy_ratio: f64,
+    /// Smallest distance between the robot disc and any obstacle or wall, m (negative: overlap).
+    pub min_clearance_m: f64,
+    pub path_length_m: f64,
+}
+
+/// Where the episode is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Status {
+    Running,
+    Succeeded,
+    Failed(Failure),
+}
+
+/// What one policy step gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolicyStepOutcome {
+    /// Normalised reward of the step.
+    pub reward: f64,
+    /// Mutual information of the measurement, nats.
+    pub information_nats: f64,
+    pub status: Status,
+}
+
+/// What happened, for figures: the path, the references and the final belief.
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// Robot position after every simulation step, starting with the start.
+    pub positions: Vec<Vec2>,
+    /// Reference of every policy step.
+    pub references: Vec<Vec2>,
+    /// Belief at the end.
+    pub final_belief: Option<BeliefMap>,
+}
+
+/// A running episode on one scene. Drive it with [`Episode::advance`]; the
+/// learned policy's training steps it this way too.
+pub struct Episode<'s> {
+    scene: &'s Scene,
+    config: &'s ExperimentConfig,
+    state: RobotState,
+    belief: BeliefMap,
+    information: Vec<f64>,
+    local_grid: LocalGrid,
+    steps: usize,
+    policy_steps: usize,
+    reward: f64,
+    min_clearance: f64,
+    path_length: f64,
+    prior_entropy: f64,
+    status: Status,
+    trace: Option<Trace>,
+}
+
+impl<'s> Episode<'s> {
+    pub fn new(scene: &'s Scene, config: &'s ExperimentConfig, record_trace: bool) -> Self {
+        let world = &scene.world;
+        let belief = BeliefMap::prior(world.lattice().cells());
+        let information = belief.information_map(&config.sensor);
+        let prior_entropy = belief.entropy_of(world.free_cells());
+        let state = scene.start;
+        Self {
+            scene,
+            config,
+            local_grid: LocalGrid::around(world, &state, &config.episode),
+            state,
+            belief,
+            information,
+            steps: 0,
+            policy_steps: 0,
+            reward: 0.0,
+            min_clearance: world.distance_to_obstacles(state.position) - config.robot.radius_m,
+            path_length: 0.0,
+            prior_entropy,
+            status: Status::Running,
+            trace: record_trace.then(|| Trace {
+                positions: vec![state.position],
+                ..Trace::default()
+            }),
+        }
+    }
+
+    pub fn scene(&self) -> &Scene {
+        self.scene
+    }
+
+    pub fn state(&self) -> &RobotState {
+        &self.state
+    }
+
+    pub fn belief(&self) -> &BeliefMap {
+        &self.belief
+    }
+
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.config.robot.dt_s
+    }
+
+    /// Entropy of the free cells over their prior entropy.
+    pub fn entropy_ratio(&self) -> f64 {
+        self.belief.entropy_of(self.scene.world.free_cells()) / self.prior_entropy
+    }
+
+    /// What a recommender may read now.
+    pub fn context(&self) -> PlanningContext<'_> {
+        PlanningContext {
+            world: &self.scene.world,
+            config: self.config,
+            state: &self.state,
+            belief: &self.belief,
+            information: &self.information,
+            local_grid: &self.local_grid,
+            time_s: self.time_s(),
+            policy_step: self.policy_steps,
+        }
+    }
+
+    /// The reference clamped into the action square around the robot.
+    pub fn clamp_reference(&self, reference: Vec2) -> Vec2 {
+        let e = self.config.episode.action_half_extent_m;
+        let p = self.state.position;
+        Vec2::new(
+            reference.x.clamp(p.x - e, p.x + e),
+            reference.y.clamp(p.y - e, p.y + e),
+        )
+    }
+
+    /// Runs one policy step towards `reference`: N_a simulation steps (fewer
+    /// on a collision or the timeout), then the measurement, the belief
+    /// update, the reward and the termination check.
+    pub fn advance(&mut self, reference: Vec2, controller: &mut dyn Controller) -> PolicyStepOutcome {
+        assert_eq!(self.status, Status::Running, "advance called on a finished episode");
+        let cfg = self.config;
+        let world = &self.scene.world;
+        let reference = self.clamp_reference(reference);
+        let max_steps = cfg.episode.max_steps(cfg.robot.dt_s);
+        let mut collided = false;
+        for _ in 0..cfg.episode.policy_period_steps {
+            let input = controller.control(world, &self.state, reference);
+            let next = robot::step(&cfg.robot, &self.state, input);
+            self.path_length += (next.position - self.state.position).norm();
+            self.state = next;
+            self.steps += 1;
+            let clearance = world.distance_to_obstacles(self.state.position) - cfg.robot.radius_m;
+            self.min_clearance = self.min_clearance.min(clearance);
+            if let Some(t) = &mut self.trace {
+                t.positions.push(self.state.position);
+            }
+            if clearance < 0.0 {
+                collided = true;
+                break;
+            }
+            if self.steps >= max_steps {
+                break;
+            }
+        }
+        if let Some(t) = &mut self.trace {
+            t.references.push(reference);
+        }
+        let visible = sensing::visible_cells(world, &cfg.sensor, self.state.position);
+        let information_nats = visible.sum_over(&self.information);
+        let detected = sensing::detected_targets(&cfg.sensor, self.state.position, &self.scene.targets);
+        self.belief.update(world, &cfg.sensor, &visible, &detected);
+        self.information = self.belief.information_map(&cfg.sensor);
+        self.local_grid = LocalGrid::around(world, &self.state, &cfg.episode);
+        let reward = cfg.reward.step_reward(information_nats, collided);
+        self.reward += reward;
+        self.policy_steps += 1;
+        let goal = (1.0 - cfg.episode.coverage_beta) * self.prior_entropy;
+        self.status = if collided {
+            Status::Failed(Failure::Collision)
+        } else if self.belief.entropy_of(world.free_cells()) <= goal {
+            Status::Succeeded
+        } else if self.steps >= max_steps {
+            Status::Failed(Failure::Timeout)
+        } else {
+            Status::Running
+        };
+        PolicyStepOutcome {
+            reward,
+            information_nats,
+            status: self.status,
+        }
+    }
+
+    /// The record of a finished (or abandoned) episode.
+    pub fn record(&self, planner: &str, runtimes_s: &[f64], control: ControlStats) -> EpisodeRecord {
+        let failure = match self.status {
+            Status::Failed(f) => f,
+            Status::Succeeded => Failure::None,
+            Status::Running => Failure::Timeout,
+        };
+        let success = self.status == Status::Succeeded;
+        EpisodeRecord {
+            planner: planner.to_string(),
+            obstacles: self.scene.obstacle_count,
+            map: self.scene.map_index,
+            map_hash: self.scene.content_hash(),
+            success,
+            failure,
+            reward: self.reward,
+            completion_time_s: success.then(|| self.time_s()),
+            sim_time_s: self.time_s(),
+            policy_steps: self.policy_steps,
+            runtime_mean_s: if runtimes_s.is_empty() {
+                0.0
+            } else {
+                runtimes_s.iter().sum::<f64>() / runtimes_s.len() as f64
+            },
+            runtime_max_s: runtimes_s.iter().copied().fold(0.0, f64::max),
+            mpc_mean_s: control.mean_solve_s(),
+            mpc_fallbacks: control.fallbacks,
+            entropy_ratio: self.entropy_ratio(),
+            min_clearance_m: self.min_clearance,
+            path_length_m: self.path_length,
+        }
+    }
+
+    /// The trace, with the final belief, if one was recorded.
+    pub fn into_trace(self) -> Option<Trace> {
+        let belief = self.belief;
+        self.trace.map(|mut t| {
+            t.final_belief = Some(belief);
+            t
+        })
+    }
+}
+
+/// The recommender's seed for an episode: a pure function of the map's
+/// content and the planner's name.
+pub fn planner_seed(scene: &Scene, planner: &str) -> u64 {
+    let map = u64::from_str_radix(&scene.content_hash(), 16).expect("hash is hex");
+    mix_seed(&[map, Fnv1a::hash_str(planner)])
+}
+
+/// Runs a whole episode: one timed recommender call per policy step.
+pub fn run_episode(
+    scene: &Scene,
+    config: &ExperimentConfig,
+    recommender: &mut dyn ViewpointRecommender,
+    controller: &mut dyn Controller,
+    record_trace: bool,
+) -> anyhow::Result<(EpisodeRecord, Option<Trace>)> {
+    let name = recommender.name().to_string();
+    recommender.reset(&scene.world, planner_seed(scene, &name))?;
+    controller.reset(&scene.world, &scene.start);
+    let mut episode = Episode::new(scene, config, record_trace);
+    let mut runtimes = Vec::new();
+    while episode.status() == Status::Running {
+        let started = Instant::now();
+        let reference = recommender.recommend(&episode.context())?;
+        runtimes.push(started.elapsed().as_secs_f64());
+        episode.advance(reference, controller);
+    }
+    let record = episode.record(&name, &runtimes, controller.stats());
+    Ok((record, episode.into_trace()))
+}

@@ -1,0 +1,146 @@
+//! Random maps by the SPEC's rules. Map `i` of obstacle count `n` is a pure
+//! function of (scenario seed, n, i): the same map for every planner, run,
+//! thread count and machine.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::ExperimentConfig;
+use crate::geometry::{ConvexPolygon, Vec2};
+use crate::robot::RobotState;
+use crate::world::{Scene, World};
+
+/// The generator gave up: no observable map in the allowed number of draws.
+#[derive(Debug, thiserror::Error)]
+#[error("no observable map with {obstacles} obstacles after {draws} draws (map {index}); relax world.max_map_draws or the obstacle sizes")]
+pub struct GenerationError {
+    pub obstacles: usize,
+    pub index: usize,
+    pub draws: usize,
+}
+
+/// Mixes seeds into one 64-bit seed (SplitMix64 finaliser over a running hash).
+pub fn mix_seed(parts: &[u64]) -> u64 {
+    let mut h: u64 = 0x9e37_79b9_7f4a_7c15;
+    for &p in parts {
+        h ^= p.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(h << 6).wrapping_add(h >> 2);
+        let mut z = h;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        h = z ^ (z >> 31);
+    }
+    h
+}
+
+/// Seed of map `index` with `obstacles` obstacles in a scenario.
+pub fn map_seed(scenario_seed: u64, obstacles: usize, index: usize) -> u64 {
+    mix_seed(&[scenario_seed, obstacles as u64, index as u64])
+}
+
+/// Draws map `index` with `obstacles` obstacles.
+pub fn generate(
+    config: &ExperimentConfig,
+    scenario_seed: u64,
+    obstacles: usize,
+    index: usize,
+) -> Result<Scene, GenerationError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(map_seed(scenario_seed, obstacles, index));
+    let w = &config.world;
+    for _ in 0..w.max_map_draws {
+        let shapes: Vec<ConvexPolygon> = (0..obstacles).map(|_| draw_obstacle(config, &mut rng)).collect();
+        let world = World::new(w, shapes);
+        let Some(start) = draw_spawn(config, &world, &mut rng) else { continue };
+        let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+        let targets: Option<Vec<Vec2>> = (0..w.targets).map(|_| draw_spawn(config, &world, &mut rng)).collect();
+        let Some(targets) = targets else { continue };
+        if world.first_unobservable_cell(start, &config.robot, &config.sensor).is_some() {
+            continue;
+        }
+        return Ok(Scene {
+            world,
+            start: RobotState::at_rest(start, heading),
+            targets,
+            obstacle_count: obstacles,
+            map_index: index,
+            label: format!("random map {index} with {obstacles} obstacles"),
+        });
+    }
+    Err(GenerationError {
+        obstacles,
+        index,
+        draws: w.max_map_draws,
+    })
+}
+
+/// A rectangle of integer width and height, turned by 0° or 90°, centred
+/// uniformly so that it lies inside the world.
+fn draw_obstacle(config: &ExperimentConfig, rng: &mut ChaCha8Rng) -> ConvexPolygon {
+    let w = &config.world;
+    let width = rng.random_range(w.obstacle_width_min_m..=w.obstacle_width_max_m) as f64;
+    let height = rng.random_range(w.obstacle_height_min_m..=w.obstacle_height_max_m) as f64;
+    let turned = rng.random_bool(0.5);
+    let (ex, ey) = if turned { (height, width) } else { (width, height) };
+    let h = w.size_m / 2.0;
+    let cx = rng.random_range(-h + ex / 2.0..=h - ex / 2.0);
+    let cy = rng.random_range(-h + ey / 2.0..=h - ey / 2.0);
+    // A 90° turn is built axis-aligned with swapped sides, exactly.
+    ConvexPolygon::rectangle(Vec2::new(cx, cy), ex, ey, 0.0)
+}
+
+/// A start or target position: uniform in the spawn square, redrawn while
+/// inside an obstacle's bounding box grown by the robot radius plus margin.
+/// `None` when no position is found (the map is then redrawn).
+fn draw_spawn(config: &ExperimentConfig, world: &World, rng: &mut ChaCha8Rng) -> Option<Vec2> {
+    const TRIES: usize = 1000;
+    let e = config.world.spawn_half_extent_m;
+    let grow = config.robot.radius_m + config.world.spawn_margin_m;
+    (0..TRIES).find_map(|_| {
+        let p = Vec2::new(rng.random_range(-e..=e), rng.random_range(-e..=e));
+        let blocked = world.obstacles().iter().any(|o| o.aabb().grown(grow).contains(p));
+        (!blocked).then_some(p)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn maps_are_pure_functions_of_their_seed() {
+        let cfg = ExperimentConfig::default();
+        let a = generate(&cfg, 2022, 2, 5).unwrap();
+        let b = generate(&cfg, 2022, 2, 5).unwrap();
+        let c = generate(&cfg, 2022, 2, 6).unwrap();
+        assert_eq!(a.content_hash(), b.content_hash());
+        assert_ne!(a.content_hash(), c.content_hash());
+    }
+
+    #[test]
+    fn maps_obey_the_rules() {
+        let cfg = ExperimentConfig::default();
+        for n in 1..=3 {
+            for i in 0..15 {
+                let s = generate(&cfg, 7, n, i).unwrap();
+                assert_eq!(s.world.obstacles().len(), n);
+                for o in s.world.obstacles() {
+                    let b = o.aabb();
+                    let (sx, sy) = (b.max.x - b.min.x, b.max.y - b.min.y);
+                    let (w, h) = if sx >= sy { (sx, sy) } else { (sy, sx) };
+                    assert!(b.min.x >= -10.0 - 1e-9 && b.max.x <= 10.0 + 1e-9);
+                    assert!(b.min.y >= -10.0 - 1e-9 && b.max.y <= 10.0 + 1e-9);
+                    // width ∈ {3..14}, height ∈ {1..4}, sides integer
+                    assert!((w - w.round()).abs() < 1e-9 && (h - h.round()).abs() < 1e-9);
+                    assert!((3.0..=14.0).contains(&w) && (1.0..=4.0).contains(&h), "{w} x {h}");
+                }
+                let grow = 0.5 + 0.2;
+                for p in std::iter::once(&s.start.position).chain(&s.targets) {
+                    assert!(p.x.abs() <= 8.2 && p.y.abs() <= 8.2);
+                    assert!(s.world.obstacles().iter().all(|o| !o.aabb().grown(grow).contains(*p)));
+                }
+                assert_eq!(s.targets.len(), 3);
+                assert!(s.start.heading >= -std::f64::consts::PI && s.start.heading < std::f64::consts::PI);
+                assert_eq!(s.world.first_unobservable_cell(s.start.position, &cfg.robot, &cfg.sensor), None);
+            }
+        }
+    }
+}

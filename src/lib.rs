@@ -1,0 +1,23 @@
+//! Benchmark harness for viewpoint recommenders in robot information
+//! gathering: a reproduction of Lodel et al., "Where to Look Next" (ICRA 2022).
+//!
+//! Data flows one way: [`config`] and [`generator`]/[`mapfile`] make a
+//! [`world::Scene`]; [`episode`] runs it (sensing, belief, recommender,
+//! controller, dynamics) into an [`episode::EpisodeRecord`]; the sweep and
+//! the report turn records into the table.
+
+pub mod belief;
+pub mod cells;
+pub mod cli;
+pub mod config;
+pub mod control;
+pub mod episode;
+pub mod generator;
+pub mod geometry;
+pub mod mapfile;
+pub mod observation;
+pub mod planners;
+pub mod recommender;
+pub mod robot;
+pub mod sensing;
+pub mod world;

@@ -1,0 +1,176 @@
+//! Hand-made maps in TOML, for structured worlds (a room with a door, a
+//! dead-end corridor, …). The format:
+//!
+//! ```toml
+//! name = "room with a door"          # optional, shown in reports
+//! targets = [[3.0, 4.0], [-5.0, 2.0]] # target centres, m
+//!
+//! [start]
+//! position = [-6.0, -6.0]             # m
+//! heading_deg = 45.0                  # counter-clockwise from +x
+//!
+//! [[obstacles]]                       # a rectangle at any angle
+//! center = [0.0, 0.0]                 # m
+//! size = [8.0, 0.4]                   # width along the angle, height; m
+//! angle_deg = 0.0                     # optional, default 0
+//!
+//! [[obstacles]]                       # or a convex polygon, either winding
+//! vertices = [[1.0, 1.0], [3.0, 1.0], [2.0, 3.0]]
+//! ```
+//!
+//! The walls are added as for random maps. A file is refused when an
+//! obstacle leaves the world, the start disc or a target touches an
+//! obstacle, or some free cell cannot be seen from any reachable pose.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::config::{read_toml, ConfigError, ExperimentConfig, Invalid};
+use crate::geometry::{ConvexPolygon, Vec2};
+use crate::robot::RobotState;
+use crate::world::{Scene, World};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MapFile {
+    #[serde(default)]
+    name: Option<String>,
+    start: StartSpec,
+    targets: Vec<[f64; 2]>,
+    #[serde(default)]
+    obstacles: Vec<ObstacleSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StartSpec {
+    position: [f64; 2],
+    #[serde(default)]
+    heading_deg: f64,
+}
+
+/// A rectangle (`center`, `size`, optional `angle_deg`) or a polygon (`vertices`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObstacleSpec {
+    center: Option<[f64; 2]>,
+    size: Option<[f64; 2]>,
+    angle_deg: Option<f64>,
+    vertices: Option<Vec<[f64; 2]>>,
+}
+
+fn v([x, y]: [f64; 2]) -> Vec2 {
+    Vec2::new(x, y)
+}
+
+/// Loads and checks a map file.
+pub fn load(path: &Path, config: &ExperimentConfig) -> Result<Scene, ConfigError> {
+    let file: MapFile = read_toml(path)?;
+    build(file, config).map_err(|e| e.in_file(path))
+}
+
+fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
+    let mut shapes = Vec::with_capacity(file.obstacles.len());
+    for (i, o) in file.obstacles.iter().enumerate() {
+        let key = format!("obstacles[{i}]");
+        let shape = match (o.center, o.size, &o.vertices) {
+            (Some(center), Some(size), None) => {
+                if !(size[0] > 0.0 && size[1] > 0.0) {
+                    return Err(Invalid::new(format!("{key}.size"), "both sides must be positive"));
+                }
+                ConvexPolygon::rectangle(v(center), size[0], size[1], o.angle_deg.unwrap_or(0.0).to_radians())
+            }
+            (None, None, Some(vertices)) if o.angle_deg.is_none() => {
+                ConvexPolygon::new(vertices.iter().copied().map(v).collect())
+                    .map_err(|e| Invalid::new(format!("{key}.vertices"), e))?
+            }
+            _ => {
+                return Err(Invalid::new(
+                    key,
+                    "give either `center` and `size` (and optionally `angle_deg`) for a rectangle, or `vertices` for a polygon",
+                ))
+            }
+        };
+        let h = config.world.size_m / 2.0;
+        if shape.vertices().iter().any(|p| p.x.abs() > h || p.y.abs() > h) {
+            return Err(Invalid::new(key, format!("lies partly outside the world [-{h}, {h}]²")));
+        }
+        shapes.push(shape);
+    }
+    let world = World::new(&config.world, shapes);
+    let start = v(file.start.position);
+    let r = config.robot.radius_m;
+    if !world.contains(start) || world.distance_to_obstacles(start) <= r {
+        return Err(Invalid::new(
+            "start.position",
+            format!("the robot disc (radius {r} m) at {start:?} touches an obstacle, a wall or the world's edge"),
+        ));
+    }
+    if file.targets.is_empty() {
+        return Err(Invalid::new("targets", "list at least one target"));
+    }
+    for (i, t) in file.targets.iter().enumerate() {
+        let p = v(*t);
+        if !world.contains(p) || world.shapes().iter().any(|s| s.contains(p)) {
+            return Err(Invalid::new(format!("targets[{i}]"), format!("{p:?} lies inside an obstacle or outside the world")));
+        }
+    }
+    if let Some(cell) = world.first_unobservable_cell(start, &config.robot, &config.sensor) {
+        let c = world.lattice().center(cell);
+        return Err(Invalid::new(
+            "obstacles",
+            format!("the free cell centred at ({:.1}, {:.1}) cannot be seen from anywhere the robot can reach; the coverage goal may be unreachable", c.x, c.y),
+        ));
+    }
+    let obstacle_count = world.obstacles().len();
+    Ok(Scene {
+        world,
+        start: RobotState::at_rest(start, file.start.heading_deg.to_radians()),
+        targets: file.targets.iter().copied().map(v).collect(),
+        obstacle_count,
+        map_index: 0,
+        label: file.name.unwrap_or_else(|| "map file".into()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::parse_toml;
+
+    fn scene(text: &str) -> Result<Scene, String> {
+        let file: MapFile = parse_toml(text, Path::new("test.toml")).map_err(|e| e.to_string())?;
+        build(file, &ExperimentConfig::default()).map_err(|e| format!("{}: {}", e.key, e.reason))
+    }
+
+    const BASE: &str = "targets = [[-3.0, 4.0]]\n[start]\nposition = [-6.0, -6.0]\n";
+
+    #[test]
+    fn rectangle_and_polygon_parse() {
+        let s = scene(&format!(
+            "{BASE}[[obstacles]]\ncenter=[0.0,0.0]\nsize=[6.0,1.0]\nangle_deg=30.0\n[[obstacles]]\nvertices=[[5.0,-5.0],[7.0,-5.0],[6.0,-3.0]]\n"
+        ))
+        .unwrap();
+        assert_eq!(s.world.obstacles().len(), 2);
+    }
+
+    #[test]
+    fn bad_maps_are_refused_with_the_key() {
+        let outside = scene(&format!("{BASE}[[obstacles]]\ncenter=[9.0,0.0]\nsize=[4.0,1.0]\n")).unwrap_err();
+        assert!(outside.starts_with("obstacles[0]"), "{outside}");
+        let start_inside = scene(&format!("{BASE}[[obstacles]]\ncenter=[-6.0,-6.0]\nsize=[4.0,1.0]\n")).unwrap_err();
+        assert!(start_inside.starts_with("start.position"), "{start_inside}");
+        let target_inside = scene(&format!("{BASE}[[obstacles]]\ncenter=[-3.0,4.0]\nsize=[4.0,1.0]\n")).unwrap_err();
+        assert!(target_inside.starts_with("targets[0]"), "{target_inside}");
+        // A closed box around a corner of free space: its inside is unobservable.
+        let sealed = scene(&format!(
+            "{BASE}[[obstacles]]\ncenter=[6.0,3.0]\nsize=[6.0,0.4]\n[[obstacles]]\ncenter=[6.0,9.0]\nsize=[6.0,0.4]\n[[obstacles]]\ncenter=[3.0,6.0]\nsize=[0.4,6.4]\n[[obstacles]]\ncenter=[9.0,6.0]\nsize=[0.4,6.4]\n"
+        ))
+        .unwrap_err();
+        assert!(sealed.starts_with("obstacles:") || sealed.starts_with("obstacles"), "{sealed}");
+        assert!(sealed.contains("cannot be seen"), "{sealed}");
+        let typo = scene(&format!("{BASE}[[obstacles]]\ncentre=[0.0,0.0]\nsize=[4.0,1.0]\n")).unwrap_err();
+        assert!(typo.contains("test.toml") && typo.contains("centre"), "{typo}");
+    }
+}

@@ -1,0 +1,120 @@
+//! What the learned policy sees: the entropy map, the robot-cell map, the
+//! egocentric obstacle grid and the robot state.
+
+use crate::belief::BeliefMap;
+use crate::config::{EpisodeConfig, RobotConfig};
+use crate::geometry::Vec2;
+use crate::robot::RobotState;
+use crate::world::World;
+
+/// Occupancy around the robot in its own frame: `side` × `side` cells of
+/// `cell_m`, row `a` at local x (forward) and column `b` at local y (left),
+/// both from −side·cell/2 to +side·cell/2. Cells outside the world count as
+/// occupied. Values are 1.0 (occupied) or 0.0, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalGrid {
+    pub side: usize,
+    pub cell_m: f64,
+    pub occupied: Vec<f32>,
+}
+
+impl LocalGrid {
+    pub fn around(world: &World, state: &RobotState, episode: &EpisodeConfig) -> Self {
+        let side = episode.local_grid_cells;
+        let cell = episode.local_grid_cell_m;
+        let half = side as f64 * cell / 2.0;
+        let (s, c) = state.heading.sin_cos();
+        let mut occupied = Vec::with_capacity(side * side);
+        for a in 0..side {
+            let lx = (a as f64 + 0.5) * cell - half;
+            for b in 0..side {
+                let ly = (b as f64 + 0.5) * cell - half;
+                let p = state.position + Vec2::new(c * lx - s * ly, s * lx + c * ly);
+                occupied.push(if world.grid().is_occupied(p) { 1.0 } else { 0.0 });
+            }
+        }
+        Self { side, cell_m: cell, occupied }
+    }
+}
+
+/// Entries of the robot-state vector of the policy input.
+pub const STATE_FEATURES: usize = 6;
+
+/// The policy input s_t = [H_t, X_t, O_t, x_t], as `f32`, row-major maps
+/// with row = belief-lattice row (y) and column = x, as in [`crate::cells`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyObservation {
+    /// Entropy of each belief cell, bits (side × side).
+    pub entropy: Vec<f32>,
+    /// 1.0 in the belief cell holding the robot centre, 0.0 elsewhere (side × side).
+    pub position: Vec<f32>,
+    /// The egocentric obstacle grid (local side × local side).
+    pub local_grid: Vec<f32>,
+    /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max, ω / ω_max].
+    pub state: [f32; STATE_FEATURES],
+}
+
+impl PolicyObservation {
+    pub fn new(world: &World, robot: &RobotConfig, state: &RobotState, belief: &BeliefMap, local_grid: &LocalGrid) -> Self {
+        let mut position = vec![0.0; belief.cells()];
+        if let Some(c) = world.lattice().cell_of(state.position) {
+            position[c] = 1.0;
+        }
+        let h = world.half_size();
+        Self {
+            entropy: belief.entropy_map().into_iter().map(|e| e as f32).collect(),
+            position,
+            local_grid: local_grid.occupied.clone(),
+            state: [
+                (state.position.x / h) as f32,
+                (state.position.y / h) as f32,
+                state.heading.cos() as f32,
+                state.heading.sin() as f32,
+                (state.speed / robot.speed_max_mps) as f32,
+                (state.yaw_rate / robot.yaw_rate_max_radps) as f32,
+            ],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{ExperimentConfig, WorldConfig};
+    use crate::geometry::ConvexPolygon;
+
+    #[test]
+    fn local_grid_is_egocentric() {
+        let cfg = ExperimentConfig::default();
+        // An obstacle 1 m to the robot's world-north; the robot faces north,
+        // so the obstacle is straight ahead (high rows, central columns).
+        let world = World::new(
+            &WorldConfig::default(),
+            vec![ConvexPolygon::rectangle(Vec2::new(0.0, 1.5), 4.0, 1.0, 0.0)],
+        );
+        let state = RobotState::at_rest(Vec2::zeros(), std::f64::consts::FRAC_PI_2);
+        let g = LocalGrid::around(&world, &state, &cfg.episode);
+        assert_eq!(g.occupied.len(), 1600);
+        let at = |a: usize, b: usize| g.occupied[a * 40 + b];
+        assert_eq!(at(35, 20), 1.0); // 1.55 m ahead
+        assert_eq!(at(5, 20), 0.0); // 1.45 m behind
+        assert_eq!(at(20, 35), 0.0); // 1.55 m to the left
+        // Near a wall the outside of the world is occupied.
+        let corner = RobotState::at_rest(Vec2::new(-9.0, 0.0), std::f64::consts::PI);
+        let g = LocalGrid::around(&world, &corner, &cfg.episode);
+        assert_eq!(g.occupied[39 * 40 + 20], 1.0);
+    }
+
+    #[test]
+    fn position_channel_marks_exactly_the_robot_cell() {
+        let cfg = ExperimentConfig::default();
+        let world = World::new(&cfg.world, vec![]);
+        let state = RobotState::at_rest(Vec2::new(2.3, -4.7), 0.0);
+        let g = LocalGrid::around(&world, &state, &cfg.episode);
+        let obs = PolicyObservation::new(&world, &cfg.robot, &state, &BeliefMap::prior(400), &g);
+        let marked: Vec<usize> = (0..400).filter(|&c| obs.position[c] == 1.0).collect();
+        assert_eq!(marked, vec![5 * 20 + 12]);
+        assert_eq!(obs.position.iter().sum::<f32>(), 1.0);
+        assert!(obs.entropy.iter().all(|&e| e == 1.0));
+    }
+}

@@ -1,0 +1,54 @@
+//! The registry of recommenders and controllers, by name, with their
+//! configuration files under `planners/`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::bail;
+
+use crate::config::ExperimentConfig;
+use crate::control::{Controller, PursuitConfig, PursuitController};
+use crate::recommender::{RandomRecommender, ViewpointRecommender};
+
+/// Recommenders the harness knows, in table order.
+pub const PLANNERS: &[&str] = &["random"];
+
+/// Where planner configuration files live.
+#[derive(Debug, Clone)]
+pub struct PlannerFiles {
+    pub dir: PathBuf,
+}
+
+impl Default for PlannerFiles {
+    fn default() -> Self {
+        Self { dir: PathBuf::from("planners") }
+    }
+}
+
+impl PlannerFiles {
+    pub fn path(&self, file: &str) -> PathBuf {
+        self.dir.join(file)
+    }
+}
+
+/// Builds the recommender called `name`.
+pub fn recommender(name: &str, files: &PlannerFiles, _config: &ExperimentConfig) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
+    let _ = files;
+    match name {
+        "random" => Ok(Box::new(RandomRecommender::default())),
+        other => bail!("unknown planner `{other}`; known planners: {}", PLANNERS.join(", ")),
+    }
+}
+
+/// Local controllers the harness knows.
+pub const CONTROLLERS: &[&str] = &["pursuit"];
+
+pub fn controller(name: &str, config: &ExperimentConfig) -> anyhow::Result<Box<dyn Controller>> {
+    match name {
+        "pursuit" => Ok(Box::new(PursuitController::new(PursuitConfig::default(), config.robot.clone()))),
+        other => bail!("unknown controller `{other}`; known controllers: {}", CONTROLLERS.join(", ")),
+    }
+}
+
+pub fn exists(path: &Path) -> bool {
+    path.exists()
+}

@@ -1,0 +1,64 @@
+//! Viewpoint recommenders: every policy step they propose where the robot
+//! should go next; the shared controller takes it from there.
+
+mod random;
+
+pub use random::RandomRecommender;
+
+use crate::belief::BeliefMap;
+use crate::config::ExperimentConfig;
+use crate::geometry::Vec2;
+use crate::observation::LocalGrid;
+use crate::robot::RobotState;
+use crate::world::World;
+
+/// What a recommender may read when it plans. Everything here is what the
+/// robot knows: the global obstacle map (as in the paper), its own state
+/// and its belief. The targets are not here.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanningContext<'a> {
+    /// Obstacles, walls, the distance field and the free belief cells.
+    pub world: &'a World,
+    /// Every setting of the experiment (sensor model, robot bounds, action square, …).
+    pub config: &'a ExperimentConfig,
+    /// The robot now.
+    pub state: &'a RobotState,
+    /// The belief after the latest measurement.
+    pub belief: &'a BeliefMap,
+    /// Mutual information of measuring each belief cell now, nats (from `belief`).
+    pub information: &'a [f64],
+    /// Egocentric occupancy around the robot.
+    pub local_grid: &'a LocalGrid,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Index of this policy step within the episode, from 0.
+    pub policy_step: usize,
+}
+
+impl PlanningContext<'_> {
+    /// The square of admissible references around the robot, as (min, max) corners, m.
+    pub fn action_square(&self) -> (Vec2, Vec2) {
+        let e = self.config.episode.action_half_extent_m;
+        let d = Vec2::new(e, e);
+        (self.state.position - d, self.state.position + d)
+    }
+}
+
+/// A planner that recommends the next reference position.
+///
+/// An episode calls [`reset`](Self::reset) once with the map and a seed
+/// that is a pure function of map and planner, then
+/// [`recommend`](Self::recommend) once per policy step. Implementations
+/// must be deterministic given that seed: rerunning an episode must give
+/// the same references.
+pub trait ViewpointRecommender: Send {
+    /// Short name used on the command line and in reports.
+    fn name(&self) -> &str;
+
+    /// Prepares for a new episode on `world`.
+    fn reset(&mut self, world: &World, seed: u64) -> anyhow::Result<()>;
+
+    /// The reference position (world frame, m), normally inside the action
+    /// square around the robot; the episode clamps it there.
+    fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2>;
+}

@@ -1,0 +1,481 @@
+//! The world as the robot's planners know it: obstacles and walls as exact
+//! geometry, the 0.1 m occupancy grid with its Euclidean distance field,
+//! and the free cells of the belief lattice. Targets are not here: they
+//! belong to the [`Scene`], which planners never see.
+
+use crate::cells::{BeliefLattice, CellSet, MAX_CELLS};
+use crate::config::{RobotConfig, SensorConfig, WorldConfig};
+use crate::geometry::{segment_aabb, Aabb, ConvexPolygon, Vec2};
+use crate::robot::RobotState;
+use crate::sensing;
+
+/// The 0.1 m occupancy grid and its Euclidean distance field.
+#[derive(Debug, Clone)]
+pub struct ObstacleGrid {
+    /// Cells per side.
+    pub side: usize,
+    /// Cell side, m.
+    pub cell_m: f64,
+    /// World coordinate of the lower-left corner, m.
+    pub origin: Vec2,
+    /// Row-major (y rows, x columns): the cell centre lies in an obstacle or wall.
+    occupied: Vec<bool>,
+    /// Distance from the cell centre to the nearest occupied cell centre, m.
+    edf: Vec<f32>,
+}
+
+impl ObstacleGrid {
+    fn build(side: usize, cell_m: f64, origin: Vec2, shapes: &[ConvexPolygon]) -> Self {
+        let mut occupied = vec![false; side * side];
+        for (k, occ) in occupied.iter_mut().enumerate() {
+            let c = origin + Vec2::new(((k % side) as f64 + 0.5) * cell_m, ((k / side) as f64 + 0.5) * cell_m);
+            *occ = shapes.iter().any(|s| s.aabb().contains(c) && s.contains(c));
+        }
+        let edf = distance_transform(&occupied, side)
+            .into_iter()
+            .map(|d2| (d2.sqrt() * cell_m) as f32)
+            .collect();
+        Self {
+            side,
+            cell_m,
+            origin,
+            occupied,
+            edf,
+        }
+    }
+
+    /// Index of the cell containing `p`, `None` outside the grid.
+    pub fn cell_of(&self, p: Vec2) -> Option<usize> {
+        let q = (p - self.origin) / self.cell_m;
+        if q.x < 0.0 || q.y < 0.0 {
+            return None;
+        }
+        let (i, j) = (q.x as usize, q.y as usize);
+        (i < self.side && j < self.side).then_some(j * self.side + i)
+    }
+
+    pub fn cell_center(&self, k: usize) -> Vec2 {
+        self.origin
+            + Vec2::new(
+                ((k % self.side) as f64 + 0.5) * self.cell_m,
+                ((k / self.side) as f64 + 0.5) * self.cell_m,
+            )
+    }
+
+    /// Occupancy at `p`; outside the grid counts as occupied.
+    pub fn is_occupied(&self, p: Vec2) -> bool {
+        self.cell_of(p).is_none_or(|k| self.occupied[k])
+    }
+
+    /// The distance field at `p` (nearest cell), 0 outside the grid, m.
+    pub fn edf(&self, p: Vec2) -> f64 {
+        self.cell_of(p).map_or(0.0, |k| self.edf[k] as f64)
+    }
+
+    pub fn edf_values(&self) -> &[f32] {
+        &self.edf
+    }
+
+    pub fn occupancy(&self) -> &[bool] {
+        &self.occupied
+    }
+}
+
+/// Exact squared Euclidean distance transform in cell units (Felzenszwalb
+/// and Huttenlocher's separable lower-envelope algorithm): for every cell,
+/// the squared distance to the nearest `true` cell.
+pub fn distance_transform(seeds: &[bool], side: usize) -> Vec<f64> {
+    const FAR: f64 = 1e20;
+    let mut d: Vec<f64> = seeds.iter().map(|&s| if s { 0.0 } else { FAR }).collect();
+    let mut line = vec![0.0; side];
+    let mut out = vec![0.0; side];
+    let mut v = vec![0usize; side];
+    let mut z = vec![0.0; side + 1];
+    let mut pass = |d: &mut Vec<f64>, index: &dyn Fn(usize, usize) -> usize| {
+        for a in 0..side {
+            for b in 0..side {
+                line[b] = d[index(a, b)];
+            }
+            lower_envelope(&line, &mut out, &mut v, &mut z);
+            for b in 0..side {
+                d[index(a, b)] = out[b];
+            }
+        }
+    };
+    pass(&mut d, &|row, col| row * side + col);
+    pass(&mut d, &|col, row| row * side + col);
+    d
+}
+
+fn lower_envelope(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    let mut k = 0;
+    v[0] = 0;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    let sq = |q: usize| (q * q) as f64;
+    for q in 1..n {
+        loop {
+            let p = v[k];
+            let s = ((f[q] + sq(q)) - (f[p] + sq(p))) / (2.0 * (q as f64 - p as f64));
+            if s <= z[k] && k > 0 {
+                k -= 1;
+            } else {
+                k += 1;
+                v[k] = q;
+                z[k] = s;
+                z[k + 1] = f64::INFINITY;
+                break;
+            }
+        }
+    }
+    k = 0;
+    for (q, o) in out.iter_mut().enumerate() {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let p = v[k];
+        let dq = q as f64 - p as f64;
+        *o = dq * dq + f[p];
+    }
+}
+
+/// Obstacles, walls and the grids derived from them.
+#[derive(Debug, Clone)]
+pub struct World {
+    config: WorldConfig,
+    obstacles: Vec<ConvexPolygon>,
+    /// Obstacles followed by the four walls.
+    shapes: Vec<ConvexPolygon>,
+    grid: ObstacleGrid,
+    lattice: BeliefLattice,
+    free_cells: CellSet,
+}
+
+impl World {
+    /// Builds the world from its obstacles; the walls are added here.
+    pub fn new(config: &WorldConfig, obstacles: Vec<ConvexPolygon>) -> Self {
+        let h = config.size_m / 2.0;
+        let t = config.wall_thickness_m;
+        let wall = |min: (f64, f64), max: (f64, f64)| {
+            ConvexPolygon::from_aabb(Aabb {
+                min: Vec2::new(min.0, min.1),
+                max: Vec2::new(max.0, max.1),
+            })
+        };
+        let walls = [
+            wall((-h, -h), (-h + t, h)),
+            wall((h - t, -h), (h, h)),
+            wall((-h, -h), (h, -h + t)),
+            wall((-h, h - t), (h, h)),
+        ];
+        let shapes: Vec<ConvexPolygon> = obstacles.iter().cloned().chain(walls).collect();
+        let origin = Vec2::new(-h, -h);
+        let grid = ObstacleGrid::build(config.grid_side(), config.grid_cell_m, origin, &shapes);
+        let lattice = BeliefLattice {
+            side: config.belief_side(),
+            cell_m: config.belief_cell_m,
+            origin,
+        };
+        assert!(lattice.cells() <= MAX_CELLS, "validated by WorldConfig");
+        let mut free_cells = CellSet::EMPTY;
+        for c in 0..lattice.cells() {
+            if grid.edf(lattice.center(c)) >= config.free_cell_min_edf_m {
+                free_cells.insert(c);
+            }
+        }
+        Self {
+            config: config.clone(),
+            obstacles,
+            shapes,
+            grid,
+            lattice,
+            free_cells,
+        }
+    }
+
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+
+    /// The obstacles, walls excluded.
+    pub fn obstacles(&self) -> &[ConvexPolygon] {
+        &self.obstacles
+    }
+
+    /// Obstacles and walls: everything the robot can hit or that blocks sight.
+    pub fn shapes(&self) -> &[ConvexPolygon] {
+        &self.shapes
+    }
+
+    pub fn grid(&self) -> &ObstacleGrid {
+        &self.grid
+    }
+
+    pub fn lattice(&self) -> &BeliefLattice {
+        &self.lattice
+    }
+
+    /// Belief cells whose centre is not in an obstacle; only these count for coverage.
+    pub fn free_cells(&self) -> &CellSet {
+        &self.free_cells
+    }
+
+    pub fn half_size(&self) -> f64 {
+        self.config.size_m / 2.0
+    }
+
+    /// Whether `p` lies inside the world square.
+    pub fn contains(&self, p: Vec2) -> bool {
+        let h = self.half_size();
+        p.x.abs() <= h && p.y.abs() <= h
+    }
+
+    /// The grid distance field at `p`, m (0 outside the world).
+    pub fn edf(&self, p: Vec2) -> f64 {
+        self.grid.edf(p)
+    }
+
+    /// Exact distance from `p` to the nearest obstacle or wall, 0 inside one, m.
+    pub fn distance_to_obstacles(&self, p: Vec2) -> f64 {
+        let mut best = f64::INFINITY;
+        for s in &self.shapes {
+            if s.aabb().distance(p) < best {
+                best = best.min(s.distance(p));
+            }
+        }
+        best
+    }
+
+    /// Whether the segment from `a` to `b` crosses no obstacle or wall.
+    pub fn line_of_sight(&self, a: Vec2, b: Vec2) -> bool {
+        let bb = segment_aabb(a, b);
+        !self
+            .shapes
+            .iter()
+            .any(|s| s.aabb().intersects(&bb) && s.intersects_segment(a, b))
+    }
+
+    /// The `k` obstacles or walls nearest to `p` as (shape index, distance), nearest first.
+    pub fn nearest_shapes(&self, p: Vec2, k: usize) -> Vec<(usize, f64)> {
+        let mut all: Vec<(usize, f64)> = self
+            .shapes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (i, s.distance(p)))
+            .collect();
+        all.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        all.truncate(k);
+        all
+    }
+
+    /// Grid cells the robot disc can reach from `from` without touching an
+    /// obstacle (4-connected flood fill over cells with EDF > radius).
+    pub fn reachable_cells(&self, from: Vec2, radius_m: f64) -> Vec<bool> {
+        let g = &self.grid;
+        let side = g.side;
+        let mut reached = vec![false; side * side];
+        let Some(start) = g.cell_of(from) else {
+            return reached;
+        };
+        let passable = |k: usize| g.edf[k] as f64 > radius_m;
+        let mut stack = vec![start];
+        reached[start] = true;
+        while let Some(k) = stack.pop() {
+            let (i, j) = (k % side, k / side);
+            let neighbours = [
+                (i > 0).then(|| k - 1),
+                (i + 1 < side).then(|| k + 1),
+                (j > 0).then(|| k - side),
+                (j + 1 < side).then(|| k + side),
+            ];
+            for n in neighbours.into_iter().flatten() {
+                if !reached[n] && passable(n) {
+                    reached[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+        reached
+    }
+
+    /// The first free belief cell that no reachable pose can see, if any.
+    /// A map is usable only when this is `None` (SPEC decision on map rejection).
+    pub fn first_unobservable_cell(
+        &self,
+        start: Vec2,
+        robot: &RobotConfig,
+        sensor: &SensorConfig,
+    ) -> Option<usize> {
+        let reached = self.reachable_cells(start, robot.radius_m);
+        let g = &self.grid;
+        let r = sensor.range_m;
+        let free = self.free_cells;
+        let unobservable = free.iter().find(|&cell| {
+            let c = self.lattice.center(cell);
+            // Coarse lattice of viewpoints first (most cells are seen from
+            // nearby), then every reachable grid cell.
+            let span = |v: f64, origin: f64| {
+                let lo = ((v - r - origin) / g.cell_m).floor().max(0.0) as usize;
+                let hi = (((v + r - origin) / g.cell_m).ceil().max(0.0) as usize).min(g.side);
+                lo..hi
+            };
+            let seen_from = |stride: usize| {
+                span(c.y, g.origin.y).step_by(stride).any(|j| {
+                    span(c.x, g.origin.x).step_by(stride).any(|i| {
+                        let k = j * g.side + i;
+                        reached[k] && {
+                            let p = g.cell_center(k);
+                            (p - c).norm() < r && self.line_of_sight(p, c)
+                        }
+                    })
+                })
+            };
+            !(seen_from(5) || seen_from(1))
+        });
+        unobservable
+    }
+
+    /// The cells visible from `p`; a convenience for [`sensing::visible_cells`].
+    pub fn visible_cells(&self, p: Vec2, sensor: &SensorConfig) -> CellSet {
+        sensing::visible_cells(self, sensor, p)
+    }
+}
+
+/// One map of the experiment: the world plus the start and the hidden targets.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub world: World,
+    pub start: RobotState,
+    /// Target centres, m. Planners never see these.
+    pub targets: Vec<Vec2>,
+    /// Obstacle count the scene was drawn for (or the count in a map file).
+    pub obstacle_count: usize,
+    /// Index of the map within its obstacle count (0 for map files).
+    pub map_index: usize,
+    /// Human-readable origin, e.g. a file name.
+    pub label: String,
+}
+
+impl Scene {
+    /// A stable 64-bit hash of the scene's content (obstacle vertices, start, targets),
+    /// printed as 16 hex digits. Identical maps give identical hashes on every platform.
+    pub fn content_hash(&self) -> String {
+        let mut h = Fnv1a::default();
+        for o in self.world.obstacles() {
+            h.write_u64(o.vertices().len() as u64);
+            for v in o.vertices() {
+                h.write_f64(v.x);
+                h.write_f64(v.y);
+            }
+        }
+        let s = &self.start;
+        for x in [s.position.x, s.position.y, s.heading, s.speed, s.yaw_rate] {
+            h.write_f64(x);
+        }
+        for t in &self.targets {
+            h.write_f64(t.x);
+            h.write_f64(t.y);
+        }
+        format!("{:016x}", h.0)
+    }
+}
+
+/// 64-bit FNV-1a, stable across platforms and Rust versions.
+#[derive(Debug, Clone, Copy)]
+pub struct Fnv1a(pub u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    pub fn write_u64(&mut self, x: u64) {
+        self.write(&x.to_le_bytes());
+    }
+
+    pub fn write_f64(&mut self, x: f64) {
+        self.write_u64(x.to_bits());
+    }
+
+    pub fn hash_str(s: &str) -> u64 {
+        let mut h = Self::default();
+        h.write(s.as_bytes());
+        h.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for side in [1usize, 7, 40] {
+            let seeds: Vec<bool> = (0..side * side).map(|_| rng.random_bool(0.03)).collect();
+            let d = distance_transform(&seeds, side);
+            for k in 0..side * side {
+                let (x, y) = ((k % side) as f64, (k / side) as f64);
+                let brute = (0..side * side)
+                    .filter(|&s| seeds[s])
+                    .map(|s| {
+                        let (sx, sy) = ((s % side) as f64, (s / side) as f64);
+                        (sx - x).powi(2) + (sy - y).powi(2)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                if brute.is_finite() {
+                    assert!((d[k] - brute).abs() < 1e-9, "side {side} cell {k}: {} vs {brute}", d[k]);
+                } else {
+                    assert!(d[k] >= 1e19);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn world_edf_against_brute_force_on_occupied_centres() {
+        let cfg = WorldConfig::default();
+        let world = World::new(
+            &cfg,
+            vec![ConvexPolygon::rectangle(Vec2::new(1.3, -2.1), 7.0, 2.0, 0.0)],
+        );
+        let g = world.grid();
+        let occupied: Vec<Vec2> = (0..g.side * g.side)
+            .filter(|&k| g.occupancy()[k])
+            .map(|k| g.cell_center(k))
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..300 {
+            let k = rng.random_range(0..g.side * g.side);
+            let c = g.cell_center(k);
+            let brute = occupied.iter().map(|o| (o - c).norm()).fold(f64::INFINITY, f64::min);
+            assert!((g.edf_values()[k] as f64 - brute).abs() < 1e-4);
+        }
+        // Walls are inside the world: the outermost cells are occupied.
+        assert!(world.edf(Vec2::new(-9.95, 0.0)) == 0.0);
+        assert!((world.edf(Vec2::new(-9.75, 0.0)) - 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn free_cells_exclude_obstacle_centres() {
+        let world = World::new(
+            &WorldConfig::default(),
+            vec![ConvexPolygon::rectangle(Vec2::new(0.0, 0.0), 4.0, 2.0, 0.0)],
+        );
+        let l = world.lattice();
+        assert!(!world.free_cells().contains(l.cell_of(Vec2::new(0.5, 0.5)).unwrap()));
+        assert!(world.free_cells().contains(l.cell_of(Vec2::new(0.5, 2.5)).unwrap()));
+        assert_eq!(world.free_cells().len(), 400 - 8);
+    }
+}
