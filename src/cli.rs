@@ -60,7 +60,7 @@ pub struct EpisodeArgs {
     #[command(flatten)]
     pub map: MapArgs,
     /// Local controller.
-    #[arg(long, default_value = "pursuit")]
+    #[arg(long, default_value = "mpc")]
     pub controller: String,
     /// Folder of planner configuration files.
     #[arg(long, default_value = "planners")]

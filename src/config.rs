@@ -458,6 +458,10 @@ pub struct MpcConfig {
     pub yaw_rate_weight: f64,
     /// Obstacles (walls included) constrained at each stage.
     pub constrained_obstacles: usize,
+    /// Added to the robot radius in the collision constraints, m. Not in the
+    /// paper: it absorbs the linearisation error of one step, so that a
+    /// plan that grazes an obstacle never becomes contact.
+    pub safety_margin_m: f64,
     /// Linear weight of the collision slack, per metre of violation.
     pub slack_weight: f64,
     /// Quadratic weight of the collision slack, per m².
@@ -478,6 +482,7 @@ impl Default for MpcConfig {
             yaw_accel_weight: 0.003,
             yaw_rate_weight: 0.001,
             constrained_obstacles: 4,
+            safety_margin_m: 0.05,
             slack_weight: 1e4,
             slack_weight_quadratic: 1e4,
             sqp_iterations: 1,
@@ -497,6 +502,7 @@ impl MpcConfig {
         check::non_negative("mpc.accel_weight", self.accel_weight)?;
         check::non_negative("mpc.yaw_accel_weight", self.yaw_accel_weight)?;
         check::non_negative("mpc.yaw_rate_weight", self.yaw_rate_weight)?;
+        check::non_negative("mpc.safety_margin_m", self.safety_margin_m)?;
         check::positive("mpc.slack_weight", self.slack_weight)?;
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
         check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;

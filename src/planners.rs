@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::bail;
 
 use crate::config::ExperimentConfig;
-use crate::control::{Controller, PursuitConfig, PursuitController};
+use crate::control::{Controller, MpcController, PursuitConfig, PursuitController};
 use crate::recommender::{RandomRecommender, ViewpointRecommender};
 
 /// Recommenders the harness knows, in table order.
@@ -40,10 +40,11 @@ pub fn recommender(name: &str, files: &PlannerFiles, _config: &ExperimentConfig)
 }
 
 /// Local controllers the harness knows.
-pub const CONTROLLERS: &[&str] = &["pursuit"];
+pub const CONTROLLERS: &[&str] = &["mpc", "pursuit"];
 
 pub fn controller(name: &str, config: &ExperimentConfig) -> anyhow::Result<Box<dyn Controller>> {
     match name {
+        "mpc" => Ok(Box::new(MpcController::new(config.mpc.clone(), config.robot.clone())?)),
         "pursuit" => Ok(Box::new(PursuitController::new(PursuitConfig::default(), config.robot.clone()))),
         other => bail!("unknown controller `{other}`; known controllers: {}", CONTROLLERS.join(", ")),
     }

@@ -163,11 +163,15 @@ impl World {
                 max: Vec2::new(max.0, max.1),
             })
         };
+        // The walls' inner faces lie `t` inside the world's edge; outwards
+        // they extend far beyond it, so that no point near the world is
+        // closer to a wall's outer face than to its inner one.
+        let o = h + config.size_m;
         let walls = [
-            wall((-h, -h), (-h + t, h)),
-            wall((h - t, -h), (h, h)),
-            wall((-h, -h), (h, -h + t)),
-            wall((-h, h - t), (h, h)),
+            wall((-o, -o), (-h + t, o)),
+            wall((h - t, -o), (o, o)),
+            wall((-o, -o), (o, -h + t)),
+            wall((-o, h - t), (o, o)),
         ];
         let shapes: Vec<ConvexPolygon> = obstacles.iter().cloned().chain(walls).collect();
         let origin = Vec2::new(-h, -h);

@@ -1,8 +1,10 @@
 //! Local controllers: they turn the current reference position into inputs
 //! every simulation step.
 
+mod mpc;
 mod pursuit;
 
+pub use mpc::MpcController;
 pub use pursuit::{PursuitConfig, PursuitController};
 
 use crate::geometry::Vec2;

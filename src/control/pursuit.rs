@@ -38,12 +38,10 @@ impl PursuitController {
     pub fn new(gains: PursuitConfig, robot: RobotConfig) -> Self {
         Self { gains, robot }
     }
-}
 
-impl Controller for PursuitController {
-    fn reset(&mut self, _world: &World, _state: &RobotState) {}
-
-    fn control(&mut self, _world: &World, state: &RobotState, reference: Vec2) -> Input {
+    /// Turn towards the reference and drive at a speed that shrinks with the
+    /// distance and the heading error.
+    pub fn control_towards(&self, state: &RobotState, reference: Vec2) -> Input {
         let d = reference - state.position;
         let wanted = d.y.atan2(d.x);
         let error = (wanted - state.heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
@@ -55,6 +53,14 @@ impl Controller for PursuitController {
             yaw_accel: (yaw_rate - state.yaw_rate) / r.dt_s,
         }
         .clipped(r)
+    }
+}
+
+impl Controller for PursuitController {
+    fn reset(&mut self, _world: &World, _state: &RobotState) {}
+
+    fn control(&mut self, _world: &World, state: &RobotState, reference: Vec2) -> Input {
+        self.control_towards(state, reference)
     }
 
     fn plan(&self) -> &[Vec2] {
