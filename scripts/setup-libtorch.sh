@@ -13,8 +13,15 @@
 #   PYTHON           interpreter that runs pip (default python3)
 set -euo pipefail
 
-if [[ -n "${LIBTORCH:-}" ]]; then
-  if [[ -d "$LIBTORCH" ]]; then echo "$LIBTORCH"; exit 0; fi
+# .cargo/config.toml points cargo at <project>/.libtorch; link it to the install.
+link_into_project() {
+  local project
+  project="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd -P)"
+  ln -sfn "$1" "$project/.libtorch"
+}
+
+if [[ -n "${LIBTORCH:-}" && "$LIBTORCH" != *"/.libtorch" ]]; then
+  if [[ -d "$LIBTORCH" ]]; then link_into_project "$LIBTORCH"; echo "$LIBTORCH"; exit 0; fi
   echo "setup-libtorch: LIBTORCH=$LIBTORCH is not a directory; ignoring it" >&2
 fi
 
@@ -52,4 +59,6 @@ if [[ ! -f "$marker" || "$(cat "$marker")" != "${args[*]}" ]]; then
   mv "$tmp" "$dir"
 fi
 # Canonical path, so an rpath built from it sits beside the real nvidia/ dir.
-cd "$dir/torch" && pwd -P
+real="$(cd "$dir/torch" && pwd -P)"
+link_into_project "$real"
+echo "$real"

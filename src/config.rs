@@ -55,7 +55,7 @@ impl Invalid {
 }
 
 /// Checks on individual values, used by every `validate`.
-pub(crate) mod check {
+pub mod check {
     use super::Invalid;
 
     pub fn positive(key: &str, v: f64) -> Result<(), Invalid> {

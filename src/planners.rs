@@ -1,16 +1,16 @@
 //! The registry of recommenders and controllers, by name, with their
 //! configuration files under `planners/`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::bail;
 
 use crate::config::ExperimentConfig;
 use crate::control::{Controller, MpcController, PursuitConfig, PursuitController};
-use crate::recommender::{RandomRecommender, ViewpointRecommender};
+use crate::recommender::{GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender, ViewpointRecommender};
 
 /// Recommenders the harness knows, in table order.
-pub const PLANNERS: &[&str] = &["random"];
+pub const PLANNERS: &[&str] = &["mcts", "greedy", "random"];
 
 /// Where planner configuration files live.
 #[derive(Debug, Clone)]
@@ -32,9 +32,10 @@ impl PlannerFiles {
 
 /// Builds the recommender called `name`.
 pub fn recommender(name: &str, files: &PlannerFiles, _config: &ExperimentConfig) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
-    let _ = files;
     match name {
         "random" => Ok(Box::new(RandomRecommender::default())),
+        "greedy" => Ok(Box::new(GreedyRecommender::new(GreedyConfig::load(&files.path("greedy.toml"))?))),
+        "mcts" => Ok(Box::new(MctsRecommender::new(MctsConfig::load(&files.path("mcts.toml"))?))),
         other => bail!("unknown planner `{other}`; known planners: {}", PLANNERS.join(", ")),
     }
 }
@@ -48,8 +49,4 @@ pub fn controller(name: &str, config: &ExperimentConfig) -> anyhow::Result<Box<d
         "pursuit" => Ok(Box::new(PursuitController::new(PursuitConfig::default(), config.robot.clone()))),
         other => bail!("unknown controller `{other}`; known controllers: {}", CONTROLLERS.join(", ")),
     }
-}
-
-pub fn exists(path: &Path) -> bool {
-    path.exists()
 }

@@ -221,7 +221,7 @@ impl MpcController {
     /// would never be reached.
     fn initial_guess(&self, state: &RobotState, reference: Vec2) -> Vec<Input> {
         let shifted = self.shifted_inputs();
-        let mut pursuit = PursuitController::new(PursuitConfig::default(), self.robot.clone());
+        let pursuit = PursuitController::new(PursuitConfig::default(), self.robot.clone());
         let mut s = *state;
         let chase: Vec<Input> = (0..self.cfg.horizon_steps)
             .map(|_| {

@@ -1,8 +1,12 @@
 //! Viewpoint recommenders: every policy step they propose where the robot
 //! should go next; the shared controller takes it from there.
 
+pub mod greedy;
+pub mod mcts;
 mod random;
 
+pub use greedy::{GreedyConfig, GreedyRecommender};
+pub use mcts::{MctsConfig, MctsRecommender};
 pub use random::RandomRecommender;
 
 use crate::belief::BeliefMap;

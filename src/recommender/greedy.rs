@@ -1,0 +1,129 @@
+//! Greedy next-best-view: sample candidate viewpoints, score each by the
+//! mutual information of the cells it would see, take the best.
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::{PlanningContext, ViewpointRecommender};
+use crate::config::{check, read_toml, ConfigError, Invalid};
+use crate::geometry::Vec2;
+use crate::sensing;
+use crate::world::World;
+
+/// Where candidates are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// Uniform in the action square around the robot (the paper).
+    Square,
+    /// Uniform in a disc around the robot (the original code).
+    Disc,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GreedyConfig {
+    /// Candidates per call (N_nbv).
+    pub samples: usize,
+    pub sampling: Sampling,
+    /// Radius of the disc when `sampling = "disc"`, m.
+    pub disc_radius_m: f64,
+    /// A candidate scores nothing when the distance field there is below the
+    /// robot radius plus this, m.
+    pub clearance_margin_m: f64,
+}
+
+impl Default for GreedyConfig {
+    fn default() -> Self {
+        Self {
+            samples: 30,
+            sampling: Sampling::Square,
+            disc_radius_m: 6.0,
+            clearance_margin_m: 0.1,
+        }
+    }
+}
+
+impl GreedyConfig {
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let cfg: Self = read_toml(path)?;
+        cfg.validate().map_err(|e| e.in_file(path))?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::at_least("samples", self.samples, 1)?;
+        check::positive("disc_radius_m", self.disc_radius_m)?;
+        check::non_negative("clearance_margin_m", self.clearance_margin_m)
+    }
+}
+
+pub struct GreedyRecommender {
+    cfg: GreedyConfig,
+    rng: ChaCha8Rng,
+}
+
+impl GreedyRecommender {
+    pub fn new(cfg: GreedyConfig) -> Self {
+        Self {
+            cfg,
+            rng: ChaCha8Rng::seed_from_u64(0),
+        }
+    }
+
+    /// Draws this call's candidates.
+    pub fn candidates(&mut self, ctx: &PlanningContext<'_>) -> Vec<Vec2> {
+        let p = ctx.state.position;
+        (0..self.cfg.samples)
+            .map(|_| match self.cfg.sampling {
+                Sampling::Square => {
+                    let (lo, hi) = ctx.action_square();
+                    Vec2::new(self.rng.random_range(lo.x..=hi.x), self.rng.random_range(lo.y..=hi.y))
+                }
+                Sampling::Disc => {
+                    let r = self.cfg.disc_radius_m * self.rng.random::<f64>().sqrt();
+                    let a = self.rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+                    p + r * Vec2::new(a.cos(), a.sin())
+                }
+            })
+            .collect()
+    }
+
+    /// The candidate's score: `None` when it is too close to an obstacle or
+    /// out of the robot's sight, else the MI of the cells visible from it.
+    pub fn score(&self, ctx: &PlanningContext<'_>, candidate: Vec2) -> Option<f64> {
+        let min_edf = ctx.config.robot.radius_m + self.cfg.clearance_margin_m;
+        if ctx.world.edf(candidate) < min_edf || !ctx.world.line_of_sight(ctx.state.position, candidate) {
+            return None;
+        }
+        Some(sensing::visible_cells(ctx.world, &ctx.config.sensor, candidate).sum_over(ctx.information))
+    }
+}
+
+impl ViewpointRecommender for GreedyRecommender {
+    fn name(&self) -> &str {
+        "greedy"
+    }
+
+    fn reset(&mut self, _world: &World, seed: u64) -> anyhow::Result<()> {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        Ok(())
+    }
+
+    /// The best-scoring valid candidate (the first on ties); the robot's own
+    /// position when no candidate is valid.
+    fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
+        let mut best = (f64::NEG_INFINITY, ctx.state.position);
+        for c in self.candidates(ctx) {
+            if let Some(s) = self.score(ctx, c) {
+                if s > best.0 {
+                    best = (s, c);
+                }
+            }
+        }
+        Ok(best.1)
+    }
+}
