@@ -1,12 +1,14 @@
 //! The command line: argument parsing and the commands.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
 use crate::config::{default_scenario_path, Scenario};
-use crate::episode::run_episode;
+use crate::episode::{run_episode, EpisodeRecord};
+use crate::sweep::{self, Shard, SweepManifest};
+use crate::{plots, report};
 use crate::planners::{self, PlannerFiles};
 use crate::world::Scene;
 use crate::{generator, mapfile};
@@ -22,6 +24,69 @@ pub struct Cli {
 pub enum Command {
     /// Run one episode and print its record.
     Episode(EpisodeArgs),
+    /// Sweep planners over the scenario's maps and write the paper's table, CSVs and plots.
+    Table(TableArgs),
+    /// Combine shard folders of one sweep and write its table, CSVs and plots.
+    Merge(MergeArgs),
+    /// Draw one episode: world, path, recommended viewpoints, final belief.
+    Render(RenderArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TableArgs {
+    /// Scenario file.
+    #[arg(long, default_value_os_t = default_scenario_path())]
+    pub scenario: PathBuf,
+    /// Maps per obstacle count (default: the scenario's).
+    #[arg(long)]
+    pub maps: Option<usize>,
+    /// Obstacle counts, comma-separated (default: the scenario's).
+    #[arg(long, value_delimiter = ',')]
+    pub obstacles: Option<Vec<usize>>,
+    /// Planners, comma-separated, in table order.
+    #[arg(long, value_delimiter = ',', default_values_t = planners::table_planners())]
+    pub planners: Vec<String>,
+    /// Output folder.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Worker threads (default: one per core). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Map seed (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run only the K-th of N disjoint slices of the maps; combine them with `merge`.
+    #[arg(long)]
+    pub shard: Option<Shard>,
+    /// Folder of planner configuration files.
+    #[arg(long, default_value = "planners")]
+    pub planners_dir: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Shard folders written by `table --shard K/N`.
+    #[arg(required = true)]
+    pub shards: Vec<PathBuf>,
+    /// Output folder of the merged sweep.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Folder of planner configuration files (for the trajectory figures).
+    #[arg(long, default_value = "planners")]
+    pub planners_dir: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    #[arg(long)]
+    pub planner: String,
+    #[command(flatten)]
+    pub map: MapArgs,
+    /// Image to write (PNG; an SVG is written beside it).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, default_value = "planners")]
+    pub planners_dir: PathBuf,
 }
 
 /// Which map to run: a random map of the scenario or a map file.
@@ -73,7 +138,99 @@ pub struct EpisodeArgs {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Episode(args) => episode(args),
+        Command::Table(args) => table(args),
+        Command::Merge(args) => merge(args),
+        Command::Render(args) => render(args),
     }
+}
+
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    format!("cargo run --release -- {}", args.join(" "))
+}
+
+fn table(args: TableArgs) -> anyhow::Result<()> {
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(seed) = args.seed {
+        scenario.seed = seed;
+    }
+    let files = PlannerFiles { dir: args.planners_dir };
+    for p in &args.planners {
+        if !planners::all_planners().contains(&p.as_str()) {
+            bail!("unknown planner `{p}`; known planners: {}", planners::all_planners().join(", "));
+        }
+    }
+    let manifest = SweepManifest {
+        maps: args.maps.unwrap_or(scenario.maps_per_count),
+        obstacle_counts: args.obstacles.unwrap_or_else(|| scenario.obstacle_counts.clone()),
+        planner_configs: sweep::planner_configs(&args.planners, &files)?,
+        planners: args.planners,
+        shard: args.shard,
+        scenario,
+    };
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let records = sweep::run(&manifest, &files, &args.out, threads, true)?;
+    if let Some(shard) = manifest.shard {
+        eprintln!("shard {shard}: {} episodes in {}; combine the shards with `merge`", records.len(), args.out.display());
+        return Ok(());
+    }
+    write_report(&args.out, &manifest, &records, &files)?;
+    println!("{}", std::fs::read_to_string(args.out.join("table.md"))?);
+    Ok(())
+}
+
+fn merge(args: MergeArgs) -> anyhow::Result<()> {
+    let (manifest, records, _) = sweep::merge(&args.shards, &args.out)?;
+    let files = PlannerFiles { dir: args.planners_dir };
+    write_report(&args.out, &manifest, &records, &files)?;
+    println!("{}", std::fs::read_to_string(args.out.join("table.md"))?);
+    Ok(())
+}
+
+/// Writes summary.csv, table.md and the figures of a finished sweep.
+fn write_report(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRecord], files: &PlannerFiles) -> anyhow::Result<()> {
+    let summaries = report::summarize(manifest, records);
+    report::write_summary(dir, &summaries)?;
+    let info = report::RunInfo::collect(command_line(), sweep::read_wall(dir));
+    sweep::write_atomic(&dir.join("table.md"), report::table_markdown(manifest, records, &summaries, &info).as_bytes())?;
+    let plots = dir.join("plots");
+    plots::sweep_figures(&plots, manifest, records, &summaries)?;
+    // Trajectories of the first map of each obstacle count, as in the paper's figures.
+    let s = &manifest.scenario;
+    for &n in &manifest.obstacle_counts {
+        let scene = generator::generate(&s.experiment, s.seed, n, 0)?;
+        for p in &manifest.planners {
+            let mut recommender = planners::recommender(p, files, &s.experiment)?;
+            let mut controller = planners::controller("mpc", &s.experiment)?;
+            let (record, trace) = run_episode(&scene, &s.experiment, recommender.as_mut(), controller.as_mut(), true)?;
+            let title = format!("{p}, {n} obstacles, map 0: reward {:.2}, {}", record.reward, outcome(&record));
+            plots::episode_figure(&plots.join(format!("trajectory_{p}_n{n}_map0")), &scene, &trace.expect("traced"), &title)?;
+        }
+    }
+    Ok(())
+}
+
+fn outcome(r: &EpisodeRecord) -> String {
+    match r.completion_time_s {
+        Some(t) => format!("done in {t:.1} s"),
+        None => format!("failed ({})", r.failure.as_str()),
+    }
+}
+
+fn render(args: RenderArgs) -> anyhow::Result<()> {
+    let (scenario, scene) = args.map.load()?;
+    let files = PlannerFiles { dir: args.planners_dir };
+    let mut recommender = planners::recommender(&args.planner, &files, &scenario.experiment)?;
+    let mut controller = planners::controller("mpc", &scenario.experiment)?;
+    let (record, trace) = run_episode(&scene, &scenario.experiment, recommender.as_mut(), controller.as_mut(), true)?;
+    let title = format!("{}, {}: reward {:.2}, {}", args.planner, scene.label, record.reward, outcome(&record));
+    let stem = args.out.with_extension("");
+    if let Some(parent) = stem.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)?;
+    }
+    plots::episode_figure(&stem, &scene, &trace.expect("traced"), &title)?;
+    println!("wrote {} and {}", stem.with_extension("png").display(), stem.with_extension("svg").display());
+    Ok(())
 }
 
 fn episode(args: EpisodeArgs) -> anyhow::Result<()> {

@@ -538,7 +538,7 @@ impl ExperimentConfig {
 }
 
 /// A scenario set: which maps to draw and under which experiment settings.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scenario {
     /// Short name, shown in reports.
     pub name: String,

@@ -10,7 +10,19 @@ use crate::control::{Controller, MpcController, PursuitConfig, PursuitController
 use crate::recommender::{GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender, ViewpointRecommender};
 
 /// Recommenders the harness knows, in table order.
-pub const PLANNERS: &[&str] = &["mcts", "greedy", "random"];
+pub fn all_planners() -> Vec<&'static str> {
+    let mut p = vec!["mcts", "greedy"];
+    if cfg!(feature = "learned") {
+        p.push("learned");
+    }
+    p.push("random");
+    p
+}
+
+/// The planners of the paper's table that this build has.
+pub fn table_planners() -> Vec<String> {
+    all_planners().into_iter().filter(|p| *p != "random").map(String::from).collect()
+}
 
 /// Where planner configuration files live.
 #[derive(Debug, Clone)]
@@ -36,7 +48,17 @@ pub fn recommender(name: &str, files: &PlannerFiles, _config: &ExperimentConfig)
         "random" => Ok(Box::new(RandomRecommender::default())),
         "greedy" => Ok(Box::new(GreedyRecommender::new(GreedyConfig::load(&files.path("greedy.toml"))?))),
         "mcts" => Ok(Box::new(MctsRecommender::new(MctsConfig::load(&files.path("mcts.toml"))?))),
-        other => bail!("unknown planner `{other}`; known planners: {}", PLANNERS.join(", ")),
+        other => bail!("unknown planner `{other}`; known planners: {}", all_planners().join(", ")),
+    }
+}
+
+/// The configuration file of a planner under the planners folder, if it has one.
+pub fn config_file(name: &str) -> Option<&'static str> {
+    match name {
+        "greedy" => Some("greedy.toml"),
+        "mcts" => Some("mcts.toml"),
+        "learned" => Some("learned.toml"),
+        _ => None,
     }
 }
 

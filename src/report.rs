@@ -1,0 +1,269 @@
+//! From episode rows to the paper-style report: `summary.csv` and `table.md`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::episode::EpisodeRecord;
+use crate::sweep::{write_atomic, SweepManifest, WallTime};
+
+/// One row of the published Table II (SPEC), per obstacle count 1, 2, 3.
+pub struct PublishedRow {
+    pub planner: &'static str,
+    pub reward_mean: [f64; 3],
+    pub reward_std: [f64; 3],
+    pub failure_pct: [f64; 3],
+    pub completion_time_s: [f64; 3],
+    /// Mean recommender call on the authors' Python implementation, s.
+    pub runtime_s: f64,
+}
+
+/// The paper's Table II (100 maps per obstacle count).
+pub const PUBLISHED: [PublishedRow; 3] = [
+    PublishedRow {
+        planner: "mcts",
+        reward_mean: [19.60, 18.24, 16.79],
+        reward_std: [1.99, 1.09, 2.00],
+        failure_pct: [1.0, 2.0, 2.0],
+        completion_time_s: [46.8, 50.7, 51.7],
+        runtime_s: 2.486,
+    },
+    PublishedRow {
+        planner: "greedy",
+        reward_mean: [18.98, 17.50, 15.64],
+        reward_std: [2.25, 2.65, 3.75],
+        failure_pct: [6.0, 2.0, 8.0],
+        completion_time_s: [56.7, 61.6, 65.7],
+        runtime_s: 0.046,
+    },
+    PublishedRow {
+        planner: "learned",
+        reward_mean: [19.41, 18.03, 16.49],
+        reward_std: [0.89, 1.17, 1.41],
+        failure_pct: [0.0, 1.0, 1.0],
+        completion_time_s: [53.6, 55.8, 59.6],
+        runtime_s: 0.004,
+    },
+];
+
+pub fn published(planner: &str) -> Option<&'static PublishedRow> {
+    PUBLISHED.iter().find(|r| r.planner == planner)
+}
+
+/// Normal quantile of a two-sided 95 % interval.
+const Z95: f64 = 1.959_963_984_540_054;
+
+/// Mean, sample standard deviation and 95 % half-width of the mean.
+pub fn mean_std_ci(xs: &[f64]) -> (f64, f64, f64) {
+    let n = xs.len() as f64;
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mean = xs.iter().sum::<f64>() / n;
+    if xs.len() < 2 {
+        return (mean, 0.0, 0.0);
+    }
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    let std = var.sqrt();
+    (mean, std, Z95 * std / n.sqrt())
+}
+
+/// The `q`-quantile (0..1) by linear interpolation.
+pub fn quantile(xs: &[f64], q: f64) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let pos = q * (v.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+}
+
+/// One row of `summary.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub planner: String,
+    pub obstacles: usize,
+    pub episodes: usize,
+    pub reward_mean: f64,
+    pub reward_std: f64,
+    pub reward_ci95: f64,
+    pub failure_pct: f64,
+    /// Over successful episodes; empty when none succeeded.
+    pub completion_time_mean_s: Option<f64>,
+    /// Mean recommender call over all calls, s.
+    pub runtime_mean_s: f64,
+    /// 95th percentile over episodes of the mean call, s.
+    pub runtime_p95_s: f64,
+}
+
+pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Summary> {
+    let mut out = Vec::new();
+    for p in &manifest.planners {
+        for &n in &manifest.obstacle_counts {
+            let rows: Vec<&EpisodeRecord> = records.iter().filter(|r| &r.planner == p && r.obstacles == n).collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let rewards: Vec<f64> = rows.iter().map(|r| r.reward).collect();
+            let (mean, std, ci) = mean_std_ci(&rewards);
+            let times: Vec<f64> = rows.iter().filter_map(|r| r.completion_time_s).collect();
+            let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
+            let runtime_total: f64 = rows.iter().map(|r| r.runtime_mean_s * r.policy_steps as f64).sum();
+            let per_episode: Vec<f64> = rows.iter().map(|r| r.runtime_mean_s).collect();
+            out.push(Summary {
+                planner: p.clone(),
+                obstacles: n,
+                episodes: rows.len(),
+                reward_mean: mean,
+                reward_std: std,
+                reward_ci95: ci,
+                failure_pct: 100.0 * rows.iter().filter(|r| !r.success).count() as f64 / rows.len() as f64,
+                completion_time_mean_s: (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64),
+                runtime_mean_s: if calls == 0 { 0.0 } else { runtime_total / calls as f64 },
+                runtime_p95_s: quantile(&per_episode, 0.95),
+            });
+        }
+    }
+    out
+}
+
+pub fn write_summary(dir: &Path, summaries: &[Summary]) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for s in summaries {
+        w.serialize(s)?;
+    }
+    write_atomic(&dir.join("summary.csv"), &w.into_inner()?)
+}
+
+/// Per-map reward differences `planner − baseline` on the maps both ran.
+pub fn paired_differences(records: &[EpisodeRecord], planner: &str, baseline: &str, obstacles: usize) -> Vec<f64> {
+    records
+        .iter()
+        .filter(|r| r.planner == planner && r.obstacles == obstacles)
+        .filter_map(|r| {
+            records
+                .iter()
+                .find(|b| b.planner == baseline && b.obstacles == obstacles && b.map == r.map)
+                .map(|b| r.reward - b.reward)
+        })
+        .collect()
+}
+
+/// Facts about the run printed under the table.
+pub struct RunInfo {
+    pub command: String,
+    pub git_commit: String,
+    pub cpu: String,
+    pub wall: WallTime,
+}
+
+impl RunInfo {
+    pub fn collect(command: String, wall: WallTime) -> Self {
+        let git_commit = std::process::Command::new("git")
+            .args(["rev-parse", "--short", "HEAD"])
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+            .unwrap_or_else(|| "unknown".into());
+        let cpu = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+            .unwrap_or_else(|| "unknown CPU".into());
+        Self { command, git_commit, cpu, wall }
+    }
+}
+
+fn fmt_opt(x: Option<f64>, digits: usize) -> String {
+    x.map_or("–".into(), |v| format!("{v:.digits$}"))
+}
+
+/// Renders `table.md`.
+pub fn table_markdown(manifest: &SweepManifest, records: &[EpisodeRecord], summaries: &[Summary], info: &RunInfo) -> String {
+    let counts = &manifest.obstacle_counts;
+    let get = |p: &str, n: usize| summaries.iter().find(|s| s.planner == p && s.obstacles == n);
+    let published_index = |n: usize| (1..=3).contains(&n).then(|| n - 1);
+    let mut t = String::new();
+    let _ = writeln!(t, "# Table II reproduced: {} maps per obstacle count\n", manifest.maps);
+    let _ = writeln!(t, "Ours first, the paper's published value in parentheses. Reward: sum of normalised step rewards, mean ± std. Failure: collision or no coverage by t_max. Completion: simulated seconds to the coverage goal, mean over successes. Runtime: wall time of one recommender call (MPC excluded), mean.\n");
+    let mut header = String::from("| method |");
+    let mut rule = String::from("|---|");
+    for (label, _) in [("reward", ()), ("fail %", ()), ("completion s", ())] {
+        for n in counts {
+            let _ = write!(header, " {label} n={n} |");
+            rule.push_str("---|");
+        }
+    }
+    header.push_str(" runtime s |");
+    rule.push_str("---|");
+    let _ = writeln!(t, "{header}\n{rule}");
+    for p in &manifest.planners {
+        let pubrow = published(p);
+        let mut line = format!("| {p} |");
+        for &n in counts {
+            let ours = get(p, n).map_or("–".into(), |s| format!("{:.2} ± {:.2}", s.reward_mean, s.reward_std));
+            let theirs = pubrow.zip(published_index(n)).map_or(String::new(), |(r, i)| format!(" ({:.2} ± {:.2})", r.reward_mean[i], r.reward_std[i]));
+            let _ = write!(line, " {ours}{theirs} |");
+        }
+        for &n in counts {
+            let ours = get(p, n).map_or("–".into(), |s| format!("{:.0}", s.failure_pct));
+            let theirs = pubrow.zip(published_index(n)).map_or(String::new(), |(r, i)| format!(" ({:.0})", r.failure_pct[i]));
+            let _ = write!(line, " {ours}{theirs} |");
+        }
+        for &n in counts {
+            let ours = fmt_opt(get(p, n).and_then(|s| s.completion_time_mean_s), 1);
+            let theirs = pubrow.zip(published_index(n)).map_or(String::new(), |(r, i)| format!(" ({:.1})", r.completion_time_s[i]));
+            let _ = write!(line, " {ours}{theirs} |");
+        }
+        let rows: Vec<&Summary> = summaries.iter().filter(|s| &s.planner == p).collect();
+        let calls: f64 = rows.iter().map(|s| s.episodes as f64).sum();
+        let runtime = rows.iter().map(|s| s.runtime_mean_s * s.episodes as f64).sum::<f64>() / calls.max(1.0);
+        let theirs = pubrow.map_or(String::new(), |r| format!(" ({})", r.runtime_s));
+        let _ = writeln!(line, " {runtime:.2e}{theirs} |");
+        t.push_str(&line);
+    }
+    let _ = writeln!(t, "\n## What the paper does not report\n");
+    let _ = writeln!(t, "95 % confidence interval of the mean reward (normal approximation):\n");
+    let _ = writeln!(t, "| method |{}", counts.iter().map(|n| format!(" n={n} |")).collect::<String>());
+    let _ = writeln!(t, "|---|{}", "---|".repeat(counts.len()));
+    for p in &manifest.planners {
+        let cells: String = counts.iter().map(|&n| get(p, n).map_or(" – |".into(), |s| format!(" {:.2} ± {:.2} |", s.reward_mean, s.reward_ci95))).collect();
+        let _ = writeln!(t, "| {p} |{cells}");
+    }
+    if let Some(base) = manifest.planners.iter().find(|p| *p == "mcts").or(manifest.planners.first()) {
+        let _ = writeln!(t, "\nPaired reward difference to `{base}` on the same maps (mean ± 95 % CI; positive: better than `{base}`):\n");
+        let _ = writeln!(t, "| method |{}", counts.iter().map(|n| format!(" n={n} |")).collect::<String>());
+        let _ = writeln!(t, "|---|{}", "---|".repeat(counts.len()));
+        for p in manifest.planners.iter().filter(|p| *p != base) {
+            let cells: String = counts
+                .iter()
+                .map(|&n| {
+                    let d = paired_differences(records, p, base, n);
+                    if d.is_empty() {
+                        " – |".to_string()
+                    } else {
+                        let (m, _, ci) = mean_std_ci(&d);
+                        format!(" {m:+.2} ± {ci:.2} |")
+                    }
+                })
+                .collect();
+            let _ = writeln!(t, "| {p} |{cells}");
+        }
+    }
+    let collisions = records.iter().filter(|r| r.failure == crate::episode::Failure::Collision).count();
+    let min_clearance = records.iter().map(|r| r.min_clearance_m).fold(f64::INFINITY, f64::min);
+    let fallbacks: usize = records.iter().map(|r| r.mpc_fallbacks).sum();
+    let mpc_mean = records.iter().map(|r| r.mpc_mean_s).sum::<f64>() / records.len().max(1) as f64;
+    let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms.", records.len(), mpc_mean * 1e3);
+    let s = &manifest.scenario;
+    let _ = writeln!(t, "\n## Run\n");
+    let _ = writeln!(t, "- command: `{}`", info.command);
+    let _ = writeln!(t, "- scenario: `{}`, seed {}, obstacle counts {:?}, {} maps each, t_max {} s, β {}", s.name, s.seed, manifest.obstacle_counts, manifest.maps, s.experiment.episode.t_max_s, s.experiment.episode.coverage_beta);
+    let _ = writeln!(t, "- git commit: {}", info.git_commit);
+    let _ = writeln!(t, "- machine: {}, {} threads", info.cpu, info.wall.threads);
+    let _ = writeln!(t, "- wall time: {:.1} s for {} episodes", info.wall.wall_s, info.wall.episodes_run);
+    t
+}
