@@ -466,6 +466,9 @@ pub struct MpcConfig {
     pub slack_weight: f64,
     /// Quadratic weight of the collision slack, per m².
     pub slack_weight_quadratic: f64,
+    /// A plan whose collision slacks add up to more than this is re-solved
+    /// around the other initial guess, m.
+    pub slack_tolerance_m: f64,
     /// QP iterations per control step (1 = real-time iteration).
     pub sqp_iterations: usize,
     /// Clarabel iteration cap per QP.
@@ -485,6 +488,7 @@ impl Default for MpcConfig {
             safety_margin_m: 0.05,
             slack_weight: 1e4,
             slack_weight_quadratic: 1e4,
+            slack_tolerance_m: 1e-3,
             sqp_iterations: 1,
             max_solver_iterations: 50,
         }
@@ -505,6 +509,7 @@ impl MpcConfig {
         check::non_negative("mpc.safety_margin_m", self.safety_margin_m)?;
         check::positive("mpc.slack_weight", self.slack_weight)?;
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
+        check::non_negative("mpc.slack_tolerance_m", self.slack_tolerance_m)?;
         check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
         check::at_least(
             "mpc.max_solver_iterations",

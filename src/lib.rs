@@ -14,6 +14,8 @@ pub mod control;
 pub mod episode;
 pub mod generator;
 pub mod geometry;
+#[cfg(feature = "learned")]
+pub mod learned;
 pub mod mapfile;
 pub mod observation;
 pub mod planners;

@@ -149,22 +149,31 @@ impl MpcController {
         })
     }
 
-    /// One QP around `nominal`; returns the inputs, or `None` if Clarabel did not solve it.
-    fn solve_once(&mut self, world: &World, state: &RobotState, nominal: &[RobotState], reference: Vec2) -> Option<Vec<Input>> {
+    /// One QP around `nominal`; returns the inputs and the total collision
+    /// slack (m), or `None` if Clarabel did not solve it.
+    fn solve_once(&mut self, world: &World, state: &RobotState, nominal: &[RobotState], reference: Vec2) -> Option<(Vec<Input>, f64)> {
         let n = self.cfg.horizon_steps;
         let m = self.cfg.constrained_obstacles;
         let mut half_planes = Vec::with_capacity(n * m);
+        // Per shape, the last nominal point outside it (the robot to start with).
+        let mut last_outside = vec![state.position; world.shapes().len()];
         for s in nominal {
             let nearest = world.nearest_shapes(s.position, m);
             for j in 0..m {
                 half_planes.push(nearest.get(j).map_or(DUMMY_HALF_PLANE, |&(k, _)| {
                     let shape = &world.shapes()[k];
-                    // A nominal point inside an obstacle may be nearer its far
-                    // face; the robot's own position gives the face it faces.
-                    let anchor = if shape.contains(s.position) { state.position } else { s.position };
+                    // A nominal point inside an obstacle says little about
+                    // which side to pass it on: take the face where the
+                    // nominal path went in.
+                    let anchor = if shape.contains(s.position) { last_outside[k] } else { s.position };
                     let h = shape.separating_half_plane(anchor);
                     (h.normal, h.normal.dot(&h.point))
                 }));
+            }
+            for (k, shape) in world.shapes().iter().enumerate() {
+                if !shape.contains(s.position) {
+                    last_outside[k] = s.position;
+                }
             }
         }
         self.triplets.clear();
@@ -193,13 +202,22 @@ impl MpcController {
             return None;
         }
         let z = &sol.x;
+        if std::env::var_os("MPC_DEBUG").is_some() {
+            let sl: Vec<String> = (0..n).map(|k| format!("{:.3}", z[slack(k)])).collect();
+            let p1 = (z[pos_x(0)], z[pos_x(0) + 1]);
+            eprintln!("x0 ({:.3},{:.3}) v {:.2} psi {:.2} pred p1 ({:.3},{:.3}) slacks {}", state.position.x, state.position.y, state.speed, state.heading, p1.0, p1.1, sl.join(" "));
+        }
         let inputs: Vec<Input> = (0..n)
             .map(|k| Input {
                 accel: z[k * STAGE_VARS],
                 yaw_accel: z[k * STAGE_VARS + 1],
             })
             .collect();
-        inputs.iter().all(|u| u.accel.is_finite() && u.yaw_accel.is_finite()).then_some(inputs)
+        let slack_total: f64 = (0..n).map(|k| z[slack(k)].max(0.0)).sum();
+        inputs
+            .iter()
+            .all(|u| u.accel.is_finite() && u.yaw_accel.is_finite())
+            .then_some((inputs, slack_total))
     }
 
     /// The nominal trajectory: the true dynamics rolled out from `state` under `inputs`.
@@ -214,12 +232,13 @@ impl MpcController {
             .collect()
     }
 
-    /// Inputs to linearise around: the shifted previous plan, unless a
-    /// pursuit rollout ends closer to the reference. At rest the linearised
-    /// model cannot see that turning helps (the position does not depend on
-    /// heading at zero speed), so without this a reference behind the robot
-    /// would never be reached.
-    fn initial_guess(&self, state: &RobotState, reference: Vec2) -> Vec<Input> {
+    /// Inputs to linearise around, in order of preference: a pursuit
+    /// rollout towards the reference when it ends closer than the shifted
+    /// previous plan and stays clear of obstacles, then the shifted plan.
+    /// At rest the linearised model cannot see that turning helps (position
+    /// does not depend on heading at zero speed), so without the pursuit
+    /// guess a reference behind the robot would never be reached.
+    fn initial_guesses(&self, world: &World, state: &RobotState, reference: Vec2) -> Vec<Vec<Input>> {
         let shifted = self.shifted_inputs();
         let pursuit = PursuitController::new(PursuitConfig::default(), self.robot.clone());
         let mut s = *state;
@@ -230,15 +249,14 @@ impl MpcController {
                 u
             })
             .collect();
-        let end_distance = |inputs: &[Input]| {
-            self.rollout(state, inputs)
-                .last()
-                .map_or(f64::INFINITY, |e| (e.position - reference).norm())
-        };
-        if end_distance(&chase) < end_distance(&shifted) {
-            chase
+        let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
+        let chased = self.rollout(state, &chase);
+        let chase_clear = chased.iter().all(|s| world.distance_to_obstacles(s.position) >= clearance);
+        let end_distance = |states: &[RobotState]| states.last().map_or(f64::INFINITY, |e| (e.position - reference).norm());
+        if chase_clear && end_distance(&chased) < end_distance(&self.rollout(state, &shifted)) {
+            vec![chase, shifted]
         } else {
-            shifted
+            vec![shifted, chase]
         }
     }
 
@@ -393,18 +411,32 @@ impl Controller for MpcController {
 
     fn control(&mut self, world: &World, state: &RobotState, reference: Vec2) -> Input {
         let started = Instant::now();
-        let mut guess = self.initial_guess(state, reference);
-        let mut solved = None;
-        for _ in 0..self.cfg.sqp_iterations {
-            let nominal = self.rollout(state, &guess);
-            match self.solve_once(world, state, &nominal, reference) {
-                Some(inputs) => {
-                    guess = inputs.clone();
-                    solved = Some(inputs);
+        // Solve around the preferred guess; if the plan needs slack (the
+        // linearisation thinks contact is unavoidable), try the other guess
+        // and keep the plan with less violation.
+        let mut solved: Option<(Vec<Input>, f64)> = None;
+        for mut guess in self.initial_guesses(world, state, reference) {
+            let mut attempt = None;
+            for _ in 0..self.cfg.sqp_iterations {
+                let nominal = self.rollout(state, &guess);
+                match self.solve_once(world, state, &nominal, reference) {
+                    Some((inputs, slack)) => {
+                        guess = inputs.clone();
+                        attempt = Some((inputs, slack));
+                    }
+                    None => break,
                 }
-                None => break,
+            }
+            if let Some(a) = attempt {
+                if solved.as_ref().is_none_or(|b| a.1 < b.1) {
+                    solved = Some(a);
+                }
+            }
+            if solved.as_ref().is_some_and(|b| b.1 <= self.cfg.slack_tolerance_m) {
+                break;
             }
         }
+        let solved = solved.map(|(inputs, _)| inputs);
         self.stats.solves += 1;
         let input = match solved {
             Some(inputs) => {

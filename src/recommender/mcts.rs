@@ -8,7 +8,7 @@
 //! expansion of every feasible child, `rollouts` random rollouts to the
 //! horizon from the new leaf, discounted backup that carries the best
 //! rollout upwards. The answer is the pose after the first primitive of the
-//! best plan found.
+//! best plan found (the first one that moves: see `recommend`).
 //!
 //! Visible-cell sets are cached per 0.1 m grid cell of the current map as
 //! bitsets, so after warm-up a rollout step costs a few word operations.
@@ -334,11 +334,15 @@ impl ViewpointRecommender for MctsRecommender {
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
         self.grow(ctx);
         self.update_distribution();
+        // The MPC tracks positions only: a turn on the spot would hand it the
+        // robot's own position again, so answer with the first pose of the
+        // best plan that moves.
+        let here = ctx.state.position;
         Ok(self.tree[0]
             .best
             .as_ref()
-            .and_then(|(_, path)| path.first())
-            .map_or(ctx.state.position, |p| p.position))
+            .and_then(|(_, path)| path.iter().find(|p| (p.position - here).norm() > 1e-9))
+            .map_or(here, |p| p.position))
     }
 }
 

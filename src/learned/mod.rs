@@ -1,0 +1,2 @@
+//! The learned viewpoint policy (scratch).
+pub mod network;
