@@ -8,14 +8,22 @@ use wtln::control::{Controller, MpcController};
 use wtln::episode::{planner_seed, Episode, Status};
 use wtln::generator;
 use wtln::geometry::Vec2;
-use wtln::recommender::{GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, ViewpointRecommender};
+use wtln::recommender::{
+    GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, ViewpointRecommender,
+};
 use wtln::robot::RobotState;
 use wtln::world::Scene;
 
 /// A scene and an episode advanced by `steps` greedy policy steps.
-fn part_way<'s>(scene: &'s Scene, cfg: &'s ExperimentConfig, steps: usize, mpc: &mut MpcController) -> Episode<'s> {
+fn part_way<'s>(
+    scene: &'s Scene,
+    cfg: &'s ExperimentConfig,
+    steps: usize,
+    mpc: &mut MpcController,
+) -> Episode<'s> {
     let mut g = GreedyRecommender::new(GreedyConfig::default());
-    g.reset(&scene.world, planner_seed(scene, "greedy")).unwrap();
+    g.reset(&scene.world, planner_seed(scene, "greedy"))
+        .unwrap();
     mpc.reset(&scene.world, &scene.start);
     let mut e = Episode::new(scene, cfg, false);
     for _ in 0..steps {
@@ -31,15 +39,23 @@ fn recommenders(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
     let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
     for n in 1..=3 {
-        let scenes: Vec<Scene> = (0..4).map(|i| generator::generate(&cfg, 2022, n, i).unwrap()).collect();
-        let episodes: Vec<Episode> = scenes.iter().map(|s| part_way(s, &cfg, 20, &mut mpc)).collect();
+        let scenes: Vec<Scene> = (0..4)
+            .map(|i| generator::generate(&cfg, 2022, n, i).unwrap())
+            .collect();
+        let episodes: Vec<Episode> = scenes
+            .iter()
+            .map(|s| part_way(s, &cfg, 20, &mut mpc))
+            .collect();
         c.bench_function(&format!("greedy/{n}_obstacles"), |b| {
             let mut g = GreedyRecommender::new(GreedyConfig::default());
             g.reset(&scenes[0].world, 1).unwrap();
             let mut k = 0;
             b.iter(|| {
                 k += 1;
-                black_box(g.recommend(&episodes[k % episodes.len()].context()).unwrap())
+                black_box(
+                    g.recommend(&episodes[k % episodes.len()].context())
+                        .unwrap(),
+                )
             })
         });
         // One planner per map, as in an episode: its visibility cache belongs to that map.
@@ -72,7 +88,12 @@ impl Controller for Recorder {
     fn reset(&mut self, world: &wtln::world::World, state: &RobotState) {
         self.mpc.reset(world, state)
     }
-    fn control(&mut self, world: &wtln::world::World, state: &RobotState, reference: Vec2) -> wtln::robot::Input {
+    fn control(
+        &mut self,
+        world: &wtln::world::World,
+        state: &RobotState,
+        reference: Vec2,
+    ) -> wtln::robot::Input {
         self.log.push((*state, reference));
         self.mpc.control(world, state, reference)
     }
@@ -88,7 +109,10 @@ impl Controller for Recorder {
 fn mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, RobotState, Vec2)> {
     let mut out = Vec::new();
     for (i, scene) in scenes.iter().enumerate() {
-        let mut rec = Recorder { mpc: MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap(), log: Vec::new() };
+        let mut rec = Recorder {
+            mpc: MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap(),
+            log: Vec::new(),
+        };
         let mut g = GreedyRecommender::new(GreedyConfig::default());
         wtln::episode::run_episode(scene, cfg, &mut g, &mut rec, false).unwrap();
         out.extend(rec.log.into_iter().map(|(s, r)| (i, s, r)));
@@ -98,7 +122,9 @@ fn mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, Robot
 
 fn mpc_step(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
-    let scenes: Vec<Scene> = (0..4).map(|i| generator::generate(&cfg, 2022, 3, i).unwrap()).collect();
+    let scenes: Vec<Scene> = (0..4)
+        .map(|i| generator::generate(&cfg, 2022, 3, i).unwrap())
+        .collect();
     let samples = mpc_trajectory(&cfg, &scenes);
     // Percentiles over the whole trajectory, replayed in order (warm plans).
     let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
@@ -112,7 +138,13 @@ fn mpc_step(c: &mut Criterion) {
         .collect();
     times.sort_by(f64::total_cmp);
     let pct = |q: f64| times[((times.len() - 1) as f64 * q) as usize] * 1e3;
-    eprintln!("mpc_step over {} states: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms", times.len(), pct(0.5), pct(0.99), pct(1.0));
+    eprintln!(
+        "mpc_step over {} states: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+        times.len(),
+        pct(0.5),
+        pct(0.99),
+        pct(1.0)
+    );
     c.bench_function("mpc_step/3_obstacles", |b| {
         let mut k = 0;
         b.iter(|| {

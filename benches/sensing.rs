@@ -6,8 +6,13 @@ use wtln::generator;
 
 fn visibility(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
-    let scenes: Vec<_> = (0..8).map(|i| generator::generate(&cfg, 2022, 3, i).unwrap()).collect();
-    let poses: Vec<_> = scenes.iter().map(|s| (&s.world, s.start.position)).collect();
+    let scenes: Vec<_> = (0..8)
+        .map(|i| generator::generate(&cfg, 2022, 3, i).unwrap())
+        .collect();
+    let poses: Vec<_> = scenes
+        .iter()
+        .map(|s| (&s.world, s.start.position))
+        .collect();
     c.bench_function("visible_cells/3_obstacles", |b| {
         let mut k = 0;
         b.iter(|| {

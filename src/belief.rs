@@ -68,12 +68,21 @@ impl BeliefMap {
 
     /// Mutual information of one measurement of each cell, nats.
     pub fn information_map(&self, sensor: &SensorConfig) -> Vec<f64> {
-        self.logodds.iter().map(|&l| mutual_information(l, sensor)).collect()
+        self.logodds
+            .iter()
+            .map(|&l| mutual_information(l, sensor))
+            .collect()
     }
 
     /// Measures the `visible` cells: positive where a detected target lies
     /// within the association distance of the cell centre, negative elsewhere.
-    pub fn update(&mut self, world: &World, sensor: &SensorConfig, visible: &CellSet, detected: &[&Vec2]) {
+    pub fn update(
+        &mut self,
+        world: &World,
+        sensor: &SensorConfig,
+        visible: &CellSet,
+        detected: &[&Vec2],
+    ) {
         let (l_occ, l_emp) = (sensor.odds_occupied.ln(), sensor.odds_empty.ln());
         let clip = sensor.logodds_clip;
         for cell in visible.iter() {

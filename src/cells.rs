@@ -88,7 +88,11 @@ impl BeliefLattice {
 
     pub fn center(&self, cell: usize) -> Vec2 {
         let (i, j) = (cell % self.side, cell / self.side);
-        self.origin + Vec2::new((i as f64 + 0.5) * self.cell_m, (j as f64 + 0.5) * self.cell_m)
+        self.origin
+            + Vec2::new(
+                (i as f64 + 0.5) * self.cell_m,
+                (j as f64 + 0.5) * self.cell_m,
+            )
     }
 
     /// The cell containing `p`, or `None` outside the lattice.
@@ -103,7 +107,11 @@ impl BeliefLattice {
 
     /// Column and row ranges of the cells whose centres may lie within
     /// `radius` of `p` (clamped to the lattice).
-    pub fn index_window(&self, p: Vec2, radius: f64) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+    pub fn index_window(
+        &self,
+        p: Vec2,
+        radius: f64,
+    ) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
         let to_index = |v: f64| ((v / self.cell_m) - 0.5).max(0.0);
         let lo = p - self.origin - Vec2::new(radius, radius);
         let hi = p - self.origin + Vec2::new(radius, radius);
@@ -151,7 +159,10 @@ mod tests {
         for c in 0..400 {
             let (i, j) = (c % 20, c / 20);
             if (l.center(c) - p).norm() < 3.5 {
-                assert!(xs.contains(&i) && ys.contains(&j), "cell {c} outside window");
+                assert!(
+                    xs.contains(&i) && ys.contains(&j),
+                    "cell {c} outside window"
+                );
             }
         }
     }

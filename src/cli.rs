@@ -7,14 +7,18 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::config::{default_scenario_path, Scenario};
 use crate::episode::{run_episode, EpisodeRecord};
-use crate::sweep::{self, Shard, SweepManifest};
-use crate::{plots, report};
 use crate::planners::{self, PlannerFiles};
+use crate::sweep::{self, Shard, SweepManifest};
 use crate::world::Scene;
 use crate::{generator, mapfile};
+use crate::{plots, report};
 
 #[derive(Debug, Parser)]
-#[command(name = "wtln", version, about = "Where to Look Next: a benchmark of viewpoint recommenders with an MPC in the loop")]
+#[command(
+    name = "wtln",
+    version,
+    about = "Where to Look Next: a benchmark of viewpoint recommenders with an MPC in the loop"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -30,6 +34,27 @@ pub enum Command {
     Merge(MergeArgs),
     /// Draw one episode: world, path, recommended viewpoints, final belief.
     Render(RenderArgs),
+    /// Train the learned policy: behaviour cloning, then recurrent PPO with the MPC in the loop.
+    Train(TrainArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Training recipe.
+    #[arg(long, default_value = "planners/learned/train.toml")]
+    pub config: PathBuf,
+    /// Where the policy, its training curve and record go.
+    #[arg(long, default_value = "planners/learned")]
+    pub out: PathBuf,
+    /// Checkpoint folder.
+    #[arg(long, default_value = "target/learned-checkpoint")]
+    pub checkpoints: PathBuf,
+    /// Continue from the checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Folder of planner configuration files (the expert's and greedy's).
+    #[arg(long, default_value = "planners")]
+    pub planners_dir: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -111,7 +136,12 @@ impl MapArgs {
         let scenario = Scenario::load(&self.scenario)?;
         let scene = match &self.map_file {
             Some(path) => mapfile::load(path, &scenario.experiment)?,
-            None => generator::generate(&scenario.experiment, scenario.seed, self.obstacles, self.map)?,
+            None => generator::generate(
+                &scenario.experiment,
+                scenario.seed,
+                self.obstacles,
+                self.map,
+            )?,
         };
         Ok((scenario, scene))
     }
@@ -141,7 +171,24 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Table(args) => table(args),
         Command::Merge(args) => merge(args),
         Command::Render(args) => render(args),
+        Command::Train(args) => train(args),
     }
+}
+
+#[cfg(feature = "learned")]
+fn train(args: TrainArgs) -> anyhow::Result<()> {
+    crate::learned::train::run(&crate::learned::train::TrainOptions {
+        config: args.config,
+        out: args.out,
+        checkpoints: args.checkpoints,
+        resume: args.resume,
+        planners_dir: args.planners_dir,
+    })
+}
+
+#[cfg(not(feature = "learned"))]
+fn train(_args: TrainArgs) -> anyhow::Result<()> {
+    bail!("`train` needs libtorch: rebuild with the `learned` feature (the default; see README)")
 }
 
 fn command_line() -> String {
@@ -154,24 +201,38 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
-    let files = PlannerFiles { dir: args.planners_dir };
+    let files = PlannerFiles {
+        dir: args.planners_dir,
+    };
     for p in &args.planners {
         if !planners::all_planners().contains(&p.as_str()) {
-            bail!("unknown planner `{p}`; known planners: {}", planners::all_planners().join(", "));
+            bail!(
+                "unknown planner `{p}`; known planners: {}",
+                planners::all_planners().join(", ")
+            );
         }
     }
     let manifest = SweepManifest {
         maps: args.maps.unwrap_or(scenario.maps_per_count),
-        obstacle_counts: args.obstacles.unwrap_or_else(|| scenario.obstacle_counts.clone()),
+        obstacle_counts: args
+            .obstacles
+            .unwrap_or_else(|| scenario.obstacle_counts.clone()),
         planner_configs: sweep::planner_configs(&args.planners, &files)?,
         planners: args.planners,
         shard: args.shard,
         scenario,
     };
-    let threads = args.threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let threads = args
+        .threads
+        .unwrap_or_else(rayon::current_num_threads)
+        .max(1);
     let records = sweep::run(&manifest, &files, &args.out, threads, true)?;
     if let Some(shard) = manifest.shard {
-        eprintln!("shard {shard}: {} episodes in {}; combine the shards with `merge`", records.len(), args.out.display());
+        eprintln!(
+            "shard {shard}: {} episodes in {}; combine the shards with `merge`",
+            records.len(),
+            args.out.display()
+        );
         return Ok(());
     }
     write_report(&args.out, &manifest, &records, &files)?;
@@ -181,18 +242,28 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let (manifest, records, _) = sweep::merge(&args.shards, &args.out)?;
-    let files = PlannerFiles { dir: args.planners_dir };
+    let files = PlannerFiles {
+        dir: args.planners_dir,
+    };
     write_report(&args.out, &manifest, &records, &files)?;
     println!("{}", std::fs::read_to_string(args.out.join("table.md"))?);
     Ok(())
 }
 
 /// Writes summary.csv, table.md and the figures of a finished sweep.
-fn write_report(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRecord], files: &PlannerFiles) -> anyhow::Result<()> {
+fn write_report(
+    dir: &Path,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+    files: &PlannerFiles,
+) -> anyhow::Result<()> {
     let summaries = report::summarize(manifest, records);
     report::write_summary(dir, &summaries)?;
     let info = report::RunInfo::collect(command_line(), sweep::read_wall(dir));
-    sweep::write_atomic(&dir.join("table.md"), report::table_markdown(manifest, records, &summaries, &info).as_bytes())?;
+    sweep::write_atomic(
+        &dir.join("table.md"),
+        report::table_markdown(manifest, records, &summaries, &info).as_bytes(),
+    )?;
     let plots = dir.join("plots");
     plots::sweep_figures(&plots, manifest, records, &summaries)?;
     // Trajectories of the first map of each obstacle count, as in the paper's figures.
@@ -202,9 +273,24 @@ fn write_report(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRecord],
         for p in &manifest.planners {
             let mut recommender = planners::recommender(p, files, &s.experiment)?;
             let mut controller = planners::controller("mpc", &s.experiment)?;
-            let (record, trace) = run_episode(&scene, &s.experiment, recommender.as_mut(), controller.as_mut(), true)?;
-            let title = format!("{p}, {n} obstacles, map 0: reward {:.2}, {}", record.reward, outcome(&record));
-            plots::episode_figure(&plots.join(format!("trajectory_{p}_n{n}_map0")), &scene, &trace.expect("traced"), &title)?;
+            let (record, trace) = run_episode(
+                &scene,
+                &s.experiment,
+                recommender.as_mut(),
+                controller.as_mut(),
+                true,
+            )?;
+            let title = format!(
+                "{p}, {n} obstacles, map 0: reward {:.2}, {}",
+                record.reward,
+                outcome(&record)
+            );
+            plots::episode_figure(
+                &plots.join(format!("trajectory_{p}_n{n}_map0")),
+                &scene,
+                &trace.expect("traced"),
+                &title,
+            )?;
         }
     }
     Ok(())
@@ -219,27 +305,53 @@ fn outcome(r: &EpisodeRecord) -> String {
 
 fn render(args: RenderArgs) -> anyhow::Result<()> {
     let (scenario, scene) = args.map.load()?;
-    let files = PlannerFiles { dir: args.planners_dir };
+    let files = PlannerFiles {
+        dir: args.planners_dir,
+    };
     let mut recommender = planners::recommender(&args.planner, &files, &scenario.experiment)?;
     let mut controller = planners::controller("mpc", &scenario.experiment)?;
-    let (record, trace) = run_episode(&scene, &scenario.experiment, recommender.as_mut(), controller.as_mut(), true)?;
-    let title = format!("{}, {}: reward {:.2}, {}", args.planner, scene.label, record.reward, outcome(&record));
+    let (record, trace) = run_episode(
+        &scene,
+        &scenario.experiment,
+        recommender.as_mut(),
+        controller.as_mut(),
+        true,
+    )?;
+    let title = format!(
+        "{}, {}: reward {:.2}, {}",
+        args.planner,
+        scene.label,
+        record.reward,
+        outcome(&record)
+    );
     let stem = args.out.with_extension("");
     if let Some(parent) = stem.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)?;
     }
     plots::episode_figure(&stem, &scene, &trace.expect("traced"), &title)?;
-    println!("wrote {} and {}", stem.with_extension("png").display(), stem.with_extension("svg").display());
+    println!(
+        "wrote {} and {}",
+        stem.with_extension("png").display(),
+        stem.with_extension("svg").display()
+    );
     Ok(())
 }
 
 fn episode(args: EpisodeArgs) -> anyhow::Result<()> {
     let (scenario, scene) = args.map.load()?;
-    let files = PlannerFiles { dir: args.planners_dir };
+    let files = PlannerFiles {
+        dir: args.planners_dir,
+    };
     let mut recommender = planners::recommender(&args.planner, &files, &scenario.experiment)?;
     let mut controller = planners::controller(&args.controller, &scenario.experiment)?;
-    let (record, _) = run_episode(&scene, &scenario.experiment, recommender.as_mut(), controller.as_mut(), false)
-        .with_context(|| format!("episode of `{}` on {}", args.planner, scene.label))?;
+    let (record, _) = run_episode(
+        &scene,
+        &scenario.experiment,
+        recommender.as_mut(),
+        controller.as_mut(),
+        false,
+    )
+    .with_context(|| format!("episode of `{}` on {}", args.planner, scene.label))?;
     if args.json {
         println!("{}", serde_json::to_string(&record)?);
     } else {

@@ -62,7 +62,10 @@ pub mod check {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
-            Err(Invalid::new(key, format!("must be a positive number, got {v}")))
+            Err(Invalid::new(
+                key,
+                format!("must be a positive number, got {v}"),
+            ))
         }
     }
 
@@ -218,7 +221,10 @@ impl WorldConfig {
         if (belief_cells.round() as usize).pow(2) > crate::cells::MAX_CELLS {
             return Err(Invalid::new(
                 "world.belief_cell_m",
-                format!("at most {} belief cells are supported", crate::cells::MAX_CELLS),
+                format!(
+                    "at most {} belief cells are supported",
+                    crate::cells::MAX_CELLS
+                ),
             ));
         }
         let grid_cells = self.size_m / self.grid_cell_m;
@@ -380,7 +386,11 @@ impl RobotConfig {
         check::positive("robot.radius_m", self.radius_m)?;
         check::positive("robot.dt_s", self.dt_s)?;
         check::non_negative("robot.speed_min_mps", self.speed_min_mps)?;
-        check::ordered("robot.speed_max_mps", self.speed_min_mps, self.speed_max_mps)?;
+        check::ordered(
+            "robot.speed_max_mps",
+            self.speed_min_mps,
+            self.speed_max_mps,
+        )?;
         check::positive("robot.speed_max_mps", self.speed_max_mps)?;
         check::positive("robot.yaw_rate_max_radps", self.yaw_rate_max_radps)?;
         check::positive("robot.accel_max_mps2", self.accel_max_mps2)?;
@@ -473,6 +483,8 @@ pub struct MpcConfig {
     pub sqp_iterations: usize,
     /// Clarabel iteration cap per QP.
     pub max_solver_iterations: u32,
+    /// Clarabel's duality-gap and feasibility tolerances (absolute and relative).
+    pub solver_tolerance: f64,
 }
 
 impl Default for MpcConfig {
@@ -490,7 +502,8 @@ impl Default for MpcConfig {
             slack_weight_quadratic: 1e4,
             slack_tolerance_m: 1e-3,
             sqp_iterations: 1,
-            max_solver_iterations: 50,
+            max_solver_iterations: 30,
+            solver_tolerance: 1e-4,
         }
     }
 }
@@ -511,6 +524,7 @@ impl MpcConfig {
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
         check::non_negative("mpc.slack_tolerance_m", self.slack_tolerance_m)?;
         check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
+        check::probability_open("mpc.solver_tolerance", self.solver_tolerance)?;
         check::at_least(
             "mpc.max_solver_iterations",
             self.max_solver_iterations as usize,
@@ -616,7 +630,10 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), Invalid> {
         check::at_least("maps_per_count", self.maps_per_count, 1)?;
         if self.obstacle_counts.is_empty() {
-            return Err(Invalid::new("obstacle_counts", "must list at least one count"));
+            return Err(Invalid::new(
+                "obstacle_counts",
+                "must list at least one count",
+            ));
         }
         if let Some(&n) = self.obstacle_counts.iter().find(|&&n| n > 16) {
             return Err(Invalid::new(

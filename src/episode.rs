@@ -194,8 +194,16 @@ impl<'s> Episode<'s> {
     /// Runs one policy step towards `reference`: N_a simulation steps (fewer
     /// on a collision or the timeout), then the measurement, the belief
     /// update, the reward and the termination check.
-    pub fn advance(&mut self, reference: Vec2, controller: &mut dyn Controller) -> PolicyStepOutcome {
-        assert_eq!(self.status, Status::Running, "advance called on a finished episode");
+    pub fn advance(
+        &mut self,
+        reference: Vec2,
+        controller: &mut dyn Controller,
+    ) -> PolicyStepOutcome {
+        assert_eq!(
+            self.status,
+            Status::Running,
+            "advance called on a finished episode"
+        );
         let cfg = self.config;
         let world = &self.scene.world;
         let reference = self.clamp_reference(reference);
@@ -225,7 +233,8 @@ impl<'s> Episode<'s> {
         }
         let visible = sensing::visible_cells(world, &cfg.sensor, self.state.position);
         let information_nats = visible.sum_over(&self.information);
-        let detected = sensing::detected_targets(&cfg.sensor, self.state.position, &self.scene.targets);
+        let detected =
+            sensing::detected_targets(&cfg.sensor, self.state.position, &self.scene.targets);
         self.belief.update(world, &cfg.sensor, &visible, &detected);
         self.information = self.belief.information_map(&cfg.sensor);
         self.local_grid = LocalGrid::around(world, &self.state, &cfg.episode);
@@ -250,7 +259,12 @@ impl<'s> Episode<'s> {
     }
 
     /// The record of a finished (or abandoned) episode.
-    pub fn record(&self, planner: &str, runtimes_s: &[f64], control: ControlStats) -> EpisodeRecord {
+    pub fn record(
+        &self,
+        planner: &str,
+        runtimes_s: &[f64],
+        control: ControlStats,
+    ) -> EpisodeRecord {
         let failure = match self.status {
             Status::Failed(f) => f,
             Status::Succeeded => Failure::None,

@@ -23,7 +23,10 @@ pub struct GenerationError {
 pub fn mix_seed(parts: &[u64]) -> u64 {
     let mut h: u64 = 0x9e37_79b9_7f4a_7c15;
     for &p in parts {
-        h ^= p.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(h << 6).wrapping_add(h >> 2);
+        h ^= p
+            .wrapping_add(0x9e37_79b9_7f4a_7c15)
+            .wrapping_add(h << 6)
+            .wrapping_add(h >> 2);
         let mut z = h;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
@@ -47,13 +50,22 @@ pub fn generate(
     let mut rng = ChaCha8Rng::seed_from_u64(map_seed(scenario_seed, obstacles, index));
     let w = &config.world;
     for _ in 0..w.max_map_draws {
-        let shapes: Vec<ConvexPolygon> = (0..obstacles).map(|_| draw_obstacle(config, &mut rng)).collect();
+        let shapes: Vec<ConvexPolygon> = (0..obstacles)
+            .map(|_| draw_obstacle(config, &mut rng))
+            .collect();
         let world = World::new(w, shapes);
-        let Some(start) = draw_spawn(config, &world, &mut rng) else { continue };
+        let Some(start) = draw_spawn(config, &world, &mut rng) else {
+            continue;
+        };
         let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-        let targets: Option<Vec<Vec2>> = (0..w.targets).map(|_| draw_spawn(config, &world, &mut rng)).collect();
+        let targets: Option<Vec<Vec2>> = (0..w.targets)
+            .map(|_| draw_spawn(config, &world, &mut rng))
+            .collect();
         let Some(targets) = targets else { continue };
-        if world.first_unobservable_cell(start, &config.robot, &config.sensor).is_some() {
+        if world
+            .first_unobservable_cell(start, &config.robot, &config.sensor)
+            .is_some()
+        {
             continue;
         }
         return Ok(Scene {
@@ -79,7 +91,11 @@ fn draw_obstacle(config: &ExperimentConfig, rng: &mut ChaCha8Rng) -> ConvexPolyg
     let width = rng.random_range(w.obstacle_width_min_m..=w.obstacle_width_max_m) as f64;
     let height = rng.random_range(w.obstacle_height_min_m..=w.obstacle_height_max_m) as f64;
     let turned = rng.random_bool(0.5);
-    let (ex, ey) = if turned { (height, width) } else { (width, height) };
+    let (ex, ey) = if turned {
+        (height, width)
+    } else {
+        (width, height)
+    };
     let h = w.size_m / 2.0;
     let cx = rng.random_range(-h + ex / 2.0..=h - ex / 2.0);
     let cy = rng.random_range(-h + ey / 2.0..=h - ey / 2.0);
@@ -96,7 +112,10 @@ fn draw_spawn(config: &ExperimentConfig, world: &World, rng: &mut ChaCha8Rng) ->
     let grow = config.robot.radius_m + config.world.spawn_margin_m;
     (0..TRIES).find_map(|_| {
         let p = Vec2::new(rng.random_range(-e..=e), rng.random_range(-e..=e));
-        let blocked = world.obstacles().iter().any(|o| o.aabb().grown(grow).contains(p));
+        let blocked = world
+            .obstacles()
+            .iter()
+            .any(|o| o.aabb().grown(grow).contains(p));
         (!blocked).then_some(p)
     })
 }
@@ -130,16 +149,30 @@ mod tests {
                     assert!(b.min.y >= -10.0 - 1e-9 && b.max.y <= 10.0 + 1e-9);
                     // width ∈ {3..14}, height ∈ {1..4}, sides integer
                     assert!((w - w.round()).abs() < 1e-9 && (h - h.round()).abs() < 1e-9);
-                    assert!((3.0..=14.0).contains(&w) && (1.0..=4.0).contains(&h), "{w} x {h}");
+                    assert!(
+                        (3.0..=14.0).contains(&w) && (1.0..=4.0).contains(&h),
+                        "{w} x {h}"
+                    );
                 }
                 let grow = 0.5 + 0.2;
                 for p in std::iter::once(&s.start.position).chain(&s.targets) {
                     assert!(p.x.abs() <= 8.2 && p.y.abs() <= 8.2);
-                    assert!(s.world.obstacles().iter().all(|o| !o.aabb().grown(grow).contains(*p)));
+                    assert!(s
+                        .world
+                        .obstacles()
+                        .iter()
+                        .all(|o| !o.aabb().grown(grow).contains(*p)));
                 }
                 assert_eq!(s.targets.len(), 3);
-                assert!(s.start.heading >= -std::f64::consts::PI && s.start.heading < std::f64::consts::PI);
-                assert_eq!(s.world.first_unobservable_cell(s.start.position, &cfg.robot, &cfg.sensor), None);
+                assert!(
+                    s.start.heading >= -std::f64::consts::PI
+                        && s.start.heading < std::f64::consts::PI
+                );
+                assert_eq!(
+                    s.world
+                        .first_unobservable_cell(s.start.position, &cfg.robot, &cfg.sensor),
+                    None
+                );
             }
         }
     }

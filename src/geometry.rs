@@ -88,7 +88,10 @@ impl ConvexPolygon {
         if vertices.len() < 3 {
             return Err(PolygonError::TooFewVertices(vertices.len()));
         }
-        if vertices.iter().any(|v| !v.x.is_finite() || !v.y.is_finite()) {
+        if vertices
+            .iter()
+            .any(|v| !v.x.is_finite() || !v.y.is_finite())
+        {
             return Err(PolygonError::NotFinite);
         }
         let n = vertices.len();
@@ -325,7 +328,9 @@ mod tests {
             Vec2::new(0.0, 1.0),
             Vec2::new(1.0, 0.0),
         ];
-        assert!(ConvexPolygon::new(cw).unwrap().contains(Vec2::new(0.2, 0.2)));
+        assert!(ConvexPolygon::new(cw)
+            .unwrap()
+            .contains(Vec2::new(0.2, 0.2)));
     }
 
     #[test]

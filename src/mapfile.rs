@@ -93,8 +93,15 @@ fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
             }
         };
         let h = config.world.size_m / 2.0;
-        if shape.vertices().iter().any(|p| p.x.abs() > h || p.y.abs() > h) {
-            return Err(Invalid::new(key, format!("lies partly outside the world [-{h}, {h}]²")));
+        if shape
+            .vertices()
+            .iter()
+            .any(|p| p.x.abs() > h || p.y.abs() > h)
+        {
+            return Err(Invalid::new(
+                key,
+                format!("lies partly outside the world [-{h}, {h}]²"),
+            ));
         }
         shapes.push(shape);
     }
@@ -113,7 +120,10 @@ fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
     for (i, t) in file.targets.iter().enumerate() {
         let p = v(*t);
         if !world.contains(p) || world.shapes().iter().any(|s| s.contains(p)) {
-            return Err(Invalid::new(format!("targets[{i}]"), format!("{p:?} lies inside an obstacle or outside the world")));
+            return Err(Invalid::new(
+                format!("targets[{i}]"),
+                format!("{p:?} lies inside an obstacle or outside the world"),
+            ));
         }
     }
     if let Some(cell) = world.first_unobservable_cell(start, &config.robot, &config.sensor) {
@@ -157,20 +167,38 @@ mod tests {
 
     #[test]
     fn bad_maps_are_refused_with_the_key() {
-        let outside = scene(&format!("{BASE}[[obstacles]]\ncenter=[9.0,0.0]\nsize=[4.0,1.0]\n")).unwrap_err();
+        let outside = scene(&format!(
+            "{BASE}[[obstacles]]\ncenter=[9.0,0.0]\nsize=[4.0,1.0]\n"
+        ))
+        .unwrap_err();
         assert!(outside.starts_with("obstacles[0]"), "{outside}");
-        let start_inside = scene(&format!("{BASE}[[obstacles]]\ncenter=[-6.0,-6.0]\nsize=[4.0,1.0]\n")).unwrap_err();
+        let start_inside = scene(&format!(
+            "{BASE}[[obstacles]]\ncenter=[-6.0,-6.0]\nsize=[4.0,1.0]\n"
+        ))
+        .unwrap_err();
         assert!(start_inside.starts_with("start.position"), "{start_inside}");
-        let target_inside = scene(&format!("{BASE}[[obstacles]]\ncenter=[-3.0,4.0]\nsize=[4.0,1.0]\n")).unwrap_err();
+        let target_inside = scene(&format!(
+            "{BASE}[[obstacles]]\ncenter=[-3.0,4.0]\nsize=[4.0,1.0]\n"
+        ))
+        .unwrap_err();
         assert!(target_inside.starts_with("targets[0]"), "{target_inside}");
         // A closed box around a corner of free space: its inside is unobservable.
         let sealed = scene(&format!(
             "{BASE}[[obstacles]]\ncenter=[6.0,3.0]\nsize=[6.0,0.4]\n[[obstacles]]\ncenter=[6.0,9.0]\nsize=[6.0,0.4]\n[[obstacles]]\ncenter=[3.0,6.0]\nsize=[0.4,6.4]\n[[obstacles]]\ncenter=[9.0,6.0]\nsize=[0.4,6.4]\n"
         ))
         .unwrap_err();
-        assert!(sealed.starts_with("obstacles:") || sealed.starts_with("obstacles"), "{sealed}");
+        assert!(
+            sealed.starts_with("obstacles:") || sealed.starts_with("obstacles"),
+            "{sealed}"
+        );
         assert!(sealed.contains("cannot be seen"), "{sealed}");
-        let typo = scene(&format!("{BASE}[[obstacles]]\ncentre=[0.0,0.0]\nsize=[4.0,1.0]\n")).unwrap_err();
-        assert!(typo.contains("test.toml") && typo.contains("centre"), "{typo}");
+        let typo = scene(&format!(
+            "{BASE}[[obstacles]]\ncentre=[0.0,0.0]\nsize=[4.0,1.0]\n"
+        ))
+        .unwrap_err();
+        assert!(
+            typo.contains("test.toml") && typo.contains("centre"),
+            "{typo}"
+        );
     }
 }

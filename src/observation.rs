@@ -30,10 +30,18 @@ impl LocalGrid {
             for b in 0..side {
                 let ly = (b as f64 + 0.5) * cell - half;
                 let p = state.position + Vec2::new(c * lx - s * ly, s * lx + c * ly);
-                occupied.push(if world.grid().is_occupied(p) { 1.0 } else { 0.0 });
+                occupied.push(if world.grid().is_occupied(p) {
+                    1.0
+                } else {
+                    0.0
+                });
             }
         }
-        Self { side, cell_m: cell, occupied }
+        Self {
+            side,
+            cell_m: cell,
+            occupied,
+        }
     }
 }
 
@@ -55,7 +63,13 @@ pub struct PolicyObservation {
 }
 
 impl PolicyObservation {
-    pub fn new(world: &World, robot: &RobotConfig, state: &RobotState, belief: &BeliefMap, local_grid: &LocalGrid) -> Self {
+    pub fn new(
+        world: &World,
+        robot: &RobotConfig,
+        state: &RobotState,
+        belief: &BeliefMap,
+        local_grid: &LocalGrid,
+    ) -> Self {
         let mut position = vec![0.0; belief.cells()];
         if let Some(c) = world.lattice().cell_of(state.position) {
             position[c] = 1.0;
@@ -99,7 +113,7 @@ mod tests {
         assert_eq!(at(35, 20), 1.0); // 1.55 m ahead
         assert_eq!(at(5, 20), 0.0); // 1.45 m behind
         assert_eq!(at(20, 35), 0.0); // 1.55 m to the left
-        // Near a wall the outside of the world is occupied.
+                                     // Near a wall the outside of the world is occupied.
         let corner = RobotState::at_rest(Vec2::new(-9.0, 0.0), std::f64::consts::PI);
         let g = LocalGrid::around(&world, &corner, &cfg.episode);
         assert_eq!(g.occupied[39 * 40 + 20], 1.0);

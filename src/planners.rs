@@ -7,7 +7,10 @@ use anyhow::bail;
 
 use crate::config::ExperimentConfig;
 use crate::control::{Controller, MpcController, PursuitConfig, PursuitController};
-use crate::recommender::{GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender, ViewpointRecommender};
+use crate::recommender::{
+    GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender,
+    ViewpointRecommender,
+};
 
 /// Recommenders the harness knows, in table order.
 pub fn all_planners() -> Vec<&'static str> {
@@ -21,7 +24,11 @@ pub fn all_planners() -> Vec<&'static str> {
 
 /// The planners of the paper's table that this build has.
 pub fn table_planners() -> Vec<String> {
-    all_planners().into_iter().filter(|p| *p != "random").map(String::from).collect()
+    all_planners()
+        .into_iter()
+        .filter(|p| *p != "random")
+        .map(String::from)
+        .collect()
 }
 
 /// Where planner configuration files live.
@@ -32,7 +39,9 @@ pub struct PlannerFiles {
 
 impl Default for PlannerFiles {
     fn default() -> Self {
-        Self { dir: PathBuf::from("planners") }
+        Self {
+            dir: PathBuf::from("planners"),
+        }
     }
 }
 
@@ -43,11 +52,19 @@ impl PlannerFiles {
 }
 
 /// Builds the recommender called `name`.
-pub fn recommender(name: &str, files: &PlannerFiles, _config: &ExperimentConfig) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
+pub fn recommender(
+    name: &str,
+    files: &PlannerFiles,
+    _config: &ExperimentConfig,
+) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
     match name {
         "random" => Ok(Box::new(RandomRecommender::default())),
         "greedy" => Ok(Box::new(GreedyRecommender::new(GreedyConfig::load(&files.path("greedy.toml"))?))),
         "mcts" => Ok(Box::new(MctsRecommender::new(MctsConfig::load(&files.path("mcts.toml"))?))),
+        #[cfg(feature = "learned")]
+        "learned" => Ok(Box::new(crate::learned::LearnedRecommender::from_files(files, _config)?)),
+        #[cfg(not(feature = "learned"))]
+        "learned" => bail!("planner `learned` needs libtorch: rebuild with the `learned` feature (the default; see README)"),
         other => bail!("unknown planner `{other}`; known planners: {}", all_planners().join(", ")),
     }
 }
@@ -67,8 +84,17 @@ pub const CONTROLLERS: &[&str] = &["mpc", "pursuit"];
 
 pub fn controller(name: &str, config: &ExperimentConfig) -> anyhow::Result<Box<dyn Controller>> {
     match name {
-        "mpc" => Ok(Box::new(MpcController::new(config.mpc.clone(), config.robot.clone())?)),
-        "pursuit" => Ok(Box::new(PursuitController::new(PursuitConfig::default(), config.robot.clone()))),
-        other => bail!("unknown controller `{other}`; known controllers: {}", CONTROLLERS.join(", ")),
+        "mpc" => Ok(Box::new(MpcController::new(
+            config.mpc.clone(),
+            config.robot.clone(),
+        )?)),
+        "pursuit" => Ok(Box::new(PursuitController::new(
+            PursuitConfig::default(),
+            config.robot.clone(),
+        ))),
+        other => bail!(
+            "unknown controller `{other}`; known controllers: {}",
+            CONTROLLERS.join(", ")
+        ),
     }
 }

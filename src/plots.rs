@@ -45,13 +45,15 @@ macro_rules! both {
             let root = BitMapBackend::new(&png, $size).into_drawing_area();
             let drawn: DrawResult<BitMapBackend<'_>> = (|| $draw!(&root))();
             drawn.map_err(|e| anyhow!("cannot draw {}: {e}", png.display()))?;
-            root.present().map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
+            root.present()
+                .map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
         }
         let svg = $stem.with_extension("svg");
         let root = SVGBackend::new(&svg, $size).into_drawing_area();
         let drawn: DrawResult<SVGBackend<'_>> = (|| $draw!(&root))();
         drawn.map_err(|e| anyhow!("cannot draw {}: {e}", svg.display()))?;
-        root.present().map_err(|e| anyhow!("cannot write {}: {e}", svg.display()))?;
+        root.present()
+            .map_err(|e| anyhow!("cannot write {}: {e}", svg.display()))?;
     }};
 }
 
@@ -62,11 +64,20 @@ fn slot(i: usize, j: usize, planners: usize) -> f64 {
 }
 
 /// Writes reward, failure, completion-time and runtime figures into `dir`.
-pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRecord], summaries: &[Summary]) -> anyhow::Result<()> {
+pub fn sweep_figures(
+    dir: &Path,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+    summaries: &[Summary],
+) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     let planners = &manifest.planners;
     let counts = &manifest.obstacle_counts;
-    let get = |p: &str, n: usize| summaries.iter().find(|s| s.planner == p && s.obstacles == n);
+    let get = |p: &str, n: usize| {
+        summaries
+            .iter()
+            .find(|s| s.planner == p && s.obstacles == n)
+    };
     let x_range = 0.5..counts.len() as f64 + 0.5;
     let x_label = |x: &f64| {
         let i = x.round() as i64 - 1;
@@ -78,9 +89,14 @@ pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRec
     };
 
     // Reward: mean ± std, the paper's mean as a cross.
-    let (lo, hi) = summaries.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-        (lo.min(s.reward_mean - s.reward_std), hi.max(s.reward_mean + s.reward_std))
-    });
+    let (lo, hi) = summaries
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+            (
+                lo.min(s.reward_mean - s.reward_std),
+                hi.max(s.reward_mean + s.reward_std),
+            )
+        });
     let (lo, hi) = (lo.min(14.0).floor(), hi.max(22.0).ceil());
     macro_rules! reward_chart {
         ($root:expr) => {{
@@ -92,19 +108,56 @@ pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRec
                 .x_label_area_size(36)
                 .y_label_area_size(50)
                 .build_cartesian_2d(x_range.clone(), lo..hi)?;
-            chart.configure_mesh().disable_x_mesh().x_labels(counts.len() * 2 + 1).x_label_formatter(&x_label).y_desc("reward").draw()?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(counts.len() * 2 + 1)
+                .x_label_formatter(&x_label)
+                .y_desc("reward")
+                .draw()?;
             for (j, p) in planners.iter().enumerate() {
                 let color = PALETTE[j % PALETTE.len()];
-                let bars: Vec<_> = counts.iter().enumerate().filter_map(|(i, &n)| get(p, n).map(|s| (slot(i, j, planners.len()), s))).collect();
+                let bars: Vec<_> = counts
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, &n)| get(p, n).map(|s| (slot(i, j, planners.len()), s)))
+                    .collect();
                 chart
-                    .draw_series(bars.iter().map(|(x, s)| ErrorBar::new_vertical(*x, s.reward_mean - s.reward_std, s.reward_mean, s.reward_mean + s.reward_std, color.filled(), 10)))?
+                    .draw_series(bars.iter().map(|(x, s)| {
+                        ErrorBar::new_vertical(
+                            *x,
+                            s.reward_mean - s.reward_std,
+                            s.reward_mean,
+                            s.reward_mean + s.reward_std,
+                            color.filled(),
+                            10,
+                        )
+                    }))?
                     .label(p.as_str())
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled()));
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
+                    });
                 if let Some(r) = published(p) {
-                    chart.draw_series(counts.iter().enumerate().filter(|(_, &n)| (1..=3).contains(&n)).map(|(i, &n)| Cross::new((slot(i, j, planners.len()), r.reward_mean[n - 1]), 6, color.stroke_width(2))))?;
+                    chart.draw_series(
+                        counts
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, &n)| (1..=3).contains(&n))
+                            .map(|(i, &n)| {
+                                Cross::new(
+                                    (slot(i, j, planners.len()), r.reward_mean[n - 1]),
+                                    6,
+                                    color.stroke_width(2),
+                                )
+                            }),
+                    )?;
                 }
             }
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
             Ok(())
         }};
     }
@@ -117,46 +170,90 @@ pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRec
             root.fill(&WHITE)?;
             let top = summaries.iter().map(|s| s.failure_pct).fold(10.0, f64::max) * 1.15;
             let mut chart = ChartBuilder::on(root)
-                .caption("Failures (collision or timeout), %  (× = paper)", ("sans-serif", 22))
+                .caption(
+                    "Failures (collision or timeout), %  (× = paper)",
+                    ("sans-serif", 22),
+                )
                 .margin(12)
                 .x_label_area_size(36)
                 .y_label_area_size(50)
                 .build_cartesian_2d(x_range.clone(), 0.0..top)?;
-            chart.configure_mesh().disable_x_mesh().x_labels(counts.len() * 2 + 1).x_label_formatter(&x_label).y_desc("% of episodes").draw()?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(counts.len() * 2 + 1)
+                .x_label_formatter(&x_label)
+                .y_desc("% of episodes")
+                .draw()?;
             let w = 0.35 / planners.len() as f64;
             for (j, p) in planners.iter().enumerate() {
                 let color = PALETTE[j % PALETTE.len()];
                 chart
-                    .draw_series(counts.iter().enumerate().filter_map(|(i, &n)| get(p, n).map(|s| {
-                        let x = slot(i, j, planners.len());
-                        Rectangle::new([(x - w, 0.0), (x + w, s.failure_pct)], color.filled())
-                    })))?
+                    .draw_series(counts.iter().enumerate().filter_map(|(i, &n)| {
+                        get(p, n).map(|s| {
+                            let x = slot(i, j, planners.len());
+                            Rectangle::new([(x - w, 0.0), (x + w, s.failure_pct)], color.filled())
+                        })
+                    }))?
                     .label(p.as_str())
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled()));
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
+                    });
                 if let Some(r) = published(p) {
-                    chart.draw_series(counts.iter().enumerate().filter(|(_, &n)| (1..=3).contains(&n)).map(|(i, &n)| Cross::new((slot(i, j, planners.len()), r.failure_pct[n - 1]), 6, BLACK.stroke_width(2))))?;
+                    chart.draw_series(
+                        counts
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, &n)| (1..=3).contains(&n))
+                            .map(|(i, &n)| {
+                                Cross::new(
+                                    (slot(i, j, planners.len()), r.failure_pct[n - 1]),
+                                    6,
+                                    BLACK.stroke_width(2),
+                                )
+                            }),
+                    )?;
                 }
             }
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
             Ok(())
         }};
     }
     both!(dir.join("failure"), SIZE, failure_chart);
 
     // Completion time: box (quartiles), median, whiskers to min and max.
-    let times = |p: &str, n: usize| -> Vec<f64> { records.iter().filter(|r| r.planner == p && r.obstacles == n).filter_map(|r| r.completion_time_s).collect() };
+    let times = |p: &str, n: usize| -> Vec<f64> {
+        records
+            .iter()
+            .filter(|r| r.planner == p && r.obstacles == n)
+            .filter_map(|r| r.completion_time_s)
+            .collect()
+    };
     let t_max = manifest.scenario.experiment.episode.t_max_s;
     macro_rules! completion_chart {
         ($root:expr) => {{
             let root = $root;
             root.fill(&WHITE)?;
             let mut chart = ChartBuilder::on(root)
-                .caption("Time to the coverage goal, successful episodes (s)", ("sans-serif", 22))
+                .caption(
+                    "Time to the coverage goal, successful episodes (s)",
+                    ("sans-serif", 22),
+                )
                 .margin(12)
                 .x_label_area_size(36)
                 .y_label_area_size(50)
                 .build_cartesian_2d(x_range.clone(), 0.0..t_max)?;
-            chart.configure_mesh().disable_x_mesh().x_labels(counts.len() * 2 + 1).x_label_formatter(&x_label).y_desc("simulated s").draw()?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(counts.len() * 2 + 1)
+                .x_label_formatter(&x_label)
+                .y_desc("simulated s")
+                .draw()?;
             let w = 0.3 / planners.len() as f64;
             for (j, p) in planners.iter().enumerate() {
                 let color = PALETTE[j % PALETTE.len()];
@@ -172,13 +269,25 @@ pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRec
                     boxes.push((x, q1, q2, q3, min, max));
                 }
                 chart
-                    .draw_series(boxes.iter().map(|&(x, q1, _, q3, _, _)| Rectangle::new([(x - w, q1), (x + w, q3)], color.mix(0.5).filled())))?
+                    .draw_series(boxes.iter().map(|&(x, q1, _, q3, _, _)| {
+                        Rectangle::new([(x - w, q1), (x + w, q3)], color.mix(0.5).filled())
+                    }))?
                     .label(p.as_str())
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled()));
-                chart.draw_series(boxes.iter().map(|&(x, _, q2, _, _, _)| PathElement::new(vec![(x - w, q2), (x + w, q2)], BLACK.stroke_width(2))))?;
-                chart.draw_series(boxes.iter().map(|&(x, _, _, _, min, max)| PathElement::new(vec![(x, min), (x, max)], color.stroke_width(1))))?;
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
+                    });
+                chart.draw_series(boxes.iter().map(|&(x, _, q2, _, _, _)| {
+                    PathElement::new(vec![(x - w, q2), (x + w, q2)], BLACK.stroke_width(2))
+                }))?;
+                chart.draw_series(boxes.iter().map(|&(x, _, _, _, min, max)| {
+                    PathElement::new(vec![(x, min), (x, max)], color.stroke_width(1))
+                }))?;
             }
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
             Ok(())
         }};
     }
@@ -194,18 +303,28 @@ pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRec
             let root = $root;
             root.fill(&WHITE)?;
             let mut chart = ChartBuilder::on(root)
-                .caption("Recommender runtime per call, s (log; × = paper, Python)", ("sans-serif", 22))
+                .caption(
+                    "Recommender runtime per call, s (log; × = paper, Python)",
+                    ("sans-serif", 22),
+                )
                 .margin(12)
                 .x_label_area_size(36)
                 .y_label_area_size(60)
-                .build_cartesian_2d(0.5..planners.len() as f64 + 0.5, (1e-7f64..10.0).log_scale())?;
+                .build_cartesian_2d(
+                    0.5..planners.len() as f64 + 0.5,
+                    (1e-7f64..10.0).log_scale(),
+                )?;
             chart
                 .configure_mesh()
                 .disable_x_mesh()
                 .x_labels(planners.len() * 2 + 1)
                 .x_label_formatter(&|x: &f64| {
                     let i = x.round() as i64 - 1;
-                    if (x - x.round()).abs() < 1e-6 && i >= 0 && (i as usize) < planners.len() { planners[i as usize].clone() } else { String::new() }
+                    if (x - x.round()).abs() < 1e-6 && i >= 0 && (i as usize) < planners.len() {
+                        planners[i as usize].clone()
+                    } else {
+                        String::new()
+                    }
                 })
                 .y_label_formatter(&|y: &f64| format!("{y:.0e}"))
                 .draw()?;
@@ -213,9 +332,16 @@ pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRec
                 let color = PALETTE[j % PALETTE.len()];
                 let x = j as f64 + 1.0;
                 let ours = runtime(p).max(1e-7);
-                chart.draw_series(std::iter::once(Rectangle::new([(x - 0.2, 1e-7), (x + 0.2, ours)], color.filled())))?;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(x - 0.2, 1e-7), (x + 0.2, ours)],
+                    color.filled(),
+                )))?;
                 if let Some(r) = published(p) {
-                    chart.draw_series(std::iter::once(Cross::new((x, r.runtime_s), 8, BLACK.stroke_width(3))))?;
+                    chart.draw_series(std::iter::once(Cross::new(
+                        (x, r.runtime_s),
+                        8,
+                        BLACK.stroke_width(3),
+                    )))?;
                 }
             }
             Ok(())
@@ -228,7 +354,12 @@ pub fn sweep_figures(dir: &Path, manifest: &SweepManifest, records: &[EpisodeRec
 /// Draws one episode: the final belief (entropy as grey, likely targets
 /// tinted red), obstacles, the path, the recommended viewpoints, the start
 /// and the true targets.
-pub fn episode_figure(stem: &Path, scene: &Scene, trace: &Trace, title: &str) -> anyhow::Result<()> {
+pub fn episode_figure(
+    stem: &Path,
+    scene: &Scene,
+    trace: &Trace,
+    title: &str,
+) -> anyhow::Result<()> {
     let h = scene.world.half_size();
     let lattice = *scene.world.lattice();
     macro_rules! figure {
@@ -246,19 +377,45 @@ pub fn episode_figure(stem: &Path, scene: &Scene, trace: &Trace, title: &str) ->
                 chart.draw_series((0..lattice.cells()).map(|c| {
                     let l = belief.logodds()[c];
                     let shade = (255.0 * (1.0 - 0.6 * entropy_bits(l))) as u8;
-                    let color = if probability(l) > 0.5 { RGBColor(255, shade / 2, shade / 2) } else { RGBColor(shade, shade, shade) };
-                    let lo = lattice.center(c) - nalgebra::Vector2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
-                    Rectangle::new([(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)], color.filled())
+                    let color = if probability(l) > 0.5 {
+                        RGBColor(255, shade / 2, shade / 2)
+                    } else {
+                        RGBColor(shade, shade, shade)
+                    };
+                    let lo = lattice.center(c)
+                        - nalgebra::Vector2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
+                    Rectangle::new(
+                        [(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)],
+                        color.filled(),
+                    )
                 }))?;
             }
             let clip = |v: &crate::geometry::Vec2| (v.x.clamp(-h, h), v.y.clamp(-h, h));
-            chart.draw_series(scene.world.shapes().iter().map(|s| Polygon::new(s.vertices().iter().map(clip).collect::<Vec<_>>(), BLACK.mix(0.85).filled())))?;
+            chart.draw_series(scene.world.shapes().iter().map(|s| {
+                Polygon::new(
+                    s.vertices().iter().map(clip).collect::<Vec<_>>(),
+                    BLACK.mix(0.85).filled(),
+                )
+            }))?;
             chart
-                .draw_series(LineSeries::new(trace.positions.iter().map(|p| (p.x, p.y)), RGBColor(31, 119, 180).stroke_width(2)))?
+                .draw_series(LineSeries::new(
+                    trace.positions.iter().map(|p| (p.x, p.y)),
+                    RGBColor(31, 119, 180).stroke_width(2),
+                ))?
                 .label("path")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], RGBColor(31, 119, 180).stroke_width(2)));
+                .legend(|(x, y)| {
+                    PathElement::new(
+                        vec![(x, y), (x + 14, y)],
+                        RGBColor(31, 119, 180).stroke_width(2),
+                    )
+                });
             chart
-                .draw_series(trace.references.iter().map(|p| Circle::new((p.x, p.y), 3, RGBColor(255, 127, 14).filled())))?
+                .draw_series(
+                    trace
+                        .references
+                        .iter()
+                        .map(|p| Circle::new((p.x, p.y), 3, RGBColor(255, 127, 14).filled())),
+                )?
                 .label("recommended viewpoints")
                 .legend(|(x, y)| Circle::new((x + 7, y), 3, RGBColor(255, 127, 14).filled()));
             let s = scene.start.position;
@@ -267,10 +424,20 @@ pub fn episode_figure(stem: &Path, scene: &Scene, trace: &Trace, title: &str) ->
                 .label("start")
                 .legend(|(x, y)| Circle::new((x + 7, y), 5, GREEN.filled()));
             chart
-                .draw_series(scene.targets.iter().map(|t| Cross::new((t.x, t.y), 6, RED.stroke_width(3))))?
+                .draw_series(
+                    scene
+                        .targets
+                        .iter()
+                        .map(|t| Cross::new((t.x, t.y), 6, RED.stroke_width(3))),
+                )?
                 .label("targets")
                 .legend(|(x, y)| Cross::new((x + 7, y), 5, RED.stroke_width(2)));
-            chart.configure_series_labels().position(SeriesLabelPosition::UpperRight).background_style(WHITE.mix(0.85)).border_style(BLACK).draw()?;
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()?;
             Ok(())
         }};
     }

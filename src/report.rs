@@ -103,7 +103,10 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
     let mut out = Vec::new();
     for p in &manifest.planners {
         for &n in &manifest.obstacle_counts {
-            let rows: Vec<&EpisodeRecord> = records.iter().filter(|r| &r.planner == p && r.obstacles == n).collect();
+            let rows: Vec<&EpisodeRecord> = records
+                .iter()
+                .filter(|r| &r.planner == p && r.obstacles == n)
+                .collect();
             if rows.is_empty() {
                 continue;
             }
@@ -111,7 +114,10 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
             let (mean, std, ci) = mean_std_ci(&rewards);
             let times: Vec<f64> = rows.iter().filter_map(|r| r.completion_time_s).collect();
             let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
-            let runtime_total: f64 = rows.iter().map(|r| r.runtime_mean_s * r.policy_steps as f64).sum();
+            let runtime_total: f64 = rows
+                .iter()
+                .map(|r| r.runtime_mean_s * r.policy_steps as f64)
+                .sum();
             let per_episode: Vec<f64> = rows.iter().map(|r| r.runtime_mean_s).collect();
             out.push(Summary {
                 planner: p.clone(),
@@ -120,9 +126,15 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
                 reward_mean: mean,
                 reward_std: std,
                 reward_ci95: ci,
-                failure_pct: 100.0 * rows.iter().filter(|r| !r.success).count() as f64 / rows.len() as f64,
-                completion_time_mean_s: (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64),
-                runtime_mean_s: if calls == 0 { 0.0 } else { runtime_total / calls as f64 },
+                failure_pct: 100.0 * rows.iter().filter(|r| !r.success).count() as f64
+                    / rows.len() as f64,
+                completion_time_mean_s: (!times.is_empty())
+                    .then(|| times.iter().sum::<f64>() / times.len() as f64),
+                runtime_mean_s: if calls == 0 {
+                    0.0
+                } else {
+                    runtime_total / calls as f64
+                },
                 runtime_p95_s: quantile(&per_episode, 0.95),
             });
         }
@@ -139,7 +151,12 @@ pub fn write_summary(dir: &Path, summaries: &[Summary]) -> anyhow::Result<()> {
 }
 
 /// Per-map reward differences `planner − baseline` on the maps both ran.
-pub fn paired_differences(records: &[EpisodeRecord], planner: &str, baseline: &str, obstacles: usize) -> Vec<f64> {
+pub fn paired_differences(
+    records: &[EpisodeRecord],
+    planner: &str,
+    baseline: &str,
+    obstacles: usize,
+) -> Vec<f64> {
     records
         .iter()
         .filter(|r| r.planner == planner && r.obstacles == obstacles)
@@ -171,9 +188,18 @@ impl RunInfo {
             .unwrap_or_else(|| "unknown".into());
         let cpu = std::fs::read_to_string("/proc/cpuinfo")
             .ok()
-            .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+            .and_then(|t| {
+                t.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+            })
             .unwrap_or_else(|| "unknown CPU".into());
-        Self { command, git_commit, cpu, wall }
+        Self {
+            command,
+            git_commit,
+            cpu,
+            wall,
+        }
     }
 }
 
@@ -182,12 +208,25 @@ fn fmt_opt(x: Option<f64>, digits: usize) -> String {
 }
 
 /// Renders `table.md`.
-pub fn table_markdown(manifest: &SweepManifest, records: &[EpisodeRecord], summaries: &[Summary], info: &RunInfo) -> String {
+pub fn table_markdown(
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+    summaries: &[Summary],
+    info: &RunInfo,
+) -> String {
     let counts = &manifest.obstacle_counts;
-    let get = |p: &str, n: usize| summaries.iter().find(|s| s.planner == p && s.obstacles == n);
+    let get = |p: &str, n: usize| {
+        summaries
+            .iter()
+            .find(|s| s.planner == p && s.obstacles == n)
+    };
     let published_index = |n: usize| (1..=3).contains(&n).then(|| n - 1);
     let mut t = String::new();
-    let _ = writeln!(t, "# Table II reproduced: {} maps per obstacle count\n", manifest.maps);
+    let _ = writeln!(
+        t,
+        "# Table II reproduced: {} maps per obstacle count\n",
+        manifest.maps
+    );
     let _ = writeln!(t, "Ours first, the paper's published value in parentheses. Reward: sum of normalised step rewards, mean ± std. Failure: collision or no coverage by t_max. Completion: simulated seconds to the coverage goal, mean over successes. Runtime: wall time of one recommender call (MPC excluded), mean.\n");
     let mut header = String::from("| method |");
     let mut rule = String::from("|---|");
@@ -204,38 +243,85 @@ pub fn table_markdown(manifest: &SweepManifest, records: &[EpisodeRecord], summa
         let pubrow = published(p);
         let mut line = format!("| {p} |");
         for &n in counts {
-            let ours = get(p, n).map_or("–".into(), |s| format!("{:.2} ± {:.2}", s.reward_mean, s.reward_std));
-            let theirs = pubrow.zip(published_index(n)).map_or(String::new(), |(r, i)| format!(" ({:.2} ± {:.2})", r.reward_mean[i], r.reward_std[i]));
+            let ours = get(p, n).map_or("–".into(), |s| {
+                format!("{:.2} ± {:.2}", s.reward_mean, s.reward_std)
+            });
+            let theirs = pubrow
+                .zip(published_index(n))
+                .map_or(String::new(), |(r, i)| {
+                    format!(" ({:.2} ± {:.2})", r.reward_mean[i], r.reward_std[i])
+                });
             let _ = write!(line, " {ours}{theirs} |");
         }
         for &n in counts {
             let ours = get(p, n).map_or("–".into(), |s| format!("{:.0}", s.failure_pct));
-            let theirs = pubrow.zip(published_index(n)).map_or(String::new(), |(r, i)| format!(" ({:.0})", r.failure_pct[i]));
+            let theirs = pubrow
+                .zip(published_index(n))
+                .map_or(String::new(), |(r, i)| {
+                    format!(" ({:.0})", r.failure_pct[i])
+                });
             let _ = write!(line, " {ours}{theirs} |");
         }
         for &n in counts {
             let ours = fmt_opt(get(p, n).and_then(|s| s.completion_time_mean_s), 1);
-            let theirs = pubrow.zip(published_index(n)).map_or(String::new(), |(r, i)| format!(" ({:.1})", r.completion_time_s[i]));
+            let theirs = pubrow
+                .zip(published_index(n))
+                .map_or(String::new(), |(r, i)| {
+                    format!(" ({:.1})", r.completion_time_s[i])
+                });
             let _ = write!(line, " {ours}{theirs} |");
         }
         let rows: Vec<&Summary> = summaries.iter().filter(|s| &s.planner == p).collect();
         let calls: f64 = rows.iter().map(|s| s.episodes as f64).sum();
-        let runtime = rows.iter().map(|s| s.runtime_mean_s * s.episodes as f64).sum::<f64>() / calls.max(1.0);
+        let runtime = rows
+            .iter()
+            .map(|s| s.runtime_mean_s * s.episodes as f64)
+            .sum::<f64>()
+            / calls.max(1.0);
         let theirs = pubrow.map_or(String::new(), |r| format!(" ({})", r.runtime_s));
         let _ = writeln!(line, " {runtime:.2e}{theirs} |");
         t.push_str(&line);
     }
     let _ = writeln!(t, "\n## What the paper does not report\n");
-    let _ = writeln!(t, "95 % confidence interval of the mean reward (normal approximation):\n");
-    let _ = writeln!(t, "| method |{}", counts.iter().map(|n| format!(" n={n} |")).collect::<String>());
+    let _ = writeln!(
+        t,
+        "95 % confidence interval of the mean reward (normal approximation):\n"
+    );
+    let _ = writeln!(
+        t,
+        "| method |{}",
+        counts
+            .iter()
+            .map(|n| format!(" n={n} |"))
+            .collect::<String>()
+    );
     let _ = writeln!(t, "|---|{}", "---|".repeat(counts.len()));
     for p in &manifest.planners {
-        let cells: String = counts.iter().map(|&n| get(p, n).map_or(" – |".into(), |s| format!(" {:.2} ± {:.2} |", s.reward_mean, s.reward_ci95))).collect();
+        let cells: String = counts
+            .iter()
+            .map(|&n| {
+                get(p, n).map_or(" – |".into(), |s| {
+                    format!(" {:.2} ± {:.2} |", s.reward_mean, s.reward_ci95)
+                })
+            })
+            .collect();
         let _ = writeln!(t, "| {p} |{cells}");
     }
-    if let Some(base) = manifest.planners.iter().find(|p| *p == "mcts").or(manifest.planners.first()) {
+    if let Some(base) = manifest
+        .planners
+        .iter()
+        .find(|p| *p == "mcts")
+        .or(manifest.planners.first())
+    {
         let _ = writeln!(t, "\nPaired reward difference to `{base}` on the same maps (mean ± 95 % CI; positive: better than `{base}`):\n");
-        let _ = writeln!(t, "| method |{}", counts.iter().map(|n| format!(" n={n} |")).collect::<String>());
+        let _ = writeln!(
+            t,
+            "| method |{}",
+            counts
+                .iter()
+                .map(|n| format!(" n={n} |"))
+                .collect::<String>()
+        );
         let _ = writeln!(t, "|---|{}", "---|".repeat(counts.len()));
         for p in manifest.planners.iter().filter(|p| *p != base) {
             let cells: String = counts
@@ -253,17 +339,36 @@ pub fn table_markdown(manifest: &SweepManifest, records: &[EpisodeRecord], summa
             let _ = writeln!(t, "| {p} |{cells}");
         }
     }
-    let collisions = records.iter().filter(|r| r.failure == crate::episode::Failure::Collision).count();
-    let min_clearance = records.iter().map(|r| r.min_clearance_m).fold(f64::INFINITY, f64::min);
+    let collisions = records
+        .iter()
+        .filter(|r| r.failure == crate::episode::Failure::Collision)
+        .count();
+    let min_clearance = records
+        .iter()
+        .map(|r| r.min_clearance_m)
+        .fold(f64::INFINITY, f64::min);
     let fallbacks: usize = records.iter().map(|r| r.mpc_fallbacks).sum();
     let mpc_mean = records.iter().map(|r| r.mpc_mean_s).sum::<f64>() / records.len().max(1) as f64;
     let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms.", records.len(), mpc_mean * 1e3);
     let s = &manifest.scenario;
     let _ = writeln!(t, "\n## Run\n");
     let _ = writeln!(t, "- command: `{}`", info.command);
-    let _ = writeln!(t, "- scenario: `{}`, seed {}, obstacle counts {:?}, {} maps each, t_max {} s, β {}", s.name, s.seed, manifest.obstacle_counts, manifest.maps, s.experiment.episode.t_max_s, s.experiment.episode.coverage_beta);
+    let _ = writeln!(
+        t,
+        "- scenario: `{}`, seed {}, obstacle counts {:?}, {} maps each, t_max {} s, β {}",
+        s.name,
+        s.seed,
+        manifest.obstacle_counts,
+        manifest.maps,
+        s.experiment.episode.t_max_s,
+        s.experiment.episode.coverage_beta
+    );
     let _ = writeln!(t, "- git commit: {}", info.git_commit);
     let _ = writeln!(t, "- machine: {}, {} threads", info.cpu, info.wall.threads);
-    let _ = writeln!(t, "- wall time: {:.1} s for {} episodes", info.wall.wall_s, info.wall.episodes_run);
+    let _ = writeln!(
+        t,
+        "- wall time: {:.1} s for {} episodes",
+        info.wall.wall_s, info.wall.episodes_run
+    );
     t
 }

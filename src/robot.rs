@@ -43,7 +43,9 @@ impl Input {
     /// The input clipped to the robot's bounds.
     pub fn clipped(self, robot: &RobotConfig) -> Input {
         Input {
-            accel: self.accel.clamp(-robot.accel_max_mps2, robot.accel_max_mps2),
+            accel: self
+                .accel
+                .clamp(-robot.accel_max_mps2, robot.accel_max_mps2),
             yaw_accel: self
                 .yaw_accel
                 .clamp(-robot.yaw_accel_max_radps2, robot.yaw_accel_max_radps2),
@@ -108,7 +110,14 @@ mod tests {
     fn step_order_uses_new_speed_and_heading() {
         let cfg = RobotConfig::default();
         let s = RobotState::at_rest(Vec2::zeros(), 0.0);
-        let n = step(&cfg, &s, Input { accel: 2.0, yaw_accel: 3.0 });
+        let n = step(
+            &cfg,
+            &s,
+            Input {
+                accel: 2.0,
+                yaw_accel: 3.0,
+            },
+        );
         assert!((n.speed - 0.2).abs() < 1e-12);
         assert!((n.yaw_rate - 0.3).abs() < 1e-12);
         assert!((n.heading - 0.03).abs() < 1e-12);
@@ -118,7 +127,11 @@ mod tests {
     #[test]
     fn braking_stops() {
         let cfg = RobotConfig::default();
-        let mut s = RobotState { speed: 2.0, yaw_rate: -3.0, ..RobotState::at_rest(Vec2::zeros(), 1.0) };
+        let mut s = RobotState {
+            speed: 2.0,
+            yaw_rate: -3.0,
+            ..RobotState::at_rest(Vec2::zeros(), 1.0)
+        };
         for _ in 0..10 {
             s = step(&cfg, &s, braking_input(&cfg, &s));
         }

@@ -90,7 +90,9 @@ mod tests {
             }
             let blocked = world.shapes().iter().any(|s| {
                 let v = s.vertices();
-                s.contains(p) || s.contains(c) || (0..v.len()).any(|i| cross(p, c, v[i], v[(i + 1) % v.len()]))
+                s.contains(p)
+                    || s.contains(c)
+                    || (0..v.len()).any(|i| cross(p, c, v[i], v[(i + 1) % v.len()]))
             });
             if !blocked {
                 out.insert(cell);
@@ -117,7 +119,11 @@ mod tests {
             let world = World::new(&WorldConfig::default(), obstacles);
             for _ in 0..40 {
                 let p = Vec2::new(rng.random_range(-9.7..9.7), rng.random_range(-9.7..9.7));
-                assert_eq!(visible_cells(&world, &sensor, p), brute_force(&world, &sensor, p), "at {p:?}");
+                assert_eq!(
+                    visible_cells(&world, &sensor, p),
+                    brute_force(&world, &sensor, p),
+                    "at {p:?}"
+                );
             }
         }
     }

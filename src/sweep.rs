@@ -36,8 +36,14 @@ impl std::str::FromStr for Shard {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         let (k, n) = s.split_once('/').ok_or("expected K/N, e.g. 2/8")?;
-        let index: usize = k.trim().parse().map_err(|_| format!("`{k}` is not a shard number"))?;
-        let count: usize = n.trim().parse().map_err(|_| format!("`{n}` is not a shard count"))?;
+        let index: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{k}` is not a shard number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{n}` is not a shard count"))?;
         if count == 0 || index == 0 || index > count {
             return Err(format!("shard {index}/{count}: need 1 ≤ K ≤ N"));
         }
@@ -141,8 +147,14 @@ pub fn read_manifest(dir: &Path) -> anyhow::Result<Option<SweepManifest>> {
     if !path.exists() {
         return Ok(None);
     }
-    let text = fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    let m = serde_json::from_str(&text).with_context(|| format!("{} is not a sweep manifest; remove it or choose another --out", path.display()))?;
+    let text =
+        fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let m = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a sweep manifest; remove it or choose another --out",
+            path.display()
+        )
+    })?;
     Ok(Some(m))
 }
 
@@ -153,7 +165,8 @@ pub fn read_episodes(dir: &Path) -> anyhow::Result<Vec<EpisodeRecord>> {
     if !path.exists() {
         return Ok(Vec::new());
     }
-    let mut text = fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut text =
+        fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
     if !text.is_empty() && !text.ends_with('\n') {
         let keep = text.rfind('\n').map_or(0, |i| i + 1);
         text.truncate(keep);
@@ -163,7 +176,9 @@ pub fn read_episodes(dir: &Path) -> anyhow::Result<Vec<EpisodeRecord>> {
     reader
         .deserialize()
         .enumerate()
-        .map(|(i, row)| row.with_context(|| format!("{}: row {} is malformed", path.display(), i + 2)))
+        .map(|(i, row)| {
+            row.with_context(|| format!("{}: row {} is malformed", path.display(), i + 2))
+        })
         .collect()
 }
 
@@ -181,8 +196,20 @@ pub fn episodes_csv(records: &[EpisodeRecord]) -> anyhow::Result<Vec<u8>> {
 
 /// Sorts rows into the canonical order of `manifest.jobs()`.
 pub fn sort_canonically(manifest: &SweepManifest, records: &mut [EpisodeRecord]) {
-    let planner_rank = |p: &str| manifest.planners.iter().position(|q| q == p).unwrap_or(usize::MAX);
-    let count_rank = |n: usize| manifest.obstacle_counts.iter().position(|&m| m == n).unwrap_or(usize::MAX);
+    let planner_rank = |p: &str| {
+        manifest
+            .planners
+            .iter()
+            .position(|q| q == p)
+            .unwrap_or(usize::MAX)
+    };
+    let count_rank = |n: usize| {
+        manifest
+            .obstacle_counts
+            .iter()
+            .position(|&m| m == n)
+            .unwrap_or(usize::MAX)
+    };
     records.sort_by_key(|r| (count_rank(r.obstacles), r.map, planner_rank(&r.planner)));
 }
 
@@ -210,7 +237,11 @@ pub fn run(
         }
     }
     let done: HashSet<Job> = read_episodes(dir)?.iter().map(Job::of).collect();
-    let pending: Vec<Job> = manifest.jobs().into_iter().filter(|j| !done.contains(j)).collect();
+    let pending: Vec<Job> = manifest
+        .jobs()
+        .into_iter()
+        .filter(|j| !done.contains(j))
+        .collect();
 
     // Check every planner loads before spending time on episodes.
     for p in &manifest.planners {
@@ -234,11 +265,15 @@ pub fn run(
         .with_context(|| format!("cannot open {}", path.display()))?;
     let writer = Mutex::new((out, needs_header));
     let started = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
     let result: anyhow::Result<()> = pool.install(|| {
         pending.par_iter().try_for_each(|job| {
             let record = run_job(manifest, files, job)?;
-            let mut row = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+            let mut row = csv::WriterBuilder::new()
+                .has_headers(false)
+                .from_writer(Vec::new());
             row.serialize(&record)?;
             let row = row.into_inner()?;
             let mut guard = writer.lock().expect("writer lock");
@@ -264,7 +299,10 @@ pub fn run(
     wall.wall_s += elapsed;
     wall.episodes_run += pending.len();
     wall.threads = threads;
-    write_atomic(&dir.join(WALL), serde_json::to_string_pretty(&wall)?.as_bytes())?;
+    write_atomic(
+        &dir.join(WALL),
+        serde_json::to_string_pretty(&wall)?.as_bytes(),
+    )?;
     result?;
     let mut records = read_episodes(dir)?;
     sort_canonically(manifest, &mut records);
@@ -288,7 +326,10 @@ fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
         d.push(format!("planners {:?} vs {:?}", a.planners, b.planners));
     }
     if a.obstacle_counts != b.obstacle_counts {
-        d.push(format!("obstacle counts {:?} vs {:?}", a.obstacle_counts, b.obstacle_counts));
+        d.push(format!(
+            "obstacle counts {:?} vs {:?}",
+            a.obstacle_counts, b.obstacle_counts
+        ));
     }
     if a.maps != b.maps {
         d.push(format!("{} vs {} maps", a.maps, b.maps));
@@ -303,23 +344,42 @@ fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
 }
 
 /// Runs one episode of the sweep.
-pub fn run_job(manifest: &SweepManifest, files: &PlannerFiles, job: &Job) -> anyhow::Result<EpisodeRecord> {
+pub fn run_job(
+    manifest: &SweepManifest,
+    files: &PlannerFiles,
+    job: &Job,
+) -> anyhow::Result<EpisodeRecord> {
     let s = &manifest.scenario;
     let scene = generator::generate(&s.experiment, s.seed, job.obstacles, job.map)?;
     let mut recommender = planners::recommender(&job.planner, files, &s.experiment)?;
     let mut controller = planners::controller("mpc", &s.experiment)?;
-    let (record, _) = run_episode(&scene, &s.experiment, recommender.as_mut(), controller.as_mut(), false)
-        .with_context(|| format!("{} on map {} with {} obstacles", job.planner, job.map, job.obstacles))?;
+    let (record, _) = run_episode(
+        &scene,
+        &s.experiment,
+        recommender.as_mut(),
+        controller.as_mut(),
+        false,
+    )
+    .with_context(|| {
+        format!(
+            "{} on map {} with {} obstacles",
+            job.planner, job.map, job.obstacles
+        )
+    })?;
     Ok(record)
 }
 
 /// Reads the configuration files of `planners` for the manifest.
-pub fn planner_configs(planner_names: &[String], files: &PlannerFiles) -> anyhow::Result<BTreeMap<String, String>> {
+pub fn planner_configs(
+    planner_names: &[String],
+    files: &PlannerFiles,
+) -> anyhow::Result<BTreeMap<String, String>> {
     let mut out = BTreeMap::new();
     for p in planner_names {
         if let Some(file) = planners::config_file(p) {
             let path = files.path(file);
-            let text = fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            let text = fs::read_to_string(&path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
             out.insert(p.clone(), text);
         }
     }
@@ -328,15 +388,23 @@ pub fn planner_configs(planner_names: &[String], files: &PlannerFiles) -> anyhow
 
 /// Combines shard folders into `out`: their rows, checked to form the whole
 /// sweep exactly once.
-pub fn merge(shards: &[PathBuf], out: &Path) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>, WallTime)> {
+pub fn merge(
+    shards: &[PathBuf],
+    out: &Path,
+) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>, WallTime)> {
     let mut manifest: Option<SweepManifest> = None;
     let mut records = Vec::new();
     let mut wall = WallTime::default();
     for dir in shards {
-        let m = read_manifest(dir)?.with_context(|| format!("{} has no {MANIFEST}: not a sweep folder", dir.display()))?;
+        let m = read_manifest(dir)?
+            .with_context(|| format!("{} has no {MANIFEST}: not a sweep folder", dir.display()))?;
         let whole = m.unsharded();
         match &manifest {
-            Some(first) if *first != whole => bail!("{} is a shard of a different sweep ({})", dir.display(), describe_difference(first, &whole)),
+            Some(first) if *first != whole => bail!(
+                "{} is a shard of a different sweep ({})",
+                dir.display(),
+                describe_difference(first, &whole)
+            ),
             Some(_) => {}
             None => manifest = Some(whole),
         }
@@ -352,16 +420,31 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> anyhow::Result<(SweepManifest, V
     for r in &records {
         let j = Job::of(r);
         if !expected.contains(&j) || !seen.insert(j.clone()) {
-            bail!("episode {} / {} obstacles / map {} appears twice or does not belong to the sweep", j.planner, j.obstacles, j.map);
+            bail!(
+                "episode {} / {} obstacles / map {} appears twice or does not belong to the sweep",
+                j.planner,
+                j.obstacles,
+                j.map
+            );
         }
     }
     if seen.len() != expected.len() {
-        bail!("the shards hold {} of the sweep's {} episodes; finish every shard first", seen.len(), expected.len());
+        bail!(
+            "the shards hold {} of the sweep's {} episodes; finish every shard first",
+            seen.len(),
+            expected.len()
+        );
     }
     sort_canonically(&manifest, &mut records);
     fs::create_dir_all(out)?;
-    write_atomic(&out.join(MANIFEST), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    write_atomic(
+        &out.join(MANIFEST),
+        serde_json::to_string_pretty(&manifest)?.as_bytes(),
+    )?;
     write_atomic(&out.join(EPISODES), &episodes_csv(&records)?)?;
-    write_atomic(&out.join(WALL), serde_json::to_string_pretty(&wall)?.as_bytes())?;
+    write_atomic(
+        &out.join(WALL),
+        serde_json::to_string_pretty(&wall)?.as_bytes(),
+    )?;
     Ok((manifest, records, wall))
 }

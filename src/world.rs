@@ -28,7 +28,11 @@ impl ObstacleGrid {
     fn build(side: usize, cell_m: f64, origin: Vec2, shapes: &[ConvexPolygon]) -> Self {
         let mut occupied = vec![false; side * side];
         for (k, occ) in occupied.iter_mut().enumerate() {
-            let c = origin + Vec2::new(((k % side) as f64 + 0.5) * cell_m, ((k / side) as f64 + 0.5) * cell_m);
+            let c = origin
+                + Vec2::new(
+                    ((k % side) as f64 + 0.5) * cell_m,
+                    ((k / side) as f64 + 0.5) * cell_m,
+                );
             *occ = shapes.iter().any(|s| s.aabb().contains(c) && s.contains(c));
         }
         let edf = distance_transform(&occupied, side)
@@ -439,7 +443,11 @@ mod tests {
                     })
                     .fold(f64::INFINITY, f64::min);
                 if brute.is_finite() {
-                    assert!((d[k] - brute).abs() < 1e-9, "side {side} cell {k}: {} vs {brute}", d[k]);
+                    assert!(
+                        (d[k] - brute).abs() < 1e-9,
+                        "side {side} cell {k}: {} vs {brute}",
+                        d[k]
+                    );
                 } else {
                     assert!(d[k] >= 1e19);
                 }
@@ -452,7 +460,12 @@ mod tests {
         let cfg = WorldConfig::default();
         let world = World::new(
             &cfg,
-            vec![ConvexPolygon::rectangle(Vec2::new(1.3, -2.1), 7.0, 2.0, 0.0)],
+            vec![ConvexPolygon::rectangle(
+                Vec2::new(1.3, -2.1),
+                7.0,
+                2.0,
+                0.0,
+            )],
         );
         let g = world.grid();
         let occupied: Vec<Vec2> = (0..g.side * g.side)
@@ -463,7 +476,10 @@ mod tests {
         for _ in 0..300 {
             let k = rng.random_range(0..g.side * g.side);
             let c = g.cell_center(k);
-            let brute = occupied.iter().map(|o| (o - c).norm()).fold(f64::INFINITY, f64::min);
+            let brute = occupied
+                .iter()
+                .map(|o| (o - c).norm())
+                .fold(f64::INFINITY, f64::min);
             assert!((g.edf_values()[k] as f64 - brute).abs() < 1e-4);
         }
         // Walls are inside the world: the outermost cells are occupied.
@@ -478,8 +494,12 @@ mod tests {
             vec![ConvexPolygon::rectangle(Vec2::new(0.0, 0.0), 4.0, 2.0, 0.0)],
         );
         let l = world.lattice();
-        assert!(!world.free_cells().contains(l.cell_of(Vec2::new(0.5, 0.5)).unwrap()));
-        assert!(world.free_cells().contains(l.cell_of(Vec2::new(0.5, 2.5)).unwrap()));
+        assert!(!world
+            .free_cells()
+            .contains(l.cell_of(Vec2::new(0.5, 0.5)).unwrap()));
+        assert!(world
+            .free_cells()
+            .contains(l.cell_of(Vec2::new(0.5, 2.5)).unwrap()));
         assert_eq!(world.free_cells().len(), 400 - 8);
     }
 }

@@ -13,7 +13,11 @@ fn wtln(args: &[&str]) -> Output {
 
 fn ok(args: &[&str]) -> String {
     let out = wtln(args);
-    assert!(out.status.success(), "{args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -29,13 +33,22 @@ const RUNTIME_COLUMNS: [&str; 3] = ["runtime_mean_s", "runtime_max_s", "mpc_mean
 fn rows_without_runtimes(dir: &Path) -> Vec<Vec<String>> {
     let mut r = csv::Reader::from_path(dir.join("episodes.csv")).unwrap();
     let header = r.headers().unwrap().clone();
-    let skip: Vec<usize> = RUNTIME_COLUMNS.iter().map(|c| header.iter().position(|h| h == *c).unwrap()).collect();
+    let skip: Vec<usize> = RUNTIME_COLUMNS
+        .iter()
+        .map(|c| header.iter().position(|h| h == *c).unwrap())
+        .collect();
     r.records()
         .map(|row| {
             row.unwrap()
                 .iter()
                 .enumerate()
-                .map(|(i, v)| if skip.contains(&i) { String::new() } else { v.to_string() })
+                .map(|(i, v)| {
+                    if skip.contains(&i) {
+                        String::new()
+                    } else {
+                        v.to_string()
+                    }
+                })
                 .collect()
         })
         .collect()
@@ -51,7 +64,16 @@ fn path(d: &tempfile::TempDir, name: &str) -> PathBuf {
 
 #[test]
 fn episode_json_is_reproducible_apart_from_runtimes() {
-    let args = ["episode", "--planner", "random", "--obstacles", "2", "--map", "0", "--json"];
+    let args = [
+        "episode",
+        "--planner",
+        "random",
+        "--obstacles",
+        "2",
+        "--map",
+        "0",
+        "--json",
+    ];
     let strip = |s: String| {
         let mut v: serde_json::Value = serde_json::from_str(&s).unwrap();
         for c in RUNTIME_COLUMNS {
@@ -61,7 +83,22 @@ fn episode_json_is_reproducible_apart_from_runtimes() {
     };
     let a = strip(ok(&args));
     assert_eq!(a, strip(ok(&args)));
-    for key in ["planner", "obstacles", "map", "map_hash", "success", "failure", "reward", "completion_time_s", "sim_time_s", "policy_steps", "mpc_fallbacks", "entropy_ratio", "min_clearance_m", "path_length_m"] {
+    for key in [
+        "planner",
+        "obstacles",
+        "map",
+        "map_hash",
+        "success",
+        "failure",
+        "reward",
+        "completion_time_s",
+        "sim_time_s",
+        "policy_steps",
+        "mpc_fallbacks",
+        "entropy_ratio",
+        "min_clearance_m",
+        "path_length_m",
+    ] {
         assert!(a.get(key).is_some(), "missing {key}");
     }
     assert!(a["min_clearance_m"].as_f64().unwrap() >= 0.0);
@@ -71,10 +108,31 @@ fn episode_json_is_reproducible_apart_from_runtimes() {
 fn table_writes_the_contract_files_and_ignores_thread_count() {
     let d = tmp();
     let (one, two) = (path(&d, "one"), path(&d, "two"));
-    let common = ["table", "--maps", "2", "--obstacles", "1", "--planners", "greedy,random"];
-    ok(&[&common[..], &["--out", one.to_str().unwrap(), "--threads", "1"]].concat());
-    ok(&[&common[..], &["--out", two.to_str().unwrap(), "--threads", "2"]].concat());
-    let header = std::fs::read_to_string(one.join("episodes.csv")).unwrap().lines().next().unwrap().to_string();
+    let common = [
+        "table",
+        "--maps",
+        "2",
+        "--obstacles",
+        "1",
+        "--planners",
+        "greedy,random",
+    ];
+    ok(&[
+        &common[..],
+        &["--out", one.to_str().unwrap(), "--threads", "1"],
+    ]
+    .concat());
+    ok(&[
+        &common[..],
+        &["--out", two.to_str().unwrap(), "--threads", "2"],
+    ]
+    .concat());
+    let header = std::fs::read_to_string(one.join("episodes.csv"))
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
     assert_eq!(
         header,
         "planner,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_fallbacks,entropy_ratio,min_clearance_m,path_length_m"
@@ -89,10 +147,20 @@ fn table_writes_the_contract_files_and_ignores_thread_count() {
     assert_eq!(rows[0][3], rows[1][3]);
     let table = std::fs::read_to_string(one.join("table.md")).unwrap();
     assert!(table.contains("| greedy |") && table.contains("(18.98 ± 2.25)"));
-    for f in ["reward", "failure", "completion_time", "runtime", "trajectory_greedy_n1_map0"] {
+    for f in [
+        "reward",
+        "failure",
+        "completion_time",
+        "runtime",
+        "trajectory_greedy_n1_map0",
+    ] {
         for ext in ["png", "svg"] {
             let p = one.join("plots").join(format!("{f}.{ext}"));
-            assert!(std::fs::metadata(&p).map(|m| m.len() > 0).unwrap_or(false), "{} missing", p.display());
+            assert!(
+                std::fs::metadata(&p).map(|m| m.len() > 0).unwrap_or(false),
+                "{} missing",
+                p.display()
+            );
         }
     }
 }
@@ -102,7 +170,19 @@ fn interrupted_sweep_resumes_to_the_same_rows() {
     let d = tmp();
     let (whole, cut) = (path(&d, "whole"), path(&d, "cut"));
     let args = |out: &Path| -> Vec<String> {
-        ["table", "--maps", "3", "--obstacles", "1", "--planners", "greedy,random", "--out", out.to_str().unwrap()].map(String::from).to_vec()
+        [
+            "table",
+            "--maps",
+            "3",
+            "--obstacles",
+            "1",
+            "--planners",
+            "greedy,random",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
     };
     let run = |out: &Path| ok(&args(out).iter().map(String::as_str).collect::<Vec<_>>());
     run(&whole);
@@ -111,7 +191,13 @@ fn interrupted_sweep_resumes_to_the_same_rows() {
     std::fs::copy(whole.join("sweep.json"), cut.join("sweep.json")).unwrap();
     let text = std::fs::read_to_string(whole.join("episodes.csv")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    let partial = format!("{}\n{}\n{}\n{}", lines[0], lines[1], lines[2], &lines[3][..lines[3].len() / 2]);
+    let partial = format!(
+        "{}\n{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        lines[2],
+        &lines[3][..lines[3].len() / 2]
+    );
     std::fs::write(cut.join("episodes.csv"), partial).unwrap();
     run(&cut);
     assert_eq!(rows_without_runtimes(&whole), rows_without_runtimes(&cut));
@@ -120,14 +206,50 @@ fn interrupted_sweep_resumes_to_the_same_rows() {
 #[test]
 fn shards_merge_into_the_unsharded_sweep() {
     let d = tmp();
-    let (whole, a, b, merged) = (path(&d, "whole"), path(&d, "a"), path(&d, "b"), path(&d, "merged"));
-    let common = ["table", "--maps", "3", "--obstacles", "1,2", "--planners", "random"];
+    let (whole, a, b, merged) = (
+        path(&d, "whole"),
+        path(&d, "a"),
+        path(&d, "b"),
+        path(&d, "merged"),
+    );
+    let common = [
+        "table",
+        "--maps",
+        "3",
+        "--obstacles",
+        "1,2",
+        "--planners",
+        "random",
+    ];
     ok(&[&common[..], &["--out", whole.to_str().unwrap()]].concat());
-    ok(&[&common[..], &["--out", a.to_str().unwrap(), "--shard", "1/2"]].concat());
-    ok(&[&common[..], &["--out", b.to_str().unwrap(), "--shard", "2/2"]].concat());
-    assert!(err(&["merge", a.to_str().unwrap(), "--out", merged.to_str().unwrap()]).contains("finish every shard"));
-    ok(&["merge", a.to_str().unwrap(), b.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
-    assert_eq!(rows_without_runtimes(&whole), rows_without_runtimes(&merged));
+    ok(&[
+        &common[..],
+        &["--out", a.to_str().unwrap(), "--shard", "1/2"],
+    ]
+    .concat());
+    ok(&[
+        &common[..],
+        &["--out", b.to_str().unwrap(), "--shard", "2/2"],
+    ]
+    .concat());
+    assert!(err(&[
+        "merge",
+        a.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap()
+    ])
+    .contains("finish every shard"));
+    ok(&[
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        rows_without_runtimes(&whole),
+        rows_without_runtimes(&merged)
+    );
     assert!(merged.join("table.md").exists() && merged.join("plots/reward.png").exists());
 }
 
@@ -136,18 +258,62 @@ fn bad_input_gets_clear_errors() {
     let d = tmp();
     let scenario = path(&d, "bad.toml");
     std::fs::write(&scenario, "name = \"x\"\nseed = 1\nmaps_per_count = 2\nobstacle_counts = [1]\n[episode]\ncoverage_beta = 1.5\n").unwrap();
-    let e = err(&["table", "--scenario", scenario.to_str().unwrap(), "--out", path(&d, "o").to_str().unwrap()]);
-    assert!(e.contains("bad.toml") && e.contains("episode.coverage_beta") && e.contains("[0, 1)"), "{e}");
+    let e = err(&[
+        "table",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        path(&d, "o").to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("bad.toml") && e.contains("episode.coverage_beta") && e.contains("[0, 1)"),
+        "{e}"
+    );
     std::fs::write(&scenario, "name = \"x\"\nseed = 1\nmaps_per_count = 2\nobstacle_counts = [1]\n[sensor]\nrange_metres = 3.0\n").unwrap();
-    let e = err(&["episode", "--planner", "random", "--scenario", scenario.to_str().unwrap()]);
+    let e = err(&[
+        "episode",
+        "--planner",
+        "random",
+        "--scenario",
+        scenario.to_str().unwrap(),
+    ]);
     assert!(e.contains("bad.toml") && e.contains("range_metres"), "{e}");
     let out = path(&d, "r");
-    ok(&["table", "--maps", "1", "--obstacles", "1", "--planners", "random", "--out", out.to_str().unwrap()]);
-    let e = err(&["table", "--maps", "2", "--obstacles", "1", "--planners", "random", "--out", out.to_str().unwrap()]);
-    assert!(e.contains("different sweep") && e.contains("1 vs 2 maps"), "{e}");
+    ok(&[
+        "table",
+        "--maps",
+        "1",
+        "--obstacles",
+        "1",
+        "--planners",
+        "random",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = err(&[
+        "table",
+        "--maps",
+        "2",
+        "--obstacles",
+        "1",
+        "--planners",
+        "random",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("different sweep") && e.contains("1 vs 2 maps"),
+        "{e}"
+    );
     let e = err(&["episode", "--planner", "nope"]);
     assert!(e.contains("unknown planner `nope`"), "{e}");
-    let e = err(&["episode", "--planner", "random", "--map-file", "scenarios/maps/missing.toml"]);
+    let e = err(&[
+        "episode",
+        "--planner",
+        "random",
+        "--map-file",
+        "scenarios/maps/missing.toml",
+    ]);
     assert!(e.contains("missing.toml"), "{e}");
 }
 
@@ -155,7 +321,15 @@ fn bad_input_gets_clear_errors() {
 fn render_draws_a_map_file() {
     let d = tmp();
     let out = path(&d, "room.png");
-    ok(&["render", "--planner", "greedy", "--map-file", "scenarios/maps/room_with_door.toml", "--out", out.to_str().unwrap()]);
+    ok(&[
+        "render",
+        "--planner",
+        "greedy",
+        "--map-file",
+        "scenarios/maps/room_with_door.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(std::fs::metadata(&out).unwrap().len() > 1000);
     assert!(out.with_extension("svg").exists());
 }

@@ -16,7 +16,13 @@ fn mpc(cfg: &ExperimentConfig) -> MpcController {
 }
 
 /// Drives with the MPC towards `reference` for `seconds`; returns the states.
-fn drive(world: &World, cfg: &ExperimentConfig, start: RobotState, reference: Vec2, seconds: f64) -> (Vec<RobotState>, usize) {
+fn drive(
+    world: &World,
+    cfg: &ExperimentConfig,
+    start: RobotState,
+    reference: Vec2,
+    seconds: f64,
+) -> (Vec<RobotState>, usize) {
     let mut c = mpc(cfg);
     c.reset(world, &start);
     let mut s = start;
@@ -33,17 +39,39 @@ fn drive(world: &World, cfg: &ExperimentConfig, start: RobotState, reference: Ve
 fn reaches_a_free_space_reference_quickly() {
     let cfg = ExperimentConfig::default();
     let world = World::new(&cfg.world, vec![]);
-    for (reference, heading) in [(Vec2::new(3.0, 2.0), 0.0), (Vec2::new(-3.0, 0.5), 0.0), (Vec2::new(0.0, 4.0), 1.0)] {
-        let (states, fallbacks) = drive(&world, &cfg, RobotState::at_rest(Vec2::zeros(), heading), reference, 8.0);
-        let arrival = states.iter().position(|s| (s.position - reference).norm() < 0.3);
+    for (reference, heading) in [
+        (Vec2::new(3.0, 2.0), 0.0),
+        (Vec2::new(-3.0, 0.5), 0.0),
+        (Vec2::new(0.0, 4.0), 1.0),
+    ] {
+        let (states, fallbacks) = drive(
+            &world,
+            &cfg,
+            RobotState::at_rest(Vec2::zeros(), heading),
+            reference,
+            8.0,
+        );
+        let arrival = states
+            .iter()
+            .position(|s| (s.position - reference).norm() < 0.3);
         let t = arrival.expect("reference reached") as f64 * cfg.robot.dt_s;
         // Straight-line bound: accelerate at 2 m/s² to 2 m/s, then cruise.
         let d = reference.norm();
-        let bound = if d <= 1.0 { (d).sqrt() } else { 1.0 + (d - 1.0) / 2.0 };
-        assert!(t <= bound + 2.5, "{reference:?}: {t:.1} s, straight-line bound {bound:.1} s");
+        let bound = if d <= 1.0 {
+            (d).sqrt()
+        } else {
+            1.0 + (d - 1.0) / 2.0
+        };
+        assert!(
+            t <= bound + 2.5,
+            "{reference:?}: {t:.1} s, straight-line bound {bound:.1} s"
+        );
         assert_eq!(fallbacks, 0);
         let last = states.last().unwrap();
-        assert!((last.position - reference).norm() < 0.3, "settles near the reference");
+        assert!(
+            (last.position - reference).norm() < 0.3,
+            "settles near the reference"
+        );
     }
 }
 
@@ -66,9 +94,16 @@ fn never_collides_on_random_maps_with_random_references() {
         }
         let record = episode.record("random", &[], controller.stats());
         worst = worst.min(record.min_clearance_m);
-        assert!(record.min_clearance_m >= 0.0, "map {i}: clearance {}", record.min_clearance_m);
+        assert!(
+            record.min_clearance_m >= 0.0,
+            "map {i}: clearance {}",
+            record.min_clearance_m
+        );
     }
-    assert!(worst < 0.5, "references should bring the robot near obstacles sometimes (closest {worst})");
+    assert!(
+        worst < 0.5,
+        "references should bring the robot near obstacles sometimes (closest {worst})"
+    );
 }
 
 #[test]
@@ -76,18 +111,32 @@ fn impossible_references_leave_the_robot_safe_and_stopped() {
     let cfg = ExperimentConfig::default();
     let wall = ConvexPolygon::rectangle(Vec2::new(3.0, 0.0), 1.0, 6.0, 0.0);
     let world = World::new(&cfg.world, vec![wall]);
-    for reference in [Vec2::new(3.0, 0.0), Vec2::new(-12.0, 0.5), Vec2::new(0.0, -11.0)] {
+    for reference in [
+        Vec2::new(3.0, 0.0),
+        Vec2::new(-12.0, 0.5),
+        Vec2::new(0.0, -11.0),
+    ] {
         let start = RobotState::at_rest(Vec2::new(0.0, 0.0), 0.0);
         let (states, fallbacks) = drive(&world, &cfg, start, reference, 20.0);
         let min_clearance = states
             .iter()
             .map(|s| world.distance_to_obstacles(s.position) - cfg.robot.radius_m)
             .fold(f64::INFINITY, f64::min);
-        assert!(min_clearance >= 0.0, "{reference:?}: clearance {min_clearance}");
+        assert!(
+            min_clearance >= 0.0,
+            "{reference:?}: clearance {min_clearance}"
+        );
         let last = states.last().unwrap();
-        assert!(last.speed < 0.2, "{reference:?}: still moving at {} m/s", last.speed);
+        assert!(
+            last.speed < 0.2,
+            "{reference:?}: still moving at {} m/s",
+            last.speed
+        );
         assert!(fallbacks <= 5, "{reference:?}: {fallbacks} fallbacks");
         let gap = world.distance_to_obstacles(last.position) - cfg.robot.radius_m;
-        assert!(gap < 0.5, "{reference:?}: stopped {gap:.2} m from the obstacle, not near the reference");
+        assert!(
+            gap < 0.5,
+            "{reference:?}: stopped {gap:.2} m from the obstacle, not near the reference"
+        );
     }
 }

@@ -6,7 +6,10 @@ use wtln::episode::Episode;
 use wtln::generator;
 use wtln::geometry::Vec2;
 use wtln::recommender::mcts::{backup, uct, Pose};
-use wtln::recommender::{GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, PlanningContext, ViewpointRecommender};
+use wtln::recommender::{
+    GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, PlanningContext,
+    ViewpointRecommender,
+};
 use wtln::world::World;
 
 /// Visible cells by scanning the whole lattice (independent of the windowed query).
@@ -14,7 +17,10 @@ fn brute_visible(world: &World, cfg: &ExperimentConfig, p: Vec2) -> CellSet {
     let mut s = CellSet::EMPTY;
     for c in 0..world.lattice().cells() {
         let q = world.lattice().center(c);
-        if world.free_cells().contains(c) && (q - p).norm() < cfg.sensor.range_m && world.line_of_sight(p, q) {
+        if world.free_cells().contains(c)
+            && (q - p).norm() < cfg.sensor.range_m
+            && world.line_of_sight(p, q)
+        {
             s.insert(c);
         }
     }
@@ -37,10 +43,13 @@ fn greedy_returns_the_best_valid_candidate() {
             let candidates = g.candidates(ctx);
             assert_eq!(candidates.len(), 30);
             let (lo, hi) = ctx.action_square();
-            assert!(candidates.iter().all(|c| c.x >= lo.x && c.x <= hi.x && c.y >= lo.y && c.y <= hi.y));
+            assert!(candidates
+                .iter()
+                .all(|c| c.x >= lo.x && c.x <= hi.x && c.y >= lo.y && c.y <= hi.y));
             let mut best = (f64::NEG_INFINITY, ctx.state.position);
             for &c in &candidates {
-                let valid = ctx.world.edf(c) >= ctx.config.robot.radius_m + 0.1 && ctx.world.line_of_sight(ctx.state.position, c);
+                let valid = ctx.world.edf(c) >= ctx.config.robot.radius_m + 0.1
+                    && ctx.world.line_of_sight(ctx.state.position, c);
                 if valid {
                     let score = brute_visible(ctx.world, ctx.config, c).sum_over(ctx.information);
                     if score > best.0 {
@@ -56,8 +65,14 @@ fn greedy_returns_the_best_valid_candidate() {
 
 #[test]
 fn uct_and_backup_formulas() {
-    assert!((uct(1.0, 2.0, 10.0, 1.0) - (1.0 + 2.0 * (2.0 * 10f64.ln() / 2.0).sqrt())).abs() < 1e-12);
-    assert_eq!(uct(5.0, 0.0, 10.0, 1.0), f64::INFINITY, "unvisited children first");
+    assert!(
+        (uct(1.0, 2.0, 10.0, 1.0) - (1.0 + 2.0 * (2.0 * 10f64.ln() / 2.0).sqrt())).abs() < 1e-12
+    );
+    assert_eq!(
+        uct(5.0, 0.0, 10.0, 1.0),
+        f64::INFINITY,
+        "unvisited children first"
+    );
     let (mean, visits) = backup(2.0, 3.0, 5.0, 0.99);
     assert!((mean - (0.99 * 2.0 * 3.0 + 5.0) / 4.0).abs() < 1e-12);
     assert!((visits - 3.97).abs() < 1e-12);
@@ -70,12 +85,22 @@ fn uct_and_backup_formulas() {
 }
 
 /// End pose of a primitive from `from`, or None when a moving sub-step is infeasible.
-fn integrate(world: &World, cfg: &ExperimentConfig, m: &MctsConfig, from: Pose, v: f64, w: f64) -> Option<Pose> {
+fn integrate(
+    world: &World,
+    cfg: &ExperimentConfig,
+    m: &MctsConfig,
+    from: Pose,
+    v: f64,
+    w: f64,
+) -> Option<Pose> {
     let mut p = from;
     for _ in 0..12 {
         p.heading += w * m.substep_s;
         p.position += v * m.substep_s * Vec2::new(p.heading.cos(), p.heading.sin());
-        if v != 0.0 && (!world.contains(p.position) || world.edf(p.position) <= cfg.robot.radius_m + m.clearance_margin_m) {
+        if v != 0.0
+            && (!world.contains(p.position)
+                || world.edf(p.position) <= cfg.robot.radius_m + m.clearance_margin_m)
+        {
             return None;
         }
     }
@@ -86,15 +111,22 @@ fn integrate(world: &World, cfg: &ExperimentConfig, m: &MctsConfig, from: Pose, 
 fn mcts_with_horizon_one_picks_the_most_informative_primitive() {
     for map in 0..4 {
         with_context(2, map, |ctx| {
-            let m = MctsConfig { horizon: 1, ..MctsConfig::default() };
-            let start = Pose { position: ctx.state.position, heading: ctx.state.heading };
+            let m = MctsConfig {
+                horizon: 1,
+                ..MctsConfig::default()
+            };
+            let start = Pose {
+                position: ctx.state.position,
+                heading: ctx.state.heading,
+            };
             let mut best = (f64::NEG_INFINITY, start.position);
             for &v in &m.speeds_mps {
                 for &w in &m.yaw_rates_radps {
                     if let Some(end) = integrate(ctx.world, ctx.config, &m, start, v, w) {
                         let grid = ctx.world.grid();
                         let cell_centre = grid.cell_center(grid.cell_of(end.position).unwrap());
-                        let score = brute_visible(ctx.world, ctx.config, cell_centre).sum_over(ctx.information);
+                        let score = brute_visible(ctx.world, ctx.config, cell_centre)
+                            .sum_over(ctx.information);
                         if score > best.0 + 1e-12 {
                             best = (score, end.position);
                         }
@@ -104,7 +136,11 @@ fn mcts_with_horizon_one_picks_the_most_informative_primitive() {
             let mut mcts = MctsRecommender::new(m);
             mcts.reset(ctx.world, 1).unwrap();
             let got = mcts.recommend(ctx).unwrap();
-            assert!((got - best.1).norm() < 1e-9, "map {map}: {got:?} vs {:?}", best.1);
+            assert!(
+                (got - best.1).norm() < 1e-9,
+                "map {map}: {got:?} vs {:?}",
+                best.1
+            );
         });
     }
 }
@@ -121,29 +157,48 @@ fn mcts_plans_contain_only_feasible_primitives_and_repeat_with_the_seed() {
         let dist = a.distribution();
         assert!(!dist.is_empty() && dist.len() <= 5);
         assert!((dist.iter().map(|(p, _)| p).sum::<f64>() - 1.0).abs() < 1e-9);
-        assert!(dist.windows(2).all(|w| w[0].0 >= w[1].0), "sorted by μ, p ∝ μ²");
-        let start = Pose { position: ctx.state.position, heading: ctx.state.heading };
+        assert!(
+            dist.windows(2).all(|w| w[0].0 >= w[1].0),
+            "sorted by μ, p ∝ μ²"
+        );
+        let start = Pose {
+            position: ctx.state.position,
+            heading: ctx.state.heading,
+        };
         for (_, plan) in dist {
             assert_eq!(plan.len(), m.horizon);
             let mut from = start;
             for &to in plan {
-                let stay = (to.position - from.position).norm() < 1e-12 && (to.heading - from.heading).abs() < 1e-12;
+                let stay = (to.position - from.position).norm() < 1e-12
+                    && (to.heading - from.heading).abs() < 1e-12;
                 let reachable = m.speeds_mps.iter().any(|&v| {
                     m.yaw_rates_radps.iter().any(|&w| {
-                        integrate(ctx.world, ctx.config, &m, from, v, w)
-                            .is_some_and(|e| (e.position - to.position).norm() < 1e-9 && (e.heading - to.heading).abs() < 1e-9)
+                        integrate(ctx.world, ctx.config, &m, from, v, w).is_some_and(|e| {
+                            (e.position - to.position).norm() < 1e-9
+                                && (e.heading - to.heading).abs() < 1e-9
+                        })
                     })
                 });
-                assert!(stay || reachable, "step {from:?} → {to:?} is no feasible primitive");
+                assert!(
+                    stay || reachable,
+                    "step {from:?} → {to:?} is no feasible primitive"
+                );
                 from = to;
             }
         }
         for node in a.tree().iter().skip(1) {
-            assert!(ctx.world.edf(node.pose.position) > ctx.config.robot.radius_m + m.clearance_margin_m || node.pose.position == node_parent_position(a.tree(), node));
+            assert!(
+                ctx.world.edf(node.pose.position)
+                    > ctx.config.robot.radius_m + m.clearance_margin_m
+                    || node.pose.position == node_parent_position(a.tree(), node)
+            );
         }
     });
 }
 
-fn node_parent_position(tree: &[wtln::recommender::mcts::Node], node: &wtln::recommender::mcts::Node) -> Vec2 {
+fn node_parent_position(
+    tree: &[wtln::recommender::mcts::Node],
+    node: &wtln::recommender::mcts::Node,
+) -> Vec2 {
     tree[node.parent.unwrap()].pose.position
 }

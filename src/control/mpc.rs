@@ -17,8 +17,8 @@ use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-    SupportedConeT, ZeroConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
+    SolverStatus, SupportedConeT, ZeroConeT,
 };
 
 use super::{ControlStats, Controller, PursuitConfig, PursuitController};
@@ -124,7 +124,15 @@ impl MpcController {
         let state = RobotState::at_rest(Vec2::zeros(), 0.0);
         let nominal = vec![state; n];
         let dummy = vec![DUMMY_HALF_PLANE; n * cfg.constrained_obstacles];
-        assemble_constraints(&cfg, &robot, &state, &nominal, &dummy, &mut triplets, &mut b);
+        assemble_constraints(
+            &cfg,
+            &robot,
+            &state,
+            &nominal,
+            &dummy,
+            &mut triplets,
+            &mut b,
+        );
         let a = CscLayout::new(rows, vars, &triplets);
         let p = objective_matrix(&cfg, n, 1.0);
         let q = vec![0.0; vars];
@@ -151,7 +159,13 @@ impl MpcController {
 
     /// One QP around `nominal`; returns the inputs and the total collision
     /// slack (m), or `None` if Clarabel did not solve it.
-    fn solve_once(&mut self, world: &World, state: &RobotState, nominal: &[RobotState], reference: Vec2) -> Option<(Vec<Input>, f64)> {
+    fn solve_once(
+        &mut self,
+        world: &World,
+        state: &RobotState,
+        nominal: &[RobotState],
+        reference: Vec2,
+    ) -> Option<(Vec<Input>, f64)> {
         let n = self.cfg.horizon_steps;
         let m = self.cfg.constrained_obstacles;
         let mut half_planes = Vec::with_capacity(n * m);
@@ -165,7 +179,11 @@ impl MpcController {
                     // A nominal point inside an obstacle says little about
                     // which side to pass it on: take the face where the
                     // nominal path went in.
-                    let anchor = if shape.contains(s.position) { last_outside[k] } else { s.position };
+                    let anchor = if shape.contains(s.position) {
+                        last_outside[k]
+                    } else {
+                        s.position
+                    };
                     let h = shape.separating_half_plane(anchor);
                     (h.normal, h.normal.dot(&h.point))
                 }));
@@ -177,7 +195,15 @@ impl MpcController {
             }
         }
         self.triplets.clear();
-        assemble_constraints(&self.cfg, &self.robot, state, nominal, &half_planes, &mut self.triplets, &mut self.b);
+        assemble_constraints(
+            &self.cfg,
+            &self.robot,
+            state,
+            nominal,
+            &half_planes,
+            &mut self.triplets,
+            &mut self.b,
+        );
         self.a.scatter(&self.triplets);
 
         let w = terminal_weight(&self.cfg, state.position, reference);
@@ -198,15 +224,13 @@ impl MpcController {
         }
         self.solver.solve();
         let sol = &self.solver.solution;
-        if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        if !matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
             return None;
         }
         let z = &sol.x;
-        if std::env::var_os("MPC_DEBUG").is_some() {
-            let sl: Vec<String> = (0..n).map(|k| format!("{:.3}", z[slack(k)])).collect();
-            let p1 = (z[pos_x(0)], z[pos_x(0) + 1]);
-            eprintln!("x0 ({:.3},{:.3}) v {:.2} psi {:.2} pred p1 ({:.3},{:.3}) slacks {}", state.position.x, state.position.y, state.speed, state.heading, p1.0, p1.1, sl.join(" "));
-        }
         let inputs: Vec<Input> = (0..n)
             .map(|k| Input {
                 accel: z[k * STAGE_VARS],
@@ -238,7 +262,12 @@ impl MpcController {
     /// At rest the linearised model cannot see that turning helps (position
     /// does not depend on heading at zero speed), so without the pursuit
     /// guess a reference behind the robot would never be reached.
-    fn initial_guesses(&self, world: &World, state: &RobotState, reference: Vec2) -> Vec<Vec<Input>> {
+    fn initial_guesses(
+        &self,
+        world: &World,
+        state: &RobotState,
+        reference: Vec2,
+    ) -> Vec<Vec<Input>> {
         let shifted = self.shifted_inputs();
         let pursuit = PursuitController::new(PursuitConfig::default(), self.robot.clone());
         let mut s = *state;
@@ -251,8 +280,14 @@ impl MpcController {
             .collect();
         let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
         let chased = self.rollout(state, &chase);
-        let chase_clear = chased.iter().all(|s| world.distance_to_obstacles(s.position) >= clearance);
-        let end_distance = |states: &[RobotState]| states.last().map_or(f64::INFINITY, |e| (e.position - reference).norm());
+        let chase_clear = chased
+            .iter()
+            .all(|s| world.distance_to_obstacles(s.position) >= clearance);
+        let end_distance = |states: &[RobotState]| {
+            states
+                .last()
+                .map_or(f64::INFINITY, |e| (e.position - reference).norm())
+        };
         if chase_clear && end_distance(&chased) < end_distance(&self.rollout(state, &shifted)) {
             vec![chase, shifted]
         } else {
@@ -279,9 +314,12 @@ fn settings(cfg: &MpcConfig) -> DefaultSettings<f64> {
         .presolve_enable(false)
         .input_sparse_dropzeros(false)
         .max_iter(cfg.max_solver_iterations)
-        .tol_gap_abs(1e-6)
-        .tol_gap_rel(1e-6)
-        .tol_feas(1e-6)
+        .tol_gap_abs(cfg.solver_tolerance)
+        .tol_gap_rel(cfg.solver_tolerance)
+        .tol_feas(cfg.solver_tolerance)
+        // A control step needs far less than the default refinement accuracy.
+        .iterative_refinement_reltol(1e-10)
+        .iterative_refinement_max_iter(3)
         .build()
         .expect("valid Clarabel settings")
 }
@@ -301,7 +339,10 @@ fn slack(k: usize) -> usize {
 
 /// The terminal weight, normalised by the current distance to the reference.
 fn terminal_weight(cfg: &MpcConfig, position: Vec2, reference: Vec2) -> f64 {
-    cfg.terminal_weight / (position - reference).norm().max(cfg.terminal_normalisation_floor_m)
+    cfg.terminal_weight
+        / (position - reference)
+            .norm()
+            .max(cfg.terminal_normalisation_floor_m)
 }
 
 /// ½ zᵀPz of the cost (diagonal, upper-triangular CSC): input effort, the
@@ -342,7 +383,13 @@ fn assemble_constraints(
         let row = k * STAGE_EQ;
         let next = |i: usize| pos_x(k) + i;
         let prev = |i: usize| (k > 0).then(|| pos_x(k - 1) + i);
-        let x0v = [x0.position.x, x0.position.y, x0.heading, x0.speed, x0.yaw_rate];
+        let x0v = [
+            x0.position.x,
+            x0.position.y,
+            x0.heading,
+            x0.speed,
+            x0.yaw_rate,
+        ];
         // Each row: next − prev − (…) = b, with prev moved to b at k = 0.
         let link = |r: usize, i: usize, t: &mut Triplets| {
             t.push(r, next(i), 1.0);
@@ -432,7 +479,10 @@ impl Controller for MpcController {
                     solved = Some(a);
                 }
             }
-            if solved.as_ref().is_some_and(|b| b.1 <= self.cfg.slack_tolerance_m) {
+            if solved
+                .as_ref()
+                .is_some_and(|b| b.1 <= self.cfg.slack_tolerance_m)
+            {
                 break;
             }
         }
@@ -440,7 +490,11 @@ impl Controller for MpcController {
         self.stats.solves += 1;
         let input = match solved {
             Some(inputs) => {
-                self.plan = self.rollout(state, &inputs).iter().map(|s| s.position).collect();
+                self.plan = self
+                    .rollout(state, &inputs)
+                    .iter()
+                    .map(|s| s.position)
+                    .collect();
                 self.inputs = inputs;
                 self.inputs[0]
             }
@@ -449,7 +503,11 @@ impl Controller for MpcController {
                 if self.inputs.len() > 1 {
                     // The rest of the previous plan, one step further on.
                     self.inputs.remove(0);
-                    self.plan = self.rollout(state, &self.inputs).iter().map(|s| s.position).collect();
+                    self.plan = self
+                        .rollout(state, &self.inputs)
+                        .iter()
+                        .map(|s| s.position)
+                        .collect();
                     self.inputs[0]
                 } else {
                     self.inputs.clear();

@@ -44,10 +44,14 @@ impl PursuitController {
     pub fn control_towards(&self, state: &RobotState, reference: Vec2) -> Input {
         let d = reference - state.position;
         let wanted = d.y.atan2(d.x);
-        let error = (wanted - state.heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let error = (wanted - state.heading + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
         let r = &self.robot;
-        let yaw_rate = (self.gains.heading_gain_per_s * error).clamp(-r.yaw_rate_max_radps, r.yaw_rate_max_radps);
-        let speed = (self.gains.speed_gain_per_s * d.norm()).min(r.speed_max_mps) * error.cos().max(0.0);
+        let yaw_rate = (self.gains.heading_gain_per_s * error)
+            .clamp(-r.yaw_rate_max_radps, r.yaw_rate_max_radps);
+        let speed =
+            (self.gains.speed_gain_per_s * d.norm()).min(r.speed_max_mps) * error.cos().max(0.0);
         Input {
             accel: (speed - state.speed) / r.dt_s,
             yaw_accel: (yaw_rate - state.yaw_rate) / r.dt_s,

@@ -81,11 +81,16 @@ impl GreedyRecommender {
             .map(|_| match self.cfg.sampling {
                 Sampling::Square => {
                     let (lo, hi) = ctx.action_square();
-                    Vec2::new(self.rng.random_range(lo.x..=hi.x), self.rng.random_range(lo.y..=hi.y))
+                    Vec2::new(
+                        self.rng.random_range(lo.x..=hi.x),
+                        self.rng.random_range(lo.y..=hi.y),
+                    )
                 }
                 Sampling::Disc => {
                     let r = self.cfg.disc_radius_m * self.rng.random::<f64>().sqrt();
-                    let a = self.rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+                    let a = self
+                        .rng
+                        .random_range(-std::f64::consts::PI..std::f64::consts::PI);
                     p + r * Vec2::new(a.cos(), a.sin())
                 }
             })
@@ -96,10 +101,15 @@ impl GreedyRecommender {
     /// out of the robot's sight, else the MI of the cells visible from it.
     pub fn score(&self, ctx: &PlanningContext<'_>, candidate: Vec2) -> Option<f64> {
         let min_edf = ctx.config.robot.radius_m + self.cfg.clearance_margin_m;
-        if ctx.world.edf(candidate) < min_edf || !ctx.world.line_of_sight(ctx.state.position, candidate) {
+        if ctx.world.edf(candidate) < min_edf
+            || !ctx.world.line_of_sight(ctx.state.position, candidate)
+        {
             return None;
         }
-        Some(sensing::visible_cells(ctx.world, &ctx.config.sensor, candidate).sum_over(ctx.information))
+        Some(
+            sensing::visible_cells(ctx.world, &ctx.config.sensor, candidate)
+                .sum_over(ctx.information),
+        )
     }
 }
 

@@ -85,7 +85,10 @@ impl MctsConfig {
         check::at_least("rollouts", self.rollouts, 1)?;
         check::at_least("horizon", self.horizon, 1)?;
         if self.speeds_mps.is_empty() || self.yaw_rates_radps.is_empty() {
-            return Err(Invalid::new("speeds_mps", "need at least one speed and one yaw rate"));
+            return Err(Invalid::new(
+                "speeds_mps",
+                "need at least one speed and one yaw rate",
+            ));
         }
         if self.speeds_mps.iter().any(|v| !v.is_finite() || *v < 0.0) {
             return Err(Invalid::new("speeds_mps", "speeds must be finite and ≥ 0"));
@@ -94,7 +97,10 @@ impl MctsConfig {
         check::positive("substep_s", self.substep_s)?;
         check::non_negative("clearance_margin_m", self.clearance_margin_m)?;
         if !(self.discount > 0.0 && self.discount <= 1.0) {
-            return Err(Invalid::new("discount", format!("must be in (0, 1], got {}", self.discount)));
+            return Err(Invalid::new(
+                "discount",
+                format!("must be in (0, 1], got {}", self.discount),
+            ));
         }
         check::non_negative("exploration", self.exploration)?;
         check::at_least("distribution_size", self.distribution_size, 1)
@@ -144,7 +150,10 @@ pub fn uct(mean: f64, visits: f64, parent_visits: f64, exploration: f64) -> f64 
 /// The discounted backup of one reward into (μ, N):
 /// μ ← (γ μ N + r̄)/(N + 1), N ← γ N + 1 (SPEC).
 pub fn backup(mean: f64, visits: f64, reward: f64, discount: f64) -> (f64, f64) {
-    ((discount * mean * visits + reward) / (visits + 1.0), discount * visits + 1.0)
+    (
+        (discount * mean * visits + reward) / (visits + 1.0),
+        discount * visits + 1.0,
+    )
 }
 
 pub struct MctsRecommender {
@@ -224,7 +233,14 @@ impl MctsRecommender {
                     .children
                     .iter()
                     .max_by(|&&a, &&b| {
-                        let score = |k: usize| uct(self.tree[k].mean, self.tree[k].visits, parent_visits, self.cfg.exploration);
+                        let score = |k: usize| {
+                            uct(
+                                self.tree[k].mean,
+                                self.tree[k].visits,
+                                parent_visits,
+                                self.cfg.exploration,
+                            )
+                        };
                         score(a).total_cmp(&score(b)).then(b.cmp(&a))
                     })
                     .expect("non-empty");
@@ -233,8 +249,15 @@ impl MctsRecommender {
             if !self.tree[at].expanded && self.tree[at].depth < self.cfg.horizon {
                 self.tree[at].expanded = true;
                 for k in 0..self.primitives.len() {
-                    let Some(pose) = self.apply(world, min_edf, self.tree[at].pose, self.primitives[k]) else { continue };
-                    let seen = self.tree[at].seen.union(self.cache.get(world, sensor, pose.position));
+                    let Some(pose) =
+                        self.apply(world, min_edf, self.tree[at].pose, self.primitives[k])
+                    else {
+                        continue;
+                    };
+                    let seen =
+                        self.tree[at]
+                            .seen
+                            .union(self.cache.get(world, sensor, pose.position));
                     let child = Node {
                         pose,
                         depth: self.tree[at].depth + 1,
@@ -306,14 +329,23 @@ impl MctsRecommender {
     }
 
     fn update_distribution(&mut self) {
-        let mut nodes: Vec<&Node> = self.tree.iter().skip(1).filter(|n| n.visits > 0.0 && n.best.is_some()).collect();
+        let mut nodes: Vec<&Node> = self
+            .tree
+            .iter()
+            .skip(1)
+            .filter(|n| n.visits > 0.0 && n.best.is_some())
+            .collect();
         nodes.sort_by(|a, b| b.mean.total_cmp(&a.mean));
         nodes.truncate(self.cfg.distribution_size);
         let total: f64 = nodes.iter().map(|n| n.mean * n.mean).sum();
         self.distribution = nodes
             .iter()
             .map(|n| {
-                let p = if total > 0.0 { n.mean * n.mean / total } else { 1.0 / nodes.len() as f64 };
+                let p = if total > 0.0 {
+                    n.mean * n.mean / total
+                } else {
+                    1.0 / nodes.len() as f64
+                };
                 (p, n.best.as_ref().expect("filtered").1.clone())
             })
             .collect();
@@ -356,15 +388,20 @@ pub struct VisibilityCache {
 impl VisibilityCache {
     pub fn reset(&mut self, world: &World) {
         self.sets.clear();
-        self.sets.resize(world.grid().side * world.grid().side, None);
+        self.sets
+            .resize(world.grid().side * world.grid().side, None);
     }
 
     pub fn get(&mut self, world: &World, sensor: &SensorConfig, p: Vec2) -> &CellSet {
         static NOTHING: CellSet = CellSet::EMPTY;
-        let Some(k) = world.grid().cell_of(p) else { return &NOTHING };
+        let Some(k) = world.grid().cell_of(p) else {
+            return &NOTHING;
+        };
         if self.sets.len() != world.grid().side * world.grid().side {
             self.reset(world);
         }
-        self.sets[k].get_or_insert_with(|| sensing::visible_cells(world, sensor, world.grid().cell_center(k)))
+        self.sets[k].get_or_insert_with(|| {
+            sensing::visible_cells(world, sensor, world.grid().cell_center(k))
+        })
     }
 }

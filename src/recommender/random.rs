@@ -31,6 +31,9 @@ impl ViewpointRecommender for RandomRecommender {
 
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
         let (lo, hi) = ctx.action_square();
-        Ok(Vec2::new(self.rng.random_range(lo.x..=hi.x), self.rng.random_range(lo.y..=hi.y)))
+        Ok(Vec2::new(
+            self.rng.random_range(lo.x..=hi.x),
+            self.rng.random_range(lo.y..=hi.y),
+        ))
     }
 }
