@@ -70,9 +70,10 @@ impl CellSet {
     }
 }
 
-/// Geometry of the belief lattice.
+/// A square lattice of square cells: the belief map's (1 m) or the
+/// obstacle grid's (0.1 m). Cell `(i, j)` has index `j · side + i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BeliefLattice {
+pub struct Lattice {
     /// Cells per side.
     pub side: usize,
     /// Cell side, m.
@@ -81,7 +82,7 @@ pub struct BeliefLattice {
     pub origin: Vec2,
 }
 
-impl BeliefLattice {
+impl Lattice {
     pub fn cells(&self) -> usize {
         self.side * self.side
     }
@@ -146,7 +147,7 @@ mod tests {
 
     #[test]
     fn lattice_round_trip_and_window() {
-        let l = BeliefLattice {
+        let l = Lattice {
             side: 20,
             cell_m: 1.0,
             origin: Vec2::new(-10.0, -10.0),

@@ -114,6 +114,18 @@ pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
     parse_toml(&text, path)
 }
 
+/// A configuration section that can check its own values.
+pub trait Validate {
+    fn validate(&self) -> Result<(), Invalid>;
+}
+
+/// Reads a TOML file into `T` and validates it, naming the file in every error.
+pub fn load_validated<T: DeserializeOwned + Validate>(path: &Path) -> Result<T, ConfigError> {
+    let value: T = read_toml(path)?;
+    value.validate().map_err(|e| e.in_file(path))?;
+    Ok(value)
+}
+
 /// Parses TOML text; `path` is only used to name the source in errors.
 pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, ConfigError> {
     toml::from_str(text).map_err(|e| ConfigError::Parse {

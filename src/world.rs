@@ -3,7 +3,7 @@
 //! and the free cells of the belief lattice. Targets are not here: they
 //! belong to the [`Scene`], which planners never see.
 
-use crate::cells::{BeliefLattice, CellSet, MAX_CELLS};
+use crate::cells::{CellSet, Lattice, MAX_CELLS};
 use crate::config::{RobotConfig, SensorConfig, WorldConfig};
 use crate::geometry::{segment_aabb, Aabb, ConvexPolygon, Vec2};
 use crate::robot::RobotState;
@@ -12,37 +12,28 @@ use crate::sensing;
 /// The 0.1 m occupancy grid and its Euclidean distance field.
 #[derive(Debug, Clone)]
 pub struct ObstacleGrid {
-    /// Cells per side.
-    pub side: usize,
-    /// Cell side, m.
-    pub cell_m: f64,
-    /// World coordinate of the lower-left corner, m.
-    pub origin: Vec2,
-    /// Row-major (y rows, x columns): the cell centre lies in an obstacle or wall.
+    /// Where the cells are; row-major, y rows and x columns.
+    pub lattice: Lattice,
+    /// The cell centre lies in an obstacle or wall.
     occupied: Vec<bool>,
     /// Distance from the cell centre to the nearest occupied cell centre, m.
     edf: Vec<f32>,
 }
 
 impl ObstacleGrid {
-    fn build(side: usize, cell_m: f64, origin: Vec2, shapes: &[ConvexPolygon]) -> Self {
-        let mut occupied = vec![false; side * side];
-        for (k, occ) in occupied.iter_mut().enumerate() {
-            let c = origin
-                + Vec2::new(
-                    ((k % side) as f64 + 0.5) * cell_m,
-                    ((k / side) as f64 + 0.5) * cell_m,
-                );
-            *occ = shapes.iter().any(|s| s.aabb().contains(c) && s.contains(c));
-        }
-        let edf = distance_transform(&occupied, side)
+    fn build(lattice: Lattice, shapes: &[ConvexPolygon]) -> Self {
+        let occupied: Vec<bool> = (0..lattice.cells())
+            .map(|k| {
+                let c = lattice.center(k);
+                shapes.iter().any(|s| s.aabb().contains(c) && s.contains(c))
+            })
+            .collect();
+        let edf = distance_transform(&occupied, lattice.side)
             .into_iter()
-            .map(|d2| (d2.sqrt() * cell_m) as f32)
+            .map(|d2| (d2.sqrt() * lattice.cell_m) as f32)
             .collect();
         Self {
-            side,
-            cell_m,
-            origin,
+            lattice,
             occupied,
             edf,
         }
@@ -50,20 +41,7 @@ impl ObstacleGrid {
 
     /// Index of the cell containing `p`, `None` outside the grid.
     pub fn cell_of(&self, p: Vec2) -> Option<usize> {
-        let q = (p - self.origin) / self.cell_m;
-        if q.x < 0.0 || q.y < 0.0 {
-            return None;
-        }
-        let (i, j) = (q.x as usize, q.y as usize);
-        (i < self.side && j < self.side).then_some(j * self.side + i)
-    }
-
-    pub fn cell_center(&self, k: usize) -> Vec2 {
-        self.origin
-            + Vec2::new(
-                ((k % self.side) as f64 + 0.5) * self.cell_m,
-                ((k / self.side) as f64 + 0.5) * self.cell_m,
-            )
+        self.lattice.cell_of(p)
     }
 
     /// Occupancy at `p`; outside the grid counts as occupied.
@@ -152,7 +130,7 @@ pub struct World {
     /// Obstacles followed by the four walls.
     shapes: Vec<ConvexPolygon>,
     grid: ObstacleGrid,
-    lattice: BeliefLattice,
+    lattice: Lattice,
     free_cells: CellSet,
 }
 
@@ -179,8 +157,15 @@ impl World {
         ];
         let shapes: Vec<ConvexPolygon> = obstacles.iter().cloned().chain(walls).collect();
         let origin = Vec2::new(-h, -h);
-        let grid = ObstacleGrid::build(config.grid_side(), config.grid_cell_m, origin, &shapes);
-        let lattice = BeliefLattice {
+        let grid = ObstacleGrid::build(
+            Lattice {
+                side: config.grid_side(),
+                cell_m: config.grid_cell_m,
+                origin,
+            },
+            &shapes,
+        );
+        let lattice = Lattice {
             side: config.belief_side(),
             cell_m: config.belief_cell_m,
             origin,
@@ -220,7 +205,7 @@ impl World {
         &self.grid
     }
 
-    pub fn lattice(&self) -> &BeliefLattice {
+    pub fn lattice(&self) -> &Lattice {
         &self.lattice
     }
 
@@ -281,7 +266,7 @@ impl World {
     /// obstacle (4-connected flood fill over cells with EDF > radius).
     pub fn reachable_cells(&self, from: Vec2, radius_m: f64) -> Vec<bool> {
         let g = &self.grid;
-        let side = g.side;
+        let side = g.lattice.side;
         let mut reached = vec![false; side * side];
         let Some(start) = g.cell_of(from) else {
             return reached;
@@ -324,16 +309,17 @@ impl World {
             // Coarse lattice of viewpoints first (most cells are seen from
             // nearby), then every reachable grid cell.
             let span = |v: f64, origin: f64| {
-                let lo = ((v - r - origin) / g.cell_m).floor().max(0.0) as usize;
-                let hi = (((v + r - origin) / g.cell_m).ceil().max(0.0) as usize).min(g.side);
+                let lo = ((v - r - origin) / g.lattice.cell_m).floor().max(0.0) as usize;
+                let hi = (((v + r - origin) / g.lattice.cell_m).ceil().max(0.0) as usize)
+                    .min(g.lattice.side);
                 lo..hi
             };
             let seen_from = |stride: usize| {
-                span(c.y, g.origin.y).step_by(stride).any(|j| {
-                    span(c.x, g.origin.x).step_by(stride).any(|i| {
-                        let k = j * g.side + i;
+                span(c.y, g.lattice.origin.y).step_by(stride).any(|j| {
+                    span(c.x, g.lattice.origin.x).step_by(stride).any(|i| {
+                        let k = j * g.lattice.side + i;
                         reached[k] && {
-                            let p = g.cell_center(k);
+                            let p = g.lattice.center(k);
                             (p - c).norm() < r && self.line_of_sight(p, c)
                         }
                     })
@@ -468,14 +454,14 @@ mod tests {
             )],
         );
         let g = world.grid();
-        let occupied: Vec<Vec2> = (0..g.side * g.side)
+        let occupied: Vec<Vec2> = (0..g.lattice.cells())
             .filter(|&k| g.occupancy()[k])
-            .map(|k| g.cell_center(k))
+            .map(|k| g.lattice.center(k))
             .collect();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         for _ in 0..300 {
-            let k = rng.random_range(0..g.side * g.side);
-            let c = g.cell_center(k);
+            let k = rng.random_range(0..g.lattice.cells());
+            let c = g.lattice.center(k);
             let brute = occupied
                 .iter()
                 .map(|o| (o - c).norm())

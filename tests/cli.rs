@@ -278,6 +278,22 @@ fn bad_input_gets_clear_errors() {
         scenario.to_str().unwrap(),
     ]);
     assert!(e.contains("bad.toml") && e.contains("range_metres"), "{e}");
+    std::fs::write(
+        &scenario,
+        "name = \"x\"\nseed = \"many\"\nmaps_per_count = 2\nobstacle_counts = [1]\n",
+    )
+    .unwrap();
+    let e = err(&[
+        "episode",
+        "--planner",
+        "random",
+        "--scenario",
+        scenario.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("bad.toml") && e.contains("seed") && e.contains("invalid type"),
+        "{e}"
+    );
     let out = path(&d, "r");
     ok(&[
         "table",

@@ -124,7 +124,7 @@ fn mcts_with_horizon_one_picks_the_most_informative_primitive() {
                 for &w in &m.yaw_rates_radps {
                     if let Some(end) = integrate(ctx.world, ctx.config, &m, start, v, w) {
                         let grid = ctx.world.grid();
-                        let cell_centre = grid.cell_center(grid.cell_of(end.position).unwrap());
+                        let cell_centre = grid.lattice.center(grid.cell_of(end.position).unwrap());
                         let score = brute_visible(ctx.world, ctx.config, cell_centre)
                             .sum_over(ctx.information);
                         if score > best.0 + 1e-12 {

@@ -1,14 +1,12 @@
 //! Greedy next-best-view: sample candidate viewpoints, score each by the
 //! mutual information of the cells it would see, take the best.
 
-use std::path::Path;
-
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{PlanningContext, ViewpointRecommender};
-use crate::config::{check, read_toml, ConfigError, Invalid};
+use crate::config::{check, load_validated, ConfigError, Invalid, Validate};
 use crate::geometry::Vec2;
 use crate::sensing;
 use crate::world::World;
@@ -48,13 +46,14 @@ impl Default for GreedyConfig {
 }
 
 impl GreedyConfig {
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let cfg: Self = read_toml(path)?;
-        cfg.validate().map_err(|e| e.in_file(path))?;
-        Ok(cfg)
+    /// Reads and validates a configuration file.
+    pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
+        load_validated(path)
     }
+}
 
-    pub fn validate(&self) -> Result<(), Invalid> {
+impl Validate for GreedyConfig {
+    fn validate(&self) -> Result<(), Invalid> {
         check::at_least("samples", self.samples, 1)?;
         check::positive("disc_radius_m", self.disc_radius_m)?;
         check::non_negative("clearance_margin_m", self.clearance_margin_m)

@@ -13,15 +13,13 @@
 //! Visible-cell sets are cached per 0.1 m grid cell of the current map as
 //! bitsets, so after warm-up a rollout step costs a few word operations.
 
-use std::path::Path;
-
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{PlanningContext, ViewpointRecommender};
 use crate::cells::CellSet;
-use crate::config::{check, read_toml, ConfigError, Invalid, SensorConfig};
+use crate::config::{check, load_validated, ConfigError, Invalid, SensorConfig, Validate};
 use crate::geometry::Vec2;
 use crate::sensing;
 use crate::world::World;
@@ -74,13 +72,14 @@ impl Default for MctsConfig {
 }
 
 impl MctsConfig {
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let cfg: Self = read_toml(path)?;
-        cfg.validate().map_err(|e| e.in_file(path))?;
-        Ok(cfg)
+    /// Reads and validates a configuration file.
+    pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
+        load_validated(path)
     }
+}
 
-    pub fn validate(&self) -> Result<(), Invalid> {
+impl Validate for MctsConfig {
+    fn validate(&self) -> Result<(), Invalid> {
         check::at_least("iterations", self.iterations, 1)?;
         check::at_least("rollouts", self.rollouts, 1)?;
         check::at_least("horizon", self.horizon, 1)?;
@@ -105,7 +104,9 @@ impl MctsConfig {
         check::non_negative("exploration", self.exploration)?;
         check::at_least("distribution_size", self.distribution_size, 1)
     }
+}
 
+impl MctsConfig {
     fn primitives(&self) -> Vec<(f64, f64)> {
         self.speeds_mps
             .iter()
@@ -388,8 +389,7 @@ pub struct VisibilityCache {
 impl VisibilityCache {
     pub fn reset(&mut self, world: &World) {
         self.sets.clear();
-        self.sets
-            .resize(world.grid().side * world.grid().side, None);
+        self.sets.resize(world.grid().lattice.cells(), None);
     }
 
     pub fn get(&mut self, world: &World, sensor: &SensorConfig, p: Vec2) -> &CellSet {
@@ -397,11 +397,11 @@ impl VisibilityCache {
         let Some(k) = world.grid().cell_of(p) else {
             return &NOTHING;
         };
-        if self.sets.len() != world.grid().side * world.grid().side {
+        if self.sets.len() != world.grid().lattice.cells() {
             self.reset(world);
         }
         self.sets[k].get_or_insert_with(|| {
-            sensing::visible_cells(world, sensor, world.grid().cell_center(k))
+            sensing::visible_cells(world, sensor, world.grid().lattice.center(k))
         })
     }
 }

@@ -1,0 +1,373 @@
+//! The learned policy: observation tensors, saving and loading, refusing
+//! bad files, and a short end-to-end training run.
+#![cfg(feature = "learned")]
+
+use std::path::{Path, PathBuf};
+
+use tch::nn;
+use tch::{Device, Kind, Tensor};
+use wtln::config::{ExperimentConfig, Scenario};
+use wtln::control::MpcController;
+use wtln::episode::{Episode, Status};
+use wtln::generator;
+use wtln::geometry::Vec2;
+use wtln::learned::network::{
+    save_weights, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
+};
+use wtln::learned::policy::export_torchscript;
+use wtln::learned::train::{self, TrainOptions};
+use wtln::learned::{LearnedConfig, LearnedRecommender};
+use wtln::observation::{LocalGrid, PolicyObservation};
+use wtln::robot::RobotState;
+use wtln::world::World;
+
+fn config() -> ExperimentConfig {
+    ExperimentConfig::default()
+}
+
+/// A fresh network with seeded random weights, saved to `dir/name`.
+fn saved_network(
+    dir: &Path,
+    name: &str,
+    net_cfg: &NetworkConfig,
+    exp: &ExperimentConfig,
+    seed: i64,
+) -> (nn::VarStore, PolicyNet, PathBuf) {
+    tch::manual_seed(seed);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(
+        &vs.root(),
+        net_cfg,
+        ObservationShape::of(exp),
+        exp.episode.action_half_extent_m,
+    );
+    // The actor starts almost at δ = 0; spread its weights so actions differ between observations.
+    tch::no_grad(|| {
+        for (name, mut t) in vs.variables() {
+            if name.starts_with("actor") {
+                t.copy_(&(Tensor::randn(t.size(), (Kind::Float, Device::Cpu)) * 0.3));
+            }
+        }
+    });
+    let path = dir.join(name);
+    save_weights(&vs, &path).unwrap();
+    (vs, net, path)
+}
+
+/// Observations along an episode of the greedy-free "drive forward" kind:
+/// the robot moves, the belief changes, so the LSTM sees varied inputs.
+fn episode_observations(exp: &ExperimentConfig, steps: usize) -> Vec<PolicyObservation> {
+    let scene = generator::generate(exp, 9001, 2, 0).unwrap();
+    let mut mpc = MpcController::new(exp.mpc.clone(), exp.robot.clone()).unwrap();
+    let mut ep = Episode::new(&scene, exp, false);
+    let mut out = Vec::new();
+    for k in 0..steps {
+        let ctx = ep.context();
+        out.push(PolicyObservation::new(
+            ctx.world,
+            &exp.robot,
+            ctx.state,
+            ctx.belief,
+            ctx.local_grid,
+        ));
+        let a = k as f64 * 0.7;
+        let reference = ep.state().position + Vec2::new(3.0 * a.cos(), 3.0 * a.sin());
+        if ep.advance(reference, &mut mpc).status != Status::Running {
+            break;
+        }
+    }
+    out
+}
+
+fn actions(policy: &mut LearnedRecommender, obs: &[PolicyObservation]) -> Vec<Vec2> {
+    obs.iter().map(|o| policy.action(o).unwrap()).collect()
+}
+
+fn error_of<T>(r: anyhow::Result<T>) -> String {
+    match r {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => format!("{e:#}"),
+    }
+}
+
+#[test]
+fn observation_tensors_have_the_documented_shapes_and_values() {
+    let exp = config();
+    let world = World::new(&exp.world, vec![]);
+    let state = RobotState::at_rest(Vec2::new(-3.4, 6.2), 0.3);
+    let mut belief = wtln::belief::BeliefMap::prior(400);
+    let visible = world.visible_cells(state.position, &exp.sensor);
+    belief.update(&world, &exp.sensor, &visible, &[]);
+    let grid = LocalGrid::around(&world, &state, &exp.episode);
+    let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
+    let batch =
+        ObservationBatch::from_observations(ObservationShape::of(&exp), &[&obs, &obs]).unwrap();
+    assert_eq!(batch.maps.size(), [2, 2, 20, 20]);
+    assert_eq!(batch.local.size(), [2, 1, 40, 40]);
+    assert_eq!(batch.state.size(), [2, 6]);
+
+    // Channel 1 marks exactly the robot's cell: column 6 (x ∈ [−4, −3)), row 16 (y ∈ [6, 7)).
+    let position = batch.maps.get(0).get(1);
+    assert_eq!(position.sum(Kind::Float).double_value(&[]), 1.0);
+    assert_eq!(position.double_value(&[16, 6]), 1.0);
+    // Channel 0 is the entropy in bits, cell by cell, row = y, column = x.
+    let entropy = belief.entropy_map();
+    for (cell, e) in entropy.iter().enumerate() {
+        let got = batch
+            .maps
+            .double_value(&[0, 0, (cell / 20) as i64, (cell % 20) as i64]);
+        assert!((got - e).abs() < 1e-6, "cell {cell}: {got} vs {e}");
+    }
+    assert!(
+        entropy.iter().any(|&e| e < 0.99),
+        "the measurement lowered some entropy"
+    );
+    // Near the top wall (y = 9.8 m, 3.6 m away) the 2 m grid is free; the state is normalised.
+    assert_eq!(batch.local.sum(Kind::Float).double_value(&[]), 0.0);
+    let s: Vec<f64> = (0..6).map(|i| batch.state.double_value(&[0, i])).collect();
+    let expect = [-0.34, 0.62, 0.3f64.cos(), 0.3f64.sin(), 0.0, 0.0];
+    for (g, e) in s.iter().zip(expect) {
+        assert!((g - e).abs() < 1e-6, "state {s:?}");
+    }
+
+    // An observation from a differently sized experiment is refused.
+    let mut small = config();
+    small.episode.local_grid_cells = 30;
+    let g30 = LocalGrid::around(&world, &state, &small.episode);
+    let odd = PolicyObservation::new(&world, &small.robot, &state, &belief, &g30);
+    let err = ObservationBatch::from_observations(ObservationShape::of(&exp), &[&odd]).unwrap_err();
+    assert!(format!("{err}").contains("expects"), "{err}");
+}
+
+#[test]
+fn saved_weights_load_to_the_same_actions() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = config();
+    let net_cfg = NetworkConfig::default();
+    let (_vs, net, path) = saved_network(dir.path(), "policy.safetensors", &net_cfg, &exp, 3);
+    let obs = episode_observations(&exp, 12);
+    assert!(obs.len() >= 10);
+
+    // The in-memory network, stepped with its LSTM state carried.
+    let shape = ObservationShape::of(&exp);
+    let mut state = wtln::learned::network::LstmState::zeros(1, net_cfg.lstm_hidden);
+    let direct: Vec<Vec2> = obs
+        .iter()
+        .map(|o| {
+            let b = ObservationBatch::from_observations(shape, &[o]).unwrap();
+            let (heads, next) = tch::no_grad(|| net.step(&b, &state));
+            state = next;
+            Vec2::new(
+                heads.mean.double_value(&[0, 0]),
+                heads.mean.double_value(&[0, 1]),
+            )
+        })
+        .collect();
+
+    let cfg = LearnedConfig::default();
+    let mut loaded = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
+    let first = actions(&mut loaded, &obs);
+    for (a, b) in first.iter().zip(&direct) {
+        assert!((a - b).norm() < 1e-6, "{a} vs {b}");
+    }
+    // The LSTM state matters, and reset brings the same sequence back.
+    assert!((first[0] - first[1]).norm() > 1e-4);
+    loaded.reset_state();
+    assert_eq!(actions(&mut loaded, &obs), first);
+    let mut again = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
+    assert_eq!(actions(&mut again, &obs), first);
+
+    // The TorchScript export gives the same actions through the .pt path.
+    let pt = dir.path().join("policy.pt");
+    export_torchscript(&net, &pt).unwrap();
+    let mut script = LearnedRecommender::load(&pt, &cfg, &exp).unwrap();
+    for (a, b) in actions(&mut script, &obs).iter().zip(&first) {
+        assert!((a - b).norm() < 1e-5, "{a} vs {b}");
+    }
+}
+
+#[test]
+fn bad_policy_files_are_refused_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = config();
+    let cfg = LearnedConfig::default();
+    let (_vs, _net, good) = saved_network(
+        dir.path(),
+        "good.safetensors",
+        &NetworkConfig::default(),
+        &exp,
+        5,
+    );
+    let bytes = std::fs::read(&good).unwrap();
+
+    let missing = dir.path().join("missing.safetensors");
+    let e = error_of(LearnedRecommender::load(&missing, &cfg, &exp));
+    assert!(
+        e.contains("missing.safetensors") && e.contains("no such file"),
+        "{e}"
+    );
+
+    let truncated = dir.path().join("truncated.safetensors");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let e = error_of(LearnedRecommender::load(&truncated, &cfg, &exp));
+    assert!(e.contains("truncated.safetensors"), "{e}");
+
+    let garbage = dir.path().join("garbage.safetensors");
+    std::fs::write(&garbage, b"this is not a tensor file at all, just words").unwrap();
+    let e = error_of(LearnedRecommender::load(&garbage, &cfg, &exp));
+    assert!(e.contains("garbage.safetensors"), "{e}");
+
+    // Same names, other sizes: a narrower code.
+    let narrow = NetworkConfig {
+        latent: 32,
+        ..NetworkConfig::default()
+    };
+    let (_v, _n, wrong) = saved_network(dir.path(), "narrow.safetensors", &narrow, &exp, 6);
+    let e = error_of(LearnedRecommender::load(&wrong, &cfg, &exp));
+    assert!(
+        e.contains("narrow.safetensors") && e.contains("shape"),
+        "{e}"
+    );
+
+    // Weights trained for another observation (a 30 × 30 local grid).
+    let mut other = config();
+    other.episode.local_grid_cells = 30;
+    let (_v, _n, grid30) = saved_network(
+        dir.path(),
+        "grid30.safetensors",
+        &NetworkConfig::default(),
+        &other,
+        7,
+    );
+    let e = error_of(LearnedRecommender::load(&grid30, &cfg, &exp));
+    assert!(
+        e.contains("grid30.safetensors") && e.contains("shape"),
+        "{e}"
+    );
+
+    // Right shapes, poisoned values.
+    let (vs, _n, nan) = saved_network(
+        dir.path(),
+        "nan.safetensors",
+        &NetworkConfig::default(),
+        &exp,
+        8,
+    );
+    tch::no_grad(|| {
+        let _ = vs.variables()["critic.bias"]
+            .shallow_clone()
+            .fill_(f64::NAN);
+    });
+    save_weights(&vs, &nan).unwrap();
+    let e = error_of(LearnedRecommender::load(&nan, &cfg, &exp));
+    assert!(e.contains("nan.safetensors") && e.contains("NaN"), "{e}");
+
+    // A TorchScript module that is not one, and one with the wrong contract.
+    let fake_pt = dir.path().join("fake.pt");
+    std::fs::write(&fake_pt, &bytes[..1000]).unwrap();
+    let e = error_of(LearnedRecommender::load(&fake_pt, &cfg, &exp));
+    assert!(e.contains("fake.pt"), "{e}");
+    let wrong_pt = dir.path().join("wrong_contract.pt");
+    let x = Tensor::zeros([1, 2, 20, 20], (Kind::Float, Device::Cpu));
+    let module =
+        tch::CModule::create_by_tracing("Wrong", "forward", &[x], &mut |t: &[Tensor]| {
+            vec![t[0].sum(Kind::Float)]
+        })
+        .unwrap();
+    module.save(&wrong_pt).unwrap();
+    let e = error_of(LearnedRecommender::load(&wrong_pt, &cfg, &exp));
+    assert!(e.contains("wrong_contract.pt"), "{e}");
+
+    let odd = dir.path().join("policy.onnx");
+    std::fs::write(&odd, b"x").unwrap();
+    let e = error_of(LearnedRecommender::load(&odd, &cfg, &exp));
+    assert!(
+        e.contains("policy.onnx") && e.contains("unknown kind"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_short_training_run_writes_a_loadable_policy_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    // Short episodes keep the run to a few hundred policy steps.
+    let scenario = dir.path().join("scenario.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1, 2]\n[episode]\nt_max_s = 12.0\n",
+    )
+    .unwrap();
+    let recipe = dir.path().join("train.toml");
+    std::fs::write(
+        &recipe,
+        format!(
+            r#"scenario = "{}"
+seed = 4
+train_maps_per_count = 3
+eval_maps_per_count = 1
+obstacle_counts = [1, 2]
+[cloning]
+episodes_per_count = 2
+epochs = 2
+batch_episodes = 2
+[ppo]
+iterations = 3
+envs = 2
+horizon_steps = 16
+minibatches = 2
+critic_warmup_iterations = 1
+eval_every_iterations = 2
+checkpoint_every_iterations = 1
+curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, obstacles = [1, 2] }}]
+"#,
+            scenario.display()
+        ),
+    )
+    .unwrap();
+    let opts = TrainOptions {
+        config: recipe.clone(),
+        out: dir.path().join("out"),
+        checkpoints: dir.path().join("checkpoint"),
+        resume: false,
+        planners_dir: PathBuf::from("planners"),
+    };
+    train::run(&opts).unwrap();
+
+    let exp = Scenario::load(&scenario).unwrap().experiment;
+    let cfg = LearnedConfig::default();
+    let mut policy =
+        LearnedRecommender::load(&opts.out.join("policy.safetensors"), &cfg, &exp).unwrap();
+    let obs = episode_observations(&exp, 3);
+    let a = policy.action(&obs[0]).unwrap();
+    assert!(a.x.abs() <= 4.0 && a.y.abs() <= 4.0);
+    LearnedRecommender::load(&opts.checkpoints.join("weights.safetensors"), &cfg, &exp).unwrap();
+
+    let csv = std::fs::read_to_string(opts.out.join("training.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 1 + 2 + 3, "{csv}");
+    assert!(rows[0].starts_with("phase,iteration,policy_steps"));
+    assert!(rows.last().unwrap().starts_with("ppo,3,"));
+    assert!(
+        std::fs::metadata(opts.out.join("training.png"))
+            .unwrap()
+            .len()
+            > 1000
+    );
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(opts.out.join("training.json")).unwrap()).unwrap();
+    assert!(record["policy_steps"].as_u64().unwrap() > 100);
+
+    // A second fresh start refuses to overwrite the checkpoint; a resume of
+    // the finished run has nothing left to do and rewrites the same curve.
+    let e = error_of(train::run(&opts));
+    assert!(e.contains("--resume"), "{e}");
+    train::run(&TrainOptions {
+        resume: true,
+        ..opts.clone()
+    })
+    .unwrap();
+    assert_eq!(
+        std::fs::read_to_string(opts.out.join("training.csv")).unwrap(),
+        csv
+    );
+}
