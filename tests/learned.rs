@@ -144,7 +144,7 @@ fn saved_weights_load_to_the_same_actions() {
     let dir = tempfile::tempdir().unwrap();
     let exp = config();
     let net_cfg = NetworkConfig::default();
-    let (_vs, net, path) = saved_network(dir.path(), "policy.safetensors", &net_cfg, &exp, 3);
+    let (vs, net, path) = saved_network(dir.path(), "policy.safetensors", &net_cfg, &exp, 3);
     let obs = episode_observations(&exp, 12);
     assert!(obs.len() >= 10);
 
@@ -179,7 +179,7 @@ fn saved_weights_load_to_the_same_actions() {
 
     // The TorchScript export gives the same actions through the .pt path.
     let pt = dir.path().join("policy.pt");
-    export_torchscript(&net, &pt).unwrap();
+    export_torchscript(&vs, &net, &pt).unwrap();
     let mut script = LearnedRecommender::load(&pt, &cfg, &exp).unwrap();
     for (a, b) in actions(&mut script, &obs).iter().zip(&first) {
         assert!((a - b).norm() < 1e-5, "{a} vs {b}");

@@ -1,2 +1,46 @@
-//! The learned viewpoint policy (scratch).
+//! The learned viewpoint policy (SPEC "Learned policy"): the network, the
+//! recommender that runs it and its training (behaviour cloning, then
+//! recurrent PPO with the MPC in the loop).
+//!
+//! # Policy files
+//!
+//! [`LearnedRecommender`] loads the file named by `weights` in
+//! `planners/learned.toml` (relative to the planners folder):
+//!
+//! * **`.safetensors`**: the weights of [`network::PolicyNet`], as written by
+//!   `wtln train`. Every tensor name and shape is checked against the
+//!   network built from `[network]` and the experiment's observation sizes
+//!   before anything is copied; a missing, truncated, corrupt, wrong-shaped
+//!   or non-finite file is refused with an error naming it.
+//! * **`.pt`**: a TorchScript module (for a policy trained in PyTorch) whose
+//!   `forward` has this contract, all tensors `float32` on CPU, batch 1:
+//!
+//!   | input | shape | meaning |
+//!   |---|---|---|
+//!   | `maps` | [1, 2, 20, 20] | channel 0: entropy of each belief cell, bits; channel 1: 1.0 in the robot's cell, else 0.0. Row = belief row (y, from −10 m up), column = x (from −10 m right) |
+//!   | `local` | [1, 1, 40, 40] | egocentric obstacle grid, 0.1 m cells, 1.0 occupied (outside the world too); row = forward axis, column = left axis, both from −2 m to +2 m |
+//!   | `state` | [1, 6] | x/10 m, y/10 m, cos ψ, sin ψ, v / v_max, ω / ω_max |
+//!   | `h`, `c` | [1, H] | recurrent state, zeros at the start of an episode; H = `torchscript_lstm_hidden` |
+//!
+//!   It returns a tuple `(delta, h, c)`, or the three side by side in one
+//!   [1, 2 + 2H] tensor (what [`policy::export_torchscript`] writes, since a
+//!   saved traced method has a single output): `delta` [1, 2] is the
+//!   recommended displacement in metres in the world frame (the harness
+//!   clamps it to the ±4 m action square and adds it to the robot
+//!   position), `h` and `c` are the next recurrent state ([1, H] each),
+//!   passed back on the next call.
+//!   A stateless module returns its inputs `h` and `c` unchanged. Sizes
+//!   follow the experiment (belief side, local grid side); the module is
+//!   called once on a blank observation at load time, so a contract
+//!   violation is refused before any episode. [`policy::export_torchscript`]
+//!   writes our network in this form.
+//!
+//! The recommender is deterministic (the Gaussian's mean), keeps the LSTM
+//! state through an episode and zeroes it in `reset`.
+
+mod env;
 pub mod network;
+pub mod policy;
+pub mod train;
+
+pub use policy::{LearnedConfig, LearnedRecommender};

@@ -75,7 +75,10 @@ impl NetworkConfig {
         for (key, v) in [
             ("network.conv_channels", self.conv_channels.iter().min()),
             ("network.conv_kernels", self.conv_kernels.iter().min()),
-            ("network.decoder_channels", self.decoder_channels.iter().min()),
+            (
+                "network.decoder_channels",
+                self.decoder_channels.iter().min(),
+            ),
             ("network.hidden", self.hidden.iter().min()),
         ] {
             check::at_least(key, v.copied().unwrap_or(0).max(0) as usize, 1)?;
@@ -135,7 +138,10 @@ pub struct ObservationBatch {
 
 impl ObservationBatch {
     /// Stacks observations; every one must fit `shape` (checked).
-    pub fn from_observations(shape: ObservationShape, obs: &[&PolicyObservation]) -> anyhow::Result<Self> {
+    pub fn from_observations(
+        shape: ObservationShape,
+        obs: &[&PolicyObservation],
+    ) -> anyhow::Result<Self> {
         let (m, l) = (
             (shape.map_side * shape.map_side) as usize,
             (shape.local_side * shape.local_side) as usize,
@@ -154,7 +160,13 @@ impl ObservationBatch {
     }
 
     /// From flat row-major buffers of `n` observations, laid out as the tensors.
-    pub fn from_parts(shape: ObservationShape, n: usize, maps: &[f32], local: &[f32], state: &[f32]) -> Self {
+    pub fn from_parts(
+        shape: ObservationShape,
+        n: usize,
+        maps: &[f32],
+        local: &[f32],
+        state: &[f32],
+    ) -> Self {
         let n = n as i64;
         Self {
             maps: Tensor::from_slice(maps).view([n, 2, shape.map_side, shape.map_side]),
@@ -238,7 +250,11 @@ impl Encoder {
                 ..Default::default()
             };
             convs.push(nn::conv2d(p / format!("conv{i}"), ch, c, k, conv_cfg));
-            sides.push(conv_side(*sides.last().expect("non-empty"), k, cfg.conv_stride));
+            sides.push(conv_side(
+                *sides.last().expect("non-empty"),
+                k,
+                cfg.conv_stride,
+            ));
             ch = c;
         }
         let last = *sides.last().expect("non-empty");
@@ -268,8 +284,18 @@ impl Decoder {
     fn new(p: &nn::Path, out_channels: i64, sides: &[i64], cfg: &NetworkConfig) -> Self {
         let seed_ch = cfg.conv_channels[2];
         let seed_side = sides[3];
-        let fc = nn::linear(p / "fc", cfg.latent, seed_ch * seed_side * seed_side, Default::default());
-        let chans = [seed_ch, cfg.decoder_channels[0], cfg.decoder_channels[1], out_channels];
+        let fc = nn::linear(
+            p / "fc",
+            cfg.latent,
+            seed_ch * seed_side * seed_side,
+            Default::default(),
+        );
+        let chans = [
+            seed_ch,
+            cfg.decoder_channels[0],
+            cfg.decoder_channels[1],
+            out_channels,
+        ];
         let mut deconvs = Vec::new();
         for i in 0..3 {
             // Layer i undoes encoder layer 2 − i: from sides[3 − i] to sides[2 − i].
@@ -283,7 +309,13 @@ impl Decoder {
                 output_padding: to - natural,
                 ..Default::default()
             };
-            deconvs.push(nn::conv_transpose2d(p / format!("deconv{i}"), chans[i], chans[i + 1], k, deconv_cfg));
+            deconvs.push(nn::conv_transpose2d(
+                p / format!("deconv{i}"),
+                chans[i],
+                chans[i + 1],
+                k,
+                deconv_cfg,
+            ));
         }
         Self {
             fc,
@@ -295,7 +327,10 @@ impl Decoder {
     /// Logits of the reconstruction.
     fn forward(&self, code: &Tensor) -> Tensor {
         let n = code.size()[0];
-        let mut h = code.apply(&self.fc).relu().view([n, self.seed[0], self.seed[1], self.seed[2]]);
+        let mut h = code
+            .apply(&self.fc)
+            .relu()
+            .view([n, self.seed[0], self.seed[1], self.seed[2]]);
         let last = self.deconvs.len() - 1;
         for (i, d) in self.deconvs.iter().enumerate() {
             h = h.apply(d);
@@ -329,14 +364,26 @@ pub struct PolicyNet {
 impl PolicyNet {
     /// Builds the network under `root` for observations of `shape` and
     /// actions in ±`action_half_extent_m` (m) per axis.
-    pub fn new(root: &nn::Path, cfg: &NetworkConfig, shape: ObservationShape, action_half_extent_m: f64) -> Self {
-        let (map_encoder, map_sides) = Encoder::new(&(root / "map_encoder"), 2, shape.map_side, cfg);
-        let (local_encoder, local_sides) = Encoder::new(&(root / "local_encoder"), 1, shape.local_side, cfg);
+    pub fn new(
+        root: &nn::Path,
+        cfg: &NetworkConfig,
+        shape: ObservationShape,
+        action_half_extent_m: f64,
+    ) -> Self {
+        let (map_encoder, map_sides) =
+            Encoder::new(&(root / "map_encoder"), 2, shape.map_side, cfg);
+        let (local_encoder, local_sides) =
+            Encoder::new(&(root / "local_encoder"), 1, shape.local_side, cfg);
         let map_decoder = Decoder::new(&(root / "map_decoder"), 2, &map_sides, cfg);
         let local_decoder = Decoder::new(&(root / "local_decoder"), 1, &local_sides, cfg);
         let joint = 2 * cfg.latent + STATE_FEATURES as i64;
         let fc1 = nn::linear(root / "fc1", joint, cfg.hidden[0], Default::default());
-        let fc2 = nn::linear(root / "fc2", cfg.hidden[0], cfg.hidden[1], Default::default());
+        let fc2 = nn::linear(
+            root / "fc2",
+            cfg.hidden[0],
+            cfg.hidden[1],
+            Default::default(),
+        );
         let lstm = root / "lstm";
         let gates = 4 * cfg.lstm_hidden;
         let lstm_ih = nn::linear(&lstm / "ih", cfg.hidden[1], gates, Default::default());
@@ -393,13 +440,20 @@ impl PolicyNet {
 
     /// The two codes, [N, latent] each.
     fn codes(&self, obs: &ObservationBatch) -> (Tensor, Tensor) {
-        (self.map_encoder.forward(&obs.maps), self.local_encoder.forward(&obs.local))
+        (
+            self.map_encoder.forward(&obs.maps),
+            self.local_encoder.forward(&obs.local),
+        )
     }
 
     /// The LSTM input of every observation, [N, hidden[1]], and the two codes.
     fn features(&self, obs: &ObservationBatch) -> (Tensor, Tensor, Tensor) {
         let (zm, zl) = self.codes(obs);
-        let x = Tensor::cat(&[&zm, &zl, &obs.state], 1).apply(&self.fc1).relu().apply(&self.fc2).relu();
+        let x = Tensor::cat(&[&zm, &zl, &obs.state], 1)
+            .apply(&self.fc1)
+            .relu()
+            .apply(&self.fc2)
+            .relu();
         (x, zm, zl)
     }
 
@@ -416,9 +470,15 @@ impl PolicyNet {
     fn heads(&self, h: &Tensor) -> Heads {
         let a = h.apply(&self.actor);
         let mean = a.narrow(1, 0, 2).tanh() * self.action_half_extent_m;
-        let log_std = a.narrow(1, 2, 2).clamp(self.cfg.log_std_min, self.cfg.log_std_max);
+        let log_std = a
+            .narrow(1, 2, 2)
+            .clamp(self.cfg.log_std_min, self.cfg.log_std_max);
         let value = h.apply(&self.critic).squeeze_dim(1);
-        Heads { mean, log_std, value }
+        Heads {
+            mean,
+            log_std,
+            value,
+        }
     }
 
     /// One policy step for a batch of N independent episodes.
@@ -434,7 +494,14 @@ impl PolicyNet {
     /// elsewhere. Returns the heads of every step (time-major) and the
     /// per-observation reconstruction loss, [T·B] (binary cross-entropy of
     /// both decoders, mean over pixels).
-    pub fn sequence(&self, obs: &ObservationBatch, t: i64, b: i64, init: &LstmState, keep: &Tensor) -> (Heads, Tensor) {
+    pub fn sequence(
+        &self,
+        obs: &ObservationBatch,
+        t: i64,
+        b: i64,
+        init: &LstmState,
+        keep: &Tensor,
+    ) -> (Heads, Tensor) {
         let (x, zm, zl) = self.features(obs);
         let x = x.view([t, b, -1]);
         let mut s = init.masked(&keep.get(0));
@@ -454,11 +521,17 @@ impl PolicyNet {
     fn reconstruction_loss(&self, obs: &ObservationBatch, zm: &Tensor, zl: &Tensor) -> Tensor {
         let bce = |logits: Tensor, target: &Tensor| {
             logits
-                .binary_cross_entropy_with_logits::<Tensor>(target, None, None, tch::Reduction::None)
+                .binary_cross_entropy_with_logits::<Tensor>(
+                    target,
+                    None,
+                    None,
+                    tch::Reduction::None,
+                )
                 .flatten(1, -1)
                 .mean_dim(1, false, Kind::Float)
         };
-        bce(self.map_decoder.forward(zm), &obs.maps) + bce(self.local_decoder.forward(zl), &obs.local)
+        bce(self.map_decoder.forward(zm), &obs.maps)
+            + bce(self.local_decoder.forward(zl), &obs.local)
     }
 }
 
@@ -471,7 +544,9 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
         bail!("policy weights {shown}: no such file");
     }
     let tensors: HashMap<String, Tensor> = Tensor::read_safetensors(path)
-        .map_err(|e| anyhow::anyhow!("policy weights {shown}: not a readable safetensors file: {e}"))?
+        .map_err(|e| {
+            anyhow::anyhow!("policy weights {shown}: not a readable safetensors file: {e}")
+        })?
         .into_iter()
         .collect();
     let vars = vs.variables();
@@ -489,8 +564,14 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
                 var.size()
             );
         }
-        if !matches!(src.kind(), Kind::Float | Kind::Double | Kind::Half | Kind::BFloat16) {
-            bail!("policy weights {shown}: tensor `{name}` holds {:?}, not floating-point values", src.kind());
+        if !matches!(
+            src.kind(),
+            Kind::Float | Kind::Double | Kind::Half | Kind::BFloat16
+        ) {
+            bail!(
+                "policy weights {shown}: tensor `{name}` holds {:?}, not floating-point values",
+                src.kind()
+            );
         }
         let finite = src.to_kind(Kind::Float).isfinite().all().int64_value(&[]) == 1;
         if !finite {
@@ -514,6 +595,8 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
 /// that a crash never leaves a truncated file under `path`.
 pub fn save_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
     let tmp = path.with_extension("tmp.safetensors");
-    vs.save(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    vs.save(&tmp)
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
 }

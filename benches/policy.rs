@@ -1,0 +1,63 @@
+//! One call of the learned recommender (observation tensors, both encoders,
+//! the LSTM step and the actor), on CPU with the shipped weights and
+//! `planners/learned.toml` settings, on states part-way through greedy
+//! episodes of the table's maps.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use wtln::config::ExperimentConfig;
+use wtln::control::MpcController;
+use wtln::episode::{planner_seed, Episode, Status};
+use wtln::generator;
+use wtln::learned::LearnedRecommender;
+use wtln::planners::PlannerFiles;
+use wtln::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
+use wtln::world::Scene;
+
+/// An episode advanced by `steps` greedy policy steps.
+fn part_way<'s>(
+    scene: &'s Scene,
+    cfg: &'s ExperimentConfig,
+    steps: usize,
+    mpc: &mut MpcController,
+) -> Episode<'s> {
+    let mut g = GreedyRecommender::new(GreedyConfig::default());
+    g.reset(&scene.world, planner_seed(scene, "greedy"))
+        .unwrap();
+    let mut e = Episode::new(scene, cfg, false);
+    for _ in 0..steps {
+        let r = g.recommend(&e.context()).unwrap();
+        if e.advance(r, mpc).status != Status::Running {
+            break;
+        }
+    }
+    e
+}
+
+fn policy_step(c: &mut Criterion) {
+    let cfg = ExperimentConfig::default();
+    let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+    let scenes: Vec<Scene> = (1..=3)
+        .map(|n| generator::generate(&cfg, 2022, n, 0).unwrap())
+        .collect();
+    let episodes: Vec<Episode> = scenes
+        .iter()
+        .map(|s| part_way(s, &cfg, 20, &mut mpc))
+        .collect();
+    let mut policy = LearnedRecommender::from_files(&PlannerFiles::default(), &cfg)
+        .expect("the shipped policy loads (planners/learned.toml)");
+    policy.reset(&scenes[0].world, 0).unwrap();
+    let mut k = 0;
+    c.bench_function("policy_step", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(
+                policy
+                    .recommend(&episodes[k % episodes.len()].context())
+                    .unwrap(),
+            )
+        })
+    });
+}
+
+criterion_group!(benches, policy_step);
+criterion_main!(benches);

@@ -1,0 +1,275 @@
+//! The training environment: an [`Episode`] with its own MPC, stepped one
+//! policy step (0.5 s) at a time, and the expert episodes for cloning.
+
+use anyhow::Context;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::ExperimentConfig;
+use crate::control::{ControlStats, Controller, MpcController};
+use crate::episode::{planner_seed, Episode, Status};
+use crate::geometry::Vec2;
+use crate::observation::PolicyObservation;
+use crate::recommender::ViewpointRecommender;
+use crate::robot::{Input, RobotState};
+use crate::world::{Scene, World};
+
+/// Maps to draw training episodes from, per obstacle count.
+pub struct MapPool {
+    /// `scenes[k]` holds the maps with `counts[k]` obstacles.
+    pub counts: Vec<usize>,
+    pub scenes: Vec<Vec<Scene>>,
+}
+
+impl MapPool {
+    /// Draws `per_count` maps of every count with the generator's `seed`, in parallel.
+    pub fn generate(
+        config: &ExperimentConfig,
+        seed: u64,
+        counts: &[usize],
+        per_count: usize,
+    ) -> anyhow::Result<Self> {
+        use rayon::prelude::*;
+        let scenes = counts
+            .iter()
+            .map(|&n| {
+                (0..per_count)
+                    .into_par_iter()
+                    .map(|i| {
+                        crate::generator::generate(config, seed, n, i).map_err(anyhow::Error::from)
+                    })
+                    .collect::<anyhow::Result<Vec<Scene>>>()
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Self {
+            counts: counts.to_vec(),
+            scenes,
+        })
+    }
+
+    /// A uniformly drawn map with one of `allowed` obstacle counts.
+    pub fn draw(&self, allowed: &[usize], rng: &mut ChaCha8Rng) -> &Scene {
+        let n = allowed[rng.random_range(0..allowed.len())];
+        let k = self
+            .counts
+            .iter()
+            .position(|&c| c == n)
+            .expect("curriculum counts are in the pool");
+        let maps = &self.scenes[k];
+        &maps[rng.random_range(0..maps.len())]
+    }
+}
+
+/// Forwards to the MPC and remembers the last position of the first plan it
+/// makes after [`arm`](Self::arm): the behaviour-cloning label.
+pub struct PlanEndRecorder {
+    pub mpc: MpcController,
+    armed: bool,
+    pub plan_end: Option<Vec2>,
+}
+
+impl PlanEndRecorder {
+    pub fn new(config: &ExperimentConfig) -> anyhow::Result<Self> {
+        Ok(Self {
+            mpc: MpcController::new(config.mpc.clone(), config.robot.clone())?,
+            armed: false,
+            plan_end: None,
+        })
+    }
+
+    /// Records the plan of the next control call.
+    pub fn arm(&mut self) {
+        self.armed = true;
+        self.plan_end = None;
+    }
+}
+
+impl Controller for PlanEndRecorder {
+    fn reset(&mut self, world: &World, state: &RobotState) {
+        self.mpc.reset(world, state);
+    }
+
+    fn control(&mut self, world: &World, state: &RobotState, reference: Vec2) -> Input {
+        let u = self.mpc.control(world, state, reference);
+        if self.armed {
+            self.armed = false;
+            self.plan_end = self.mpc.plan().last().copied();
+        }
+        u
+    }
+
+    fn plan(&self) -> &[Vec2] {
+        self.mpc.plan()
+    }
+
+    fn stats(&self) -> ControlStats {
+        self.mpc.stats()
+    }
+}
+
+/// How an episode ended, for the training statistics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeEnd {
+    /// Sum of normalised step rewards.
+    pub reward: f64,
+    pub succeeded: bool,
+}
+
+/// One environment of the PPO batch: it owns its MPC and runs episodes on
+/// maps drawn from the pool, starting a new one as soon as one ends.
+pub struct TrainEnv<'a> {
+    config: &'a ExperimentConfig,
+    episode: Episode<'a>,
+    controller: MpcController,
+    rng: ChaCha8Rng,
+    reward: f64,
+}
+
+/// What one policy step of a [`TrainEnv`] gave.
+pub struct EnvStep {
+    /// Normalised reward of the step.
+    pub reward: f64,
+    /// The episode ended with this step (the environment has already started the next).
+    pub done: bool,
+    pub ended: Option<EpisodeEnd>,
+}
+
+impl<'a> TrainEnv<'a> {
+    pub fn new(
+        config: &'a ExperimentConfig,
+        scene: &'a Scene,
+        rng: ChaCha8Rng,
+    ) -> anyhow::Result<Self> {
+        let mut controller = MpcController::new(config.mpc.clone(), config.robot.clone())?;
+        controller.reset(&scene.world, &scene.start);
+        Ok(Self {
+            config,
+            episode: Episode::new(scene, config, false),
+            controller,
+            rng,
+            reward: 0.0,
+        })
+    }
+
+    /// The policy input now.
+    pub fn observation(&self) -> PolicyObservation {
+        let ctx = self.episode.context();
+        PolicyObservation::new(
+            ctx.world,
+            &self.config.robot,
+            ctx.state,
+            ctx.belief,
+            ctx.local_grid,
+        )
+    }
+
+    /// Moves towards robot position + `delta` (m, world frame) for one
+    /// policy step; on the end of the episode starts a new one on a map with
+    /// one of the `allowed` obstacle counts.
+    pub fn step(&mut self, delta: Vec2, pool: &'a MapPool, allowed: &[usize]) -> EnvStep {
+        let reference = self.episode.state().position + delta;
+        let out = self.episode.advance(reference, &mut self.controller);
+        self.reward += out.reward;
+        let ended = (out.status != Status::Running).then(|| EpisodeEnd {
+            reward: self.reward,
+            succeeded: out.status == Status::Succeeded,
+        });
+        if ended.is_some() {
+            let scene = pool.draw(allowed, &mut self.rng);
+            self.controller.reset(&scene.world, &scene.start);
+            self.episode = Episode::new(scene, self.config, false);
+            self.reward = 0.0;
+        }
+        EnvStep {
+            reward: out.reward,
+            done: ended.is_some(),
+            ended,
+        }
+    }
+}
+
+/// Which displacement the cloned policy learns from the expert.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CloningLabel {
+    /// The last position of the MPC plan made for the expert's reference,
+    /// minus the robot position (the SPEC).
+    MpcPlanEnd,
+    /// The expert's reference (clamped to the action square) minus the robot position.
+    Reference,
+}
+
+/// One expert episode: the observation, label and reward of every policy step.
+pub struct Demonstration {
+    pub observations: Vec<PolicyObservation>,
+    /// δ labels, m, world frame.
+    pub labels: Vec<[f32; 2]>,
+    /// Normalised step rewards.
+    pub rewards: Vec<f32>,
+    pub succeeded: bool,
+}
+
+impl Demonstration {
+    /// Sum of the step rewards.
+    pub fn reward(&self) -> f64 {
+        self.rewards.iter().map(|&r| r as f64).sum()
+    }
+
+    /// Discounted reward-to-go of every step (0 after the end).
+    pub fn returns(&self, gamma: f64) -> Vec<f32> {
+        let mut g = 0.0;
+        let mut out = vec![0.0; self.rewards.len()];
+        for (t, &r) in self.rewards.iter().enumerate().rev() {
+            g = r as f64 + gamma * g;
+            out[t] = g as f32;
+        }
+        out
+    }
+}
+
+/// Runs the expert with the MPC on `scene` and records what it did.
+pub fn demonstrate(
+    scene: &Scene,
+    config: &ExperimentConfig,
+    expert: &mut dyn ViewpointRecommender,
+    label: CloningLabel,
+) -> anyhow::Result<Demonstration> {
+    let mut controller = PlanEndRecorder::new(config)?;
+    controller.reset(&scene.world, &scene.start);
+    expert.reset(&scene.world, planner_seed(scene, expert.name()))?;
+    let mut episode = Episode::new(scene, config, false);
+    let mut demo = Demonstration {
+        observations: Vec::new(),
+        labels: Vec::new(),
+        rewards: Vec::new(),
+        succeeded: false,
+    };
+    let e = config.episode.action_half_extent_m;
+    while episode.status() == Status::Running {
+        let ctx = episode.context();
+        let position = ctx.state.position;
+        demo.observations.push(PolicyObservation::new(
+            ctx.world,
+            &config.robot,
+            ctx.state,
+            ctx.belief,
+            ctx.local_grid,
+        ));
+        let reference = expert
+            .recommend(&ctx)
+            .with_context(|| format!("expert `{}` on {}", expert.name(), scene.label))?;
+        let reference = episode.clamp_reference(reference);
+        controller.arm();
+        let out = episode.advance(reference, &mut controller);
+        let target = match label {
+            CloningLabel::Reference => reference,
+            CloningLabel::MpcPlanEnd => controller.plan_end.unwrap_or(reference),
+        };
+        let d = target - position;
+        demo.labels
+            .push([d.x.clamp(-e, e) as f32, d.y.clamp(-e, e) as f32]);
+        demo.rewards.push(out.reward as f32);
+        demo.succeeded = out.status == Status::Succeeded;
+    }
+    Ok(demo)
+}

@@ -1,0 +1,336 @@
+//! The learned recommender: the trained network (or a TorchScript module)
+//! on CPU, deterministic, with its LSTM state carried through an episode.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context};
+use serde::{Deserialize, Serialize};
+use tch::{nn, CModule, Device, IValue, Kind, Tensor};
+
+use super::network::{
+    load_weights, LstmState, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
+};
+use crate::config::{check, read_toml, ConfigError, ExperimentConfig, Invalid};
+use crate::geometry::Vec2;
+use crate::observation::PolicyObservation;
+use crate::planners::PlannerFiles;
+use crate::recommender::{PlanningContext, ViewpointRecommender};
+use crate::world::World;
+
+/// `planners/learned.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnedConfig {
+    /// The policy, relative to the planners folder: `.safetensors` (weights
+    /// of [`PolicyNet`] with the `[network]` sizes) or `.pt` (a TorchScript
+    /// module with the contract of [`super`]).
+    pub weights: PathBuf,
+    /// Intra-op threads of libtorch. It is a process-wide setting; 1 keeps
+    /// parallel sweeps (one episode per core) from oversubscribing the CPU.
+    pub torch_threads: usize,
+    /// Width of the h and c tensors handed to a TorchScript module.
+    pub torchscript_lstm_hidden: i64,
+    /// Sizes of the network the `.safetensors` weights belong to.
+    pub network: NetworkConfig,
+}
+
+impl Default for LearnedConfig {
+    fn default() -> Self {
+        Self {
+            weights: PathBuf::from("learned/policy.safetensors"),
+            torch_threads: 1,
+            torchscript_lstm_hidden: NetworkConfig::default().lstm_hidden,
+            network: NetworkConfig::default(),
+        }
+    }
+}
+
+impl LearnedConfig {
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let cfg: Self = read_toml(path)?;
+        cfg.validate().map_err(|e| e.in_file(path))?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::at_least("torch_threads", self.torch_threads, 1)?;
+        check::at_least(
+            "torchscript_lstm_hidden",
+            self.torchscript_lstm_hidden.max(0) as usize,
+            1,
+        )?;
+        self.network.validate()
+    }
+}
+
+/// What computes the actions.
+enum Backend {
+    /// Our network with its weights (the VarStore owns the tensors).
+    Native { net: PolicyNet, _vs: nn::VarStore },
+    /// A TorchScript module: (maps, local, state, h, c) → (δ, h, c).
+    Script { module: CModule },
+}
+
+/// The learned viewpoint policy as a recommender.
+pub struct LearnedRecommender {
+    backend: Backend,
+    /// The file the policy came from, named in every error.
+    path: PathBuf,
+    shape: ObservationShape,
+    action_half_extent_m: f64,
+    lstm_hidden: i64,
+    state: LstmState,
+}
+
+impl LearnedRecommender {
+    /// Reads `learned.toml` from the planners folder and loads the policy it names.
+    pub fn from_files(files: &PlannerFiles, config: &ExperimentConfig) -> anyhow::Result<Self> {
+        let cfg = LearnedConfig::load(&files.path("learned.toml"))?;
+        tch::set_num_threads(cfg.torch_threads as i32);
+        Self::load(&files.dir.join(&cfg.weights), &cfg, config)
+    }
+
+    /// Loads a policy file: `.safetensors` weights for [`PolicyNet`] or a
+    /// `.pt` TorchScript module. Refuses, naming the file, anything missing,
+    /// unreadable or whose shapes do not fit the observation.
+    pub fn load(
+        path: &Path,
+        cfg: &LearnedConfig,
+        config: &ExperimentConfig,
+    ) -> anyhow::Result<Self> {
+        let shape = ObservationShape::of(config);
+        let action_half_extent_m = config.episode.action_half_extent_m;
+        let (backend, lstm_hidden) = match path.extension().and_then(|e| e.to_str()) {
+            Some("safetensors") => {
+                let vs = nn::VarStore::new(Device::Cpu);
+                let net = PolicyNet::new(&vs.root(), &cfg.network, shape, action_half_extent_m);
+                load_weights(&vs, path)?;
+                (Backend::Native { net, _vs: vs }, cfg.network.lstm_hidden)
+            }
+            Some("pt") => {
+                if !path.is_file() {
+                    bail!("policy module {}: no such file", path.display());
+                }
+                let mut module = CModule::load_on_device(path, Device::Cpu)
+                    .map_err(|e| anyhow!("policy module {}: not a loadable TorchScript module: {e}", path.display()))?;
+                module
+                    .f_set_eval()
+                    .map_err(|e| anyhow!("policy module {}: {e}", path.display()))?;
+                (Backend::Script { module }, cfg.torchscript_lstm_hidden)
+            }
+            _ => bail!(
+                "policy file {}: unknown kind; expected a .safetensors weights file or a .pt TorchScript module",
+                path.display()
+            ),
+        };
+        let mut policy = Self {
+            backend,
+            path: path.to_path_buf(),
+            shape,
+            action_half_extent_m,
+            lstm_hidden,
+            state: LstmState::zeros(1, lstm_hidden),
+        };
+        // One call on a blank observation checks the module's contract now
+        // rather than in the middle of an episode.
+        policy.probe()?;
+        Ok(policy)
+    }
+
+    /// Runs the policy once on an all-zero observation and forgets the state.
+    fn probe(&mut self) -> anyhow::Result<()> {
+        let (m, l) = (self.shape.map_side, self.shape.local_side);
+        let blank = ObservationBatch {
+            maps: Tensor::zeros([1, 2, m, m], (Kind::Float, Device::Cpu)),
+            local: Tensor::zeros([1, 1, l, l], (Kind::Float, Device::Cpu)),
+            state: Tensor::zeros(
+                [1, crate::observation::STATE_FEATURES as i64],
+                (Kind::Float, Device::Cpu),
+            ),
+        };
+        self.act(&blank)?;
+        self.state = LstmState::zeros(1, self.lstm_hidden);
+        Ok(())
+    }
+
+    /// The mean action δ (m, world frame) for one observation; advances the LSTM state.
+    fn act(&mut self, obs: &ObservationBatch) -> anyhow::Result<Vec2> {
+        let shown = self.path.display();
+        let (delta, next) = tch::no_grad(|| -> anyhow::Result<(Tensor, LstmState)> {
+            match &self.backend {
+                Backend::Native { net, .. } => {
+                    let (heads, next) = net.step(obs, &self.state);
+                    Ok((heads.mean, next))
+                }
+                Backend::Script { module } => {
+                    let inputs = [
+                        &obs.maps,
+                        &obs.local,
+                        &obs.state,
+                        &self.state.h,
+                        &self.state.c,
+                    ]
+                    .map(|t| IValue::Tensor(t.shallow_clone()));
+                    let out = module
+                        .forward_is(&inputs)
+                        .map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,2,{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{h}]): {e}",
+                            m = self.shape.map_side, l = self.shape.local_side, h = self.lstm_hidden))?;
+                    let (delta, h, c) = script_outputs(out, self.lstm_hidden)
+                        .with_context(|| format!("policy module {shown}"))?;
+                    for (what, t, want) in
+                        [("h", &h, self.lstm_hidden), ("c", &c, self.lstm_hidden)]
+                    {
+                        if t.size() != [1, want] {
+                            bail!("policy module {shown}: output {what} has shape {:?}, expected [1, {want}]", t.size());
+                        }
+                    }
+                    Ok((
+                        delta,
+                        LstmState {
+                            h: h.to_kind(Kind::Float),
+                            c: c.to_kind(Kind::Float),
+                        },
+                    ))
+                }
+            }
+        })?;
+        if delta.size() != [1, 2] {
+            bail!(
+                "policy {shown}: action has shape {:?}, expected [1, 2]",
+                delta.size()
+            );
+        }
+        let d: Vec<f64> = Vec::<f64>::try_from(delta.to_kind(Kind::Double).flatten(0, -1))
+            .map_err(|e| anyhow!("policy {shown}: reading the action: {e}"))?;
+        if d.iter().any(|v| !v.is_finite()) {
+            bail!("policy {shown}: the action is not finite ({d:?})");
+        }
+        self.state = next;
+        let e = self.action_half_extent_m;
+        Ok(Vec2::new(d[0].clamp(-e, e), d[1].clamp(-e, e)))
+    }
+
+    /// The action for an observation (used by tests and the bench).
+    pub fn action(&mut self, obs: &PolicyObservation) -> anyhow::Result<Vec2> {
+        let batch = ObservationBatch::from_observations(self.shape, &[obs])
+            .with_context(|| format!("policy {}", self.path.display()))?;
+        self.act(&batch)
+    }
+
+    /// Forgets the LSTM state, as at the start of an episode.
+    pub fn reset_state(&mut self) {
+        self.state = LstmState::zeros(1, self.lstm_hidden);
+    }
+}
+
+/// Splits a TorchScript result into (δ, h, c): either a tuple of the three
+/// or one [1, 2 + 2H] tensor holding them side by side.
+fn script_outputs(out: IValue, hidden: i64) -> anyhow::Result<(Tensor, Tensor, Tensor)> {
+    match out {
+        IValue::Tensor(t) => {
+            if t.size() != [1, 2 + 2 * hidden] {
+                bail!("forward returned one tensor of shape {:?}; expected [1, {}] = (delta, h, c) side by side", t.size(), 2 + 2 * hidden);
+            }
+            Ok((
+                t.narrow(1, 0, 2),
+                t.narrow(1, 2, hidden),
+                t.narrow(1, 2 + hidden, hidden),
+            ))
+        }
+        IValue::Tuple(items) => {
+            let mut tensors = Vec::with_capacity(3);
+            for item in items {
+                match item {
+                    IValue::Tensor(t) => tensors.push(t),
+                    other => bail!("forward must return tensors, got {other:?}"),
+                }
+            }
+            let [delta, h, c]: [Tensor; 3] = tensors.try_into().map_err(|t: Vec<Tensor>| {
+                anyhow!(
+                    "forward must return 3 tensors (delta, h, c), got {}",
+                    t.len()
+                )
+            })?;
+            Ok((delta, h, c))
+        }
+        other => bail!("forward must return a tuple (delta, h, c) or one tensor, got {other:?}"),
+    }
+}
+
+/// Writes the network whose weights are in `vs` as a TorchScript module
+/// with the contract of [`super`], by tracing one step.
+pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> anyhow::Result<()> {
+    // Tracing records weights as constants, which must not require gradients:
+    // trace a frozen copy.
+    let mut frozen_vs = nn::VarStore::new(Device::Cpu);
+    let frozen = PolicyNet::new(
+        &frozen_vs.root(),
+        net.config(),
+        net.shape(),
+        net.action_half_extent_m(),
+    );
+    frozen_vs
+        .copy(vs)
+        .map_err(|e| anyhow!("cannot copy the weights for {}: {e}", path.display()))?;
+    frozen_vs.freeze();
+    let net = &frozen;
+    let shape = net.shape();
+    let hidden = net.config().lstm_hidden;
+    let (m, l) = (shape.map_side, shape.local_side);
+    let opts = (Kind::Float, Device::Cpu);
+    let inputs = [
+        Tensor::zeros([1, 2, m, m], opts),
+        Tensor::zeros([1, 1, l, l], opts),
+        Tensor::zeros([1, crate::observation::STATE_FEATURES as i64], opts),
+        Tensor::zeros([1, hidden], opts),
+        Tensor::zeros([1, hidden], opts),
+    ];
+    let module = tch::no_grad(|| {
+        CModule::create_by_tracing(
+            "LearnedViewpointPolicy",
+            "forward",
+            &inputs,
+            &mut |t: &[Tensor]| {
+                let obs = ObservationBatch {
+                    maps: t[0].shallow_clone(),
+                    local: t[1].shallow_clone(),
+                    state: t[2].shallow_clone(),
+                };
+                let s = LstmState {
+                    h: t[3].shallow_clone(),
+                    c: t[4].shallow_clone(),
+                };
+                let (heads, next) = net.step(&obs, &s);
+                // A saved TorchScript method returns one value: δ, h and c side by side.
+                vec![Tensor::cat(&[heads.mean, next.h, next.c], 1)]
+            },
+        )
+    })
+    .map_err(|e| anyhow!("cannot trace the policy for {}: {e}", path.display()))?;
+    module
+        .save(path)
+        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
+}
+
+impl ViewpointRecommender for LearnedRecommender {
+    fn name(&self) -> &str {
+        "learned"
+    }
+
+    fn reset(&mut self, _world: &World, _seed: u64) -> anyhow::Result<()> {
+        self.reset_state();
+        Ok(())
+    }
+
+    /// The robot position plus the mean action (deterministic at evaluation).
+    fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
+        let obs = PolicyObservation::new(
+            ctx.world,
+            &ctx.config.robot,
+            ctx.state,
+            ctx.belief,
+            ctx.local_grid,
+        );
+        Ok(ctx.state.position + self.action(&obs)?)
+    }
+}
