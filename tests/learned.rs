@@ -10,11 +10,12 @@ use wtln::config::{ExperimentConfig, Scenario};
 use wtln::control::MpcController;
 use wtln::episode::{Episode, Status};
 use wtln::generator;
-use wtln::geometry::Vec2;
+use wtln::geometry::{ConvexPolygon, Vec2};
 use wtln::learned::network::{
     save_weights, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
 };
 use wtln::learned::policy::export_torchscript;
+use wtln::learned::symmetry::Symmetry;
 use wtln::learned::train::{self, TrainOptions};
 use wtln::learned::{LearnedConfig, LearnedRecommender};
 use wtln::observation::{LocalGrid, PolicyObservation};
@@ -137,6 +138,74 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
     let odd = PolicyObservation::new(&world, &small.robot, &state, &belief, &g30);
     let err = ObservationBatch::from_observations(ObservationShape::of(&exp), &[&odd]).unwrap_err();
     assert!(format!("{err}").contains("expects"), "{err}");
+}
+
+/// The observation of a robot in a world with one obstacle and one target,
+/// after one measurement, with the whole scene transformed by `g` (positions
+/// through `g.vectors`, the reference definition).
+fn observed(exp: &ExperimentConfig, g: Symmetry) -> ObservationBatch {
+    let r = |v: Vec2| {
+        let t = g.vectors(&Tensor::from_slice(&[v.x as f32, v.y as f32]).view([1, 2]));
+        Vec2::new(t.double_value(&[0, 0]), t.double_value(&[0, 1]))
+    };
+    // A 5 m × 2 m box; its image under a symmetry that swaps the axes is 2 m × 5 m.
+    let swapped = r(Vec2::new(1.0, 0.0)).x == 0.0;
+    let (w, h) = if swapped { (2.0, 5.0) } else { (5.0, 2.0) };
+    let world = World::new(
+        &exp.world,
+        vec![ConvexPolygon::rectangle(r(Vec2::new(2.5, -1.5)), w, h, 0.0)],
+    );
+    let heading = r(Vec2::new(0.4f64.cos(), 0.4f64.sin()));
+    let reflected = {
+        let (a, b) = (r(Vec2::new(1.0, 0.0)), r(Vec2::new(0.0, 1.0)));
+        a.x * b.y - a.y * b.x < 0.0
+    };
+    let state = RobotState {
+        position: r(Vec2::new(1.3, 0.7)),
+        heading: heading.y.atan2(heading.x),
+        speed: 1.2,
+        yaw_rate: if reflected { -0.5 } else { 0.5 },
+    };
+    let target = r(Vec2::new(2.2, 1.6));
+    let mut belief = wtln::belief::BeliefMap::prior(400);
+    let visible = world.visible_cells(state.position, &exp.sensor);
+    belief.update(&world, &exp.sensor, &visible, &[&target]);
+    let grid = LocalGrid::around(&world, &state, &exp.episode);
+    let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
+    ObservationBatch::from_observations(ObservationShape::of(exp), &[&obs]).unwrap()
+}
+
+#[test]
+fn symmetries_transform_observations_like_the_world() {
+    let exp = config();
+    let plain = observed(&exp, Symmetry::new(0));
+    for k in 0..Symmetry::COUNT {
+        let g = Symmetry::new(k);
+        let expected = observed(&exp, g);
+        let maps = (g.maps(&plain.maps) - &expected.maps)
+            .abs()
+            .max()
+            .double_value(&[]);
+        assert!(maps < 1e-6, "symmetry {k}: maps differ by {maps}");
+        let state = (g.state(&plain.state) - &expected.state)
+            .abs()
+            .max()
+            .double_value(&[]);
+        assert!(state < 1e-5, "symmetry {k}: state differs by {state}");
+        // Grid cells whose centre lies on an obstacle edge may round either way.
+        let differ = (g.local(&plain.local) - &expected.local)
+            .abs()
+            .sum(Kind::Float)
+            .double_value(&[]);
+        assert!(
+            differ <= 40.0,
+            "symmetry {k}: {differ} of 1600 local cells differ"
+        );
+        assert!(
+            expected.local.sum(Kind::Float).double_value(&[]) > 100.0,
+            "the box is in view"
+        );
+    }
 }
 
 #[test]
@@ -310,6 +379,9 @@ obstacle_counts = [1, 2]
 episodes_per_count = 2
 epochs = 2
 batch_episodes = 2
+dagger_rounds = 1
+dagger_episodes_per_count = 1
+dagger_epochs = 1
 [ppo]
 iterations = 3
 envs = 2
@@ -344,7 +416,7 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
 
     let csv = std::fs::read_to_string(opts.out.join("training.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
-    assert_eq!(rows.len(), 1 + 2 + 3, "{csv}");
+    assert_eq!(rows.len(), 1 + 2 + 1 + 3, "{csv}");
     assert!(rows[0].starts_with("phase,iteration,policy_steps"));
     assert!(rows.last().unwrap().starts_with("ppo,3,"));
     assert!(
@@ -369,5 +441,38 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
     assert_eq!(
         std::fs::read_to_string(opts.out.join("training.csv")).unwrap(),
         csv
+    );
+
+    // As if interrupted at the end of cloning: the resume collects the
+    // aggregation round again from its saved weights, then runs PPO.
+    let state_path = opts.checkpoints.join("state.json");
+    let mut state: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&state_path).unwrap()).unwrap();
+    state["phase"] = "cloning".into();
+    state["cloning_epochs_done"] = 3.into();
+    state["ppo_iterations_done"] = 0.into();
+    state["rows"].as_array_mut().unwrap().truncate(3);
+    std::fs::write(&state_path, serde_json::to_vec(&state).unwrap()).unwrap();
+    train::run(&TrainOptions {
+        resume: true,
+        ..opts.clone()
+    })
+    .unwrap();
+    let resumed = std::fs::read_to_string(opts.out.join("training.csv")).unwrap();
+    let phases: Vec<&str> = resumed
+        .lines()
+        .skip(1)
+        .map(|l| &l[..l.find(',').unwrap() + 2])
+        .collect();
+    assert_eq!(
+        phases,
+        [
+            "cloning,1",
+            "cloning,2",
+            "cloning,3",
+            "ppo,1",
+            "ppo,2",
+            "ppo,3"
+        ]
     );
 }

@@ -199,7 +199,9 @@ pub enum CloningLabel {
     Reference,
 }
 
-/// One expert episode: the observation, label and reward of every policy step.
+/// One labelled episode (the expert's, or the policy's with the expert's
+/// labels): the observation, label and reward of every policy step.
+#[derive(Default)]
 pub struct Demonstration {
     pub observations: Vec<PolicyObservation>,
     /// δ labels, m, world frame.

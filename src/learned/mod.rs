@@ -41,6 +41,7 @@
 mod env;
 pub mod network;
 pub mod policy;
+pub mod symmetry;
 pub mod train;
 
 pub use policy::{LearnedConfig, LearnedRecommender};

@@ -35,26 +35,28 @@ use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context};
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
-use super::env::{demonstrate, CloningLabel, Demonstration, MapPool, TrainEnv};
+use super::env::{demonstrate, CloningLabel, Demonstration, MapPool, PlanEndRecorder, TrainEnv};
 use super::network::{
     save_weights, LstmState, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
 };
+use super::symmetry::Symmetry;
 use crate::config::{check, read_toml, ConfigError, ExperimentConfig, Invalid, Scenario};
 use crate::control::{Controller, MpcController};
-use crate::episode::{run_episode, Episode, Status};
+use crate::episode::{planner_seed, run_episode, Episode, Status};
 use crate::generator::mix_seed;
 use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
 use crate::planners::{self, PlannerFiles};
 use crate::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
 use crate::sweep::write_atomic;
+use crate::world::Scene;
 
 /// `planners/learned/train.toml`: the whole training recipe.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -113,6 +115,9 @@ pub struct CloningConfig {
     /// the file.
     pub expert_greedy_samples: Option<usize>,
     pub label: CloningLabel,
+    /// Present each batch of demonstrations rotated or mirrored by a random
+    /// symmetry of the square world (eight times the data for free).
+    pub symmetry_augmentation: bool,
     /// Expert episodes per obstacle count (on the first training maps).
     pub episodes_per_count: usize,
     /// Passes over the demonstrations.
@@ -127,6 +132,14 @@ pub struct CloningConfig {
     pub reconstruction_weight: f64,
     /// Gradients are clipped to this global norm.
     pub max_grad_norm: f64,
+    /// DAgger rounds after plain cloning: the policy drives, the expert
+    /// labels the states it reaches, the network is fitted on all data.
+    pub dagger_rounds: usize,
+    /// Policy episodes per obstacle count and round (on training maps not
+    /// used before).
+    pub dagger_episodes_per_count: usize,
+    /// Passes over all data after each round.
+    pub dagger_epochs: usize,
 }
 
 impl Default for CloningConfig {
@@ -135,6 +148,7 @@ impl Default for CloningConfig {
             expert: "greedy".into(),
             expert_greedy_samples: None,
             label: CloningLabel::MpcPlanEnd,
+            symmetry_augmentation: true,
             episodes_per_count: 100,
             epochs: 20,
             batch_episodes: 8,
@@ -142,6 +156,9 @@ impl Default for CloningConfig {
             value_weight: 0.5,
             reconstruction_weight: 0.1,
             max_grad_norm: 1.0,
+            dagger_rounds: 0,
+            dagger_episodes_per_count: 30,
+            dagger_epochs: 4,
         }
     }
 }
@@ -265,14 +282,23 @@ impl TrainConfig {
         check::non_negative("cloning.value_weight", c.value_weight)?;
         check::non_negative("cloning.reconstruction_weight", c.reconstruction_weight)?;
         check::positive("cloning.max_grad_norm", c.max_grad_norm)?;
-        if c.episodes_per_count > self.train_maps_per_count {
+        let maps_needed = c.episodes_per_count + c.dagger_rounds * c.dagger_episodes_per_count;
+        if maps_needed > self.train_maps_per_count {
             return Err(Invalid::new(
                 "cloning.episodes_per_count",
                 format!(
-                    "at most train_maps_per_count ({}) maps per count",
+                    "cloning and its aggregation rounds use {maps_needed} maps per count; train_maps_per_count has {}",
                     self.train_maps_per_count
                 ),
             ));
+        }
+        if c.dagger_rounds > 0 {
+            check::at_least(
+                "cloning.dagger_episodes_per_count",
+                c.dagger_episodes_per_count,
+                1,
+            )?;
+            check::at_least("cloning.dagger_epochs", c.dagger_epochs, 1)?;
         }
         let p = &self.ppo;
         check::at_least("ppo.envs", p.envs, 1)?;
@@ -476,6 +502,11 @@ impl Checkpoint {
     fn best_path(&self) -> PathBuf {
         self.dir.join("best.safetensors")
     }
+    /// The weights aggregation round `round` collected its episodes with.
+    fn round_path(&self, round: usize) -> PathBuf {
+        self.dir
+            .join(format!("aggregation{}.safetensors", round + 1))
+    }
 
     fn save(&self, vs: &nn::VarStore, state: &TrainState) -> anyhow::Result<()> {
         std::fs::create_dir_all(&self.dir)
@@ -670,55 +701,87 @@ impl<'a> Trainer<'a> {
         let cfg = self.cfg;
         let c = &cfg.cloning;
         let started = Instant::now();
-        let demos = self.demonstrations()?;
-        let steps: usize = demos.iter().map(|d| d.labels.len()).sum();
-        let expert_reward =
-            demos.iter().map(Demonstration::reward).sum::<f64>() / demos.len() as f64;
+        let mut data = self.demonstrations()?;
+        let steps: usize = data.iter().map(|d| d.labels.len()).sum();
+        let mut collected_reward = mean_reward(&data);
         eprintln!(
-            "cloning: {} expert episodes, {steps} policy steps, mean reward {expert_reward:.2}, {:.0} s",
-            demos.len(),
+            "cloning: {} expert episodes, {steps} policy steps, mean reward {collected_reward:.2}, {:.0} s",
+            data.len(),
             started.elapsed().as_secs_f64()
         );
         if self.state.cloning_epochs_done == 0 {
             self.state.policy_steps = steps as u64;
         }
-        let returns: Vec<Vec<f32>> = demos
-            .iter()
-            .map(|d| d.returns(self.cfg.ppo.gamma))
-            .collect();
+        let total = c.epochs + c.dagger_rounds * c.dagger_epochs;
+        let done = self.state.cloning_epochs_done;
+        // After a resume, the rounds already collected are collected again
+        // from the weights they were collected with (rollouts are deterministic).
+        for round in 0..c.dagger_rounds {
+            if self.round_start(round) < done {
+                let vs = nn::VarStore::new(Device::Cpu);
+                let net = PolicyNet::new(
+                    &vs.root(),
+                    &cfg.network,
+                    self.shape,
+                    self.net.action_half_extent_m(),
+                );
+                super::network::load_weights(&vs, &self.checkpoint.round_path(round))?;
+                let (new, reward) = self.aggregate(round, &net)?;
+                data.extend(new);
+                collected_reward = reward;
+            }
+        }
+        let mut returns: Vec<Vec<f32>> = data.iter().map(|d| d.returns(cfg.ppo.gamma)).collect();
         let mut opt = nn::Adam::default().build(&self.vs, c.learning_rate)?;
-        for epoch in self.state.cloning_epochs_done..c.epochs {
-            let mut rng =
-                ChaCha8Rng::seed_from_u64(mix_seed(&[self.cfg.seed, 0xc10e, epoch as u64]));
-            let batches = episode_batches(&demos, c.batch_episodes, &mut rng);
+        for epoch in done..total {
+            if let Some(round) = (0..c.dagger_rounds).find(|&r| self.round_start(r) == epoch) {
+                std::fs::create_dir_all(&self.checkpoint.dir)?;
+                save_weights(&self.vs, &self.checkpoint.round_path(round))?;
+                let (new, reward) = self.aggregate(round, &self.net)?;
+                self.state.policy_steps += new.iter().map(|d| d.labels.len() as u64).sum::<u64>();
+                returns.extend(new.iter().map(|d| d.returns(cfg.ppo.gamma)));
+                data.extend(new);
+                collected_reward = reward;
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[cfg.seed, 0xc10e, epoch as u64]));
+            let batches = episode_batches(&data, c.batch_episodes, &mut rng);
             let (mut sums, mut weight) = ([0.0f64; 3], 0.0);
             for batch in &batches {
-                let losses = self.cloning_step(&mut opt, &demos, &returns, batch)?;
-                let n = batch.iter().map(|&i| demos[i].labels.len()).sum::<usize>() as f64;
+                // Each batch sees the world under one of its symmetries (or as drawn).
+                let symmetry = Symmetry::new(if c.symmetry_augmentation {
+                    rng.random_range(0..Symmetry::COUNT)
+                } else {
+                    0
+                });
+                let losses = self.cloning_step(&mut opt, &data, &returns, batch, symmetry)?;
+                let n = batch.iter().map(|&i| data[i].labels.len()).sum::<usize>() as f64;
                 for k in 0..3 {
                     sums[k] += losses[k] * n;
                 }
                 weight += n;
             }
             let [actor, value, recon] = sums.map(|s| s / weight);
-            let last = epoch + 1 == c.epochs;
-            let eval = if last {
+            eprintln!(
+                "cloning epoch {}/{total}: {} episodes, action {actor:.4}, value {value:.4}, reconstruction {recon:.4}, {:.0} s",
+                epoch + 1,
+                data.len(),
+                self.wall_s()
+            );
+            // Evaluate where a stage of the schedule ends: after plain
+            // cloning and after each aggregation round.
+            let stage_end = epoch + 1 == c.epochs
+                || (epoch + 1 > c.epochs && (epoch + 1 - c.epochs) % c.dagger_epochs == 0);
+            let eval = if stage_end {
                 Some(self.evaluate_and_keep(Phase::Cloning, epoch + 1)?)
             } else {
                 None
             };
-            eprintln!(
-                "cloning epoch {}/{}: action {actor:.4}, value {value:.4}, reconstruction {recon:.4}, {:.0} s",
-                epoch + 1,
-                c.epochs,
-                self.wall_s()
-            );
             self.state.rows.push(CurveRow {
                 phase: "cloning".into(),
                 iteration: epoch + 1,
                 policy_steps: self.state.policy_steps,
-                episodes: demos.len(),
-                mean_episode_reward: Some(expert_reward),
+                episodes: data.len(),
+                mean_episode_reward: Some(collected_reward),
                 actor_loss: actor,
                 value_loss: value,
                 reconstruction_loss: recon,
@@ -727,15 +790,54 @@ impl<'a> Trainer<'a> {
                 wall_s: self.wall_s(),
             });
             self.state.cloning_epochs_done = epoch + 1;
-            if last {
+            if epoch + 1 == total {
                 self.state.phase = Phase::Ppo;
             }
             self.save_checkpoint()?;
         }
-        if c.epochs == 0 {
+        if self.state.cloning_epochs_done >= total {
             self.state.phase = Phase::Ppo;
         }
         Ok(())
+    }
+
+    /// The cloning epoch before which aggregation round `round` collects its data.
+    fn round_start(&self, round: usize) -> usize {
+        let c = &self.cfg.cloning;
+        c.epochs + round * c.dagger_epochs
+    }
+
+    /// DAgger round `round`: `net` (mean action) drives on fresh training
+    /// maps while the expert labels every state it visits. Returns the
+    /// labelled episodes and their mean reward (the policy's).
+    fn aggregate(
+        &self,
+        round: usize,
+        net: &PolicyNet,
+    ) -> anyhow::Result<(Vec<Demonstration>, f64)> {
+        let c = &self.cfg.cloning;
+        let started = Instant::now();
+        let first = c.episodes_per_count + round * c.dagger_episodes_per_count;
+        let scenes: Vec<&Scene> = self
+            .train_pool
+            .scenes
+            .iter()
+            .flat_map(|maps| &maps[first..first + c.dagger_episodes_per_count])
+            .collect();
+        let (files, config) = (&self.files, self.config);
+        let expert = || make_expert(c, files, config);
+        let runs = lockstep(net, self.config, &scenes, Some((&expert, c.label)))?;
+        let demos: Vec<Demonstration> = runs.into_iter().filter_map(|r| r.demonstration).collect();
+        let reward = mean_reward(&demos);
+        eprintln!(
+            "aggregation round {}: {} policy episodes (mean reward {reward:.2}, {:.0} % succeeded), {} labelled steps, {:.0} s",
+            round + 1,
+            demos.len(),
+            demos.iter().filter(|d| d.succeeded).count() as f64 / demos.len().max(1) as f64 * 100.0,
+            demos.iter().map(|d| d.labels.len()).sum::<usize>(),
+            started.elapsed().as_secs_f64()
+        );
+        Ok((demos, reward))
     }
 
     /// Expert episodes on the first `episodes_per_count` training maps of every count.
@@ -761,6 +863,7 @@ impl<'a> Trainer<'a> {
         demos: &[Demonstration],
         returns: &[Vec<f32>],
         batch: &[usize],
+        symmetry: Symmetry,
     ) -> anyhow::Result<[f64; 3]> {
         let c = &self.cfg.cloning;
         let b = batch.len();
@@ -784,7 +887,12 @@ impl<'a> Trainer<'a> {
                 valid.push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
             }
         }
-        let batch_obs = ObservationBatch::from_observations(self.shape, &obs)?;
+        let raw = ObservationBatch::from_observations(self.shape, &obs)?;
+        let batch_obs = ObservationBatch {
+            maps: symmetry.maps(&raw.maps),
+            local: symmetry.local(&raw.local),
+            state: symmetry.state(&raw.state),
+        };
         let (t, b) = (t as i64, b as i64);
         let keep = Tensor::ones([t, b], (Kind::Float, Device::Cpu));
         let _ = keep.get(0).fill_(0.0);
@@ -793,7 +901,7 @@ impl<'a> Trainer<'a> {
         let valid = Tensor::from_slice(&valid);
         let n = valid.sum(Kind::Float);
         let scale = self.net.action_half_extent_m();
-        let labels = Tensor::from_slice(&labels).view([t * b, 2]);
+        let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([t * b, 2]));
         let action =
             (((&heads.mean - labels) / scale)
                 .square()
@@ -1228,31 +1336,65 @@ fn episode_batches(
     batches
 }
 
-/// Runs the network's mean action on every held-out map, all episodes in
-/// lockstep so that each policy step is one batched forward pass.
-pub fn evaluate_network(
+/// The expert factory and the label kind of an aggregation round.
+type Labeller<'f> = (
+    &'f (dyn Fn() -> anyhow::Result<Box<dyn ViewpointRecommender>> + Sync),
+    CloningLabel,
+);
+
+/// One episode of [`lockstep`].
+struct Run<'s> {
+    episode: Episode<'s>,
+    mpc: MpcController,
+    reward: f64,
+    /// The expert and a shadow MPC that plans for the expert's reference
+    /// (for the plan-end label), when the run is labelled.
+    expert: Option<(Box<dyn ViewpointRecommender>, PlanEndRecorder)>,
+    demonstration: Option<Demonstration>,
+}
+
+/// Runs the network's mean action on every scene, all episodes in lockstep
+/// so that each policy step is one batched forward pass. With a labeller,
+/// every visited state is also labelled by the expert.
+fn lockstep<'s>(
     net: &PolicyNet,
-    config: &ExperimentConfig,
-    pool: &MapPool,
-) -> anyhow::Result<EvalSummary> {
-    let scenes: Vec<&crate::world::Scene> = pool.scenes.iter().flatten().collect();
-    let mut runs: Vec<(Episode<'_>, MpcController)> = scenes
+    config: &'s ExperimentConfig,
+    scenes: &[&'s Scene],
+    labeller: Option<Labeller<'_>>,
+) -> anyhow::Result<Vec<Run<'s>>> {
+    let mut runs: Vec<Run<'s>> = scenes
         .iter()
         .map(|s| {
             let mut mpc = MpcController::new(config.mpc.clone(), config.robot.clone())?;
             mpc.reset(&s.world, &s.start);
-            Ok((Episode::new(s, config, false), mpc))
+            let expert = match labeller {
+                Some((make, _)) => {
+                    let mut e = make()?;
+                    e.reset(&s.world, planner_seed(s, e.name()))?;
+                    let mut shadow = PlanEndRecorder::new(config)?;
+                    shadow.reset(&s.world, &s.start);
+                    Some((e, shadow))
+                }
+                None => None,
+            };
+            Ok(Run {
+                episode: Episode::new(s, config, false),
+                mpc,
+                reward: 0.0,
+                demonstration: expert.as_ref().map(|_| Demonstration::default()),
+                expert,
+            })
         })
         .collect::<anyhow::Result<_>>()?;
     let n = runs.len() as i64;
     let mut lstm = LstmState::zeros(n, net.config().lstm_hidden);
     let scale = net.action_half_extent_m();
-    let mut rewards = vec![0.0f64; runs.len()];
-    while runs.iter().any(|(ep, _)| ep.status() == Status::Running) {
+    let label = labeller.map(|(_, l)| l);
+    while runs.iter().any(|r| r.episode.status() == Status::Running) {
         let observations: Vec<PolicyObservation> = runs
             .par_iter_mut()
-            .map(|(ep, _)| {
-                let ctx = ep.context();
+            .map(|r| {
+                let ctx = r.episode.context();
                 PolicyObservation::new(
                     ctx.world,
                     &config.robot,
@@ -1274,33 +1416,71 @@ pub fn evaluate_network(
                 .flatten(0, -1),
         )
         .map_err(|e| anyhow!("reading actions: {e}"))?;
-        let gained: Vec<f64> = runs
-            .par_iter_mut()
+        runs.par_iter_mut()
+            .zip(observations)
             .enumerate()
-            .map(|(i, (ep, mpc))| {
-                if ep.status() != Status::Running {
-                    return 0.0;
+            .try_for_each(|(i, (r, o))| -> anyhow::Result<()> {
+                if r.episode.status() != Status::Running {
+                    return Ok(());
                 }
-                let reference = ep.state().position + Vec2::new(deltas[2 * i], deltas[2 * i + 1]);
-                ep.advance(reference, mpc).reward
-            })
-            .collect();
-        for (r, g) in rewards.iter_mut().zip(gained) {
-            *r += g;
-        }
+                let position = r.episode.state().position;
+                if let (Some((expert, shadow)), Some(demo), Some(label)) =
+                    (&mut r.expert, &mut r.demonstration, label)
+                {
+                    let ctx = r.episode.context();
+                    let reference = r.episode.clamp_reference(expert.recommend(&ctx)?);
+                    let target = match label {
+                        CloningLabel::Reference => reference,
+                        CloningLabel::MpcPlanEnd => {
+                            shadow.arm();
+                            shadow.control(ctx.world, ctx.state, reference);
+                            shadow.plan_end.unwrap_or(reference)
+                        }
+                    };
+                    let d = target - position;
+                    demo.observations.push(o);
+                    demo.labels.push([
+                        d.x.clamp(-scale, scale) as f32,
+                        d.y.clamp(-scale, scale) as f32,
+                    ]);
+                }
+                let out = r.episode.advance(
+                    position + Vec2::new(deltas[2 * i], deltas[2 * i + 1]),
+                    &mut r.mpc,
+                );
+                r.reward += out.reward;
+                if let Some(demo) = &mut r.demonstration {
+                    demo.rewards.push(out.reward as f32);
+                    demo.succeeded = out.status == Status::Succeeded;
+                }
+                Ok(())
+            })?;
     }
-    let results: Vec<(usize, f64, bool)> = runs
+    Ok(runs)
+}
+
+/// The network's mean action on every held-out map.
+pub fn evaluate_network(
+    net: &PolicyNet,
+    config: &ExperimentConfig,
+    pool: &MapPool,
+) -> anyhow::Result<EvalSummary> {
+    let scenes: Vec<&Scene> = pool.scenes.iter().flatten().collect();
+    let results: Vec<(usize, f64, bool)> = lockstep(net, config, &scenes, None)?
         .iter()
-        .zip(&rewards)
-        .map(|((ep, _), &r)| {
+        .map(|r| {
             (
-                ep.scene().obstacle_count,
-                r,
-                ep.status() == Status::Succeeded,
+                r.episode.scene().obstacle_count,
+                r.reward,
+                r.episode.status() == Status::Succeeded,
             )
         })
         .collect();
     Ok(EvalSummary::of(&results, &pool.counts))
+}
+
+fn mean_reward(demos: &[Demonstration]) -> f64 {
+    demos.iter().map(Demonstration::reward).sum::<f64>() / demos.len().max(1) as f64
 }
 
 /// Runs a registered planner on every held-out map (in parallel).
