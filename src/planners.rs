@@ -69,14 +69,23 @@ pub fn recommender(
     }
 }
 
-/// The configuration file of a planner under the planners folder, if it has one.
-pub fn config_file(name: &str) -> Option<&'static str> {
-    match name {
-        "greedy" => Some("greedy.toml"),
-        "mcts" => Some("mcts.toml"),
-        "learned" => Some("learned.toml"),
-        _ => None,
-    }
+/// The files under the planners folder that define a planner: its
+/// configuration and, for the learned policy, its weights. A sweep
+/// fingerprints them so that changed files are never mixed into old rows.
+pub fn defining_files(name: &str, files: &PlannerFiles) -> anyhow::Result<Vec<PathBuf>> {
+    Ok(match name {
+        "greedy" => vec![files.path("greedy.toml")],
+        "mcts" => vec![files.path("mcts.toml")],
+        #[cfg(feature = "learned")]
+        "learned" => {
+            let config = files.path("learned.toml");
+            let weights = files
+                .dir
+                .join(crate::learned::LearnedConfig::load(&config)?.weights);
+            vec![config, weights]
+        }
+        _ => vec![],
+    })
 }
 
 /// Local controllers the harness knows.

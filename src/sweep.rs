@@ -24,6 +24,7 @@ use crate::config::Scenario;
 use crate::episode::{run_episode, EpisodeRecord};
 use crate::generator;
 use crate::planners::{self, PlannerFiles};
+use crate::world::Fnv1a;
 
 /// One of N disjoint slices of a sweep (K counted from 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,8 +65,8 @@ pub struct SweepManifest {
     pub planners: Vec<String>,
     pub obstacle_counts: Vec<usize>,
     pub maps: usize,
-    /// Contents of each planner's configuration file, so that a changed
-    /// config is not mixed into old rows.
+    /// Fingerprint of each file that defines a planner (configs, weights),
+    /// so that a changed file is not mixed into old rows.
     pub planner_configs: BTreeMap<String, String>,
     pub shard: Option<Shard>,
 }
@@ -335,7 +336,7 @@ fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
         d.push(format!("{} vs {} maps", a.maps, b.maps));
     }
     if a.planner_configs != b.planner_configs {
-        d.push("planner configs".into());
+        d.push("planner configuration or weights files".into());
     }
     if a.shard != b.shard {
         d.push("shard".into());
@@ -369,18 +370,20 @@ pub fn run_job(
     Ok(record)
 }
 
-/// Reads the configuration files of `planners` for the manifest.
+/// Fingerprints (FNV-1a of the bytes) of the files that define `planners`, for the manifest.
 pub fn planner_configs(
     planner_names: &[String],
     files: &PlannerFiles,
 ) -> anyhow::Result<BTreeMap<String, String>> {
     let mut out = BTreeMap::new();
     for p in planner_names {
-        if let Some(file) = planners::config_file(p) {
-            let path = files.path(file);
-            let text = fs::read_to_string(&path)
-                .with_context(|| format!("cannot read {}", path.display()))?;
-            out.insert(p.clone(), text);
+        for path in planners::defining_files(p, files)? {
+            let bytes = fs::read(&path).with_context(|| {
+                format!("cannot read {} (needed by planner `{p}`)", path.display())
+            })?;
+            let mut h = Fnv1a::default();
+            h.write(&bytes);
+            out.insert(path.display().to_string(), format!("{:016x}", h.0));
         }
     }
     Ok(out)
