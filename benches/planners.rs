@@ -1,11 +1,13 @@
 //! One recommender call at paper settings, and one MPC step, on typical
 //! states: the robot part-way through a greedy episode on the scenario's maps.
 
+mod common;
+
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::time::Instant;
 use wtln::config::ExperimentConfig;
 use wtln::control::{Controller, MpcController};
-use wtln::episode::{planner_seed, Episode, Status};
+use wtln::episode::Episode;
 use wtln::generator;
 use wtln::geometry::Vec2;
 use wtln::recommender::{
@@ -13,27 +15,6 @@ use wtln::recommender::{
 };
 use wtln::robot::RobotState;
 use wtln::world::Scene;
-
-/// A scene and an episode advanced by `steps` greedy policy steps.
-fn part_way<'s>(
-    scene: &'s Scene,
-    cfg: &'s ExperimentConfig,
-    steps: usize,
-    mpc: &mut MpcController,
-) -> Episode<'s> {
-    let mut g = GreedyRecommender::new(GreedyConfig::default());
-    g.reset(&scene.world, planner_seed(scene, "greedy"))
-        .unwrap();
-    mpc.reset(&scene.world, &scene.start);
-    let mut e = Episode::new(scene, cfg, false);
-    for _ in 0..steps {
-        let r = g.recommend(&e.context()).unwrap();
-        if e.advance(r, mpc).status != Status::Running {
-            break;
-        }
-    }
-    e
-}
 
 fn recommenders(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
@@ -44,7 +25,7 @@ fn recommenders(c: &mut Criterion) {
             .collect();
         let episodes: Vec<Episode> = scenes
             .iter()
-            .map(|s| part_way(s, &cfg, 20, &mut mpc))
+            .map(|s| common::part_way(s, &cfg, 20, &mut mpc))
             .collect();
         c.bench_function(&format!("greedy/{n}_obstacles"), |b| {
             let mut g = GreedyRecommender::new(GreedyConfig::default());

@@ -3,35 +3,17 @@
 //! `planners/learned.toml` settings, on states part-way through greedy
 //! episodes of the table's maps.
 
+mod common;
+
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use wtln::config::ExperimentConfig;
 use wtln::control::MpcController;
-use wtln::episode::{planner_seed, Episode, Status};
+use wtln::episode::Episode;
 use wtln::generator;
 use wtln::learned::LearnedRecommender;
 use wtln::planners::PlannerFiles;
-use wtln::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
+use wtln::recommender::ViewpointRecommender;
 use wtln::world::Scene;
-
-/// An episode advanced by `steps` greedy policy steps.
-fn part_way<'s>(
-    scene: &'s Scene,
-    cfg: &'s ExperimentConfig,
-    steps: usize,
-    mpc: &mut MpcController,
-) -> Episode<'s> {
-    let mut g = GreedyRecommender::new(GreedyConfig::default());
-    g.reset(&scene.world, planner_seed(scene, "greedy"))
-        .unwrap();
-    let mut e = Episode::new(scene, cfg, false);
-    for _ in 0..steps {
-        let r = g.recommend(&e.context()).unwrap();
-        if e.advance(r, mpc).status != Status::Running {
-            break;
-        }
-    }
-    e
-}
 
 fn policy_step(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
@@ -41,7 +23,7 @@ fn policy_step(c: &mut Criterion) {
         .collect();
     let episodes: Vec<Episode> = scenes
         .iter()
-        .map(|s| part_way(s, &cfg, 20, &mut mpc))
+        .map(|s| common::part_way(s, &cfg, 20, &mut mpc))
         .collect();
     let mut policy = LearnedRecommender::from_files(&PlannerFiles::default(), &cfg)
         .expect("the shipped policy loads (planners/learned.toml)");
