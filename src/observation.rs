@@ -52,7 +52,12 @@ pub const STATE_FEATURES: usize = 6;
 /// with row = belief-lattice row (y) and column = x, as in [`crate::cells`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolicyObservation {
-    /// Entropy of each belief cell, bits (side × side).
+    /// Entropy of each free belief cell, bits; 0 in cells whose centre is in
+    /// an obstacle (side × side). Those cells can hold no target and are
+    /// never seen, so their prior bit would never fall: left in, it looks
+    /// like unexplored space the policy is drawn to forever. The obstacle
+    /// map is known to every planner (the MPC's constraints, greedy's EDF,
+    /// MCTS's feasibility), so this gives the policy nothing the others lack.
     pub entropy: Vec<f32>,
     /// 1.0 in the belief cell holding the robot centre, 0.0 elsewhere (side × side).
     pub position: Vec<f32>,
@@ -76,7 +81,18 @@ impl PolicyObservation {
         }
         let h = world.half_size();
         Self {
-            entropy: belief.entropy_map().into_iter().map(|e| e as f32).collect(),
+            entropy: belief
+                .entropy_map()
+                .into_iter()
+                .enumerate()
+                .map(|(c, e)| {
+                    if world.free_cells().contains(c) {
+                        e as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
             position,
             local_grid: local_grid.occupied.clone(),
             state: [
@@ -130,5 +146,26 @@ mod tests {
         assert_eq!(marked, vec![5 * 20 + 12]);
         assert_eq!(obs.position.iter().sum::<f32>(), 1.0);
         assert!(obs.entropy.iter().all(|&e| e == 1.0));
+    }
+
+    #[test]
+    fn entropy_channel_is_zero_exactly_in_obstacle_cells() {
+        let cfg = ExperimentConfig::default();
+        let world = World::new(
+            &cfg.world,
+            vec![ConvexPolygon::rectangle(Vec2::new(0.0, 0.0), 4.0, 2.0, 0.0)],
+        );
+        let state = RobotState::at_rest(Vec2::new(5.0, 5.0), 0.0);
+        let g = LocalGrid::around(&world, &state, &cfg.episode);
+        let obs = PolicyObservation::new(&world, &cfg.robot, &state, &BeliefMap::prior(400), &g);
+        for c in 0..400 {
+            let want = if world.free_cells().contains(c) {
+                1.0
+            } else {
+                0.0
+            };
+            assert_eq!(obs.entropy[c], want, "cell {c}");
+        }
+        assert_eq!(obs.entropy.iter().filter(|&&e| e == 0.0).count(), 8);
     }
 }

@@ -148,12 +148,14 @@ fn observed(exp: &ExperimentConfig, g: Symmetry) -> ObservationBatch {
         let t = g.vectors(&Tensor::from_slice(&[v.x as f32, v.y as f32]).view([1, 2]));
         Vec2::new(t.double_value(&[0, 0]), t.double_value(&[0, 1]))
     };
-    // A 5 m × 2 m box; its image under a symmetry that swaps the axes is 2 m × 5 m.
+    // A 5 m × 2 m box; its image under a symmetry that swaps the axes is 2 m
+    // × 5 m. Its edges lie on whole metres, so no belief-cell centre is on
+    // an edge (where the free-cell test could round either way).
     let swapped = r(Vec2::new(1.0, 0.0)).x == 0.0;
     let (w, h) = if swapped { (2.0, 5.0) } else { (5.0, 2.0) };
     let world = World::new(
         &exp.world,
-        vec![ConvexPolygon::rectangle(r(Vec2::new(2.5, -1.5)), w, h, 0.0)],
+        vec![ConvexPolygon::rectangle(r(Vec2::new(2.5, -1.0)), w, h, 0.0)],
     );
     let heading = r(Vec2::new(0.4f64.cos(), 0.4f64.sin()));
     let reflected = {
@@ -475,4 +477,33 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
             "ppo,3"
         ]
     );
+
+    // A PPO-only stage starting from the written policy; a missing start
+    // file is refused naming it.
+    let stage = |initial: &std::path::Path, name: &str| {
+        let recipe = dir.path().join(format!("{name}.toml"));
+        let text = std::fs::read_to_string(&opts.config).unwrap().replacen(
+            "seed = 4\n",
+            &format!("seed = 4\ninitial_weights = \"{}\"\n", initial.display()),
+            1,
+        );
+        let text = text
+            .replace("epochs = 2\n", "epochs = 0\n")
+            .replace("dagger_rounds = 1\n", "dagger_rounds = 0\n");
+        std::fs::write(&recipe, text).unwrap();
+        train::run(&TrainOptions {
+            config: recipe,
+            out: dir.path().join(name),
+            checkpoints: dir.path().join(format!("{name}-checkpoint")),
+            resume: false,
+            planners_dir: PathBuf::from("planners"),
+        })
+    };
+    let missing = dir.path().join("no-such.safetensors");
+    let e = error_of(stage(&missing, "missing"));
+    assert!(e.contains("no-such.safetensors"), "{e}");
+    stage(&opts.out.join("policy.safetensors"), "ppo-only").unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("ppo-only/training.csv")).unwrap();
+    let phases: Vec<&str> = csv.lines().skip(1).map(|l| &l[..4]).collect();
+    assert_eq!(phases, ["ppo,", "ppo,", "ppo,"], "{csv}");
 }

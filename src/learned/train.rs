@@ -4,12 +4,19 @@
 //! * **Cloning.** The expert (greedy NBV by default, MCTS possible) runs
 //!   whole episodes on the training maps. Each policy step is labelled with
 //!   the last position of the MPC plan made for the expert's reference,
-//!   minus the robot position (the SPEC; `label = "reference"` takes the
-//!   expert's reference instead). The network is fitted on whole episodes
-//!   (LSTM from a zero state at the episode start, back-propagation through
-//!   the whole episode): mean-squared error of the mean action, a Huber loss
-//!   of the critic against the expert's discounted returns (so PPO starts
-//!   with a critic that knows the task) and the decoders' reconstruction loss.
+//!   minus the robot position (the SPEC), or with the expert's reference
+//!   itself (`label = "reference"`). The network is fitted on whole
+//!   episodes (LSTM from a zero state at the episode start,
+//!   back-propagation through the whole episode), each batch turned by one
+//!   of the eight symmetries of the square world: the action loss
+//!   ([`ActionLoss`]), a Huber loss of the critic against the discounted
+//!   returns (so PPO starts with a critic that knows the task) and the
+//!   decoders' reconstruction loss.
+//! * **Aggregation (DAgger).** For `dagger_rounds` rounds the cloned policy
+//!   drives (mean action) on fresh training maps while the expert labels
+//!   every state it reaches (a shadow MPC gives the plan-end label); the
+//!   network is fitted again on all data. This teaches the policy what to
+//!   do in the states its own mistakes lead to, which the expert never visits.
 //! * **PPO.** `envs` environments, each with its own MPC and episode, are
 //!   stepped in parallel (rayon) for `horizon_steps` policy steps; the LSTM
 //!   state is carried across steps and iterations and zeroed where an
@@ -80,6 +87,11 @@ pub struct TrainConfig {
     pub obstacle_counts: Vec<usize>,
     /// Worker threads for the environments and for libtorch.
     pub threads: usize,
+    /// Weights to start from instead of a random initialisation (a
+    /// `.safetensors` file of this network, e.g. a cloned policy), relative
+    /// to the working directory like `scenario`. With no cloning epochs and
+    /// no aggregation rounds the run is PPO alone.
+    pub initial_weights: Option<PathBuf>,
     pub network: NetworkConfig,
     pub cloning: CloningConfig,
     pub ppo: PpoConfig,
@@ -96,6 +108,7 @@ impl Default for TrainConfig {
             eval_maps_per_count: 10,
             obstacle_counts: vec![1, 2, 3],
             threads: 2,
+            initial_weights: None,
             network: NetworkConfig::default(),
             cloning: CloningConfig::default(),
             ppo: PpoConfig::default(),
@@ -115,6 +128,11 @@ pub struct CloningConfig {
     /// the file.
     pub expert_greedy_samples: Option<usize>,
     pub label: CloningLabel,
+    /// How the mean action is fitted to the labels.
+    pub action_loss: ActionLoss,
+    /// With `action_loss = "direction_and_length"`: the length the mean
+    /// action is fitted to, m. Omitted: the label's own length.
+    pub label_length_m: Option<f64>,
     /// Present each batch of demonstrations rotated or mirrored by a random
     /// symmetry of the square world (eight times the data for free).
     pub symmetry_augmentation: bool,
@@ -148,6 +166,8 @@ impl Default for CloningConfig {
             expert: "greedy".into(),
             expert_greedy_samples: None,
             label: CloningLabel::MpcPlanEnd,
+            action_loss: ActionLoss::SquaredError,
+            label_length_m: None,
             symmetry_augmentation: true,
             episodes_per_count: 100,
             epochs: 20,
@@ -161,6 +181,20 @@ impl Default for CloningConfig {
             dagger_epochs: 4,
         }
     }
+}
+
+/// The cloning loss of the mean action δ̂ against the label δ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionLoss {
+    /// ‖δ̂ − δ‖² / a² (a: the action half extent).
+    SquaredError,
+    /// (1 − cos∠(δ̂, δ)) + (‖δ̂‖ − L)² / a², L the label length or
+    /// `label_length_m`. Squared error shrinks δ̂ wherever the expert's
+    /// choices scatter (the mean of vectors pointing different ways is
+    /// short), and a short reference makes the MPC drive slowly: the
+    /// direction and the length are fitted separately instead.
+    DirectionAndLength,
 }
 
 /// Recurrent PPO.
@@ -273,6 +307,9 @@ impl TrainConfig {
                 "cloning.expert",
                 format!("must be \"greedy\" or \"mcts\", got \"{}\"", c.expert),
             ));
+        }
+        if let Some(l) = c.label_length_m {
+            check::positive("cloning.label_length_m", l)?;
         }
         if let Some(n) = c.expert_greedy_samples {
             check::at_least("cloning.expert_greedy_samples", n, 1)?;
@@ -409,8 +446,7 @@ pub struct CurveRow {
     pub episodes: usize,
     /// Mean reward of those episodes (sum of normalised step rewards).
     pub mean_episode_reward: Option<f64>,
-    /// Cloning: mean squared action error over the square of the action half extent.
-    /// PPO: the clipped surrogate loss.
+    /// Cloning: the action loss ([`ActionLoss`]). PPO: the clipped surrogate loss.
     pub actor_loss: f64,
     pub value_loss: f64,
     pub reconstruction_loss: f64,
@@ -610,6 +646,10 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         );
         state
     } else {
+        if let Some(path) = &cfg.initial_weights {
+            super::network::load_weights(&vs, path)?;
+            eprintln!("starting from {}", path.display());
+        }
         let greedy_eval = evaluate_planner("greedy", &files, config, &eval_pool)?;
         eprintln!(
             "greedy on the held-out maps: {:.2} reward, {:.1} % failures",
@@ -700,6 +740,11 @@ impl<'a> Trainer<'a> {
     fn clone_expert(&mut self) -> anyhow::Result<()> {
         let cfg = self.cfg;
         let c = &cfg.cloning;
+        let total = c.epochs + c.dagger_rounds * c.dagger_epochs;
+        if total == 0 {
+            self.state.phase = Phase::Ppo;
+            return Ok(());
+        }
         let started = Instant::now();
         let mut data = self.demonstrations()?;
         let steps: usize = data.iter().map(|d| d.labels.len()).sum();
@@ -712,7 +757,6 @@ impl<'a> Trainer<'a> {
         if self.state.cloning_epochs_done == 0 {
             self.state.policy_steps = steps as u64;
         }
-        let total = c.epochs + c.dagger_rounds * c.dagger_epochs;
         let done = self.state.cloning_epochs_done;
         // After a resume, the rounds already collected are collected again
         // from the weights they were collected with (rollouts are deterministic).
@@ -902,13 +946,31 @@ impl<'a> Trainer<'a> {
         let n = valid.sum(Kind::Float);
         let scale = self.net.action_half_extent_m();
         let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([t * b, 2]));
-        let action =
-            (((&heads.mean - labels) / scale)
-                .square()
-                .sum_dim_intlist(1, false, Kind::Float)
-                * &valid)
-                .sum(Kind::Float)
-                / &n;
+        let per_step =
+            match c.action_loss {
+                ActionLoss::SquaredError => ((&heads.mean - &labels) / scale)
+                    .square()
+                    .sum_dim_intlist(1, false, Kind::Float),
+                ActionLoss::DirectionAndLength => {
+                    let length = |v: &Tensor| {
+                        v.square()
+                            .sum_dim_intlist(1, false, Kind::Float)
+                            .clamp_min(1e-12)
+                            .sqrt()
+                    };
+                    let (got, want) = (length(&heads.mean), length(&labels));
+                    let cosine = (&heads.mean * &labels).sum_dim_intlist(1, false, Kind::Float)
+                        / (&got * &want);
+                    // An expert that stays put (no valid candidate) gives no direction.
+                    let directed = want.gt(1e-3).to_kind(Kind::Float);
+                    let target = match c.label_length_m {
+                        Some(l) => want.ones_like() * l,
+                        None => want,
+                    };
+                    (cosine.neg() + 1.0) * directed + ((got - target) / scale).square()
+                }
+            };
+        let action = (per_step * &valid).sum(Kind::Float) / &n;
         let value =
             (heads
                 .value
@@ -1552,7 +1614,7 @@ fn plot_curve(path: &Path, rows: &[CurveRow], greedy: &EvalSummary) -> anyhow::R
             .draw()?;
         for (name, color, f) in [
             (
-                "action (MSE / a²)",
+                "action",
                 BLUE,
                 (|r: &CurveRow| r.actor_loss) as fn(&CurveRow) -> f64,
             ),
