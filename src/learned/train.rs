@@ -341,7 +341,7 @@ impl TrainConfig {
         check::at_least("ppo.envs", p.envs, 1)?;
         check::at_least("ppo.horizon_steps", p.horizon_steps, 1)?;
         check::at_least("ppo.minibatches", p.minibatches, 1)?;
-        if p.envs % p.minibatches != 0 {
+        if !p.envs.is_multiple_of(p.minibatches) {
             return Err(Invalid::new(
                 "ppo.minibatches",
                 format!("must divide ppo.envs ({})", p.envs),
@@ -814,7 +814,7 @@ impl<'a> Trainer<'a> {
             // Evaluate where a stage of the schedule ends: after plain
             // cloning and after each aggregation round.
             let stage_end = epoch + 1 == c.epochs
-                || (epoch + 1 > c.epochs && (epoch + 1 - c.epochs) % c.dagger_epochs == 0);
+                || (epoch + 1 > c.epochs && (epoch + 1 - c.epochs).is_multiple_of(c.dagger_epochs));
             let eval = if stage_end {
                 Some(self.evaluate_and_keep(Phase::Cloning, epoch + 1)?)
             } else {
