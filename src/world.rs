@@ -419,7 +419,7 @@ mod tests {
         for side in [1usize, 7, 40] {
             let seeds: Vec<bool> = (0..side * side).map(|_| rng.random_bool(0.03)).collect();
             let d = distance_transform(&seeds, side);
-            for k in 0..side * side {
+            for (k, &dk) in d.iter().enumerate() {
                 let (x, y) = ((k % side) as f64, (k / side) as f64);
                 let brute = (0..side * side)
                     .filter(|&s| seeds[s])
@@ -430,9 +430,8 @@ mod tests {
                     .fold(f64::INFINITY, f64::min);
                 if brute.is_finite() {
                     assert!(
-                        (d[k] - brute).abs() < 1e-9,
-                        "side {side} cell {k}: {} vs {brute}",
-                        d[k]
+                        (dk - brute).abs() < 1e-9,
+                        "side {side} cell {k}: {dk} vs {brute}"
                     );
                 } else {
                     assert!(d[k] >= 1e19);

@@ -379,7 +379,7 @@ fn assemble_constraints(
     let m = cfg.constrained_obstacles;
     let dt = robot.dt_s;
     let (xx, yy, psi, v, om) = (0, 1, 2, 3, 4);
-    for k in 0..n {
+    for (k, nom) in nominal.iter().enumerate().take(n) {
         let row = k * STAGE_EQ;
         let next = |i: usize| pos_x(k) + i;
         let prev = |i: usize| (k > 0).then(|| pos_x(k - 1) + i);
@@ -401,7 +401,6 @@ fn assemble_constraints(
                 None => x0v[i],
             }
         };
-        let nom = &nominal[k];
         let (sn, cs) = nom.heading.sin_cos();
         let vn = nom.speed;
         b[row] = link(row, v, t);

@@ -66,7 +66,10 @@ impl LearnedConfig {
 /// What computes the actions.
 enum Backend {
     /// Our network with its weights (the VarStore owns the tensors).
-    Native { net: PolicyNet, _vs: nn::VarStore },
+    Native {
+        net: Box<PolicyNet>,
+        _vs: nn::VarStore,
+    },
     /// A TorchScript module: (maps, local, state, h, c) → (δ, h, c).
     Script { module: CModule },
 }
@@ -105,7 +108,13 @@ impl LearnedRecommender {
                 let vs = nn::VarStore::new(Device::Cpu);
                 let net = PolicyNet::new(&vs.root(), &cfg.network, shape, action_half_extent_m);
                 load_weights(&vs, path)?;
-                (Backend::Native { net, _vs: vs }, cfg.network.lstm_hidden)
+                (
+                    Backend::Native {
+                        net: Box::new(net),
+                        _vs: vs,
+                    },
+                    cfg.network.lstm_hidden,
+                )
             }
             Some("pt") => {
                 if !path.is_file() {

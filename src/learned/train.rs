@@ -1360,12 +1360,12 @@ fn gae(
 ) -> (Vec<f32>, Vec<f32>) {
     let steps = rewards.len() / envs;
     let mut adv = vec![0.0f32; rewards.len()];
-    for e in 0..envs {
+    for (e, &last) in last_value.iter().enumerate().take(envs) {
         let mut running = 0.0f64;
         for t in (0..steps).rev() {
             let i = t * envs + e;
             let next_value = if t + 1 == steps {
-                last_value[e]
+                last
             } else {
                 values[i + envs]
             } as f64;
