@@ -1591,55 +1591,61 @@ fn plot_curve(path: &Path, rows: &[CurveRow], greedy: &EvalSummary) -> anyhow::R
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
         root.fill(&WHITE)?;
-        let (left, right) = root.split_horizontally(480);
         let cloning: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == "cloning").collect();
         let ppo: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == "ppo").collect();
-        let max_loss = cloning
-            .iter()
-            .map(|r| r.actor_loss.max(r.value_loss))
-            .fold(1e-3, f64::max);
-        let mut chart = ChartBuilder::on(&left)
-            .caption("behaviour cloning", ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(55)
-            .build_cartesian_2d(
-                0f64..(cloning.len().max(1) as f64 + 0.5),
-                0f64..max_loss * 1.05,
-            )?;
-        chart
-            .configure_mesh()
-            .x_desc("epoch")
-            .y_desc("loss")
-            .draw()?;
-        for (name, color, f) in [
-            (
-                "action",
-                BLUE,
-                (|r: &CurveRow| r.actor_loss) as fn(&CurveRow) -> f64,
-            ),
-            ("value (Huber)", RED, |r: &CurveRow| r.value_loss),
-            ("reconstruction (BCE)", GREEN, |r: &CurveRow| {
-                r.reconstruction_loss
-            }),
-        ] {
+        // A stage without cloning epochs (PPO alone) gets the reward panel only.
+        let right = if cloning.is_empty() {
+            root.clone()
+        } else {
+            let (left, right) = root.split_horizontally(480);
+            let max_loss = cloning
+                .iter()
+                .map(|r| r.actor_loss.max(r.value_loss))
+                .fold(1e-3, f64::max);
+            let mut chart = ChartBuilder::on(&left)
+                .caption("behaviour cloning", ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(
+                    0f64..(cloning.len().max(1) as f64 + 0.5),
+                    0f64..max_loss * 1.05,
+                )?;
             chart
-                .draw_series(LineSeries::new(
-                    cloning.iter().map(|r| (r.iteration as f64, f(r))),
-                    color.stroke_width(2),
-                ))?
-                .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
+                .configure_mesh()
+                .x_desc("epoch")
+                .y_desc("loss")
+                .draw()?;
+            for (name, color, f) in [
+                (
+                    "action",
+                    BLUE,
+                    (|r: &CurveRow| r.actor_loss) as fn(&CurveRow) -> f64,
+                ),
+                ("value (Huber)", RED, |r: &CurveRow| r.value_loss),
+                ("reconstruction (BCE)", GREEN, |r: &CurveRow| {
+                    r.reconstruction_loss
+                }),
+            ] {
+                chart
+                    .draw_series(LineSeries::new(
+                        cloning.iter().map(|r| (r.iteration as f64, f(r))),
+                        color.stroke_width(2),
+                    ))?
+                    .label(name)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
 
-        let start = cloning.last().map_or(0, |r| r.policy_steps) as f64;
+            right
+        };
+
         let end = rows.last().map_or(1, |r| r.policy_steps) as f64;
         let rewards: Vec<f64> = rows
             .iter()
@@ -1654,11 +1660,11 @@ fn plot_curve(path: &Path, rows: &[CurveRow], greedy: &EvalSummary) -> anyhow::R
             .min(0.0);
         let hi = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 1.0;
         let mut chart = ChartBuilder::on(&right)
-            .caption("PPO fine-tuning", ("sans-serif", 20))
+            .caption("episode reward", ("sans-serif", 20))
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(55)
-            .build_cartesian_2d(start..end.max(start + 1.0), lo..hi)?;
+            .build_cartesian_2d(0.0..end.max(1.0), lo..hi)?;
         chart
             .configure_mesh()
             .x_desc("policy steps (expert demonstrations included)")
@@ -1674,10 +1680,7 @@ fn plot_curve(path: &Path, rows: &[CurveRow], greedy: &EvalSummary) -> anyhow::R
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE.stroke_width(2)));
         let evals: Vec<(f64, f64)> = rows
             .iter()
-            .filter_map(|r| {
-                r.eval_reward
-                    .map(|v| ((r.policy_steps as f64).max(start), v))
-            })
+            .filter_map(|r| r.eval_reward.map(|v| (r.policy_steps as f64, v)))
             .collect();
         chart
             .draw_series(LineSeries::new(evals.clone(), RED.stroke_width(2)))?
@@ -1687,8 +1690,8 @@ fn plot_curve(path: &Path, rows: &[CurveRow], greedy: &EvalSummary) -> anyhow::R
         chart
             .draw_series(LineSeries::new(
                 [
-                    (start, greedy.reward_mean),
-                    (end.max(start + 1.0), greedy.reward_mean),
+                    (0.0, greedy.reward_mean),
+                    (end.max(1.0), greedy.reward_mean),
                 ],
                 BLACK.stroke_width(1),
             ))?
