@@ -434,7 +434,7 @@ mod tests {
                         "side {side} cell {k}: {dk} vs {brute}"
                     );
                 } else {
-                    assert!(d[k] >= 1e19);
+                    assert!(dk >= 1e19);
                 }
             }
         }

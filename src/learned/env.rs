@@ -199,6 +199,27 @@ pub enum CloningLabel {
     Reference,
 }
 
+impl CloningLabel {
+    /// The δ label, m, world frame, each axis clamped to ±`half_extent_m`:
+    /// the expert's `reference` or the `plan_end` of the MPC plan made for
+    /// it (the reference when there is no plan), minus the robot `position`.
+    pub fn delta(
+        self,
+        position: Vec2,
+        reference: Vec2,
+        plan_end: Option<Vec2>,
+        half_extent_m: f64,
+    ) -> [f32; 2] {
+        let target = match self {
+            CloningLabel::Reference => reference,
+            CloningLabel::MpcPlanEnd => plan_end.unwrap_or(reference),
+        };
+        let d = target - position;
+        let e = half_extent_m;
+        [d.x.clamp(-e, e) as f32, d.y.clamp(-e, e) as f32]
+    }
+}
+
 /// One labelled episode (the expert's, or the policy's with the expert's
 /// labels): the observation, label and reward of every policy step.
 #[derive(Default)]
@@ -240,13 +261,7 @@ pub fn demonstrate(
     controller.reset(&scene.world, &scene.start);
     expert.reset(&scene.world, planner_seed(scene, expert.name()))?;
     let mut episode = Episode::new(scene, config, false);
-    let mut demo = Demonstration {
-        observations: Vec::new(),
-        labels: Vec::new(),
-        rewards: Vec::new(),
-        succeeded: false,
-    };
-    let e = config.episode.action_half_extent_m;
+    let mut demo = Demonstration::default();
     while episode.status() == Status::Running {
         let ctx = episode.context();
         let position = ctx.state.position;
@@ -263,13 +278,12 @@ pub fn demonstrate(
         let reference = episode.clamp_reference(reference);
         controller.arm();
         let out = episode.advance(reference, &mut controller);
-        let target = match label {
-            CloningLabel::Reference => reference,
-            CloningLabel::MpcPlanEnd => controller.plan_end.unwrap_or(reference),
-        };
-        let d = target - position;
-        demo.labels
-            .push([d.x.clamp(-e, e) as f32, d.y.clamp(-e, e) as f32]);
+        demo.labels.push(label.delta(
+            position,
+            reference,
+            controller.plan_end,
+            config.episode.action_half_extent_m,
+        ));
         demo.rewards.push(out.reward as f32);
         demo.succeeded = out.status == Status::Succeeded;
     }

@@ -775,7 +775,6 @@ impl<'a> Trainer<'a> {
                 collected_reward = reward;
             }
         }
-        let mut returns: Vec<Vec<f32>> = data.iter().map(|d| d.returns(cfg.ppo.gamma)).collect();
         let mut opt = nn::Adam::default().build(&self.vs, c.learning_rate)?;
         for epoch in done..total {
             if let Some(round) = (0..c.dagger_rounds).find(|&r| self.round_start(r) == epoch) {
@@ -783,7 +782,6 @@ impl<'a> Trainer<'a> {
                 save_weights(&self.vs, &self.checkpoint.round_path(round))?;
                 let (new, reward) = self.aggregate(round, &self.net)?;
                 self.state.policy_steps += new.iter().map(|d| d.labels.len() as u64).sum::<u64>();
-                returns.extend(new.iter().map(|d| d.returns(cfg.ppo.gamma)));
                 data.extend(new);
                 collected_reward = reward;
             }
@@ -797,7 +795,7 @@ impl<'a> Trainer<'a> {
                 } else {
                     0
                 });
-                let losses = self.cloning_step(&mut opt, &data, &returns, batch, symmetry)?;
+                let losses = self.cloning_step(&mut opt, &data, batch, symmetry)?;
                 let n = batch.iter().map(|&i| data[i].labels.len()).sum::<usize>() as f64;
                 for k in 0..3 {
                     sums[k] += losses[k] * n;
@@ -813,8 +811,7 @@ impl<'a> Trainer<'a> {
             );
             // Evaluate where a stage of the schedule ends: after plain
             // cloning and after each aggregation round.
-            let stage_end = epoch + 1 == c.epochs
-                || (epoch + 1 > c.epochs && (epoch + 1 - c.epochs).is_multiple_of(c.dagger_epochs));
+            let stage_end = (0..=c.dagger_rounds).any(|r| self.round_start(r) == epoch + 1);
             let eval = if stage_end {
                 Some(self.evaluate_and_keep(Phase::Cloning, epoch + 1)?)
             } else {
@@ -905,7 +902,6 @@ impl<'a> Trainer<'a> {
         &self,
         opt: &mut nn::Optimizer,
         demos: &[Demonstration],
-        returns: &[Vec<f32>],
         batch: &[usize],
         symmetry: Symmetry,
     ) -> anyhow::Result<[f64; 3]> {
@@ -920,14 +916,18 @@ impl<'a> Trainer<'a> {
         let mut labels = Vec::with_capacity(t * b * 2);
         let mut targets = Vec::with_capacity(t * b);
         let mut valid = Vec::with_capacity(t * b);
+        let returns: Vec<Vec<f32>> = batch
+            .iter()
+            .map(|&i| demos[i].returns(self.cfg.ppo.gamma))
+            .collect();
         for step in 0..t {
-            for &i in batch {
+            for (&i, returns) in batch.iter().zip(&returns) {
                 let d = &demos[i];
                 // Past its end an episode repeats its last step, masked out.
                 let s = step.min(d.labels.len() - 1);
                 obs.push(&d.observations[s]);
                 labels.extend_from_slice(&d.labels[s]);
-                targets.push(returns[i][s]);
+                targets.push(returns[s]);
                 valid.push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
             }
         }
@@ -1491,20 +1491,17 @@ fn lockstep<'s>(
                 {
                     let ctx = r.episode.context();
                     let reference = r.episode.clamp_reference(expert.recommend(&ctx)?);
-                    let target = match label {
-                        CloningLabel::Reference => reference,
-                        CloningLabel::MpcPlanEnd => {
+                    // Only the plan-end label needs the shadow MPC's plan.
+                    let plan_end = (label == CloningLabel::MpcPlanEnd)
+                        .then(|| {
                             shadow.arm();
                             shadow.control(ctx.world, ctx.state, reference);
-                            shadow.plan_end.unwrap_or(reference)
-                        }
-                    };
-                    let d = target - position;
+                            shadow.plan_end
+                        })
+                        .flatten();
                     demo.observations.push(o);
-                    demo.labels.push([
-                        d.x.clamp(-scale, scale) as f32,
-                        d.y.clamp(-scale, scale) as f32,
-                    ]);
+                    demo.labels
+                        .push(label.delta(position, reference, plan_end, scale));
                 }
                 let out = r.episode.advance(
                     position + Vec2::new(deltas[2 * i], deltas[2 * i + 1]),
