@@ -1,5 +1,5 @@
 //! What the learned policy sees: the entropy map, the robot-cell map, the
-//! egocentric obstacle grid and the robot state.
+//! global obstacle map, the egocentric obstacle grid and the robot state.
 
 use crate::belief::BeliefMap;
 use crate::config::{EpisodeConfig, RobotConfig};
@@ -61,6 +61,14 @@ pub struct PolicyObservation {
     pub entropy: Vec<f32>,
     /// 1.0 in the belief cell holding the robot centre, 0.0 elsewhere (side × side).
     pub position: Vec<f32>,
+    /// Fraction of each belief cell's area in an obstacle or wall (side ×
+    /// side): the global obstacle map at the belief's resolution. With zero
+    /// entropy in obstacles, the entropy map alone cannot tell an obstacle
+    /// from explored space, and the egocentric grid sees only ±2 m, so a
+    /// policy without it aims at references inside obstacles it cannot see
+    /// and pushes into dead ends. Used when the network has
+    /// `obstacle_map = true`.
+    pub blocked: Vec<f32>,
     /// The egocentric obstacle grid (local side × local side).
     pub local_grid: Vec<f32>,
     /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max, ω / ω_max].
@@ -94,6 +102,7 @@ impl PolicyObservation {
                 })
                 .collect(),
             position,
+            blocked: world.blocked_fraction().to_vec(),
             local_grid: local_grid.occupied.clone(),
             state: [
                 (state.position.x / h) as f32,

@@ -132,6 +132,8 @@ pub struct World {
     grid: ObstacleGrid,
     lattice: Lattice,
     free_cells: CellSet,
+    /// Per belief cell, the fraction of its 0.1 m grid cells that are occupied.
+    blocked_fraction: Vec<f32>,
 }
 
 impl World {
@@ -177,6 +179,19 @@ impl World {
                 free_cells.insert(c);
             }
         }
+        let mut blocked_fraction = vec![0.0f32; lattice.cells()];
+        let mut counted = vec![0u32; lattice.cells()];
+        for (k, &occupied) in grid.occupancy().iter().enumerate() {
+            if let Some(c) = lattice.cell_of(grid.lattice.center(k)) {
+                counted[c] += 1;
+                if occupied {
+                    blocked_fraction[c] += 1.0;
+                }
+            }
+        }
+        for (f, &n) in blocked_fraction.iter_mut().zip(&counted) {
+            *f /= n.max(1) as f32;
+        }
         Self {
             config: config.clone(),
             obstacles,
@@ -184,6 +199,7 @@ impl World {
             grid,
             lattice,
             free_cells,
+            blocked_fraction,
         }
     }
 
@@ -212,6 +228,13 @@ impl World {
     /// Belief cells whose centre is not in an obstacle; only these count for coverage.
     pub fn free_cells(&self) -> &CellSet {
         &self.free_cells
+    }
+
+    /// Per belief cell (row-major, as [`Self::lattice`]), the fraction of
+    /// its area in an obstacle or wall, counted on the 0.1 m grid: a coarse
+    /// global obstacle map.
+    pub fn blocked_fraction(&self) -> &[f32] {
+        &self.blocked_fraction
     }
 
     pub fn half_size(&self) -> f64 {
@@ -412,6 +435,24 @@ impl Fnv1a {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn blocked_fraction_counts_the_occupied_area_of_each_belief_cell() {
+        let cfg = WorldConfig::default();
+        // Covers the lower half of the belief cell x ∈ [0, 1], y ∈ [0, 1] m.
+        let half = ConvexPolygon::rectangle(Vec2::new(0.5, 0.25), 1.0, 0.5, 0.0);
+        let world = World::new(&cfg, vec![half]);
+        let cell = |x: f64, y: f64| world.lattice().cell_of(Vec2::new(x, y)).unwrap();
+        let blocked = world.blocked_fraction();
+        assert_eq!(blocked.len(), world.lattice().cells());
+        assert!((blocked[cell(0.5, 0.5)] - 0.5).abs() < 1e-6);
+        assert_eq!(blocked[cell(0.5, 1.5)], 0.0);
+        assert_eq!(blocked[cell(-5.5, 3.5)], 0.0);
+        // Cells along the world's edge hold part of a wall.
+        let edge = blocked[cell(-9.5, 3.5)];
+        assert!(edge > 0.0 && edge < 1.0, "edge cell {edge}");
+        assert_eq!(blocked[cell(-9.5, 3.5)], blocked[cell(9.5, 3.5)]);
+    }
 
     #[test]
     fn distance_transform_matches_brute_force() {

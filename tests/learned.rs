@@ -39,7 +39,7 @@ fn saved_network(
     let net = PolicyNet::new(
         &vs.root(),
         net_cfg,
-        ObservationShape::of(exp),
+        ObservationShape::of(exp, net_cfg),
         exp.episode.action_half_extent_m,
     );
     // The actor starts almost at δ = 0; spread its weights so actions differ between observations.
@@ -101,8 +101,11 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
     belief.update(&world, &exp.sensor, &visible, &[]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
-    let batch =
-        ObservationBatch::from_observations(ObservationShape::of(&exp), &[&obs, &obs]).unwrap();
+    let batch = ObservationBatch::from_observations(
+        ObservationShape::of(&exp, &NetworkConfig::default()),
+        &[&obs, &obs],
+    )
+    .unwrap();
     assert_eq!(batch.maps.size(), [2, 2, 20, 20]);
     assert_eq!(batch.local.size(), [2, 1, 40, 40]);
     assert_eq!(batch.state.size(), [2, 6]);
@@ -123,6 +126,37 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
         entropy.iter().any(|&e| e < 0.99),
         "the measurement lowered some entropy"
     );
+    // With `obstacle_map`, channel 2 is the obstacle fraction: here only
+    // the 0.2 m walls, in the border cells; channels 0 and 1 are unchanged.
+    let with_obstacles = NetworkConfig {
+        obstacle_map: true,
+        ..NetworkConfig::default()
+    };
+    let three =
+        ObservationBatch::from_observations(ObservationShape::of(&exp, &with_obstacles), &[&obs])
+            .unwrap();
+    assert_eq!(three.maps.size(), [1, 3, 20, 20]);
+    assert!(three
+        .maps
+        .narrow(1, 0, 2)
+        .equal(&batch.maps.narrow(0, 0, 1)));
+    let blocked = three.maps.get(0).get(2);
+    for row in 0..20i64 {
+        for col in 0..20i64 {
+            let border = row == 0 || row == 19 || col == 0 || col == 19;
+            let corner = (row == 0 || row == 19) && (col == 0 || col == 19);
+            let want = match (border, corner) {
+                (_, true) => 0.36, // 1 − 0.8²
+                (true, false) => 0.2,
+                _ => 0.0,
+            };
+            let got = blocked.double_value(&[row, col]);
+            assert!(
+                (got - want).abs() < 1e-6,
+                "cell ({row}, {col}): {got} vs {want}"
+            );
+        }
+    }
     // Near the top wall (y = 9.8 m, 3.6 m away) the 2 m grid is free; the state is normalised.
     assert_eq!(batch.local.sum(Kind::Float).double_value(&[]), 0.0);
     let s: Vec<f64> = (0..6).map(|i| batch.state.double_value(&[0, i])).collect();
@@ -136,7 +170,11 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
     small.episode.local_grid_cells = 30;
     let g30 = LocalGrid::around(&world, &state, &small.episode);
     let odd = PolicyObservation::new(&world, &small.robot, &state, &belief, &g30);
-    let err = ObservationBatch::from_observations(ObservationShape::of(&exp), &[&odd]).unwrap_err();
+    let err = ObservationBatch::from_observations(
+        ObservationShape::of(&exp, &NetworkConfig::default()),
+        &[&odd],
+    )
+    .unwrap_err();
     assert!(format!("{err}").contains("expects"), "{err}");
 }
 
@@ -174,7 +212,11 @@ fn observed(exp: &ExperimentConfig, g: Symmetry) -> ObservationBatch {
     belief.update(&world, &exp.sensor, &visible, &[&target]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
-    ObservationBatch::from_observations(ObservationShape::of(exp), &[&obs]).unwrap()
+    ObservationBatch::from_observations(
+        ObservationShape::of(exp, &NetworkConfig::default()),
+        &[&obs],
+    )
+    .unwrap()
 }
 
 #[test]
@@ -214,46 +256,61 @@ fn symmetries_transform_observations_like_the_world() {
 fn saved_weights_load_to_the_same_actions() {
     let dir = tempfile::tempdir().unwrap();
     let exp = config();
-    let net_cfg = NetworkConfig::default();
-    let (vs, net, path) = saved_network(dir.path(), "policy.safetensors", &net_cfg, &exp, 3);
-    let obs = episode_observations(&exp, 12);
-    assert!(obs.len() >= 10);
+    // With the SPEC's two map channels and with the obstacle map.
+    for obstacle_map in [false, true] {
+        let net_cfg = NetworkConfig {
+            obstacle_map,
+            ..NetworkConfig::default()
+        };
+        let (vs, net, path) = saved_network(
+            dir.path(),
+            &format!("policy_{obstacle_map}.safetensors"),
+            &net_cfg,
+            &exp,
+            3,
+        );
+        let obs = episode_observations(&exp, 12);
+        assert!(obs.len() >= 10);
 
-    // The in-memory network, stepped with its LSTM state carried.
-    let shape = ObservationShape::of(&exp);
-    let mut state = wtln::learned::network::LstmState::zeros(1, net_cfg.lstm_hidden);
-    let direct: Vec<Vec2> = obs
-        .iter()
-        .map(|o| {
-            let b = ObservationBatch::from_observations(shape, &[o]).unwrap();
-            let (heads, next) = tch::no_grad(|| net.step(&b, &state));
-            state = next;
-            Vec2::new(
-                heads.mean.double_value(&[0, 0]),
-                heads.mean.double_value(&[0, 1]),
-            )
-        })
-        .collect();
+        // The in-memory network, stepped with its LSTM state carried.
+        let shape = ObservationShape::of(&exp, &net_cfg);
+        let mut state = wtln::learned::network::LstmState::zeros(1, net_cfg.lstm_hidden);
+        let direct: Vec<Vec2> = obs
+            .iter()
+            .map(|o| {
+                let b = ObservationBatch::from_observations(shape, &[o]).unwrap();
+                let (heads, next) = tch::no_grad(|| net.step(&b, &state));
+                state = next;
+                Vec2::new(
+                    heads.mean.double_value(&[0, 0]),
+                    heads.mean.double_value(&[0, 1]),
+                )
+            })
+            .collect();
 
-    let cfg = LearnedConfig::default();
-    let mut loaded = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
-    let first = actions(&mut loaded, &obs);
-    for (a, b) in first.iter().zip(&direct) {
-        assert!((a - b).norm() < 1e-6, "{a} vs {b}");
-    }
-    // The LSTM state matters, and reset brings the same sequence back.
-    assert!((first[0] - first[1]).norm() > 1e-4);
-    loaded.reset_state();
-    assert_eq!(actions(&mut loaded, &obs), first);
-    let mut again = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
-    assert_eq!(actions(&mut again, &obs), first);
+        let cfg = LearnedConfig {
+            network: net_cfg.clone(),
+            ..LearnedConfig::default()
+        };
+        let mut loaded = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
+        let first = actions(&mut loaded, &obs);
+        for (a, b) in first.iter().zip(&direct) {
+            assert!((a - b).norm() < 1e-6, "{a} vs {b}");
+        }
+        // The LSTM state matters, and reset brings the same sequence back.
+        assert!((first[0] - first[1]).norm() > 1e-4);
+        loaded.reset_state();
+        assert_eq!(actions(&mut loaded, &obs), first);
+        let mut again = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
+        assert_eq!(actions(&mut again, &obs), first);
 
-    // The TorchScript export gives the same actions through the .pt path.
-    let pt = dir.path().join("policy.pt");
-    export_torchscript(&vs, &net, &pt).unwrap();
-    let mut script = LearnedRecommender::load(&pt, &cfg, &exp).unwrap();
-    for (a, b) in actions(&mut script, &obs).iter().zip(&first) {
-        assert!((a - b).norm() < 1e-5, "{a} vs {b}");
+        // The TorchScript export gives the same actions through the .pt path.
+        let pt = dir.path().join(format!("policy_{obstacle_map}.pt"));
+        export_torchscript(&vs, &net, &pt).unwrap();
+        let mut script = LearnedRecommender::load(&pt, &cfg, &exp).unwrap();
+        for (a, b) in actions(&mut script, &obs).iter().zip(&first) {
+            assert!((a - b).norm() < 1e-5, "{a} vs {b}");
+        }
     }
 }
 
@@ -297,6 +354,21 @@ fn bad_policy_files_are_refused_naming_the_file() {
     let e = error_of(LearnedRecommender::load(&wrong, &cfg, &exp));
     assert!(
         e.contains("narrow.safetensors") && e.contains("shape"),
+        "{e}"
+    );
+
+    // Weights for the two SPEC map channels, loaded as a network that also
+    // sees the obstacle map.
+    let three_channels = LearnedConfig {
+        network: NetworkConfig {
+            obstacle_map: true,
+            ..NetworkConfig::default()
+        },
+        ..LearnedConfig::default()
+    };
+    let e = error_of(LearnedRecommender::load(&good, &three_channels, &exp));
+    assert!(
+        e.contains("good.safetensors") && e.contains("shape") && e.contains("obstacle_map"),
         "{e}"
     );
 

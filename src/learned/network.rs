@@ -51,6 +51,10 @@ pub struct NetworkConfig {
     pub log_std_max: f64,
     /// Standard deviation of the action Gaussian at initialisation, m.
     pub initial_std_m: f64,
+    /// Whether the map encoder also sees the global obstacle map
+    /// ([`PolicyObservation::blocked`]) as a third channel beside the
+    /// SPEC's entropy and robot-cell maps.
+    pub obstacle_map: bool,
 }
 
 impl Default for NetworkConfig {
@@ -66,6 +70,7 @@ impl Default for NetworkConfig {
             log_std_min: -3.0,
             log_std_max: 1.0,
             initial_std_m: 0.7,
+            obstacle_map: false,
         }
     }
 }
@@ -91,19 +96,23 @@ impl NetworkConfig {
     }
 }
 
-/// Sides of the observation maps the network is built for, from the experiment.
+/// Sizes of the observation the network is built for: map sides from the
+/// experiment, map channels from the network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ObservationShape {
-    /// Belief cells per side (the entropy and position maps).
+    /// Belief cells per side (the entropy, position and obstacle maps).
     pub map_side: i64,
+    /// 2 (entropy, robot cell) or 3 (and the global obstacle map).
+    pub map_channels: i64,
     /// Cells per side of the egocentric obstacle grid.
     pub local_side: i64,
 }
 
 impl ObservationShape {
-    pub fn of(config: &ExperimentConfig) -> Self {
+    pub fn of(config: &ExperimentConfig, network: &NetworkConfig) -> Self {
         Self {
             map_side: config.world.belief_side() as i64,
+            map_channels: if network.obstacle_map { 3 } else { 2 },
             local_side: config.episode.local_grid_cells as i64,
         }
     }
@@ -112,11 +121,16 @@ impl ObservationShape {
     pub fn check(&self, obs: &PolicyObservation) -> anyhow::Result<()> {
         let m = (self.map_side * self.map_side) as usize;
         let l = (self.local_side * self.local_side) as usize;
-        if obs.entropy.len() != m || obs.position.len() != m || obs.local_grid.len() != l {
+        if [&obs.entropy, &obs.position, &obs.blocked]
+            .iter()
+            .any(|map| map.len() != m)
+            || obs.local_grid.len() != l
+        {
             bail!(
-                "observation has maps of {}, {} and {} cells; the network expects {m}, {m} and {l}",
+                "observation has maps of {}, {}, {} and {} cells; the network expects {m}, {m}, {m} and {l}",
                 obs.entropy.len(),
                 obs.position.len(),
+                obs.blocked.len(),
                 obs.local_grid.len()
             );
         }
@@ -124,11 +138,12 @@ impl ObservationShape {
     }
 }
 
-/// A batch of observations as tensors: `maps` [N, 2, s, s] (channel 0 the
-/// entropy in bits, channel 1 the robot-cell one-hot; row = belief row (y),
-/// column = x), `local` [N, 1, l, l] (1 = occupied, row = forward, column =
-/// left, as in [`crate::observation::LocalGrid`]) and `state` [N, 6]
-/// (the normalised robot state of [`PolicyObservation`]).
+/// A batch of observations as tensors: `maps` [N, C, s, s] (channel 0 the
+/// entropy in bits, channel 1 the robot-cell one-hot, with C = 3 channel 2
+/// the obstacle fraction; row = belief row (y), column = x), `local`
+/// [N, 1, l, l] (1 = occupied, row = forward, column = left, as in
+/// [`crate::observation::LocalGrid`]) and `state` [N, 6] (the normalised
+/// robot state of [`PolicyObservation`]).
 #[derive(Debug)]
 pub struct ObservationBatch {
     pub maps: Tensor,
@@ -146,13 +161,16 @@ impl ObservationBatch {
             (shape.map_side * shape.map_side) as usize,
             (shape.local_side * shape.local_side) as usize,
         );
-        let mut maps = Vec::with_capacity(obs.len() * 2 * m);
+        let mut maps = Vec::with_capacity(obs.len() * shape.map_channels as usize * m);
         let mut local = Vec::with_capacity(obs.len() * l);
         let mut state = Vec::with_capacity(obs.len() * STATE_FEATURES);
         for o in obs {
             shape.check(o)?;
             maps.extend_from_slice(&o.entropy);
             maps.extend_from_slice(&o.position);
+            if shape.map_channels == 3 {
+                maps.extend_from_slice(&o.blocked);
+            }
             local.extend_from_slice(&o.local_grid);
             state.extend_from_slice(&o.state);
         }
@@ -169,7 +187,12 @@ impl ObservationBatch {
     ) -> Self {
         let n = n as i64;
         Self {
-            maps: Tensor::from_slice(maps).view([n, 2, shape.map_side, shape.map_side]),
+            maps: Tensor::from_slice(maps).view([
+                n,
+                shape.map_channels,
+                shape.map_side,
+                shape.map_side,
+            ]),
             local: Tensor::from_slice(local).view([n, 1, shape.local_side, shape.local_side]),
             state: Tensor::from_slice(state).view([n, STATE_FEATURES as i64]),
         }
@@ -370,11 +393,16 @@ impl PolicyNet {
         shape: ObservationShape,
         action_half_extent_m: f64,
     ) -> Self {
-        let (map_encoder, map_sides) =
-            Encoder::new(&(root / "map_encoder"), 2, shape.map_side, cfg);
+        let (map_encoder, map_sides) = Encoder::new(
+            &(root / "map_encoder"),
+            shape.map_channels,
+            shape.map_side,
+            cfg,
+        );
         let (local_encoder, local_sides) =
             Encoder::new(&(root / "local_encoder"), 1, shape.local_side, cfg);
-        let map_decoder = Decoder::new(&(root / "map_decoder"), 2, &map_sides, cfg);
+        let map_decoder =
+            Decoder::new(&(root / "map_decoder"), shape.map_channels, &map_sides, cfg);
         let local_decoder = Decoder::new(&(root / "local_decoder"), 1, &local_sides, cfg);
         let joint = 2 * cfg.latent + STATE_FEATURES as i64;
         let fc1 = nn::linear(root / "fc1", joint, cfg.hidden[0], Default::default());
@@ -559,7 +587,7 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
         };
         if src.size() != var.size() {
             bail!(
-                "policy weights {shown}: tensor `{name}` has shape {:?}, the network needs {:?} (observation or [network] sizes differ from the ones it was trained with)",
+                "policy weights {shown}: tensor `{name}` has shape {:?}, the network needs {:?} (the observation or the [network] settings — sizes, obstacle_map — differ from the ones it was trained with)",
                 src.size(),
                 var.size()
             );

@@ -101,7 +101,7 @@ impl LearnedRecommender {
         cfg: &LearnedConfig,
         config: &ExperimentConfig,
     ) -> anyhow::Result<Self> {
-        let shape = ObservationShape::of(config);
+        let shape = ObservationShape::of(config, &cfg.network);
         let action_half_extent_m = config.episode.action_half_extent_m;
         let (backend, lstm_hidden) = match path.extension().and_then(|e| e.to_str()) {
             Some("safetensors") => {
@@ -148,9 +148,13 @@ impl LearnedRecommender {
 
     /// Runs the policy once on an all-zero observation and forgets the state.
     fn probe(&mut self) -> anyhow::Result<()> {
-        let (m, l) = (self.shape.map_side, self.shape.local_side);
+        let (c, m, l) = (
+            self.shape.map_channels,
+            self.shape.map_side,
+            self.shape.local_side,
+        );
         let blank = ObservationBatch {
-            maps: Tensor::zeros([1, 2, m, m], (Kind::Float, Device::Cpu)),
+            maps: Tensor::zeros([1, c, m, m], (Kind::Float, Device::Cpu)),
             local: Tensor::zeros([1, 1, l, l], (Kind::Float, Device::Cpu)),
             state: Tensor::zeros(
                 [1, crate::observation::STATE_FEATURES as i64],
@@ -182,8 +186,8 @@ impl LearnedRecommender {
                     .map(|t| IValue::Tensor(t.shallow_clone()));
                     let out = module
                         .forward_is(&inputs)
-                        .map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,2,{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{h}]): {e}",
-                            m = self.shape.map_side, l = self.shape.local_side, h = self.lstm_hidden))?;
+                        .map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,{c},{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{h}]): {e}",
+                            c = self.shape.map_channels, m = self.shape.map_side, l = self.shape.local_side, h = self.lstm_hidden))?;
                     let (delta, h, c) = script_outputs(out, self.lstm_hidden)
                         .with_context(|| format!("policy module {shown}"))?;
                     for (what, t, want) in
@@ -285,10 +289,10 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
     let net = &frozen;
     let shape = net.shape();
     let hidden = net.config().lstm_hidden;
-    let (m, l) = (shape.map_side, shape.local_side);
+    let (c, m, l) = (shape.map_channels, shape.map_side, shape.local_side);
     let opts = (Kind::Float, Device::Cpu);
     let inputs = [
-        Tensor::zeros([1, 2, m, m], opts),
+        Tensor::zeros([1, c, m, m], opts),
         Tensor::zeros([1, 1, l, l], opts),
         Tensor::zeros([1, crate::observation::STATE_FEATURES as i64], opts),
         Tensor::zeros([1, hidden], opts),

@@ -622,7 +622,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         cfg.eval_maps_per_count,
     )?;
 
-    let shape = ObservationShape::of(config);
+    let shape = ObservationShape::of(config, &cfg.network);
     let vs = nn::VarStore::new(Device::Cpu);
     let net = PolicyNet::new(
         &vs.root(),
@@ -1160,12 +1160,16 @@ impl<'a> Trainer<'a> {
         );
         let t = s as i64;
         let en = e as i64;
-        let (m, l) = (self.shape.map_side, self.shape.local_side);
+        let (c, m, l) = (
+            self.shape.map_channels,
+            self.shape.map_side,
+            self.shape.local_side,
+        );
         let stack = |f: &dyn Fn(&StepRecord) -> Tensor| {
             Tensor::stack(&steps.iter().map(f).collect::<Vec<_>>(), 0)
         };
         Ok(Rollout {
-            maps: stack(&|r| r.obs.maps.shallow_clone()).view([t, en, 2, m, m]),
+            maps: stack(&|r| r.obs.maps.shallow_clone()).view([t, en, c, m, m]),
             local: stack(&|r| r.obs.local.shallow_clone()).view([t, en, 1, l, l]),
             state: stack(&|r| r.obs.state.shallow_clone()).view([t, en, -1]),
             actions: stack(&|r| r.action.shallow_clone()).view([t, en, 2]),
@@ -1189,7 +1193,11 @@ impl<'a> Trainer<'a> {
         let p = &self.cfg.ppo;
         let (t, e) = (p.horizon_steps as i64, p.envs as i64);
         let per = e / p.minibatches as i64;
-        let (m, l) = (self.shape.map_side, self.shape.local_side);
+        let (c, m, l) = (
+            self.shape.map_channels,
+            self.shape.map_side,
+            self.shape.local_side,
+        );
         let mut sums = [0.0f64; 4];
         let mut count = 0.0;
         for _ in 0..p.epochs {
@@ -1198,7 +1206,7 @@ impl<'a> Trainer<'a> {
                 let idx = order.narrow(0, k * per, per);
                 let n = t * per;
                 let obs = ObservationBatch {
-                    maps: r.maps.index_select(1, &idx).reshape([n, 2, m, m]),
+                    maps: r.maps.index_select(1, &idx).reshape([n, c, m, m]),
                     local: r.local.index_select(1, &idx).reshape([n, 1, l, l]),
                     state: r.state.index_select(1, &idx).reshape([n, -1]),
                 };
