@@ -64,10 +64,9 @@ pub struct PolicyObservation {
     /// Fraction of each belief cell's area in an obstacle or wall (side ×
     /// side): the global obstacle map at the belief's resolution. With zero
     /// entropy in obstacles, the entropy map alone cannot tell an obstacle
-    /// from explored space, and the egocentric grid sees only ±2 m, so a
-    /// policy without it aims at references inside obstacles it cannot see
-    /// and pushes into dead ends. Used when the network has
-    /// `obstacle_map = true`.
+    /// from explored space, and the egocentric grid sees only ±2 m, so
+    /// without it the policy cannot tell whether a reference 4 m away lies
+    /// in an obstacle. Used when the network has `obstacle_map = true`.
     pub blocked: Vec<f32>,
     /// The egocentric obstacle grid (local side × local side).
     pub local_grid: Vec<f32>,
