@@ -1,6 +1,8 @@
 //! What the learned policy sees: the entropy map, the robot-cell map, the
 //! global obstacle map, the egocentric obstacle grid and the robot state.
 
+use std::sync::Arc;
+
 use crate::belief::BeliefMap;
 use crate::config::{EpisodeConfig, RobotConfig};
 use crate::geometry::Vec2;
@@ -67,7 +69,8 @@ pub struct PolicyObservation {
     /// from explored space, and the egocentric grid sees only ±2 m, so
     /// without it the policy cannot tell whether a reference 4 m away lies
     /// in an obstacle. Used when the network has `obstacle_map = true`.
-    pub blocked: Vec<f32>,
+    /// Constant per world, so shared with it rather than copied every step.
+    pub blocked: Arc<[f32]>,
     /// The egocentric obstacle grid (local side × local side).
     pub local_grid: Vec<f32>,
     /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max, ω / ω_max].
@@ -101,7 +104,7 @@ impl PolicyObservation {
                 })
                 .collect(),
             position,
-            blocked: world.blocked_fraction().to_vec(),
+            blocked: Arc::clone(world.blocked_fraction()),
             local_grid: local_grid.occupied.clone(),
             state: [
                 (state.position.x / h) as f32,

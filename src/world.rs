@@ -3,6 +3,8 @@
 //! and the free cells of the belief lattice. Targets are not here: they
 //! belong to the [`Scene`], which planners never see.
 
+use std::sync::Arc;
+
 use crate::cells::{CellSet, Lattice, MAX_CELLS};
 use crate::config::{RobotConfig, SensorConfig, WorldConfig};
 use crate::geometry::{segment_aabb, Aabb, ConvexPolygon, Vec2};
@@ -132,8 +134,9 @@ pub struct World {
     grid: ObstacleGrid,
     lattice: Lattice,
     free_cells: CellSet,
-    /// Per belief cell, the fraction of its 0.1 m grid cells that are occupied.
-    blocked_fraction: Vec<f32>,
+    /// Per belief cell, the fraction of its 0.1 m grid cells that are
+    /// occupied; shared with every policy observation of this world.
+    blocked_fraction: Arc<[f32]>,
 }
 
 impl World {
@@ -199,7 +202,7 @@ impl World {
             grid,
             lattice,
             free_cells,
-            blocked_fraction,
+            blocked_fraction: blocked_fraction.into(),
         }
     }
 
@@ -233,7 +236,7 @@ impl World {
     /// Per belief cell (row-major, as [`Self::lattice`]), the fraction of
     /// its area in an obstacle or wall, counted on the 0.1 m grid: a coarse
     /// global obstacle map.
-    pub fn blocked_fraction(&self) -> &[f32] {
+    pub fn blocked_fraction(&self) -> &Arc<[f32]> {
         &self.blocked_fraction
     }
 

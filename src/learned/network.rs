@@ -121,9 +121,9 @@ impl ObservationShape {
     pub fn check(&self, obs: &PolicyObservation) -> anyhow::Result<()> {
         let m = (self.map_side * self.map_side) as usize;
         let l = (self.local_side * self.local_side) as usize;
-        if [&obs.entropy, &obs.position, &obs.blocked]
+        if [obs.entropy.len(), obs.position.len(), obs.blocked.len()]
             .iter()
-            .any(|map| map.len() != m)
+            .any(|&cells| cells != m)
             || obs.local_grid.len() != l
         {
             bail!(
