@@ -578,4 +578,51 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
     let csv = std::fs::read_to_string(dir.path().join("ppo-only/training.csv")).unwrap();
     let phases: Vec<&str> = csv.lines().skip(1).map(|l| &l[..4]).collect();
     assert_eq!(phases, ["ppo,", "ppo,", "ppo,"], "{csv}");
+
+    // An aggregation stage with expert takeover from the written policy
+    // (a 100 m stall distance: the expert drives every other step).
+    let recipe = dir.path().join("takeover.toml");
+    let text = std::fs::read_to_string(&opts.config)
+        .unwrap()
+        .replacen(
+            "seed = 4\n",
+            &format!(
+                "seed = 4\ninitial_weights = \"{}\"\n",
+                opts.out.join("policy.safetensors").display()
+            ),
+            1,
+        )
+        .replace("episodes_per_count = 2\n", "episodes_per_count = 0\n")
+        .replace("epochs = 2\n", "epochs = 0\n")
+        .replace("iterations = 3\n", "iterations = 0\n")
+        + "[cloning.takeover]\nstall_window_steps = 1\nstall_distance_m = 100.0\nexpert_steps = 1\nexpert_weight = 5.0\n";
+    std::fs::write(&recipe, &text).unwrap();
+    let takeover = TrainOptions {
+        config: recipe.clone(),
+        out: dir.path().join("takeover"),
+        checkpoints: dir.path().join("takeover-checkpoint"),
+        resume: false,
+        planners_dir: PathBuf::from("planners"),
+    };
+    train::run(&takeover).unwrap();
+    LearnedRecommender::load(&takeover.out.join("policy.safetensors"), &cfg, &exp).unwrap();
+    let csv = std::fs::read_to_string(takeover.out.join("training.csv")).unwrap();
+    let phases: Vec<&str> = csv.lines().skip(1).map(|l| &l[..10]).collect();
+    assert_eq!(phases, ["cloning,1,"], "{csv}");
+
+    // A takeover whose expert labels weigh nothing is refused, naming the
+    // file and the key.
+    std::fs::write(
+        &recipe,
+        text.replace("expert_weight = 5.0", "expert_weight = 0.0"),
+    )
+    .unwrap();
+    let e = error_of(train::run(&TrainOptions {
+        checkpoints: dir.path().join("refused-checkpoint"),
+        ..takeover
+    }));
+    assert!(
+        e.contains("takeover.toml") && e.contains("cloning.takeover.expert_weight"),
+        "{e}"
+    );
 }

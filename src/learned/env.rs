@@ -227,6 +227,10 @@ pub struct Demonstration {
     pub observations: Vec<PolicyObservation>,
     /// δ labels, m, world frame.
     pub labels: Vec<[f32; 2]>,
+    /// Whether each label is the expert's; otherwise it is the driving
+    /// policy's own mean action, a target that keeps what the policy does
+    /// where the expert did not take over.
+    pub expert_labelled: Vec<bool>,
     /// Normalised step rewards.
     pub rewards: Vec<f32>,
     pub succeeded: bool,
@@ -284,6 +288,7 @@ pub fn demonstrate(
             controller.plan_end,
             config.episode.action_half_extent_m,
         ));
+        demo.expert_labelled.push(true);
         demo.rewards.push(out.reward as f32);
         demo.succeeded = out.status == Status::Succeeded;
     }

@@ -17,6 +17,15 @@
 //!   every state it reaches (a shadow MPC gives the plan-end label); the
 //!   network is fitted again on all data. This teaches the policy what to
 //!   do in the states its own mistakes lead to, which the expert never visits.
+//! * **Takeover (HG-DAgger).** With `[cloning.takeover]` the rounds run
+//!   differently, for fine-tuning a policy that is already good: it drives
+//!   until the robot stalls (it moved less than `stall_distance_m` over
+//!   `stall_window_steps` policy steps); then the expert drives for
+//!   `expert_steps`. The takeover steps and the steps that led into the
+//!   stall get the expert's label (weighted `expert_weight`); every other
+//!   step gets the policy's own mean action, fitted by squared error, so
+//!   the policy keeps what it does well and learns the way out of its own
+//!   traps.
 //! * **PPO.** `envs` environments, each with its own MPC and episode, are
 //!   stepped in parallel (rayon) for `horizon_steps` policy steps; the LSTM
 //!   state is carried across steps and iterations and zeroed where an
@@ -36,6 +45,7 @@
 //!   seeds); PPO environments restart on fresh episodes seeded by the
 //!   iteration.
 
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 use std::time::Instant;
@@ -158,6 +168,31 @@ pub struct CloningConfig {
     pub dagger_episodes_per_count: usize,
     /// Passes over all data after each round.
     pub dagger_epochs: usize,
+    /// Aggregation with expert takeover (HG-DAgger) instead of an expert
+    /// label on every state: omitted, the expert labels every state the
+    /// policy reaches.
+    pub takeover: Option<TakeoverConfig>,
+}
+
+/// `[cloning.takeover]`: in each aggregation round the policy drives until
+/// it stalls, then the expert drives for a while. The expert labels the
+/// steps it drove and the stall window before them; every other step is
+/// labelled with the policy's own mean action, so fitting keeps the policy
+/// where it did well and teaches it the way out of the traps it meets
+/// itself.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TakeoverConfig {
+    /// Policy steps over which the robot's progress is measured.
+    pub stall_window_steps: usize,
+    /// The policy has stalled when the robot ended up less than this far
+    /// from where it was `stall_window_steps` policy steps before, m.
+    pub stall_distance_m: f64,
+    /// Policy steps the expert drives once the policy stalled.
+    pub expert_steps: usize,
+    /// Weight of an expert label in the action loss, relative to a label
+    /// of the policy's own action (expert steps are few).
+    pub expert_weight: f64,
 }
 
 impl Default for CloningConfig {
@@ -179,6 +214,7 @@ impl Default for CloningConfig {
             dagger_rounds: 0,
             dagger_episodes_per_count: 30,
             dagger_epochs: 4,
+            takeover: None,
         }
     }
 }
@@ -336,6 +372,16 @@ impl TrainConfig {
                 1,
             )?;
             check::at_least("cloning.dagger_epochs", c.dagger_epochs, 1)?;
+        }
+        if let Some(t) = &c.takeover {
+            check::at_least(
+                "cloning.takeover.stall_window_steps",
+                t.stall_window_steps,
+                1,
+            )?;
+            check::positive("cloning.takeover.stall_distance_m", t.stall_distance_m)?;
+            check::at_least("cloning.takeover.expert_steps", t.expert_steps, 1)?;
+            check::positive("cloning.takeover.expert_weight", t.expert_weight)?;
         }
         let p = &self.ppo;
         check::at_least("ppo.envs", p.envs, 1)?;
@@ -866,12 +912,21 @@ impl<'a> Trainer<'a> {
             .flat_map(|maps| &maps[first..first + c.dagger_episodes_per_count])
             .collect();
         let (files, config) = (&self.files, self.config);
-        let expert = || make_expert(c, files, config);
-        let runs = lockstep(net, self.config, &scenes, Some((&expert, c.label)))?;
+        let make = || make_expert(c, files, config);
+        let labeller = Labeller {
+            make: &make,
+            label: c.label,
+            takeover: c.takeover.as_ref(),
+        };
+        let runs = lockstep(net, self.config, &scenes, Some(&labeller))?;
         let demos: Vec<Demonstration> = runs.into_iter().filter_map(|r| r.demonstration).collect();
         let reward = mean_reward(&demos);
+        let expert_steps: usize = demos
+            .iter()
+            .map(|d| d.expert_labelled.iter().filter(|&&e| e).count())
+            .sum();
         eprintln!(
-            "aggregation round {}: {} policy episodes (mean reward {reward:.2}, {:.0} % succeeded), {} labelled steps, {:.0} s",
+            "aggregation round {}: {} policy episodes (mean reward {reward:.2}, {:.0} % succeeded), {} labelled steps ({expert_steps} by the expert), {:.0} s",
             round + 1,
             demos.len(),
             demos.iter().filter(|d| d.succeeded).count() as f64 / demos.len().max(1) as f64 * 100.0,
@@ -916,6 +971,7 @@ impl<'a> Trainer<'a> {
         let mut labels = Vec::with_capacity(t * b * 2);
         let mut targets = Vec::with_capacity(t * b);
         let mut valid = Vec::with_capacity(t * b);
+        let mut expert = Vec::with_capacity(t * b);
         let returns: Vec<Vec<f32>> = batch
             .iter()
             .map(|&i| demos[i].returns(self.cfg.ppo.gamma))
@@ -929,6 +985,7 @@ impl<'a> Trainer<'a> {
                 labels.extend_from_slice(&d.labels[s]);
                 targets.push(returns[s]);
                 valid.push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
+                expert.push(if d.expert_labelled[s] { 1.0f32 } else { 0.0 });
             }
         }
         let raw = ObservationBatch::from_observations(self.shape, &obs)?;
@@ -946,30 +1003,42 @@ impl<'a> Trainer<'a> {
         let n = valid.sum(Kind::Float);
         let scale = self.net.action_half_extent_m();
         let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([t * b, 2]));
-        let per_step =
-            match c.action_loss {
-                ActionLoss::SquaredError => ((&heads.mean - &labels) / scale)
-                    .square()
-                    .sum_dim_intlist(1, false, Kind::Float),
-                ActionLoss::DirectionAndLength => {
-                    let length = |v: &Tensor| {
-                        v.square()
-                            .sum_dim_intlist(1, false, Kind::Float)
-                            .clamp_min(1e-12)
-                            .sqrt()
-                    };
-                    let (got, want) = (length(&heads.mean), length(&labels));
-                    let cosine = (&heads.mean * &labels).sum_dim_intlist(1, false, Kind::Float)
-                        / (&got * &want);
-                    // An expert that stays put (no valid candidate) gives no direction.
-                    let directed = want.gt(1e-3).to_kind(Kind::Float);
-                    let target = match c.label_length_m {
-                        Some(l) => want.ones_like() * l,
-                        None => want,
-                    };
-                    (cosine.neg() + 1.0) * directed + ((got - target) / scale).square()
-                }
-            };
+        let squared_error = |labels: &Tensor| {
+            ((&heads.mean - labels) / scale)
+                .square()
+                .sum_dim_intlist(1, false, Kind::Float)
+        };
+        let expert_loss = match c.action_loss {
+            ActionLoss::SquaredError => squared_error(&labels),
+            ActionLoss::DirectionAndLength => {
+                let length = |v: &Tensor| {
+                    v.square()
+                        .sum_dim_intlist(1, false, Kind::Float)
+                        .clamp_min(1e-12)
+                        .sqrt()
+                };
+                let (got, want) = (length(&heads.mean), length(&labels));
+                let cosine =
+                    (&heads.mean * &labels).sum_dim_intlist(1, false, Kind::Float) / (&got * &want);
+                // An expert that stays put (no valid candidate) gives no direction.
+                let directed = want.gt(1e-3).to_kind(Kind::Float);
+                let target = match c.label_length_m {
+                    Some(l) => want.ones_like() * l,
+                    None => want,
+                };
+                (cosine.neg() + 1.0) * directed + ((got - target) / scale).square()
+            }
+        };
+        // Where the policy drove, its own action is kept by squared error,
+        // whatever the expert's loss.
+        let per_step = match &c.takeover {
+            Some(t) => {
+                let expert = Tensor::from_slice(&expert);
+                &expert * t.expert_weight * expert_loss
+                    + (expert.ones_like() - &expert) * squared_error(&labels)
+            }
+            None => expert_loss,
+        };
         let action = (per_step * &valid).sum(Kind::Float) / &n;
         let value =
             (heads
@@ -1406,11 +1475,13 @@ fn episode_batches(
     batches
 }
 
-/// The expert factory and the label kind of an aggregation round.
-type Labeller<'f> = (
-    &'f (dyn Fn() -> anyhow::Result<Box<dyn ViewpointRecommender>> + Sync),
-    CloningLabel,
-);
+/// The expert of an aggregation round: its factory, the label kind, and
+/// whether it takes over where the policy stalls.
+struct Labeller<'f> {
+    make: &'f (dyn Fn() -> anyhow::Result<Box<dyn ViewpointRecommender>> + Sync),
+    label: CloningLabel,
+    takeover: Option<&'f TakeoverConfig>,
+}
 
 /// One episode of [`lockstep`].
 struct Run<'s> {
@@ -1421,16 +1492,67 @@ struct Run<'s> {
     /// (for the plan-end label), when the run is labelled.
     expert: Option<(Box<dyn ViewpointRecommender>, PlanEndRecorder)>,
     demonstration: Option<Demonstration>,
+    stall: StallWatch,
+    /// The expert's label of every step so far, for relabelling the steps
+    /// that led into a stall.
+    expert_labels: Vec<[f32; 2]>,
+}
+
+/// Who drives a policy step under takeover.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Driver {
+    Policy,
+    /// The expert; `stall_start` on the first step of a takeover.
+    Expert {
+        stall_start: bool,
+    },
+}
+
+/// Decides, with takeover, who drives: the expert once the robot made less
+/// than the stall distance over the stall window, for the takeover's number
+/// of policy steps; the policy otherwise.
+#[derive(Debug, Default)]
+struct StallWatch {
+    /// Robot positions at the starts of the latest policy steps.
+    recent: VecDeque<Vec2>,
+    /// Policy steps the expert still drives.
+    expert_drives_for: usize,
+}
+
+impl StallWatch {
+    /// Who drives the policy step that starts at `position`.
+    fn driver(&mut self, t: &TakeoverConfig, position: Vec2) -> Driver {
+        self.recent.push_back(position);
+        if self.recent.len() > t.stall_window_steps + 1 {
+            self.recent.pop_front();
+        }
+        let stall_start = self.expert_drives_for == 0
+            && self.recent.len() == t.stall_window_steps + 1
+            && (position - self.recent[0]).norm() < t.stall_distance_m;
+        if stall_start {
+            self.expert_drives_for = t.expert_steps;
+        }
+        if self.expert_drives_for == 0 {
+            return Driver::Policy;
+        }
+        self.expert_drives_for -= 1;
+        // Progress is measured afresh once the policy drives again.
+        if self.expert_drives_for == 0 {
+            self.recent.clear();
+        }
+        Driver::Expert { stall_start }
+    }
 }
 
 /// Runs the network's mean action on every scene, all episodes in lockstep
 /// so that each policy step is one batched forward pass. With a labeller,
-/// every visited state is also labelled by the expert.
+/// every visited state is also labelled: by the expert, or with takeover
+/// by the expert where it drives and by the policy's own action elsewhere.
 fn lockstep<'s>(
     net: &PolicyNet,
     config: &'s ExperimentConfig,
     scenes: &[&'s Scene],
-    labeller: Option<Labeller<'_>>,
+    labeller: Option<&Labeller<'_>>,
 ) -> anyhow::Result<Vec<Run<'s>>> {
     let mut runs: Vec<Run<'s>> = scenes
         .iter()
@@ -1438,8 +1560,8 @@ fn lockstep<'s>(
             let mut mpc = MpcController::new(config.mpc.clone(), config.robot.clone())?;
             mpc.reset(&s.world, &s.start);
             let expert = match labeller {
-                Some((make, _)) => {
-                    let mut e = make()?;
+                Some(l) => {
+                    let mut e = (l.make)()?;
                     e.reset(&s.world, planner_seed(s, e.name()))?;
                     let mut shadow = PlanEndRecorder::new(config)?;
                     shadow.reset(&s.world, &s.start);
@@ -1453,13 +1575,15 @@ fn lockstep<'s>(
                 reward: 0.0,
                 demonstration: expert.as_ref().map(|_| Demonstration::default()),
                 expert,
+                stall: StallWatch::default(),
+                expert_labels: Vec::new(),
             })
         })
         .collect::<anyhow::Result<_>>()?;
     let n = runs.len() as i64;
     let mut lstm = LstmState::zeros(n, net.config().lstm_hidden);
     let scale = net.action_half_extent_m();
-    let label = labeller.map(|(_, l)| l);
+    let takeover = labeller.and_then(|l| l.takeover);
     while runs.iter().any(|r| r.episode.status() == Status::Running) {
         let observations: Vec<PolicyObservation> = runs
             .par_iter_mut()
@@ -1494,27 +1618,57 @@ fn lockstep<'s>(
                     return Ok(());
                 }
                 let position = r.episode.state().position;
-                if let (Some((expert, shadow)), Some(demo), Some(label)) =
-                    (&mut r.expert, &mut r.demonstration, label)
+                let own = Vec2::new(deltas[2 * i], deltas[2 * i + 1]);
+                let mut reference = position + own;
+                let driver = match takeover {
+                    Some(t) => r.stall.driver(t, position),
+                    None => Driver::Policy,
+                };
+                if let (Some((expert, shadow)), Some(demo), Some(l)) =
+                    (&mut r.expert, &mut r.demonstration, labeller)
                 {
                     let ctx = r.episode.context();
-                    let reference = r.episode.clamp_reference(expert.recommend(&ctx)?);
+                    let expert_reference =
+                        r.episode
+                            .clamp_reference(expert.recommend(&ctx).with_context(|| {
+                                format!("expert `{}` on {}", expert.name(), r.episode.scene().label)
+                            })?);
                     // Only the plan-end label needs the shadow MPC's plan.
-                    let plan_end = (label == CloningLabel::MpcPlanEnd)
+                    let plan_end = (l.label == CloningLabel::MpcPlanEnd)
                         .then(|| {
                             shadow.arm();
-                            shadow.control(ctx.world, ctx.state, reference);
+                            shadow.control(ctx.world, ctx.state, expert_reference);
                             shadow.plan_end
                         })
                         .flatten();
+                    let expert_label = l.label.delta(position, expert_reference, plan_end, scale);
+                    r.expert_labels.push(expert_label);
                     demo.observations.push(o);
-                    demo.labels
-                        .push(label.delta(position, reference, plan_end, scale));
+                    match (takeover, driver) {
+                        (None, _) => {
+                            demo.labels.push(expert_label);
+                            demo.expert_labelled.push(true);
+                        }
+                        (Some(_), Driver::Policy) => {
+                            demo.labels.push([own.x as f32, own.y as f32]);
+                            demo.expert_labelled.push(false);
+                        }
+                        (Some(t), Driver::Expert { stall_start }) => {
+                            reference = expert_reference;
+                            demo.labels.push(expert_label);
+                            demo.expert_labelled.push(true);
+                            // The steps that drove into the stall are the
+                            // expert's to label too.
+                            if stall_start {
+                                let n = demo.labels.len();
+                                let first = n.saturating_sub(t.stall_window_steps + 1);
+                                demo.labels[first..n].copy_from_slice(&r.expert_labels[first..n]);
+                                demo.expert_labelled[first..n].fill(true);
+                            }
+                        }
+                    }
                 }
-                let out = r.episode.advance(
-                    position + Vec2::new(deltas[2 * i], deltas[2 * i + 1]),
-                    &mut r.mpc,
-                );
+                let out = r.episode.advance(reference, &mut r.mpc);
                 r.reward += out.reward;
                 if let Some(demo) = &mut r.demonstration {
                     demo.rewards.push(out.reward as f32);
@@ -1712,4 +1866,33 @@ fn plot_curve(path: &Path, rows: &[CurveRow], greedy: &EvalSummary) -> anyhow::R
         Ok(())
     };
     draw().map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_expert_takes_over_a_stalled_robot_for_its_steps() {
+        let t = TakeoverConfig {
+            stall_window_steps: 3,
+            stall_distance_m: 1.0,
+            expert_steps: 2,
+            expert_weight: 5.0,
+        };
+        let mut watch = StallWatch::default();
+        let at = |x: f64| Vec2::new(x, 0.0);
+        // Moving 0.5 m per step: 1.5 m over the window, never a stall.
+        assert!((0..10).all(|i| watch.driver(&t, at(0.5 * i as f64)) == Driver::Policy));
+        // Stopped at 5 m: the window still reaches back to 3.5 m, then 4 m,
+        // then 4.5 m (0.5 m < 1 m): the expert drives that step and the
+        // next, then progress is measured afresh.
+        let stopped: Vec<Driver> = (0..8).map(|_| watch.driver(&t, at(5.0))).collect();
+        let (p, start, then) = (
+            Driver::Policy,
+            Driver::Expert { stall_start: true },
+            Driver::Expert { stall_start: false },
+        );
+        assert_eq!(stopped, [p, p, start, then, p, p, p, start]);
+    }
 }
