@@ -16,7 +16,7 @@ use wtln::learned::network::{
 };
 use wtln::learned::policy::export_torchscript;
 use wtln::learned::symmetry::Symmetry;
-use wtln::learned::train::{self, TrainOptions};
+use wtln::learned::train::{self, TrainConfig, TrainOptions};
 use wtln::learned::{LearnedConfig, LearnedRecommender};
 use wtln::observation::{LocalGrid, PolicyObservation};
 use wtln::robot::RobotState;
@@ -428,6 +428,31 @@ fn bad_policy_files_are_refused_naming_the_file() {
         e.contains("policy.onnx") && e.contains("unknown kind"),
         "{e}"
     );
+}
+
+#[test]
+fn the_shipped_recipe_chains_its_three_stages() {
+    let stage = |name: &str| TrainConfig::load(&Path::new("planners/learned").join(name)).unwrap();
+    let (cloning, ppo, takeover) = (
+        stage("train.toml"),
+        stage("ppo.toml"),
+        stage("takeover.toml"),
+    );
+    assert_eq!(cloning.initial_weights, None);
+    assert_eq!(
+        ppo.initial_weights.as_deref(),
+        Some(Path::new("planners/learned/cloned/policy.safetensors"))
+    );
+    assert_eq!(
+        takeover.initial_weights.as_deref(),
+        Some(Path::new("planners/learned/ppo/policy.safetensors"))
+    );
+    assert!(takeover.cloning.takeover.is_some() && takeover.ppo.iterations == 0);
+    // One network through all three stages, the one `learned.toml` loads.
+    let shipped = LearnedConfig::load(Path::new("planners/learned.toml")).unwrap();
+    for recipe in [&cloning, &ppo, &takeover] {
+        assert_eq!(recipe.network, shipped.network);
+    }
 }
 
 #[test]
