@@ -575,60 +575,47 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
         ]
     );
 
-    // A PPO-only stage starting from the written policy; a missing start
-    // file is refused naming it.
-    let stage = |initial: &std::path::Path, name: &str| {
+    // A further stage starting from the written policy: its recipe is the
+    // first one edited by `edit`, with `initial` as the start.
+    let stage = |initial: &std::path::Path, name: &str, edit: &dyn Fn(String) -> String| {
         let recipe = dir.path().join(format!("{name}.toml"));
         let text = std::fs::read_to_string(&opts.config).unwrap().replacen(
             "seed = 4\n",
             &format!("seed = 4\ninitial_weights = \"{}\"\n", initial.display()),
             1,
         );
-        let text = text
-            .replace("epochs = 2\n", "epochs = 0\n")
-            .replace("dagger_rounds = 1\n", "dagger_rounds = 0\n");
-        std::fs::write(&recipe, text).unwrap();
-        train::run(&TrainOptions {
+        std::fs::write(&recipe, edit(text)).unwrap();
+        TrainOptions {
             config: recipe,
             out: dir.path().join(name),
             checkpoints: dir.path().join(format!("{name}-checkpoint")),
             resume: false,
             planners_dir: PathBuf::from("planners"),
-        })
+        }
+    };
+    let written = opts.out.join("policy.safetensors");
+
+    // A PPO-only stage; a missing start file is refused naming it.
+    let ppo_only = |text: String| {
+        text.replace("epochs = 2\n", "epochs = 0\n")
+            .replace("dagger_rounds = 1\n", "dagger_rounds = 0\n")
     };
     let missing = dir.path().join("no-such.safetensors");
-    let e = error_of(stage(&missing, "missing"));
+    let e = error_of(train::run(&stage(&missing, "missing", &ppo_only)));
     assert!(e.contains("no-such.safetensors"), "{e}");
-    stage(&opts.out.join("policy.safetensors"), "ppo-only").unwrap();
+    train::run(&stage(&written, "ppo-only", &ppo_only)).unwrap();
     let csv = std::fs::read_to_string(dir.path().join("ppo-only/training.csv")).unwrap();
     let phases: Vec<&str> = csv.lines().skip(1).map(|l| &l[..4]).collect();
     assert_eq!(phases, ["ppo,", "ppo,", "ppo,"], "{csv}");
 
-    // An aggregation stage with expert takeover from the written policy
-    // (a 100 m stall distance: the expert drives every other step).
-    let recipe = dir.path().join("takeover.toml");
-    let text = std::fs::read_to_string(&opts.config)
-        .unwrap()
-        .replacen(
-            "seed = 4\n",
-            &format!(
-                "seed = 4\ninitial_weights = \"{}\"\n",
-                opts.out.join("policy.safetensors").display()
-            ),
-            1,
-        )
-        .replace("episodes_per_count = 2\n", "episodes_per_count = 0\n")
-        .replace("epochs = 2\n", "epochs = 0\n")
-        .replace("iterations = 3\n", "iterations = 0\n")
-        + "[cloning.takeover]\nstall_window_steps = 1\nstall_distance_m = 100.0\nexpert_steps = 1\nexpert_weight = 5.0\n";
-    std::fs::write(&recipe, &text).unwrap();
-    let takeover = TrainOptions {
-        config: recipe.clone(),
-        out: dir.path().join("takeover"),
-        checkpoints: dir.path().join("takeover-checkpoint"),
-        resume: false,
-        planners_dir: PathBuf::from("planners"),
-    };
+    // An aggregation stage with expert takeover (a 100 m stall distance:
+    // the expert drives every other step).
+    let takeover = stage(&written, "takeover", &|text| {
+        text.replace("episodes_per_count = 2\n", "episodes_per_count = 0\n")
+            .replace("epochs = 2\n", "epochs = 0\n")
+            .replace("iterations = 3\n", "iterations = 0\n")
+            + "[cloning.takeover]\nstall_window_steps = 1\nstall_distance_m = 100.0\nexpert_steps = 1\nexpert_weight = 5.0\n"
+    });
     train::run(&takeover).unwrap();
     LearnedRecommender::load(&takeover.out.join("policy.safetensors"), &cfg, &exp).unwrap();
     let csv = std::fs::read_to_string(takeover.out.join("training.csv")).unwrap();
@@ -637,8 +624,9 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
 
     // A takeover whose expert labels weigh nothing is refused, naming the
     // file and the key.
+    let text = std::fs::read_to_string(&takeover.config).unwrap();
     std::fs::write(
-        &recipe,
+        &takeover.config,
         text.replace("expert_weight = 5.0", "expert_weight = 0.0"),
     )
     .unwrap();

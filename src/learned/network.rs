@@ -152,6 +152,17 @@ pub struct ObservationBatch {
 }
 
 impl ObservationBatch {
+    /// One all-zero observation of `shape` (for probing and tracing a network).
+    pub fn zeros(shape: ObservationShape) -> Self {
+        let (c, m, l) = (shape.map_channels, shape.map_side, shape.local_side);
+        let opts = (Kind::Float, Device::Cpu);
+        Self {
+            maps: Tensor::zeros([1, c, m, m], opts),
+            local: Tensor::zeros([1, 1, l, l], opts),
+            state: Tensor::zeros([1, STATE_FEATURES as i64], opts),
+        }
+    }
+
     /// Stacks observations; every one must fit `shape` (checked).
     pub fn from_observations(
         shape: ObservationShape,

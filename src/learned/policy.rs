@@ -148,19 +148,7 @@ impl LearnedRecommender {
 
     /// Runs the policy once on an all-zero observation and forgets the state.
     fn probe(&mut self) -> anyhow::Result<()> {
-        let (c, m, l) = (
-            self.shape.map_channels,
-            self.shape.map_side,
-            self.shape.local_side,
-        );
-        let blank = ObservationBatch {
-            maps: Tensor::zeros([1, c, m, m], (Kind::Float, Device::Cpu)),
-            local: Tensor::zeros([1, 1, l, l], (Kind::Float, Device::Cpu)),
-            state: Tensor::zeros(
-                [1, crate::observation::STATE_FEATURES as i64],
-                (Kind::Float, Device::Cpu),
-            ),
-        };
+        let blank = ObservationBatch::zeros(self.shape);
         self.act(&blank)?;
         self.state = LstmState::zeros(1, self.lstm_hidden);
         Ok(())
@@ -289,15 +277,9 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
     let net = &frozen;
     let shape = net.shape();
     let hidden = net.config().lstm_hidden;
-    let (c, m, l) = (shape.map_channels, shape.map_side, shape.local_side);
-    let opts = (Kind::Float, Device::Cpu);
-    let inputs = [
-        Tensor::zeros([1, c, m, m], opts),
-        Tensor::zeros([1, 1, l, l], opts),
-        Tensor::zeros([1, crate::observation::STATE_FEATURES as i64], opts),
-        Tensor::zeros([1, hidden], opts),
-        Tensor::zeros([1, hidden], opts),
-    ];
+    let blank = ObservationBatch::zeros(shape);
+    let start = LstmState::zeros(1, hidden);
+    let inputs = [blank.maps, blank.local, blank.state, start.h, start.c];
     let module = tch::no_grad(|| {
         CModule::create_by_tracing(
             "LearnedViewpointPolicy",
