@@ -63,6 +63,8 @@ pub struct PolicyObservation {
     pub entropy: Vec<f32>,
     /// 1.0 in the belief cell holding the robot centre, 0.0 elsewhere (side × side).
     pub position: Vec<f32>,
+    /// Index of that cell (row-major, as in [`crate::cells::Lattice`]).
+    pub robot_cell: Option<usize>,
     /// Fraction of each belief cell's area in an obstacle or wall (side ×
     /// side): the global obstacle map at the belief's resolution. With zero
     /// entropy in obstacles, the entropy map alone cannot tell an obstacle
@@ -86,7 +88,8 @@ impl PolicyObservation {
         local_grid: &LocalGrid,
     ) -> Self {
         let mut position = vec![0.0; belief.cells()];
-        if let Some(c) = world.lattice().cell_of(state.position) {
+        let robot_cell = world.lattice().cell_of(state.position);
+        if let Some(c) = robot_cell {
             position[c] = 1.0;
         }
         let h = world.half_size();
@@ -104,6 +107,7 @@ impl PolicyObservation {
                 })
                 .collect(),
             position,
+            robot_cell,
             blocked: Arc::clone(world.blocked_fraction()),
             local_grid: local_grid.occupied.clone(),
             state: [

@@ -12,7 +12,7 @@ use wtln::episode::{Episode, Status};
 use wtln::generator;
 use wtln::geometry::{ConvexPolygon, Vec2};
 use wtln::learned::network::{
-    save_weights, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
+    save_weights, MapFrame, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
 };
 use wtln::learned::policy::export_torchscript;
 use wtln::learned::symmetry::Symmetry;
@@ -178,10 +178,70 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
     assert!(format!("{err}").contains("expects"), "{err}");
 }
 
+#[test]
+fn robot_frame_maps_centre_the_robot_cell() {
+    let exp = config();
+    let world = World::new(&exp.world, vec![]);
+    // Robot cell: column 6, row 16 (as above).
+    let state = RobotState::at_rest(Vec2::new(-3.4, 6.2), 0.3);
+    let mut belief = wtln::belief::BeliefMap::prior(400);
+    let visible = world.visible_cells(state.position, &exp.sensor);
+    belief.update(&world, &exp.sensor, &visible, &[]);
+    let grid = LocalGrid::around(&world, &state, &exp.episode);
+    let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
+    let net = NetworkConfig {
+        map_frame: MapFrame::Robot,
+        obstacle_map: true,
+        ..NetworkConfig::default()
+    };
+    let batch =
+        ObservationBatch::from_observations(ObservationShape::of(&exp, &net), &[&obs]).unwrap();
+    assert_eq!(batch.maps.size(), [1, 3, 39, 39]);
+    let maps = batch.maps.get(0);
+    // Map cell (a, b) shows world cell (16 + a − 19, 6 + b − 19): the robot's
+    // own cell is the centre, and the world covers rows 3..23, columns 13..33.
+    let entropy = belief.entropy_map();
+    for a in 0..39i64 {
+        for b in 0..39i64 {
+            let (row, col) = (16 + a - 19, 6 + b - 19);
+            let inside = (0..20).contains(&row) && (0..20).contains(&col);
+            let (e, mask, blocked) = (
+                maps.double_value(&[0, a, b]),
+                maps.double_value(&[1, a, b]),
+                maps.double_value(&[2, a, b]),
+            );
+            if inside {
+                let cell = (row * 20 + col) as usize;
+                assert!(
+                    (e - entropy[cell]).abs() < 1e-6,
+                    "({a}, {b}): {e} vs {}",
+                    entropy[cell]
+                );
+                assert_eq!(mask, 1.0, "({a}, {b})");
+                assert!(blocked < 1.0, "({a}, {b})");
+            } else {
+                assert_eq!((e, mask, blocked), (0.0, 0.0, 1.0), "({a}, {b})");
+            }
+        }
+    }
+    assert!(
+        maps.double_value(&[0, 19, 19]) < 0.99,
+        "the robot's cell was seen"
+    );
+    // The local grid and the state do not depend on the frame.
+    let world_frame = ObservationBatch::from_observations(
+        ObservationShape::of(&exp, &NetworkConfig::default()),
+        &[&obs],
+    )
+    .unwrap();
+    assert!(batch.local.equal(&world_frame.local));
+    assert!(batch.state.equal(&world_frame.state));
+}
+
 /// The observation of a robot in a world with one obstacle and one target,
 /// after one measurement, with the whole scene transformed by `g` (positions
 /// through `g.vectors`, the reference definition).
-fn observed(exp: &ExperimentConfig, g: Symmetry) -> ObservationBatch {
+fn observed(exp: &ExperimentConfig, net: &NetworkConfig, g: Symmetry) -> ObservationBatch {
     let r = |v: Vec2| {
         let t = g.vectors(&Tensor::from_slice(&[v.x as f32, v.y as f32]).view([1, 2]));
         Vec2::new(t.double_value(&[0, 0]), t.double_value(&[0, 1]))
@@ -212,43 +272,47 @@ fn observed(exp: &ExperimentConfig, g: Symmetry) -> ObservationBatch {
     belief.update(&world, &exp.sensor, &visible, &[&target]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
-    ObservationBatch::from_observations(
-        ObservationShape::of(exp, &NetworkConfig::default()),
-        &[&obs],
-    )
-    .unwrap()
+    ObservationBatch::from_observations(ObservationShape::of(exp, net), &[&obs]).unwrap()
 }
 
 #[test]
 fn symmetries_transform_observations_like_the_world() {
     let exp = config();
-    let plain = observed(&exp, Symmetry::new(0));
-    for k in 0..Symmetry::COUNT {
-        let g = Symmetry::new(k);
-        let expected = observed(&exp, g);
-        let maps = (g.maps(&plain.maps) - &expected.maps)
-            .abs()
-            .max()
-            .double_value(&[]);
-        assert!(maps < 1e-6, "symmetry {k}: maps differ by {maps}");
-        let state = (g.state(&plain.state) - &expected.state)
-            .abs()
-            .max()
-            .double_value(&[]);
-        assert!(state < 1e-5, "symmetry {k}: state differs by {state}");
-        // Grid cells whose centre lies on an obstacle edge may round either way.
-        let differ = (g.local(&plain.local) - &expected.local)
-            .abs()
-            .sum(Kind::Float)
-            .double_value(&[]);
-        assert!(
-            differ <= 40.0,
-            "symmetry {k}: {differ} of 1600 local cells differ"
-        );
-        assert!(
-            expected.local.sum(Kind::Float).double_value(&[]) > 100.0,
-            "the box is in view"
-        );
+    // In the robot frame the maps turn about the robot's cell, which the
+    // symmetry carries to the transformed robot's cell.
+    for map_frame in [MapFrame::World, MapFrame::Robot] {
+        let net = NetworkConfig {
+            map_frame,
+            ..NetworkConfig::default()
+        };
+        let plain = observed(&exp, &net, Symmetry::new(0));
+        for k in 0..Symmetry::COUNT {
+            let g = Symmetry::new(k);
+            let expected = observed(&exp, &net, g);
+            let maps = (g.maps(&plain.maps) - &expected.maps)
+                .abs()
+                .max()
+                .double_value(&[]);
+            assert!(maps < 1e-6, "symmetry {k}: maps differ by {maps}");
+            let state = (g.state(&plain.state) - &expected.state)
+                .abs()
+                .max()
+                .double_value(&[]);
+            assert!(state < 1e-5, "symmetry {k}: state differs by {state}");
+            // Grid cells whose centre lies on an obstacle edge may round either way.
+            let differ = (g.local(&plain.local) - &expected.local)
+                .abs()
+                .sum(Kind::Float)
+                .double_value(&[]);
+            assert!(
+                differ <= 40.0,
+                "symmetry {k}: {differ} of 1600 local cells differ"
+            );
+            assert!(
+                expected.local.sum(Kind::Float).double_value(&[]) > 100.0,
+                "the box is in view"
+            );
+        }
     }
 }
 
@@ -256,15 +320,21 @@ fn symmetries_transform_observations_like_the_world() {
 fn saved_weights_load_to_the_same_actions() {
     let dir = tempfile::tempdir().unwrap();
     let exp = config();
-    // With the SPEC's two map channels and with the obstacle map.
-    for obstacle_map in [false, true] {
+    // With the SPEC's two map channels, with the obstacle map, and in the robot frame.
+    for (obstacle_map, map_frame) in [
+        (false, MapFrame::World),
+        (true, MapFrame::World),
+        (false, MapFrame::Robot),
+    ] {
         let net_cfg = NetworkConfig {
             obstacle_map,
+            map_frame,
             ..NetworkConfig::default()
         };
+        let name = format!("policy_{obstacle_map}_{map_frame:?}");
         let (vs, net, path) = saved_network(
             dir.path(),
-            &format!("policy_{obstacle_map}.safetensors"),
+            &format!("{name}.safetensors"),
             &net_cfg,
             &exp,
             3,
@@ -305,7 +375,7 @@ fn saved_weights_load_to_the_same_actions() {
         assert_eq!(actions(&mut again, &obs), first);
 
         // The TorchScript export gives the same actions through the .pt path.
-        let pt = dir.path().join(format!("policy_{obstacle_map}.pt"));
+        let pt = dir.path().join(format!("{name}.pt"));
         export_torchscript(&vs, &net, &pt).unwrap();
         let mut script = LearnedRecommender::load(&pt, &cfg, &exp).unwrap();
         for (a, b) in actions(&mut script, &obs).iter().zip(&first) {
@@ -369,6 +439,19 @@ fn bad_policy_files_are_refused_naming_the_file() {
     let e = error_of(LearnedRecommender::load(&good, &three_channels, &exp));
     assert!(
         e.contains("good.safetensors") && e.contains("shape") && e.contains("obstacle_map"),
+        "{e}"
+    );
+    // … and robot-frame maps.
+    let robot_frame = LearnedConfig {
+        network: NetworkConfig {
+            map_frame: MapFrame::Robot,
+            ..NetworkConfig::default()
+        },
+        ..LearnedConfig::default()
+    };
+    let e = error_of(LearnedRecommender::load(&good, &robot_frame, &exp));
+    assert!(
+        e.contains("good.safetensors") && e.contains("shape") && e.contains("map_frame"),
         "{e}"
     );
 

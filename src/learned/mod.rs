@@ -17,7 +17,7 @@
 //!
 //!   | input | shape | meaning |
 //!   |---|---|---|
-//!   | `maps` | [1, C, 20, 20] | channel 0: entropy of each belief cell, bits (0 in cells that are not free); channel 1: 1.0 in the robot's cell, else 0.0; channel 2 (C = 3, when `[network] obstacle_map = true`, else C = 2): fraction of the cell in an obstacle or wall. Row = belief row (y, from −10 m up), column = x (from −10 m right) |
+//!   | `maps` | [1, C, 20, 20] | channel 0: entropy of each belief cell, bits (0 in cells that are not free); channel 1: 1.0 in the robot's cell, else 0.0; channel 2 (C = 3, when `[network] obstacle_map = true`, else C = 2): fraction of the cell in an obstacle or wall. Row = belief row (y, from −10 m up), column = x (from −10 m right). With `[network] map_frame = "robot"`: [1, C, 39, 39], the same maps shifted so that the robot's cell is at (19, 19), channel 1 then 1.0 inside the world and 0.0 outside (where the entropy is 0 and the obstacle fraction 1) |
 //!   | `local` | [1, 1, 40, 40] | egocentric obstacle grid, 0.1 m cells, 1.0 occupied (outside the world too); row = forward axis, column = left axis, both from −2 m to +2 m |
 //!   | `state` | [1, 6] | x/10 m, y/10 m, cos ψ, sin ψ, v / v_max, ω / ω_max |
 //!   | `h`, `c` | [1, H] | recurrent state, zeros at the start of an episode; H = `torchscript_lstm_hidden` |

@@ -10,6 +10,9 @@
 //!                                                                  └─ critic: value (1)
 //! ```
 //!
+//! With `map_frame = "robot"` the map encoder sees 39 × 39 maps centred on
+//! the robot's cell ([`MapFrame::Robot`]).
+//!
 //! Convolutions pad by half the kernel, so every stride-2 layer halves the
 //! side (rounding up). The actor's mean is `a·tanh(·)` with `a` the action
 //! half extent, so it always lies in the action square; δ is in metres in
@@ -55,6 +58,25 @@ pub struct NetworkConfig {
     /// ([`PolicyObservation::blocked`]) as a third channel beside the
     /// SPEC's entropy and robot-cell maps.
     pub obstacle_map: bool,
+    /// Where the maps are centred: the world (the SPEC) or the robot's cell.
+    pub map_frame: MapFrame,
+}
+
+/// The frame of the policy's belief-resolution maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapFrame {
+    /// The SPEC's maps: side × side over the world, with the robot's cell
+    /// marked in channel 1.
+    #[default]
+    World,
+    /// The same maps shifted so that the robot's cell is the centre of a
+    /// (2·side − 1)² grid, which covers the whole world from any cell;
+    /// channel 1 marks the cells inside the world instead of the robot's.
+    /// Convolutions are translation-equivariant, so "unexplored space to the
+    /// left" looks the same wherever the robot is, which the world frame
+    /// leaves for the fully connected layers to learn.
+    Robot,
 }
 
 impl Default for NetworkConfig {
@@ -71,6 +93,7 @@ impl Default for NetworkConfig {
             log_std_max: 1.0,
             initial_std_m: 0.7,
             obstacle_map: false,
+            map_frame: MapFrame::World,
         }
     }
 }
@@ -97,29 +120,39 @@ impl NetworkConfig {
 }
 
 /// Sizes of the observation the network is built for: map sides from the
-/// experiment, map channels from the network.
+/// experiment, map channels and frame from the network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ObservationShape {
-    /// Belief cells per side (the entropy, position and obstacle maps).
+    /// Cells per side of the maps the network sees: the belief lattice's
+    /// side in the world frame, 2·side − 1 in the robot frame.
     pub map_side: i64,
-    /// 2 (entropy, robot cell) or 3 (and the global obstacle map).
+    /// 2 (entropy, robot cell or world mask) or 3 (and the obstacle map).
     pub map_channels: i64,
     /// Cells per side of the egocentric obstacle grid.
     pub local_side: i64,
+    /// Cells per side of the belief lattice the observation's maps cover.
+    pub belief_side: i64,
+    pub map_frame: MapFrame,
 }
 
 impl ObservationShape {
     pub fn of(config: &ExperimentConfig, network: &NetworkConfig) -> Self {
+        let belief_side = config.world.belief_side() as i64;
         Self {
-            map_side: config.world.belief_side() as i64,
+            map_side: match network.map_frame {
+                MapFrame::World => belief_side,
+                MapFrame::Robot => 2 * belief_side - 1,
+            },
             map_channels: if network.obstacle_map { 3 } else { 2 },
             local_side: config.episode.local_grid_cells as i64,
+            belief_side,
+            map_frame: network.map_frame,
         }
     }
 
     /// Refuses an observation whose maps do not have these sides.
     pub fn check(&self, obs: &PolicyObservation) -> anyhow::Result<()> {
-        let m = (self.map_side * self.map_side) as usize;
+        let m = (self.belief_side * self.belief_side) as usize;
         let l = (self.local_side * self.local_side) as usize;
         if [obs.entropy.len(), obs.position.len(), obs.blocked.len()]
             .iter()
@@ -134,16 +167,59 @@ impl ObservationShape {
                 obs.local_grid.len()
             );
         }
+        if self.map_frame == MapFrame::Robot && obs.robot_cell.is_none() {
+            bail!("observation has the robot outside the belief lattice; robot-frame maps need its cell");
+        }
         Ok(())
+    }
+
+    /// Appends the map channels of `obs` (checked) in this shape's frame.
+    fn push_maps(&self, obs: &PolicyObservation, out: &mut Vec<f32>) {
+        let with_obstacles = self.map_channels == 3;
+        match self.map_frame {
+            MapFrame::World => {
+                out.extend_from_slice(&obs.entropy);
+                out.extend_from_slice(&obs.position);
+                if with_obstacles {
+                    out.extend_from_slice(&obs.blocked);
+                }
+            }
+            MapFrame::Robot => {
+                let side = self.belief_side as usize;
+                let cell = obs.robot_cell.expect("checked");
+                let (col, row) = (cell % side, cell / side);
+                // Map cell (a, b) of the (2·side − 1)² grid shows world cell
+                // (row + a − (side − 1), col + b − (side − 1)).
+                let shifted = |a: usize, b: usize| -> Option<usize> {
+                    let r = (row + a).checked_sub(side - 1)?;
+                    let c = (col + b).checked_sub(side - 1)?;
+                    (r < side && c < side).then_some(r * side + c)
+                };
+                let m = self.map_side as usize;
+                let channel = |out: &mut Vec<f32>, inside: &dyn Fn(usize) -> f32, outside: f32| {
+                    for a in 0..m {
+                        for b in 0..m {
+                            out.push(shifted(a, b).map_or(outside, inside));
+                        }
+                    }
+                };
+                channel(out, &|c| obs.entropy[c], 0.0);
+                channel(out, &|_| 1.0, 0.0);
+                if with_obstacles {
+                    // Outside the world is as blocked as a wall.
+                    channel(out, &|c| obs.blocked[c], 1.0);
+                }
+            }
+        }
     }
 }
 
 /// A batch of observations as tensors: `maps` [N, C, s, s] (channel 0 the
-/// entropy in bits, channel 1 the robot-cell one-hot, with C = 3 channel 2
-/// the obstacle fraction; row = belief row (y), column = x), `local`
-/// [N, 1, l, l] (1 = occupied, row = forward, column = left, as in
-/// [`crate::observation::LocalGrid`]) and `state` [N, 6] (the normalised
-/// robot state of [`PolicyObservation`]).
+/// entropy in bits, channel 1 the robot-cell one-hot (world frame) or the
+/// inside-the-world mask (robot frame), with C = 3 channel 2 the obstacle
+/// fraction; row = y, column = x), `local` [N, 1, l, l] (1 = occupied, row
+/// = forward, column = left, as in [`crate::observation::LocalGrid`]) and
+/// `state` [N, 6] (the normalised robot state of [`PolicyObservation`]).
 #[derive(Debug)]
 pub struct ObservationBatch {
     pub maps: Tensor,
@@ -177,11 +253,7 @@ impl ObservationBatch {
         let mut state = Vec::with_capacity(obs.len() * STATE_FEATURES);
         for o in obs {
             shape.check(o)?;
-            maps.extend_from_slice(&o.entropy);
-            maps.extend_from_slice(&o.position);
-            if shape.map_channels == 3 {
-                maps.extend_from_slice(&o.blocked);
-            }
+            shape.push_maps(o, &mut maps);
             local.extend_from_slice(&o.local_grid);
             state.extend_from_slice(&o.state);
         }
@@ -598,7 +670,7 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
         };
         if src.size() != var.size() {
             bail!(
-                "policy weights {shown}: tensor `{name}` has shape {:?}, the network needs {:?} (the observation or the [network] settings — sizes, obstacle_map — differ from the ones it was trained with)",
+                "policy weights {shown}: tensor `{name}` has shape {:?}, the network needs {:?} (the observation or the [network] settings — sizes, obstacle_map, map_frame — differ from the ones it was trained with)",
                 src.size(),
                 var.size()
             );
