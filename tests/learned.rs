@@ -692,12 +692,13 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
     assert_eq!(phases, ["ppo,", "ppo,", "ppo,"], "{csv}");
 
     // An aggregation stage with expert takeover (a 100 m stall distance:
-    // the expert drives every other step).
+    // the expert drives every other step), with the revisit trigger too.
     let takeover = stage(&written, "takeover", &|text| {
         text.replace("episodes_per_count = 2\n", "episodes_per_count = 0\n")
             .replace("epochs = 2\n", "epochs = 0\n")
             .replace("iterations = 3\n", "iterations = 0\n")
             + "[cloning.takeover]\nstall_window_steps = 1\nstall_distance_m = 100.0\nexpert_steps = 1\nexpert_weight = 5.0\n"
+            + "[cloning.takeover.revisit]\nafter_steps = 2\nwithin_steps = 8\ndistance_m = 0.5\n"
     });
     train::run(&takeover).unwrap();
     LearnedRecommender::load(&takeover.out.join("policy.safetensors"), &cfg, &exp).unwrap();

@@ -25,7 +25,8 @@
 //!   stall get the expert's label (weighted `expert_weight`); every other
 //!   step gets the policy's own mean action, fitted by squared error, so
 //!   the policy keeps what it does well and learns the way out of its own
-//!   traps.
+//!   traps. `[cloning.takeover.revisit]` adds a second trigger for orbits:
+//!   the robot came back near a position it had a while before.
 //! * **PPO.** `envs` environments, each with its own MPC and episode, are
 //!   stepped in parallel (rayon) for `horizon_steps` policy steps; the LSTM
 //!   state is carried across steps and iterations and zeroed where an
@@ -193,6 +194,26 @@ pub struct TakeoverConfig {
     /// Weight of an expert label in the action loss, relative to a label
     /// of the policy's own action (expert steps are few).
     pub expert_weight: f64,
+    /// A second trigger, for a robot that keeps moving but circles.
+    #[serde(default)]
+    pub revisit: Option<RevisitConfig>,
+}
+
+/// `[cloning.takeover.revisit]`: the expert also takes over when the robot
+/// comes back to where it was a while ago: it passes within `distance_m`
+/// of a position it had between `after_steps` and `within_steps` policy
+/// steps before. Closed orbits through explored space do that; the stall
+/// test (net distance over its window) does not see them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RevisitConfig {
+    /// Youngest earlier position compared, policy steps back (older than
+    /// the stall window, or a slow robot would count).
+    pub after_steps: usize,
+    /// Oldest earlier position compared, policy steps back.
+    pub within_steps: usize,
+    /// How close counts as the same place, m.
+    pub distance_m: f64,
 }
 
 impl Default for CloningConfig {
@@ -382,6 +403,15 @@ impl TrainConfig {
             check::positive("cloning.takeover.stall_distance_m", t.stall_distance_m)?;
             check::at_least("cloning.takeover.expert_steps", t.expert_steps, 1)?;
             check::positive("cloning.takeover.expert_weight", t.expert_weight)?;
+            if let Some(r) = &t.revisit {
+                check::at_least("cloning.takeover.revisit.after_steps", r.after_steps, 1)?;
+                check::at_least(
+                    "cloning.takeover.revisit.within_steps",
+                    r.within_steps,
+                    r.after_steps,
+                )?;
+                check::positive("cloning.takeover.revisit.distance_m", r.distance_m)?;
+            }
         }
         let p = &self.ppo;
         check::at_least("ppo.envs", p.envs, 1)?;
@@ -1509,8 +1539,9 @@ enum Driver {
 }
 
 /// Decides, with takeover, who drives: the expert once the robot made less
-/// than the stall distance over the stall window, for the takeover's number
-/// of policy steps; the policy otherwise.
+/// than the stall distance over the stall window (or, with `revisit`, came
+/// back to an earlier position), for the takeover's number of policy steps;
+/// the policy otherwise.
 #[derive(Debug, Default)]
 struct StallWatch {
     /// Robot positions at the starts of the latest policy steps.
@@ -1522,13 +1553,28 @@ struct StallWatch {
 impl StallWatch {
     /// Who drives the policy step that starts at `position`.
     fn driver(&mut self, t: &TakeoverConfig, position: Vec2) -> Driver {
+        let memory = t
+            .revisit
+            .as_ref()
+            .map_or(0, |r| r.within_steps)
+            .max(t.stall_window_steps);
         self.recent.push_back(position);
-        if self.recent.len() > t.stall_window_steps + 1 {
+        if self.recent.len() > memory + 1 {
             self.recent.pop_front();
         }
-        let stall_start = self.expert_drives_for == 0
-            && self.recent.len() == t.stall_window_steps + 1
-            && (position - self.recent[0]).norm() < t.stall_distance_m;
+        // The position `back` policy steps before this one.
+        let before = |back: usize| {
+            let n = self.recent.len();
+            (back < n).then(|| self.recent[n - 1 - back])
+        };
+        let stalled = before(t.stall_window_steps)
+            .is_some_and(|p| (position - p).norm() < t.stall_distance_m);
+        let revisited = t.revisit.as_ref().is_some_and(|r| {
+            (r.after_steps..=r.within_steps)
+                .filter_map(before)
+                .any(|p| (position - p).norm() < r.distance_m)
+        });
+        let stall_start = self.expert_drives_for == 0 && (stalled || revisited);
         if stall_start {
             self.expert_drives_for = t.expert_steps;
         }
@@ -1879,6 +1925,7 @@ mod tests {
             stall_distance_m: 1.0,
             expert_steps: 2,
             expert_weight: 5.0,
+            revisit: None,
         };
         let mut watch = StallWatch::default();
         let at = |x: f64| Vec2::new(x, 0.0);
@@ -1894,5 +1941,38 @@ mod tests {
             Driver::Expert { stall_start: false },
         );
         assert_eq!(stopped, [p, p, start, then, p, p, p, start]);
+    }
+
+    #[test]
+    fn the_expert_takes_over_a_robot_that_circles() {
+        let t = TakeoverConfig {
+            stall_window_steps: 3,
+            stall_distance_m: 1.0,
+            expert_steps: 2,
+            expert_weight: 5.0,
+            revisit: Some(RevisitConfig {
+                after_steps: 6,
+                within_steps: 30,
+                distance_m: 0.5,
+            }),
+        };
+        // A circle of 10 steps of about 1.9 m: never stalled, but back at
+        // the start after 10 steps.
+        let on_circle = |i: usize| {
+            let a = std::f64::consts::TAU * i as f64 / 10.0;
+            Vec2::new(3.0 * a.cos(), 3.0 * a.sin())
+        };
+        let mut watch = StallWatch::default();
+        let drivers: Vec<Driver> = (0..14).map(|i| watch.driver(&t, on_circle(i))).collect();
+        let (p, start, then) = (
+            Driver::Policy,
+            Driver::Expert { stall_start: true },
+            Driver::Expert { stall_start: false },
+        );
+        assert_eq!(drivers[..10], [p; 10]);
+        assert_eq!(drivers[10..], [start, then, p, p]);
+        // A straight run is never a revisit.
+        let mut watch = StallWatch::default();
+        assert!((0..40).all(|i| watch.driver(&t, Vec2::new(0.5 * i as f64, 0.0)) == p));
     }
 }
