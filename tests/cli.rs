@@ -203,6 +203,24 @@ fn interrupted_sweep_resumes_to_the_same_rows() {
     assert_eq!(rows_without_runtimes(&whole), rows_without_runtimes(&cut));
 }
 
+/// The README's main command resumes the committed reference run: a change
+/// to a planner's config or weights without a rerun of `results/` would
+/// make it refuse the folder instead.
+#[cfg(feature = "learned")]
+#[test]
+fn committed_results_belong_to_the_committed_planners() {
+    let d = tmp();
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+    for f in ["sweep.json", "episodes.csv"] {
+        std::fs::copy(committed.join(f), d.path().join(f)).unwrap();
+    }
+    ok(&["table", "--out", d.path().to_str().unwrap()]);
+    assert_eq!(
+        rows_without_runtimes(&committed),
+        rows_without_runtimes(d.path())
+    );
+}
+
 #[test]
 fn shards_merge_into_the_unsharded_sweep() {
     let d = tmp();
