@@ -91,9 +91,10 @@ fn error_of<T>(r: anyhow::Result<T>) -> String {
     }
 }
 
-#[test]
-fn observation_tensors_have_the_documented_shapes_and_values() {
-    let exp = config();
+/// A robot at (−3.4, 6.2) m, heading 0.3 rad, at rest in an empty world,
+/// after one measurement: its observation and the belief behind it. Its
+/// belief cell is column 6 (x ∈ [−4, −3)), row 16 (y ∈ [6, 7)).
+fn sensed_in_empty_world(exp: &ExperimentConfig) -> (PolicyObservation, wtln::belief::BeliefMap) {
     let world = World::new(&exp.world, vec![]);
     let state = RobotState::at_rest(Vec2::new(-3.4, 6.2), 0.3);
     let mut belief = wtln::belief::BeliefMap::prior(400);
@@ -101,6 +102,13 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
     belief.update(&world, &exp.sensor, &visible, &[]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
+    (obs, belief)
+}
+
+#[test]
+fn observation_tensors_have_the_documented_shapes_and_values() {
+    let exp = config();
+    let (obs, belief) = sensed_in_empty_world(&exp);
     let batch = ObservationBatch::from_observations(
         ObservationShape::of(&exp, &NetworkConfig::default()),
         &[&obs, &obs],
@@ -168,8 +176,7 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
     // An observation from a differently sized experiment is refused.
     let mut small = config();
     small.episode.local_grid_cells = 30;
-    let g30 = LocalGrid::around(&world, &state, &small.episode);
-    let odd = PolicyObservation::new(&world, &small.robot, &state, &belief, &g30);
+    let (odd, _) = sensed_in_empty_world(&small);
     let err = ObservationBatch::from_observations(
         ObservationShape::of(&exp, &NetworkConfig::default()),
         &[&odd],
@@ -181,14 +188,8 @@ fn observation_tensors_have_the_documented_shapes_and_values() {
 #[test]
 fn robot_frame_maps_centre_the_robot_cell() {
     let exp = config();
-    let world = World::new(&exp.world, vec![]);
     // Robot cell: column 6, row 16 (as above).
-    let state = RobotState::at_rest(Vec2::new(-3.4, 6.2), 0.3);
-    let mut belief = wtln::belief::BeliefMap::prior(400);
-    let visible = world.visible_cells(state.position, &exp.sensor);
-    belief.update(&world, &exp.sensor, &visible, &[]);
-    let grid = LocalGrid::around(&world, &state, &exp.episode);
-    let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
+    let (obs, belief) = sensed_in_empty_world(&exp);
     let net = NetworkConfig {
         map_frame: MapFrame::Robot,
         obstacle_map: true,
