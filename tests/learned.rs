@@ -428,33 +428,36 @@ fn bad_policy_files_are_refused_naming_the_file() {
         "{e}"
     );
 
-    // Weights for the two SPEC map channels, loaded as a network that also
-    // sees the obstacle map.
-    let three_channels = LearnedConfig {
-        network: NetworkConfig {
-            obstacle_map: true,
-            ..NetworkConfig::default()
-        },
-        ..LearnedConfig::default()
-    };
-    let e = error_of(LearnedRecommender::load(&good, &three_channels, &exp));
-    assert!(
-        e.contains("good.safetensors") && e.contains("shape") && e.contains("obstacle_map"),
-        "{e}"
-    );
-    // … and robot-frame maps.
-    let robot_frame = LearnedConfig {
-        network: NetworkConfig {
-            map_frame: MapFrame::Robot,
-            ..NetworkConfig::default()
-        },
-        ..LearnedConfig::default()
-    };
-    let e = error_of(LearnedRecommender::load(&good, &robot_frame, &exp));
-    assert!(
-        e.contains("good.safetensors") && e.contains("shape") && e.contains("map_frame"),
-        "{e}"
-    );
+    // Weights for the SPEC's map channels in the world frame, loaded as a
+    // network that also sees the obstacle map, or one with robot-frame maps:
+    // the error names the option.
+    let other_maps = [
+        (
+            NetworkConfig {
+                obstacle_map: true,
+                ..NetworkConfig::default()
+            },
+            "obstacle_map",
+        ),
+        (
+            NetworkConfig {
+                map_frame: MapFrame::Robot,
+                ..NetworkConfig::default()
+            },
+            "map_frame",
+        ),
+    ];
+    for (network, option) in other_maps {
+        let other = LearnedConfig {
+            network,
+            ..LearnedConfig::default()
+        };
+        let e = error_of(LearnedRecommender::load(&good, &other, &exp));
+        assert!(
+            e.contains("good.safetensors") && e.contains("shape") && e.contains(option),
+            "{e}"
+        );
+    }
 
     // Weights trained for another observation (a 30 × 30 local grid).
     let mut other = config();
