@@ -3,7 +3,7 @@
 //! Cell `(i, j)` has column `i` along x and row `j` along y, both counted
 //! from the world's lower-left corner; its index is `j · side + i`.
 
-use crate::geometry::Vec2;
+use crate::geometry::{Aabb, Vec2};
 
 /// Words in a [`CellSet`]; the belief map may have up to 64 × this cells.
 pub const CELL_SET_WORDS: usize = 8;
@@ -96,6 +96,16 @@ impl Lattice {
             )
     }
 
+    /// The square of `cell`.
+    pub fn cell_box(&self, cell: usize) -> Aabb {
+        let (i, j) = (cell % self.side, cell / self.side);
+        let min = self.origin + Vec2::new(i as f64 * self.cell_m, j as f64 * self.cell_m);
+        Aabb {
+            min,
+            max: min + Vec2::new(self.cell_m, self.cell_m),
+        }
+    }
+
     /// The cell containing `p`, or `None` outside the lattice.
     pub fn cell_of(&self, p: Vec2) -> Option<usize> {
         let q = (p - self.origin) / self.cell_m;
@@ -104,6 +114,24 @@ impl Lattice {
         }
         let (i, j) = (q.x as usize, q.y as usize);
         (i < self.side && j < self.side).then_some(j * self.side + i)
+    }
+
+    /// The 2021 original sensor's window around `p`: per axis, the indices
+    /// from the cell of p − radius to the cell of p + radius (both corners
+    /// clamped into the lattice), the end excluded. It misses the last
+    /// column and row of the full window unless the clamp moved them.
+    pub fn original_window(
+        &self,
+        p: Vec2,
+        radius: f64,
+    ) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let extent = self.side as f64 * self.cell_m;
+        let index = |v: f64, origin: f64| {
+            let q = ((v - origin).clamp(0.0, extent) / self.cell_m).floor() as usize;
+            q.min(self.side)
+        };
+        let range = |v: f64, origin: f64| index(v - radius, origin)..index(v + radius, origin);
+        (range(p.x, self.origin.x), range(p.y, self.origin.y))
     }
 
     /// Column and row ranges of the cells whose centres may lie within

@@ -146,7 +146,9 @@ pub struct WorldConfig {
     pub grid_cell_m: f64,
     /// Cell side of the belief (target) map, m.
     pub belief_cell_m: f64,
-    /// A belief cell is free when the distance field at its centre is at least this, m.
+    /// A belief cell is free when the distance field at its centre is at
+    /// least this (read at the grid cell right of and below the centre, as
+    /// the original indexes it) and the centre lies outside every obstacle, m.
     pub free_cell_min_edf_m: f64,
     /// Smallest and largest obstacle width (integer metres, uniform), m.
     pub obstacle_width_min_m: u32,
@@ -262,12 +264,27 @@ impl WorldConfig {
     }
 }
 
+/// Which belief cells the sensor considers before its range and occlusion tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorWindow {
+    /// Every cell whose centre may lie in range: the full disc (default).
+    Disc,
+    /// The 2021 original's window: cell indices from ⌊(p − d_max)/cell⌋ to
+    /// ⌊(p + d_max)/cell⌋ per axis (corners clamped to the world) with an
+    /// exclusive end, so the +x column and the +y row are never seen. The
+    /// paper's numbers were made with it; the authors fixed it in mid-2022.
+    Original2021,
+}
+
 /// The range sensor and its error model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
     /// Cells whose centre is strictly closer than this are in range, m (360° field of view).
     pub range_m: f64,
+    /// The cell window the range test runs over (SPEC note on the original's window).
+    pub window: SensorWindow,
     /// Probability of missing a target in a visible cell.
     pub p_false_negative: f64,
     /// Probability of a false alarm in a visible empty cell.
@@ -287,6 +304,7 @@ impl Default for SensorConfig {
     fn default() -> Self {
         Self {
             range_m: 3.5,
+            window: SensorWindow::Disc,
             p_false_negative: 0.1,
             p_false_positive: 0.05,
             odds_occupied: 3.0,

@@ -1,6 +1,9 @@
 //! The episode loop: 0.1 s simulation steps; every N_a steps the robot
 //! measures, the belief is updated, the reward is counted and the
 //! recommender is asked for a new reference; a controller drives towards it.
+//! As in the original environment's reset, the robot also measures once at
+//! its start pose, before the first recommender call, and that measurement
+//! earns no reward (SPEC correction of Dec 2026).
 
 use std::time::Instant;
 
@@ -115,13 +118,14 @@ pub struct Episode<'s> {
 }
 
 impl<'s> Episode<'s> {
+    /// A new episode at the scene's start, after the unrewarded start measurement.
     pub fn new(scene: &'s Scene, config: &'s ExperimentConfig, record_trace: bool) -> Self {
         let world = &scene.world;
         let belief = BeliefMap::prior(world.lattice().cells());
         let information = belief.information_map(&config.sensor);
         let prior_entropy = belief.entropy_of(world.free_cells());
         let state = scene.start;
-        Self {
+        let mut episode = Self {
             scene,
             config,
             local_grid: LocalGrid::around(world, &state, &config.episode),
@@ -139,7 +143,9 @@ impl<'s> Episode<'s> {
                 positions: vec![state.position],
                 ..Trace::default()
             }),
-        }
+        };
+        episode.measure();
+        episode
     }
 
     pub fn scene(&self) -> &Scene {
@@ -205,7 +211,8 @@ impl<'s> Episode<'s> {
             "advance called on a finished episode"
         );
         let cfg = self.config;
-        let world = &self.scene.world;
+        let scene = self.scene;
+        let world = &scene.world;
         let reference = self.clamp_reference(reference);
         let max_steps = cfg.episode.max_steps(cfg.robot.dt_s);
         let mut collided = false;
@@ -231,13 +238,7 @@ impl<'s> Episode<'s> {
         if let Some(t) = &mut self.trace {
             t.references.push(reference);
         }
-        let visible = sensing::visible_cells(world, &cfg.sensor, self.state.position);
-        let information_nats = visible.sum_over(&self.information);
-        let detected =
-            sensing::detected_targets(&cfg.sensor, self.state.position, &self.scene.targets);
-        self.belief.update(world, &cfg.sensor, &visible, &detected);
-        self.information = self.belief.information_map(&cfg.sensor);
-        self.local_grid = LocalGrid::around(world, &self.state, &cfg.episode);
+        let information_nats = self.measure();
         let reward = cfg.reward.step_reward(information_nats, collided);
         self.reward += reward;
         self.policy_steps += 1;
@@ -256,6 +257,23 @@ impl<'s> Episode<'s> {
             information_nats,
             status: self.status,
         }
+    }
+
+    /// Measures at the robot's position: updates the belief, its mutual
+    /// information map and the egocentric grid. Returns the information
+    /// the measurement gained (MI of the visible cells before the update), nats.
+    fn measure(&mut self) -> f64 {
+        let cfg = self.config;
+        let scene = self.scene;
+        let world = &scene.world;
+        let p = self.state.position;
+        let visible = sensing::visible_cells(world, &cfg.sensor, p);
+        let information_nats = visible.sum_over(&self.information);
+        let detected = sensing::detected_targets(&cfg.sensor, p, &scene.targets);
+        self.belief.update(world, &cfg.sensor, &visible, &detected);
+        self.information = self.belief.information_map(&cfg.sensor);
+        self.local_grid = LocalGrid::around(world, &self.state, &cfg.episode);
+        information_nats
     }
 
     /// The record of a finished (or abandoned) episode.

@@ -180,6 +180,28 @@ impl ConvexPolygon {
             .all(|(n, &d)| n.dot(&p) <= d)
     }
 
+    /// Whether the polygon and the box share more than a boundary: their
+    /// overlap along every separating axis (the box's axes and the
+    /// polygon's edge normals) is longer than `tolerance_m`. A box that
+    /// only touches an edge or a corner does not overlap.
+    pub fn overlaps_aabb(&self, b: &Aabb, tolerance_m: f64) -> bool {
+        let a = &self.aabb;
+        let on_box_axes = a.min.x + tolerance_m < b.max.x
+            && b.min.x + tolerance_m < a.max.x
+            && a.min.y + tolerance_m < b.max.y
+            && b.min.y + tolerance_m < a.max.y;
+        on_box_axes
+            && self.normals.iter().zip(&self.offsets).all(|(n, &d)| {
+                // The box corner deepest along −n: the box reaches inside the
+                // edge's half-plane by d − n·corner.
+                let corner = Vec2::new(
+                    if n.x > 0.0 { b.min.x } else { b.max.x },
+                    if n.y > 0.0 { b.min.y } else { b.max.y },
+                );
+                n.dot(&corner) + tolerance_m < d
+            })
+    }
+
     /// The point of the polygon closest to `p` (`p` itself when inside).
     pub fn closest_point(&self, p: Vec2) -> Vec2 {
         if self.contains(p) {

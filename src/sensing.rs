@@ -2,7 +2,7 @@
 //! which targets are detected.
 
 use crate::cells::CellSet;
-use crate::config::SensorConfig;
+use crate::config::{SensorConfig, SensorWindow};
 use crate::geometry::{Aabb, Vec2};
 use crate::world::World;
 
@@ -32,7 +32,10 @@ pub fn visible_cells(world: &World, sensor: &SensorConfig, p: Vec2) -> CellSet {
             n_blockers += 1;
         }
     }
-    let (cols, rows) = lattice.index_window(p, r);
+    let (cols, rows) = match sensor.window {
+        SensorWindow::Disc => lattice.index_window(p, r),
+        SensorWindow::Original2021 => lattice.original_window(p, r),
+    };
     let mut visible = CellSet::EMPTY;
     for j in rows {
         for i in cols.clone() {
@@ -138,6 +141,56 @@ mod tests {
             .count();
         assert_eq!(v.len(), expected);
         assert_eq!(expected, 32);
+    }
+
+    /// Cell centres (x, y) of a set, for hand-checked comparisons.
+    fn centres(world: &World, cells: &CellSet) -> Vec<(f64, f64)> {
+        cells
+            .iter()
+            .map(|c| {
+                let q = world.lattice().center(c);
+                (q.x, q.y)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_original_window_misses_the_plus_x_column_and_plus_y_row() {
+        let world = World::new(&WorldConfig::default(), vec![]);
+        let disc = SensorConfig::default();
+        let original = SensorConfig {
+            window: SensorWindow::Original2021,
+            ..SensorConfig::default()
+        };
+        let missed = |p: Vec2| {
+            let full = visible_cells(&world, &disc, p);
+            let window = visible_cells(&world, &original, p);
+            assert!(window.iter().all(|c| full.contains(c)));
+            let mut diff = CellSet::EMPTY;
+            for c in full.iter().filter(|&c| !window.contains(c)) {
+                diff.insert(c);
+            }
+            centres(&world, &diff)
+        };
+        // From (0.2, 0.3) the window ends before column x = 3.5 and row
+        // y = 3.5; in range there: (3.5, −0.5), (3.5, 0.5) and (−0.5, 3.5),
+        // (0.5, 3.5), (1.5, 3.5).
+        let mut m = missed(Vec2::new(0.2, 0.3));
+        m.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(
+            m,
+            vec![(-0.5, 3.5), (0.5, 3.5), (1.5, 3.5), (3.5, -0.5), (3.5, 0.5)]
+        );
+        // Next to the +x wall the excluded column is the world's last one.
+        let mut m = missed(Vec2::new(6.2, 0.3));
+        m.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(
+            m,
+            vec![(5.5, 3.5), (6.5, 3.5), (7.5, 3.5), (9.5, -0.5), (9.5, 0.5)]
+        );
+        // In the upper-right part of its cell the robot misses nothing in
+        // range: the excluded column and row lie 3.8 m away.
+        assert!(missed(Vec2::new(-4.3, -4.3)).is_empty());
     }
 
     #[test]

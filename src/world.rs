@@ -11,26 +11,47 @@ use crate::geometry::{segment_aabb, Aabb, ConvexPolygon, Vec2};
 use crate::robot::RobotState;
 use crate::sensing;
 
+/// Shapes closer than this count as touching, m: a numerical tolerance for
+/// edges that lie on grid lines, so that 0.5 and −10 + 105 · 0.1 agree.
+const TOUCH_TOLERANCE_M: f64 = 1e-9;
+
 /// The 0.1 m occupancy grid and its Euclidean distance field.
 #[derive(Debug, Clone)]
 pub struct ObstacleGrid {
     /// Where the cells are; row-major, y rows and x columns.
     pub lattice: Lattice,
-    /// The cell centre lies in an obstacle or wall.
+    /// Some part of the cell lies in an obstacle or wall.
     occupied: Vec<bool>,
     /// Distance from the cell centre to the nearest occupied cell centre, m.
     edf: Vec<f32>,
 }
 
 impl ObstacleGrid {
+    /// Rasterises conservatively, as the original environment does: a cell
+    /// is occupied when a shape covers any part of it, not only its centre.
+    /// A shape that merely touches a cell along an edge leaves it free, so
+    /// walls and obstacles whose edges lie on grid lines do not grow.
     fn build(lattice: Lattice, shapes: &[ConvexPolygon]) -> Self {
-        let occupied: Vec<bool> = (0..lattice.cells())
-            .map(|k| {
-                let c = lattice.center(k);
-                shapes.iter().any(|s| s.aabb().contains(c) && s.contains(c))
-            })
-            .collect();
-        let edf = distance_transform(&occupied, lattice.side)
+        let side = lattice.side;
+        let mut occupied = vec![false; lattice.cells()];
+        let index = |v: f64, origin: f64| {
+            (((v - origin) / lattice.cell_m).floor().max(0.0) as usize).min(side)
+        };
+        for shape in shapes {
+            let bb = shape.aabb();
+            let cols = index(bb.min.x, lattice.origin.x)..index(bb.max.x, lattice.origin.x) + 1;
+            let rows = index(bb.min.y, lattice.origin.y)..index(bb.max.y, lattice.origin.y) + 1;
+            for j in rows.start..rows.end.min(side) {
+                for i in cols.start..cols.end.min(side) {
+                    let k = j * side + i;
+                    if !occupied[k] && shape.overlaps_aabb(&lattice.cell_box(k), TOUCH_TOLERANCE_M)
+                    {
+                        occupied[k] = true;
+                    }
+                }
+            }
+        }
+        let edf = distance_transform(&occupied, side)
             .into_iter()
             .map(|d2| (d2.sqrt() * lattice.cell_m) as f32)
             .collect();
@@ -39,6 +60,15 @@ impl ObstacleGrid {
             occupied,
             edf,
         }
+    }
+
+    /// The cell the original's image indexing picks for a point on grid
+    /// lines, such as a belief cell centre: x rounded down and y rounded up
+    /// (its image rows run from the top), i.e. the cell to the right of and
+    /// below `p`.
+    pub fn cell_below_right_of(&self, p: Vec2) -> Option<usize> {
+        let half = self.lattice.cell_m / 2.0;
+        self.cell_of(p + Vec2::new(half, -half))
     }
 
     /// Index of the cell containing `p`, `None` outside the grid.
@@ -176,9 +206,20 @@ impl World {
             origin,
         };
         assert!(lattice.cells() <= MAX_CELLS, "validated by WorldConfig");
+        // One rule with visibility (exact segments to cell centres): a cell
+        // is free when the grid cell at its centre is free (the SPEC's EDF
+        // test) and its centre lies strictly outside every shape, so no free
+        // cell has its centre on an edge, where no segment could reach it.
         let mut free_cells = CellSet::EMPTY;
         for c in 0..lattice.cells() {
-            if grid.edf(lattice.center(c)) >= config.free_cell_min_edf_m {
+            let centre = lattice.center(c);
+            let grid_free = grid
+                .cell_below_right_of(centre)
+                .is_some_and(|k| grid.edf[k] as f64 >= config.free_cell_min_edf_m);
+            let clear = shapes
+                .iter()
+                .all(|s| s.distance(centre) > TOUCH_TOLERANCE_M);
+            if grid_free && clear {
                 free_cells.insert(c);
             }
         }
@@ -228,7 +269,8 @@ impl World {
         &self.lattice
     }
 
-    /// Belief cells whose centre is not in an obstacle; only these count for coverage.
+    /// Belief cells whose centre lies strictly outside every obstacle and
+    /// wall and whose centre grid cell is free; only these count for coverage.
     pub fn free_cells(&self) -> &CellSet {
         &self.free_cells
     }
@@ -514,6 +556,113 @@ mod tests {
         // Walls are inside the world: the outermost cells are occupied.
         assert!(world.edf(Vec2::new(-9.95, 0.0)) == 0.0);
         assert!((world.edf(Vec2::new(-9.75, 0.0)) - 0.1).abs() < 1e-6);
+    }
+
+    /// Area of a convex polygon clipped to a box (Sutherland–Hodgman).
+    fn clipped_area(polygon: &ConvexPolygon, b: &Aabb) -> f64 {
+        let mut pts: Vec<Vec2> = polygon.vertices().to_vec();
+        // Each box side as (axis, bound, keep the side below the bound).
+        for (axis, bound, below) in [
+            (0, b.max.x, true),
+            (0, b.min.x, false),
+            (1, b.max.y, true),
+            (1, b.min.y, false),
+        ] {
+            let inside = |p: &Vec2| {
+                if below {
+                    p[axis] <= bound
+                } else {
+                    p[axis] >= bound
+                }
+            };
+            let mut out = Vec::new();
+            for i in 0..pts.len() {
+                let (a, c) = (pts[i], pts[(i + 1) % pts.len()]);
+                if inside(&a) {
+                    out.push(a);
+                }
+                if inside(&a) != inside(&c) {
+                    let t = (bound - a[axis]) / (c[axis] - a[axis]);
+                    out.push(a + t * (c - a));
+                }
+            }
+            pts = out;
+            if pts.is_empty() {
+                return 0.0;
+            }
+        }
+        let n = pts.len();
+        (0..n)
+            .map(|i| pts[i].perp(&pts[(i + 1) % n]))
+            .sum::<f64>()
+            .abs()
+            / 2.0
+    }
+
+    #[test]
+    fn a_grid_cell_is_occupied_exactly_when_an_obstacle_covers_part_of_it() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..6 {
+            let obstacle = ConvexPolygon::rectangle(
+                Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)),
+                rng.random_range(0.3..4.0),
+                rng.random_range(0.3..2.0),
+                rng.random_range(-1.6..1.6),
+            );
+            let world = World::new(&WorldConfig::default(), vec![obstacle.clone()]);
+            let g = world.grid();
+            for k in 0..g.lattice.cells() {
+                let cell = g.lattice.cell_box(k);
+                if cell.distance(Vec2::zeros()) > 6.0 {
+                    continue;
+                }
+                let covered = clipped_area(&obstacle, &cell) > 1e-12;
+                assert_eq!(g.occupancy()[k], covered, "grid cell {k} {cell:?}");
+            }
+        }
+        // Edges on grid lines (the walls' inner faces, integer-metre
+        // rectangles) leave the cells beyond them free: no growth.
+        let world = World::new(
+            &WorldConfig::default(),
+            vec![ConvexPolygon::rectangle(Vec2::new(0.5, 0.5), 1.0, 1.0, 0.0)],
+        );
+        let occupied = world.grid().occupancy().iter().filter(|&&o| o).count();
+        let walls = World::new(&WorldConfig::default(), vec![]);
+        let wall_cells = walls.grid().occupancy().iter().filter(|&&o| o).count();
+        assert_eq!(wall_cells, 200 * 200 - 196 * 196);
+        assert_eq!(occupied, wall_cells + 100);
+    }
+
+    #[test]
+    fn cells_with_centres_on_obstacle_edges_are_not_free() {
+        // A 1 m pillar centred on integer coordinates has its corners on
+        // four cell centres; a wall 0.5 m thick with its lower edge on
+        // y = 3.5 (a row of centres) and one whose edge is 0.05 m above it.
+        let pillar = ConvexPolygon::rectangle(Vec2::new(2.0, -3.0), 1.0, 1.0, 0.0);
+        let on_line = ConvexPolygon::rectangle(Vec2::new(5.0, 3.75), 4.0, 0.5, 0.0);
+        let near_line = ConvexPolygon::rectangle(Vec2::new(-5.0, 3.8), 4.0, 0.5, 0.0);
+        let cfg = WorldConfig::default();
+        let world = World::new(&cfg, vec![pillar, on_line, near_line]);
+        let free = |x: f64, y: f64| {
+            world
+                .free_cells()
+                .contains(world.lattice().cell_of(Vec2::new(x, y)).unwrap())
+        };
+        for (x, y) in [(1.5, -3.5), (2.5, -3.5), (1.5, -2.5), (2.5, -2.5)] {
+            assert!(!free(x, y), "pillar corner ({x}, {y})");
+        }
+        assert!(free(2.5, -1.5) && free(0.5, -3.5));
+        // On the edge: not free. 0.05 m below an edge: the grid cell right
+        // of and below the centre is clear, so free (and seen from below).
+        assert!(!free(4.5, 3.5) && free(4.5, 2.5) && free(4.5, 4.5));
+        assert!(free(-5.5, 3.5) && free(-5.5, 4.5));
+        // Every free cell is seen from some reachable pose.
+        let robot = RobotConfig::default();
+        let start = Vec2::new(-7.0, -7.0);
+        assert_eq!(
+            world.first_unobservable_cell(start, &robot, &SensorConfig::default()),
+            None
+        );
     }
 
     #[test]

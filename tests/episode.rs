@@ -1,13 +1,15 @@
 //! The episode loop: termination kinds, entropy, identical maps.
 
+use wtln::belief::{self, BeliefMap};
 use wtln::config::ExperimentConfig;
-use wtln::control::{Controller, MpcController, PursuitConfig, PursuitController};
+use wtln::control::{ControlStats, Controller, MpcController, PursuitConfig, PursuitController};
 use wtln::episode::{run_episode, Episode, Failure, Status};
 use wtln::generator;
 use wtln::geometry::{ConvexPolygon, Vec2};
 use wtln::recommender::{GreedyConfig, GreedyRecommender, RandomRecommender, ViewpointRecommender};
-use wtln::robot::RobotState;
+use wtln::robot::{Input, RobotState};
 use wtln::world::{Scene, World};
+use wtln::{mapfile, sensing};
 
 fn scene(
     cfg: &ExperimentConfig,
@@ -145,4 +147,127 @@ fn every_planner_gets_the_same_map() {
     assert_eq!(ra.map_hash, rb.map_hash);
     assert_eq!(ra.map_hash, a.content_hash());
     assert!(ra.min_clearance_m >= 0.0 && rb.min_clearance_m >= 0.0);
+}
+
+/// Holds the robot where it is (at rest it stays put).
+struct Hold;
+
+impl Controller for Hold {
+    fn reset(&mut self, _world: &World, _state: &RobotState) {}
+    fn control(&mut self, _world: &World, _state: &RobotState, _reference: Vec2) -> Input {
+        Input::default()
+    }
+    fn plan(&self) -> &[Vec2] {
+        &[]
+    }
+    fn stats(&self) -> ControlStats {
+        ControlStats::default()
+    }
+}
+
+#[test]
+fn the_start_view_is_measured_once_and_not_paid() {
+    let cfg = ExperimentConfig::default();
+    let start = Vec2::new(-2.0, 1.0);
+    // One target in range of the start, so the start measurement is mixed evidence.
+    let s = scene(
+        &cfg,
+        vec![ConvexPolygon::rectangle(Vec2::new(3.0, 0.0), 1.0, 4.0, 0.0)],
+        RobotState::at_rest(start, 0.0),
+        vec![Vec2::new(-1.0, 2.0), Vec2::new(6.0, -7.0)],
+    );
+    let visible = sensing::visible_cells(&s.world, &cfg.sensor, start);
+    let detected = sensing::detected_targets(&cfg.sensor, start, &s.targets);
+    assert_eq!(detected.len(), 1);
+    let mut once = BeliefMap::prior(s.world.lattice().cells());
+    once.update(&s.world, &cfg.sensor, &visible, &detected);
+
+    let mut e = Episode::new(&s, &cfg, false);
+    // Exactly one measurement at the start: a second would move the log-odds further.
+    assert_eq!(e.belief(), &once);
+    assert!(e.entropy_ratio() < 1.0);
+    // Recommenders see the measured belief and its information map.
+    let ctx = e.context();
+    assert_eq!(ctx.belief, &once);
+    assert_eq!(ctx.information, &once.information_map(&cfg.sensor)[..]);
+    assert_eq!(ctx.policy_step, 0);
+
+    // Standing still, step 1 pays only what a second look at the same cells
+    // is worth, not the start view.
+    let prior_view = visible.len() as f64 * belief::mutual_information(0.0, &cfg.sensor);
+    let second_look = visible.sum_over(&once.information_map(&cfg.sensor));
+    let o = e.advance(start, &mut Hold);
+    assert_eq!(e.state().position, start);
+    assert!((o.information_nats - second_look).abs() < 1e-12);
+    assert!(
+        o.information_nats < prior_view - 1.0,
+        "{o:?} vs {prior_view}"
+    );
+    let r = e.record("hold-test", &[], ControlStats::default());
+    assert!((r.reward - cfg.reward.step_reward(second_look, false)).abs() < 1e-12);
+}
+
+/// Writes a map file and loads it as a user's `--map-file` would.
+fn load_map(text: &str, cfg: &ExperimentConfig) -> Scene {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("map.toml");
+    std::fs::write(&path, text).unwrap();
+    mapfile::load(&path, cfg).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn maps_with_edges_on_half_metre_lines_load_and_are_completed() {
+    let cfg = ExperimentConfig::default();
+    let pillars = r#"
+        name = "pillars on integer centres"
+        targets = [[4.0, 4.5], [-6.5, -3.0], [7.2, -6.1]]
+        [start]
+        position = [-7.0, 7.0]
+        [[obstacles]]
+        center = [-3.0, 2.0]
+        size = [1.0, 1.0]
+        [[obstacles]]
+        center = [2.0, 3.0]
+        size = [1.0, 1.0]
+        [[obstacles]]
+        center = [0.0, -4.0]
+        size = [1.0, 1.0]
+        [[obstacles]]
+        center = [5.0, -1.0]
+        size = [1.0, 1.0]
+    "#;
+    // Walls 0.5 m thick: one with an edge on a cell-centre line (y = 3.5), one
+    // with an edge 0.05 m off it (y = 3.55), one on x = −2.5.
+    let walls = r#"
+        name = "walls on and near half-metre lines"
+        targets = [[4.0, 6.0], [-6.0, -6.0], [6.0, -2.0]]
+        [start]
+        position = [-7.0, 0.0]
+        [[obstacles]]
+        center = [5.0, 3.75]
+        size = [6.0, 0.5]
+        [[obstacles]]
+        center = [-5.0, 3.8]
+        size = [4.0, 0.5]
+        [[obstacles]]
+        center = [-2.25, -4.0]
+        size = [0.5, 6.0]
+    "#;
+    for text in [pillars, walls] {
+        let s = load_map(text, &cfg);
+        let w = &s.world;
+        // No free cell has its centre on or inside an obstacle edge.
+        for c in w.free_cells().iter() {
+            assert!(w.distance_to_obstacles(w.lattice().center(c)) > 0.0);
+        }
+        let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+        let mut greedy = GreedyRecommender::new(GreedyConfig::default());
+        let (r, _) = run_episode(&s, &cfg, &mut greedy, &mut mpc, false).unwrap();
+        assert!(r.success, "{}: {r:?}", s.label);
+        assert!(r.min_clearance_m >= 0.0);
+    }
+    // The pillars' corners lie on cell centres: those cells are not free.
+    let s = load_map(pillars, &cfg);
+    let corner = s.world.lattice().cell_of(Vec2::new(2.5, 3.5)).unwrap();
+    assert!(!s.world.free_cells().contains(corner));
 }

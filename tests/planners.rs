@@ -5,6 +5,7 @@ use wtln::config::ExperimentConfig;
 use wtln::episode::Episode;
 use wtln::generator;
 use wtln::geometry::Vec2;
+use wtln::recommender::greedy::Sampling;
 use wtln::recommender::mcts::{backup, uct, Pose};
 use wtln::recommender::{
     GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, PlanningContext,
@@ -201,4 +202,47 @@ fn node_parent_position(
     node: &wtln::recommender::mcts::Node,
 ) -> Vec2 {
     tree[node.parent.unwrap()].pose.position
+}
+
+/// Kolmogorov–Smirnov distance between a sample and the uniform law on [lo, hi].
+fn ks_uniform(mut sample: Vec<f64>, lo: f64, hi: f64) -> f64 {
+    sample.sort_by(f64::total_cmp);
+    let n = sample.len() as f64;
+    sample
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let f = ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
+            (f - i as f64 / n).abs().max((i as f64 + 1.0) / n - f)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn greedy_disc_radius_and_angle_are_uniform_as_in_the_original() {
+    with_context(1, 0, |ctx| {
+        let cfg = GreedyConfig {
+            sampling: Sampling::Disc,
+            ..GreedyConfig::default()
+        };
+        let radius = cfg.disc_radius_m;
+        let mut g = GreedyRecommender::new(cfg);
+        g.reset(ctx.world, 5).unwrap();
+        let p = ctx.state.position;
+        let offsets: Vec<Vec2> = (0..100)
+            .flat_map(|_| g.candidates(ctx))
+            .map(|c| c - p)
+            .collect();
+        let n = offsets.len() as f64;
+        // 1 % critical value of the KS distance; an area-uniform radius
+        // (density ∝ r) is 0.25 away from the uniform law.
+        let critical = 1.63 / n.sqrt();
+        let radii: Vec<f64> = offsets.iter().map(|d| d.norm()).collect();
+        assert!(radii.iter().all(|&r| r <= radius + 1e-12));
+        let d = ks_uniform(radii, 0.0, radius);
+        assert!(d < critical, "radius KS distance {d} ≥ {critical}");
+        let angles: Vec<f64> = offsets.iter().map(|d| d.y.atan2(d.x)).collect();
+        let d = ks_uniform(angles, -std::f64::consts::PI, std::f64::consts::PI);
+        assert!(d < critical, "angle KS distance {d} ≥ {critical}");
+    });
 }

@@ -17,7 +17,9 @@ use crate::world::World;
 pub enum Sampling {
     /// Uniform in the action square around the robot (the paper).
     Square,
-    /// Uniform in a disc around the robot (the original code).
+    /// In a disc around the robot as the original code draws it: radius
+    /// uniform in [0, R] and angle uniform, so not area-uniform (denser
+    /// near the robot).
     Disc,
 }
 
@@ -86,7 +88,7 @@ impl GreedyRecommender {
                     )
                 }
                 Sampling::Disc => {
-                    let r = self.cfg.disc_radius_m * self.rng.random::<f64>().sqrt();
+                    let r = self.rng.random_range(0.0..=self.cfg.disc_radius_m);
                     let a = self
                         .rng
                         .random_range(-std::f64::consts::PI..std::f64::consts::PI);
