@@ -5,7 +5,7 @@ mod common;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::time::Instant;
-use wtln::config::ExperimentConfig;
+use wtln::config::{ExperimentConfig, MpcConfig};
 use wtln::control::{Controller, MpcController};
 use wtln::episode::Episode;
 use wtln::generator;
@@ -86,7 +86,7 @@ impl Controller for Recorder {
     }
 }
 
-/// States and references along greedy episodes on 3-obstacle maps, every 0.1 s.
+/// States and references along greedy episodes on `scenes`, every 0.1 s.
 fn mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, RobotState, Vec2)> {
     let mut out = Vec::new();
     for (i, scene) in scenes.iter().enumerate() {
@@ -101,39 +101,70 @@ fn mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, Robot
     out
 }
 
+/// The MPC formulations compared: the paper's one stage per step, and
+/// the shipped default.
+fn mpc_variants(cfg: &ExperimentConfig) -> Vec<(&'static str, MpcConfig)> {
+    let paper = MpcConfig {
+        stage_steps: vec![1; cfg.mpc.horizon_steps],
+        ..cfg.mpc.clone()
+    };
+    vec![("one_stage_per_step", paper), ("default", cfg.mpc.clone())]
+}
+
+/// Replays the same recorded states in order (warm plans) through each MPC
+/// variant: prints step-time percentiles and solver counters, then benches.
+fn bench_mpc_states(c: &mut Criterion, name: &str, cfg: &ExperimentConfig, scenes: &[Scene]) {
+    let samples = mpc_trajectory(cfg, scenes);
+    for (variant, mpc_cfg) in mpc_variants(cfg) {
+        let mut mpc = MpcController::new(mpc_cfg, cfg.robot.clone()).unwrap();
+        let mut times: Vec<f64> = samples
+            .iter()
+            .map(|(i, s, r)| {
+                let t = Instant::now();
+                black_box(mpc.control(&scenes[*i].world, s, *r));
+                t.elapsed().as_secs_f64()
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        let pct = |q: f64| times[((times.len() - 1) as f64 * q) as usize] * 1e3;
+        let stats = mpc.stats();
+        eprintln!(
+            "mpc_step/{name}/{variant} over {} states: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; \
+             {:.2} QPs per step, {:.1} interior-point iterations per QP, {} fallbacks",
+            times.len(),
+            pct(0.5),
+            pct(0.99),
+            pct(1.0),
+            stats.qp_solves as f64 / stats.solves as f64,
+            stats.mean_solver_iterations(),
+            stats.fallbacks
+        );
+        c.bench_function(&format!("mpc_step/{name}/{variant}"), |b| {
+            let mut k = 0;
+            b.iter(|| {
+                let (i, s, r) = &samples[k % samples.len()];
+                k += 1;
+                black_box(mpc.control(&scenes[*i].world, s, *r))
+            })
+        });
+    }
+}
+
+/// MPC steps along greedy episodes (driven by the default MPC): 4 random
+/// maps per obstacle count, and the hand-made narrow passage (a 1.6 m gap),
+/// where constraints bind most.
 fn mpc_step(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
-    let scenes: Vec<Scene> = (0..4)
-        .map(|i| generator::generate(&cfg, 2022, 3, i).unwrap())
-        .collect();
-    let samples = mpc_trajectory(&cfg, &scenes);
-    // Percentiles over the whole trajectory, replayed in order (warm plans).
-    let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
-    let mut times: Vec<f64> = samples
-        .iter()
-        .map(|(i, s, r)| {
-            let t = Instant::now();
-            black_box(mpc.control(&scenes[*i].world, s, *r));
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    let pct = |q: f64| times[((times.len() - 1) as f64 * q) as usize] * 1e3;
-    eprintln!(
-        "mpc_step over {} states: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
-        times.len(),
-        pct(0.5),
-        pct(0.99),
-        pct(1.0)
-    );
-    c.bench_function("mpc_step/3_obstacles", |b| {
-        let mut k = 0;
-        b.iter(|| {
-            let (i, s, r) = &samples[k % samples.len()];
-            k += 1;
-            black_box(mpc.control(&scenes[*i].world, s, *r))
-        })
-    });
+    for n in 1..=3 {
+        let scenes: Vec<Scene> = (0..4)
+            .map(|i| generator::generate(&cfg, 2022, n, i).unwrap())
+            .collect();
+        bench_mpc_states(c, &format!("{n}_obstacles"), &cfg, &scenes);
+    }
+    let passage =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/maps/narrow_passage.toml");
+    let scene = wtln::mapfile::load(&passage, &cfg).unwrap();
+    bench_mpc_states(c, "narrow_passage", &cfg, &[scene]);
 }
 
 criterion_group!(benches, recommenders, mpc_step);

@@ -486,6 +486,11 @@ impl EpisodeConfig {
 pub struct MpcConfig {
     /// Prediction horizon, steps of `robot.dt_s`.
     pub horizon_steps: usize,
+    /// Steps each QP stage spans, adding up to `horizon_steps`: the stage's
+    /// input is held over its steps (move blocking) and its collision
+    /// constraints apply at its end. One step per stage is the paper's
+    /// formulation; fewer, longer stages make each solve cheaper.
+    pub stage_steps: Vec<usize>,
     /// Terminal position weight per axis, divided by max(‖p_t − p_ref‖, normalisation floor).
     pub terminal_weight: f64,
     /// Floor of the terminal-cost normalisation distance, m.
@@ -496,8 +501,12 @@ pub struct MpcConfig {
     pub yaw_accel_weight: f64,
     /// Weight of ω², (rad/s)⁻².
     pub yaw_rate_weight: f64,
-    /// Obstacles (walls included) constrained at each stage.
+    /// Obstacles (walls included) constrained at each stage, nearest first.
     pub constrained_obstacles: usize,
+    /// Shapes farther from the robot than it can travel in the horizon
+    /// (top speed × horizon) plus its clearance plus this get no
+    /// constraint rows: they cannot bind before the next solve, m.
+    pub constraint_reach_margin_m: f64,
     /// Added to the robot radius in the collision constraints, m. Not in the
     /// paper: it absorbs the linearisation error of one step, so that a
     /// plan that grazes an obstacle never becomes contact.
@@ -521,12 +530,14 @@ impl Default for MpcConfig {
     fn default() -> Self {
         Self {
             horizon_steps: 15,
+            stage_steps: vec![1, 2, 3, 4, 5],
             terminal_weight: 5.0,
             terminal_normalisation_floor_m: 0.2,
             accel_weight: 0.003,
             yaw_accel_weight: 0.003,
             yaw_rate_weight: 0.001,
             constrained_obstacles: 4,
+            constraint_reach_margin_m: 1.0,
             safety_margin_m: 0.05,
             slack_weight: 1e4,
             slack_weight_quadratic: 1e4,
@@ -541,6 +552,22 @@ impl Default for MpcConfig {
 impl MpcConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
         check::at_least("mpc.horizon_steps", self.horizon_steps, 1)?;
+        if self.stage_steps.is_empty() || self.stage_steps.contains(&0) {
+            return Err(Invalid::new(
+                "mpc.stage_steps",
+                "needs at least one stage, each of at least one step",
+            ));
+        }
+        let total: usize = self.stage_steps.iter().sum();
+        if total != self.horizon_steps {
+            return Err(Invalid::new(
+                "mpc.stage_steps",
+                format!(
+                    "the stages span {total} steps but mpc.horizon_steps is {}; make them add up",
+                    self.horizon_steps
+                ),
+            ));
+        }
         check::positive("mpc.terminal_weight", self.terminal_weight)?;
         check::positive(
             "mpc.terminal_normalisation_floor_m",
@@ -550,6 +577,10 @@ impl MpcConfig {
         check::non_negative("mpc.yaw_accel_weight", self.yaw_accel_weight)?;
         check::non_negative("mpc.yaw_rate_weight", self.yaw_rate_weight)?;
         check::non_negative("mpc.safety_margin_m", self.safety_margin_m)?;
+        check::non_negative(
+            "mpc.constraint_reach_margin_m",
+            self.constraint_reach_margin_m,
+        )?;
         check::positive("mpc.slack_weight", self.slack_weight)?;
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
         check::non_negative("mpc.slack_tolerance_m", self.slack_tolerance_m)?;

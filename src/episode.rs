@@ -60,6 +60,8 @@ pub struct EpisodeRecord {
     pub runtime_max_s: f64,
     /// Mean wall time of one controller solve, s (0 for non-optimising controllers).
     pub mpc_mean_s: f64,
+    /// Mean interior-point iterations per controller QP (0 for non-optimising controllers).
+    pub mpc_iterations_mean: f64,
     /// Controller steps that fell back to a previous plan or braking.
     pub mpc_fallbacks: usize,
     /// Entropy of the free cells at the end over their prior entropy.
@@ -307,6 +309,7 @@ impl<'s> Episode<'s> {
             },
             runtime_max_s: runtimes_s.iter().copied().fold(0.0, f64::max),
             mpc_mean_s: control.mean_solve_s(),
+            mpc_iterations_mean: control.mean_solver_iterations(),
             mpc_fallbacks: control.fallbacks,
             entropy_ratio: self.entropy_ratio(),
             min_clearance_m: self.min_clearance,

@@ -349,7 +349,9 @@ pub fn table_markdown(
         .fold(f64::INFINITY, f64::min);
     let fallbacks: usize = records.iter().map(|r| r.mpc_fallbacks).sum();
     let mpc_mean = records.iter().map(|r| r.mpc_mean_s).sum::<f64>() / records.len().max(1) as f64;
-    let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms.", records.len(), mpc_mean * 1e3);
+    let mpc_iterations =
+        records.iter().map(|r| r.mpc_iterations_mean).sum::<f64>() / records.len().max(1) as f64;
+    let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms ({mpc_iterations:.1} interior-point iterations per QP).", records.len(), mpc_mean * 1e3);
     let s = &manifest.scenario;
     let _ = writeln!(t, "\n## Run\n");
     let _ = writeln!(t, "- command: `{}`", info.command);

@@ -135,7 +135,7 @@ fn table_writes_the_contract_files_and_ignores_thread_count() {
         .to_string();
     assert_eq!(
         header,
-        "planner,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_fallbacks,entropy_ratio,min_clearance_m,path_length_m"
+        "planner,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_iterations_mean,mpc_fallbacks,entropy_ratio,min_clearance_m,path_length_m"
     );
     let summary = std::fs::read_to_string(one.join("summary.csv")).unwrap();
     assert!(summary.starts_with("planner,obstacles,episodes,reward_mean,reward_std,reward_ci95,failure_pct,completion_time_mean_s,runtime_mean_s,runtime_p95_s"));

@@ -18,6 +18,10 @@ pub struct ControlStats {
     pub solves: usize,
     /// Steps where the solver failed and a fallback input was used.
     pub fallbacks: usize,
+    /// Quadratic programs solved (a step may solve more than one).
+    pub qp_solves: usize,
+    /// Interior-point iterations over all quadratic programs.
+    pub solver_iterations: usize,
     /// Wall time spent solving, s.
     pub solve_time_s: f64,
 }
@@ -29,6 +33,15 @@ impl ControlStats {
             0.0
         } else {
             self.solve_time_s / self.solves as f64
+        }
+    }
+
+    /// Mean interior-point iterations per quadratic program (0 without any).
+    pub fn mean_solver_iterations(&self) -> f64 {
+        if self.qp_solves == 0 {
+            0.0
+        } else {
+            self.solver_iterations as f64 / self.qp_solves as f64
         }
     }
 }
