@@ -274,6 +274,7 @@ pub enum SensorWindow {
     /// ⌊(p + d_max)/cell⌋ per axis (corners clamped to the world) with an
     /// exclusive end, so the +x column and the +y row are never seen. The
     /// paper's numbers were made with it; the authors fixed it in mid-2022.
+    #[serde(rename = "original_2021")]
     Original2021,
 }
 

@@ -1,7 +1,7 @@
 //! The episode loop: termination kinds, entropy, identical maps.
 
 use wtln::belief::{self, BeliefMap};
-use wtln::config::ExperimentConfig;
+use wtln::config::{ExperimentConfig, SensorWindow};
 use wtln::control::{ControlStats, Controller, MpcController, PursuitConfig, PursuitController};
 use wtln::episode::{run_episode, Episode, Failure, Status};
 use wtln::generator;
@@ -270,4 +270,21 @@ fn maps_with_edges_on_half_metre_lines_load_and_are_completed() {
     let s = load_map(pillars, &cfg);
     let corner = s.world.lattice().cell_of(Vec2::new(2.5, 3.5)).unwrap();
     assert!(!s.world.free_cells().contains(corner));
+}
+
+#[test]
+fn the_shipped_scenarios_and_maps_load() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let paper = wtln::config::Scenario::load(&root.join("paper.toml")).unwrap();
+    let window = wtln::config::Scenario::load(&root.join("paper_2021_window.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(paper.experiment.sensor.window, SensorWindow::Disc);
+    assert_eq!(window.experiment.sensor.window, SensorWindow::Original2021);
+    // Same maps: only the sensor window differs.
+    assert_eq!((paper.seed, paper.maps_per_count), (window.seed, window.maps_per_count));
+    let cfg = ExperimentConfig::default();
+    for entry in std::fs::read_dir(root.join("maps")).unwrap() {
+        let path = entry.unwrap().path();
+        mapfile::load(&path, &cfg).unwrap_or_else(|e| panic!("{e}"));
+    }
 }
