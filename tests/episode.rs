@@ -281,7 +281,10 @@ fn the_shipped_scenarios_and_maps_load() {
     assert_eq!(paper.experiment.sensor.window, SensorWindow::Disc);
     assert_eq!(window.experiment.sensor.window, SensorWindow::Original2021);
     // Same maps: only the sensor window differs.
-    assert_eq!((paper.seed, paper.maps_per_count), (window.seed, window.maps_per_count));
+    assert_eq!(
+        (paper.seed, paper.maps_per_count),
+        (window.seed, window.maps_per_count)
+    );
     let cfg = ExperimentConfig::default();
     for entry in std::fs::read_dir(root.join("maps")).unwrap() {
         let path = entry.unwrap().path();
