@@ -20,11 +20,12 @@
 //! (its sparsity pattern never changes) and only its values are updated
 //! before each solve.
 //!
-//! Measured (README, "MPC speed"): on the same replayed states, the
-//! default is 2.2× faster than one stage per step, which itself is 1.6×
+//! Measured (README, "MPC speed"): on the same replayed states the
+//! default is ≈ 2× faster than one stage per step, which itself is ≈ 1.7×
 //! faster than four rows per stage with iterative refinement; what is left
 //! is Clarabel's LDL factorisation and triangular solves (half the samples
-//! in perf) over ≈ 10 interior-point iterations.
+//! in perf) over ≈ 10 interior-point iterations. Looser tolerances and
+//! fewer or no equilibration passes gained under 10 % and were not kept.
 
 use std::time::Instant;
 
