@@ -6,7 +6,7 @@ use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
 use crate::config::{default_scenario_path, Scenario};
-use crate::episode::{run_episode, EpisodeRecord};
+use crate::episode::{run_episode, EpisodeRecord, Failure};
 use crate::planners::{self, PlannerFiles};
 use crate::sweep::{self, Shard, SweepManifest};
 use crate::world::Scene;
@@ -204,6 +204,11 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     let files = PlannerFiles {
         dir: args.planners_dir,
     };
+    let maps = args.maps.unwrap_or(scenario.maps_per_count);
+    let obstacle_counts = args
+        .obstacles
+        .unwrap_or_else(|| scenario.obstacle_counts.clone());
+    check_sweep(maps, &obstacle_counts, &args.planners)?;
     for p in &args.planners {
         if !planners::all_planners().contains(&p.as_str()) {
             bail!(
@@ -213,10 +218,8 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         }
     }
     let manifest = SweepManifest {
-        maps: args.maps.unwrap_or(scenario.maps_per_count),
-        obstacle_counts: args
-            .obstacles
-            .unwrap_or_else(|| scenario.obstacle_counts.clone()),
+        maps,
+        obstacle_counts,
         planner_configs: sweep::planner_configs(&args.planners, &files)?,
         planners: args.planners,
         shard: args.shard,
@@ -355,7 +358,82 @@ fn episode(args: EpisodeArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&record)?);
     } else {
-        println!("{record:#?}");
+        print!("{}", episode_summary(&record, &scene.label));
+    }
+    Ok(())
+}
+
+/// A short human-readable account of one episode.
+fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
+    let outcome = match (r.completion_time_s, r.failure) {
+        (Some(t), _) => format!("covered in {t:.1} s ({} policy steps)", r.policy_steps),
+        (None, Failure::Collision) => format!("collision at {:.1} s", r.sim_time_s),
+        (None, _) => format!("timeout: not covered by {:.1} s", r.sim_time_s),
+    };
+    let ms = |s: f64| s * 1e3;
+    let mut out = format!("{} on {label} (map hash {})\n", r.planner, r.map_hash);
+    for (what, value) in [
+        ("outcome", outcome),
+        ("reward", format!("{:.2}", r.reward)),
+        (
+            "entropy left",
+            format!("{:.1} % of the free cells' prior", 100.0 * r.entropy_ratio),
+        ),
+        ("path length", format!("{:.1} m", r.path_length_m)),
+        ("min clearance", format!("{:.3} m", r.min_clearance_m)),
+        (
+            "recommender",
+            format!(
+                "{:.3} ms per call (max {:.3} ms)",
+                ms(r.runtime_mean_s),
+                ms(r.runtime_max_s)
+            ),
+        ),
+        (
+            "controller",
+            format!(
+                "{:.3} ms per step, {:.1} interior-point iterations per QP, {} fallbacks",
+                ms(r.mpc_mean_s),
+                r.mpc_iterations_mean,
+                r.mpc_fallbacks
+            ),
+        ),
+    ] {
+        out.push_str(&format!("  {:<14} {value}\n", format!("{what}:")));
+    }
+    out
+}
+
+/// Refuses sweep arguments that would run nothing, or a planner or an
+/// obstacle count twice.
+fn check_sweep(
+    maps: usize,
+    obstacle_counts: &[usize],
+    planner_names: &[String],
+) -> anyhow::Result<()> {
+    if maps == 0 {
+        bail!("--maps 0 would run no episode and write an empty table; give at least 1");
+    }
+    if obstacle_counts.is_empty() {
+        bail!("no obstacle counts to sweep; give --obstacles, e.g. --obstacles 1,2,3");
+    }
+    if planner_names.is_empty() || planner_names.iter().any(|p| p.is_empty()) {
+        bail!(
+            "--planners needs a comma-separated list of planners: {}",
+            planners::all_planners().join(", ")
+        );
+    }
+    for (i, p) in planner_names.iter().enumerate() {
+        if planner_names[..i].contains(p) {
+            bail!(
+                "planner `{p}` is listed twice in --planners; each planner is one row of the table"
+            );
+        }
+    }
+    for (i, n) in obstacle_counts.iter().enumerate() {
+        if obstacle_counts[..i].contains(n) {
+            bail!("obstacle count {n} is listed twice in --obstacles");
+        }
     }
     Ok(())
 }

@@ -367,3 +367,73 @@ fn render_draws_a_map_file() {
     assert!(std::fs::metadata(&out).unwrap().len() > 1000);
     assert!(out.with_extension("svg").exists());
 }
+
+#[test]
+fn sweeps_that_would_run_nothing_or_twice_are_refused() {
+    let d = tmp();
+    let out = path(&d, "o");
+    let out = out.to_str().unwrap();
+    for (args, expected) in [
+        (vec!["--maps", "0"], "--maps 0 would run no episode"),
+        (
+            vec!["--planners", ""],
+            "--planners needs a comma-separated list",
+        ),
+        (
+            vec!["--planners", "greedy,greedy"],
+            "planner `greedy` is listed twice",
+        ),
+        (
+            vec!["--obstacles", "2,2"],
+            "obstacle count 2 is listed twice",
+        ),
+    ] {
+        let mut all = vec!["table", "--out", out];
+        all.extend(args);
+        let e = err(&all);
+        assert!(e.contains(expected), "{all:?}: {e}");
+    }
+    assert!(!Path::new(out).exists(), "a refused sweep writes nothing");
+    // A missing file's OS error is said once.
+    let e = err(&[
+        "table",
+        "--scenario",
+        "scenarios/missing.toml",
+        "--out",
+        out,
+    ]);
+    assert!(e.contains("scenarios/missing.toml"), "{e}");
+    assert_eq!(e.matches("os error 2").count(), 1, "{e}");
+}
+
+#[test]
+fn episode_prints_a_human_summary() {
+    let text = ok(&[
+        "episode",
+        "--planner",
+        "greedy",
+        "--obstacles",
+        "1",
+        "--map",
+        "2",
+    ]);
+    assert!(
+        text.starts_with("greedy on random map 2 with 1 obstacles"),
+        "{text}"
+    );
+    for line in [
+        "outcome:",
+        "reward:",
+        "entropy left:",
+        "path length:",
+        "min clearance:",
+        "recommender:",
+        "controller:",
+    ] {
+        assert!(text.contains(line), "{line} missing in\n{text}");
+    }
+    assert!(
+        !text.contains("Some(") && !text.contains("EpisodeRecord"),
+        "{text}"
+    );
+}
