@@ -229,7 +229,21 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         .threads
         .unwrap_or_else(rayon::current_num_threads)
         .max(1);
-    let records = sweep::run(&manifest, &files, &args.out, threads, true)?;
+    let outcome = sweep::run(&manifest, &files, &args.out, threads, true)?;
+    let records = outcome.records;
+    let table_path = args.out.join("table.md");
+    if outcome.ran == 0 && manifest.shard.is_none() && table_path.exists() {
+        let wall = sweep::read_wall(&args.out);
+        eprintln!(
+            "all {} episodes are already in {} ({:.1} s of episodes); nothing to run, nothing rewritten. \
+             For a fresh sweep choose another --out DIR, or delete the folder to start it over.",
+            records.len(),
+            args.out.display(),
+            wall.wall_s
+        );
+        println!("{}", std::fs::read_to_string(&table_path)?);
+        return Ok(());
+    }
     if let Some(shard) = manifest.shard {
         eprintln!(
             "shard {shard}: {} episodes in {}; combine the shards with `merge`",

@@ -215,13 +215,20 @@ pub fn sort_canonically(manifest: &SweepManifest, records: &mut [EpisodeRecord])
 }
 
 /// Runs the sweep's missing episodes into `dir`; returns all its rows in canonical order.
+/// What [`run`] did: every episode of the sweep, and how many of them this
+/// call ran (0 when the folder already held them all).
+pub struct SweepOutcome {
+    pub records: Vec<EpisodeRecord>,
+    pub ran: usize,
+}
+
 pub fn run(
     manifest: &SweepManifest,
     files: &PlannerFiles,
     dir: &Path,
     threads: usize,
     progress: bool,
-) -> anyhow::Result<Vec<EpisodeRecord>> {
+) -> anyhow::Result<SweepOutcome> {
     fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     match read_manifest(dir)? {
         Some(existing) if existing != *manifest => bail!(
@@ -243,6 +250,12 @@ pub fn run(
         .into_iter()
         .filter(|j| !done.contains(j))
         .collect();
+    if pending.is_empty() {
+        // Nothing to run: leave every file as it is.
+        let mut records = read_episodes(dir)?;
+        sort_canonically(manifest, &mut records);
+        return Ok(SweepOutcome { records, ran: 0 });
+    }
 
     // Check every planner loads before spending time on episodes.
     for p in &manifest.planners {
@@ -308,7 +321,10 @@ pub fn run(
     let mut records = read_episodes(dir)?;
     sort_canonically(manifest, &mut records);
     write_atomic(&path, &episodes_csv(&records)?)?;
-    Ok(records)
+    Ok(SweepOutcome {
+        records,
+        ran: pending.len(),
+    })
 }
 
 pub fn read_wall(dir: &Path) -> WallTime {

@@ -437,3 +437,50 @@ fn episode_prints_a_human_summary() {
         "{text}"
     );
 }
+
+/// Every file under `dir` with its bytes, in path order.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let p = entry.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn a_finished_sweep_says_so_and_rewrites_nothing() {
+    let d = tmp();
+    let out = path(&d, "o");
+    let args = [
+        "table",
+        "--maps",
+        "1",
+        "--obstacles",
+        "1",
+        "--planners",
+        "random,greedy",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let first = ok(&args);
+    let before = snapshot(&out);
+    assert!(before.len() > 5);
+    let again = wtln(&args);
+    assert!(again.status.success());
+    let stderr = String::from_utf8(again.stderr).unwrap();
+    assert!(
+        stderr.contains("all 2 episodes are already in") && stderr.contains("nothing to run"),
+        "{stderr}"
+    );
+    assert_eq!(String::from_utf8(again.stdout).unwrap(), first);
+    assert_eq!(snapshot(&out), before, "a finished sweep's files changed");
+}
