@@ -209,14 +209,6 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         .obstacles
         .unwrap_or_else(|| scenario.obstacle_counts.clone());
     check_sweep(maps, &obstacle_counts, &args.planners)?;
-    for p in &args.planners {
-        if !planners::all_planners().contains(&p.as_str()) {
-            bail!(
-                "unknown planner `{p}`; known planners: {}",
-                planners::all_planners().join(", ")
-            );
-        }
-    }
     let manifest = SweepManifest {
         maps,
         obstacle_counts,
@@ -377,6 +369,15 @@ fn episode(args: EpisodeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The first item that also appears earlier in `items`.
+fn first_repeated<T: PartialEq>(items: &[T]) -> Option<&T> {
+    items
+        .iter()
+        .enumerate()
+        .find(|&(i, x)| items[..i].contains(x))
+        .map(|(_, x)| x)
+}
+
 /// A short human-readable account of one episode.
 fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
     let outcome = match (r.completion_time_s, r.failure) {
@@ -418,8 +419,8 @@ fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
     out
 }
 
-/// Refuses sweep arguments that would run nothing, or a planner or an
-/// obstacle count twice.
+/// Refuses sweep arguments that would run nothing, name an unknown
+/// planner, or run a planner or an obstacle count twice.
 fn check_sweep(
     maps: usize,
     obstacle_counts: &[usize],
@@ -437,17 +438,19 @@ fn check_sweep(
             planners::all_planners().join(", ")
         );
     }
-    for (i, p) in planner_names.iter().enumerate() {
-        if planner_names[..i].contains(p) {
+    for p in planner_names {
+        if !planners::all_planners().contains(&p.as_str()) {
             bail!(
-                "planner `{p}` is listed twice in --planners; each planner is one row of the table"
+                "unknown planner `{p}`; known planners: {}",
+                planners::all_planners().join(", ")
             );
         }
     }
-    for (i, n) in obstacle_counts.iter().enumerate() {
-        if obstacle_counts[..i].contains(n) {
-            bail!("obstacle count {n} is listed twice in --obstacles");
-        }
+    if let Some(p) = first_repeated(planner_names) {
+        bail!("planner `{p}` is listed twice in --planners; each planner is one row of the table");
+    }
+    if let Some(n) = first_repeated(obstacle_counts) {
+        bail!("obstacle count {n} is listed twice in --obstacles");
     }
     Ok(())
 }

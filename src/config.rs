@@ -490,9 +490,9 @@ pub struct MpcConfig {
     /// Prediction horizon, steps of `robot.dt_s`.
     pub horizon_steps: usize,
     /// Steps each QP stage spans, adding up to `horizon_steps`: the stage's
-    /// input is held over its steps (move blocking) and its collision
-    /// constraints apply at its end. One step per stage is the paper's
-    /// formulation; fewer, longer stages make each solve cheaper.
+    /// input is held over its steps (move blocking); the collision
+    /// constraints still apply at every step. One step per stage is the
+    /// paper's formulation; fewer, longer stages make each solve cheaper.
     pub stage_steps: Vec<usize>,
     /// Terminal position weight per axis, divided by max(‖p_t − p_ref‖, normalisation floor).
     pub terminal_weight: f64,
@@ -504,7 +504,7 @@ pub struct MpcConfig {
     pub yaw_accel_weight: f64,
     /// Weight of ω², (rad/s)⁻².
     pub yaw_rate_weight: f64,
-    /// Obstacles (walls included) constrained at each stage, nearest first.
+    /// Obstacles (walls included) constrained at each step, nearest first.
     pub constrained_obstacles: usize,
     /// Shapes farther from the robot than it can travel in the horizon
     /// (top speed × horizon) plus its clearance plus this get no

@@ -66,7 +66,7 @@ impl ObstacleGrid {
     /// lines, such as a belief cell centre: x rounded down and y rounded up
     /// (its image rows run from the top), i.e. the cell to the right of and
     /// below `p`.
-    pub fn cell_below_right_of(&self, p: Vec2) -> Option<usize> {
+    fn cell_below_right_of(&self, p: Vec2) -> Option<usize> {
         let half = self.lattice.cell_m / 2.0;
         self.cell_of(p + Vec2::new(half, -half))
     }
@@ -216,9 +216,7 @@ impl World {
             let grid_free = grid
                 .cell_below_right_of(centre)
                 .is_some_and(|k| grid.edf[k] as f64 >= config.free_cell_min_edf_m);
-            let clear = shapes
-                .iter()
-                .all(|s| s.distance(centre) > TOUCH_TOLERANCE_M);
+            let clear = distance_to_shapes(&shapes, centre) > TOUCH_TOLERANCE_M;
             if grid_free && clear {
                 free_cells.insert(c);
             }
@@ -299,13 +297,7 @@ impl World {
 
     /// Exact distance from `p` to the nearest obstacle or wall, 0 inside one, m.
     pub fn distance_to_obstacles(&self, p: Vec2) -> f64 {
-        let mut best = f64::INFINITY;
-        for s in &self.shapes {
-            if s.aabb().distance(p) < best {
-                best = best.min(s.distance(p));
-            }
-        }
-        best
+        distance_to_shapes(&self.shapes, p)
     }
 
     /// Whether the segment from `a` to `b` crosses no obstacle or wall.
@@ -402,6 +394,17 @@ impl World {
     pub fn visible_cells(&self, p: Vec2, sensor: &SensorConfig) -> CellSet {
         sensing::visible_cells(self, sensor, p)
     }
+}
+
+/// Exact distance from `p` to the nearest of `shapes`, 0 inside one, m.
+fn distance_to_shapes(shapes: &[ConvexPolygon], p: Vec2) -> f64 {
+    let mut best = f64::INFINITY;
+    for s in shapes {
+        if s.aabb().distance(p) < best {
+            best = best.min(s.distance(p));
+        }
+    }
+    best
 }
 
 /// One map of the experiment: the world plus the start and the hidden targets.

@@ -499,7 +499,9 @@ fn assemble_constraints(
         x0.yaw_rate,
     ];
     let clearance = robot.radius_m + cfg.safety_margin_m;
-    let mut bound_row = n * STAGE_EQ;
+    // Inequality rows follow the equalities: per stage, its bounds, then
+    // the collision rows of each of its steps.
+    let mut inequality_row = n * STAGE_EQ;
     let mut step = 0;
     for (k, &steps) in cfg.stage_steps.iter().enumerate() {
         let row = k * STAGE_EQ;
@@ -561,16 +563,16 @@ fn assemble_constraints(
         // Speed and yaw rate change monotonically within a stage, so bounds
         // at its end hold at every step.
         for &(col, sign, bound) in &bounds {
-            t.push(bound_row, col, sign);
-            b[bound_row] = bound;
-            bound_row += 1;
+            t.push(inequality_row, col, sign);
+            b[inequality_row] = bound;
+            inequality_row += 1;
         }
 
         // nᵀp ≥ nᵀc + clearance − s   ⇔   −nᵀp − s ≤ −(nᵀc + clearance)
         for (i, map) in maps.iter().enumerate() {
             for j in 0..m {
-                let r = bound_row;
-                bound_row += 1;
+                let r = inequality_row;
+                inequality_row += 1;
                 let (normal, offset) = half_planes[(step + i) * m + j];
                 b[r] = -(offset + clearance);
                 if i + 1 == steps {
