@@ -8,10 +8,11 @@ use clap::{Args, Parser, Subcommand};
 use crate::config::{default_scenario_path, Scenario};
 use crate::episode::{run_episode, EpisodeRecord, Failure};
 use crate::planners::{self, PlannerFiles};
-use crate::sweep::{self, Shard, SweepManifest};
+use crate::provenance::Provenance;
+use crate::publish::{self, Drawings};
+use crate::sweep::{self, RunOptions, Shard, SweepManifest};
 use crate::world::Scene;
-use crate::{generator, mapfile};
-use crate::{plots, report};
+use crate::{generator, mapfile, verify};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -32,8 +33,10 @@ pub enum Command {
     Table(TableArgs),
     /// Combine shard folders of one sweep and write its table, CSVs and plots.
     Merge(MergeArgs),
-    /// Draw one episode: world, path, recommended viewpoints, final belief.
+    /// Draw one episode: world, path, recommended viewpoints, final belief; or animate it.
     Render(RenderArgs),
+    /// Rerun some episodes of a results folder and compare them with its stored rows.
+    Verify(VerifyArgs),
     /// Train the learned policy: behaviour cloning, then recurrent PPO with the MPC in the loop.
     Train(TrainArgs),
 }
@@ -68,12 +71,16 @@ pub struct TableArgs {
     /// Obstacle counts, comma-separated (default: the scenario's).
     #[arg(long, value_delimiter = ',')]
     pub obstacles: Option<Vec<usize>>,
-    /// Planners, comma-separated, in table order.
+    /// Planners, comma-separated, in table order; `NAME=FILE` adds a policy
+    /// file (.pt TorchScript or .safetensors weights) as a row named NAME.
     #[arg(long, value_delimiter = ',', default_values_t = planners::table_planners())]
     pub planners: Vec<String>,
     /// Output folder.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// Start the output folder's sweep over: delete its rows, table and plots first.
+    #[arg(long)]
+    pub rerun: bool,
     /// Worker threads (default: one per core). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -107,9 +114,34 @@ pub struct RenderArgs {
     pub planner: String,
     #[command(flatten)]
     pub map: MapArgs,
-    /// Image to write (PNG; an SVG is written beside it).
+    /// Image of the episode's end to write (PNG; an SVG is written beside it).
+    #[arg(long, required_unless_present = "animate")]
+    pub out: Option<PathBuf>,
+    /// GIF to write: one frame per policy step.
     #[arg(long)]
-    pub out: PathBuf,
+    pub animate: Option<PathBuf>,
+    #[arg(long, default_value = "planners")]
+    pub planners_dir: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct VerifyArgs {
+    /// Results folder written by `table`.
+    #[arg(default_value = "results")]
+    pub dir: PathBuf,
+    /// Episodes to rerun, drawn at random from the folder's rows.
+    #[arg(long, default_value_t = 20)]
+    pub episodes: usize,
+    /// Seed of the draw.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Draw only rows of these planners, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub planners: Vec<String>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Folder of planner configuration files; they must be the sweep's.
     #[arg(long, default_value = "planners")]
     pub planners_dir: PathBuf,
 }
@@ -171,6 +203,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Table(args) => table(args),
         Command::Merge(args) => merge(args),
         Command::Render(args) => render(args),
+        Command::Verify(args) => verify(args),
         Command::Train(args) => train(args),
     }
 }
@@ -201,37 +234,42 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
-    let files = PlannerFiles {
-        dir: args.planners_dir,
-    };
+    let (planner_names, policy_files) = planners::parse_entries(&args.planners)?;
+    let files = PlannerFiles::new(args.planners_dir).with_policies(policy_files.clone());
     let maps = args.maps.unwrap_or(scenario.maps_per_count);
     let obstacle_counts = args
         .obstacles
         .unwrap_or_else(|| scenario.obstacle_counts.clone());
-    check_sweep(maps, &obstacle_counts, &args.planners)?;
+    check_sweep(maps, &obstacle_counts, &planner_names, &files)?;
     let manifest = SweepManifest {
         maps,
         obstacle_counts,
-        planner_configs: sweep::planner_configs(&args.planners, &files)?,
-        planners: args.planners,
+        planner_configs: sweep::planner_configs(&planner_names, &files)?,
+        planners: planner_names,
+        policy_files,
         shard: args.shard,
         scenario,
     };
-    let threads = args
-        .threads
-        .unwrap_or_else(rayon::current_num_threads)
-        .max(1);
-    let outcome = sweep::run(&manifest, &files, &args.out, threads, true)?;
+    if args.rerun {
+        clear_results(&args.out)?;
+    }
+    let options = RunOptions {
+        threads: args.threads.unwrap_or_else(rayon::current_num_threads),
+        progress: true,
+        command: command_line(),
+    };
+    let outcome = sweep::run(&manifest, &files, &args.out, &options)?;
     let records = outcome.records;
-    let table_path = args.out.join("table.md");
+    let table_path = args.out.join(publish::TABLE);
     if outcome.ran == 0 && manifest.shard.is_none() && table_path.exists() {
-        let wall = sweep::read_wall(&args.out);
         eprintln!(
-            "all {} episodes are already in {} ({:.1} s of episodes); nothing to run, nothing rewritten. \
-             For a fresh sweep choose another --out DIR, or delete the folder to start it over.",
+            "all {} episodes are already in {} (made by {}); nothing to run, nothing rewritten. \
+             To start the folder over: --rerun; for a fresh sweep elsewhere: --out DIR. \
+             To check the stored rows on this machine: `wtln verify {}`.",
             records.len(),
             args.out.display(),
-            wall.wall_s
+            Provenance::read(&args.out)?.summary(),
+            args.out.display()
         );
         println!("{}", std::fs::read_to_string(&table_path)?);
         return Ok(());
@@ -244,113 +282,122 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    write_report(&args.out, &manifest, &records, &files)?;
-    println!("{}", std::fs::read_to_string(args.out.join("table.md"))?);
+    publish::write_report(&args.out, &manifest, &records, &files)?;
+    println!("{}", std::fs::read_to_string(table_path)?);
+    Ok(())
+}
+
+/// Deletes what `table` writes into `dir` (and nothing else there).
+fn clear_results(dir: &Path) -> anyhow::Result<()> {
+    for file in [
+        sweep::MANIFEST,
+        sweep::EPISODES,
+        Provenance::FILE,
+        publish::SUMMARY,
+        publish::TABLE,
+    ] {
+        let path = dir.join(file);
+        if path.exists() {
+            std::fs::remove_file(&path)
+                .with_context(|| format!("--rerun: cannot delete {}", path.display()))?;
+        }
+    }
+    let plots = dir.join(publish::PLOTS);
+    if plots.exists() {
+        std::fs::remove_dir_all(&plots)
+            .with_context(|| format!("--rerun: cannot delete {}", plots.display()))?;
+    }
     Ok(())
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {
-    let (manifest, records, _) = sweep::merge(&args.shards, &args.out)?;
-    let files = PlannerFiles {
-        dir: args.planners_dir,
-    };
-    write_report(&args.out, &manifest, &records, &files)?;
-    println!("{}", std::fs::read_to_string(args.out.join("table.md"))?);
+    let (manifest, records) = sweep::merge(&args.shards, &args.out)?;
+    let files = manifest.planner_files(&args.planners_dir);
+    publish::write_report(&args.out, &manifest, &records, &files)?;
+    println!(
+        "{}",
+        std::fs::read_to_string(args.out.join(publish::TABLE))?
+    );
     Ok(())
-}
-
-/// Writes summary.csv, table.md and the figures of a finished sweep.
-fn write_report(
-    dir: &Path,
-    manifest: &SweepManifest,
-    records: &[EpisodeRecord],
-    files: &PlannerFiles,
-) -> anyhow::Result<()> {
-    let summaries = report::summarize(manifest, records);
-    report::write_summary(dir, &summaries)?;
-    let info = report::RunInfo::collect(command_line(), sweep::read_wall(dir));
-    sweep::write_atomic(
-        &dir.join("table.md"),
-        report::table_markdown(manifest, records, &summaries, &info).as_bytes(),
-    )?;
-    let plots = dir.join("plots");
-    plots::sweep_figures(&plots, manifest, records, &summaries)?;
-    // Trajectories of the first map of each obstacle count, as in the paper's figures.
-    let s = &manifest.scenario;
-    for &n in &manifest.obstacle_counts {
-        let scene = generator::generate(&s.experiment, s.seed, n, 0)?;
-        for p in &manifest.planners {
-            let mut recommender = planners::recommender(p, files, &s.experiment)?;
-            let mut controller = planners::controller("mpc", &s.experiment)?;
-            let (record, trace) = run_episode(
-                &scene,
-                &s.experiment,
-                recommender.as_mut(),
-                controller.as_mut(),
-                true,
-            )?;
-            let title = format!(
-                "{p}, {n} obstacles, map 0: reward {:.2}, {}",
-                record.reward,
-                outcome(&record)
-            );
-            plots::episode_figure(
-                &plots.join(format!("trajectory_{p}_n{n}_map0")),
-                &scene,
-                &trace.expect("traced"),
-                &title,
-            )?;
-        }
-    }
-    Ok(())
-}
-
-fn outcome(r: &EpisodeRecord) -> String {
-    match r.completion_time_s {
-        Some(t) => format!("done in {t:.1} s"),
-        None => format!("failed ({})", r.failure.as_str()),
-    }
 }
 
 fn render(args: RenderArgs) -> anyhow::Result<()> {
     let (scenario, scene) = args.map.load()?;
-    let files = PlannerFiles {
-        dir: args.planners_dir,
+    let files = PlannerFiles::new(args.planners_dir);
+    let drawings = Drawings {
+        figure: args.out.as_deref(),
+        animation: args.animate.as_deref(),
     };
-    let mut recommender = planners::recommender(&args.planner, &files, &scenario.experiment)?;
-    let mut controller = planners::controller("mpc", &scenario.experiment)?;
-    let (record, trace) = run_episode(
+    publish::draw_episode(
         &scene,
         &scenario.experiment,
-        recommender.as_mut(),
-        controller.as_mut(),
-        true,
+        &args.planner,
+        &files,
+        drawings,
     )?;
-    let title = format!(
-        "{}, {}: reward {:.2}, {}",
-        args.planner,
-        scene.label,
-        record.reward,
-        outcome(&record)
-    );
-    let stem = args.out.with_extension("");
-    if let Some(parent) = stem.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)?;
+    if let Some(png) = &args.out {
+        println!(
+            "wrote {} and {}",
+            png.with_extension("png").display(),
+            png.with_extension("svg").display()
+        );
     }
-    plots::episode_figure(&stem, &scene, &trace.expect("traced"), &title)?;
-    println!(
-        "wrote {} and {}",
-        stem.with_extension("png").display(),
-        stem.with_extension("svg").display()
-    );
+    if let Some(gif) = &args.animate {
+        println!("wrote {}", gif.display());
+    }
     Ok(())
+}
+
+fn verify(args: VerifyArgs) -> anyhow::Result<()> {
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    let draw = verify::Draw {
+        episodes: args.episodes,
+        seed: args.seed,
+        planners: args.planners,
+    };
+    let found = verify::verify(&args.dir, &args.planners_dir, &draw, threads)?;
+    for c in &found.checked {
+        let what = format!(
+            "{}, {} obstacles, map {}",
+            c.job.planner, c.job.obstacles, c.job.map
+        );
+        if c.mismatches.is_empty() {
+            println!("  same     {what}");
+        } else {
+            let fields: Vec<String> = c
+                .mismatches
+                .iter()
+                .map(|m| format!("{}: stored {}, rerun {}", m.field, m.stored, m.rerun))
+                .collect();
+            println!("  DIFFERS  {what}: {}", fields.join("; "));
+        }
+    }
+    let checked = found.checked.len();
+    let differing: Vec<_> = found.differing().collect();
+    if differing.is_empty() {
+        println!(
+            "{checked} of {} episodes of {} rerun: every field matches its stored row (wall-time columns aside)",
+            found.stored,
+            args.dir.display()
+        );
+        return Ok(());
+    }
+    let why = if differing.iter().all(|c| c.libtorch) {
+        " Only learned-policy rows differ: libtorch chooses its kernels by CPU instruction set, \
+         so a policy's floats can round differently on another machine (README, \"Verifying results\")."
+    } else {
+        ""
+    };
+    bail!(
+        "{} of {checked} rerun episodes differ from their rows in {}.{why}",
+        differing.len(),
+        args.dir.join(sweep::EPISODES).display()
+    )
 }
 
 fn episode(args: EpisodeArgs) -> anyhow::Result<()> {
     let (scenario, scene) = args.map.load()?;
-    let files = PlannerFiles {
-        dir: args.planners_dir,
-    };
+    let files = PlannerFiles::new(args.planners_dir);
     let mut recommender = planners::recommender(&args.planner, &files, &scenario.experiment)?;
     let mut controller = planners::controller(&args.controller, &scenario.experiment)?;
     let (record, _) = run_episode(
@@ -425,6 +472,7 @@ fn check_sweep(
     maps: usize,
     obstacle_counts: &[usize],
     planner_names: &[String],
+    files: &PlannerFiles,
 ) -> anyhow::Result<()> {
     if maps == 0 {
         bail!("--maps 0 would run no episode and write an empty table; give at least 1");
@@ -439,9 +487,9 @@ fn check_sweep(
         );
     }
     for p in planner_names {
-        if !planners::all_planners().contains(&p.as_str()) {
+        if !files.knows(p) {
             bail!(
-                "unknown planner `{p}`; known planners: {}",
+                "unknown planner `{p}`; known planners: {} (or NAME=FILE for a policy file)",
                 planners::all_planners().join(", ")
             );
         }

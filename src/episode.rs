@@ -10,6 +10,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::belief::BeliefMap;
+use crate::cells::CellSet;
 use crate::config::ExperimentConfig;
 use crate::control::{ControlStats, Controller};
 use crate::generator::mix_seed;
@@ -71,6 +72,10 @@ pub struct EpisodeRecord {
     pub path_length_m: f64,
 }
 
+/// Columns of [`EpisodeRecord`] that measure wall time and so differ
+/// between runs of the same episode; everything else is reproducible.
+pub const WALL_TIME_FIELDS: &[&str] = &["runtime_mean_s", "runtime_max_s", "mpc_mean_s"];
+
 /// Where the episode is.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Status {
@@ -89,15 +94,37 @@ pub struct PolicyStepOutcome {
     pub status: Status,
 }
 
-/// What happened, for figures: the path, the references and the final belief.
+/// What happened, for figures and animations: the path, the references,
+/// a frame per policy step and the final belief.
 #[derive(Debug, Clone, Default)]
 pub struct Trace {
     /// Robot position after every simulation step, starting with the start.
     pub positions: Vec<Vec2>,
     /// Reference of every policy step.
     pub references: Vec<Vec2>,
+    /// The episode at the end of every policy step.
+    pub frames: Vec<Frame>,
     /// Belief at the end.
     pub final_belief: Option<BeliefMap>,
+}
+
+/// The episode at the end of one policy step, after its measurement.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Simulated time, s.
+    pub time_s: f64,
+    pub state: RobotState,
+    /// The (clamped) reference the step drove to, world frame, m.
+    pub reference: Vec2,
+    /// The controller's predicted positions at the step's last solve (empty
+    /// for controllers that do not plan), world frame, m.
+    pub plan: Vec<Vec2>,
+    /// Belief cells the step's measurement saw.
+    pub seen: CellSet,
+    /// Belief after the measurement.
+    pub belief: BeliefMap,
+    /// How many of [`Trace::positions`] the robot had passed: the path so far.
+    pub path_points: usize,
 }
 
 /// A running episode on one scene. Drive it with [`Episode::advance`]; the
@@ -237,10 +264,19 @@ impl<'s> Episode<'s> {
                 break;
             }
         }
+        let (information_nats, seen) = self.measure();
         if let Some(t) = &mut self.trace {
             t.references.push(reference);
+            t.frames.push(Frame {
+                time_s: self.steps as f64 * cfg.robot.dt_s,
+                state: self.state,
+                reference,
+                plan: controller.plan().to_vec(),
+                seen,
+                belief: self.belief.clone(),
+                path_points: t.positions.len(),
+            });
         }
-        let information_nats = self.measure();
         let reward = cfg.reward.step_reward(information_nats, collided);
         self.reward += reward;
         self.policy_steps += 1;
@@ -263,8 +299,9 @@ impl<'s> Episode<'s> {
 
     /// Measures at the robot's position: updates the belief, its mutual
     /// information map and the egocentric grid. Returns the information
-    /// the measurement gained (MI of the visible cells before the update), nats.
-    fn measure(&mut self) -> f64 {
+    /// the measurement gained (MI of the visible cells before the update),
+    /// nats, and the cells it saw.
+    fn measure(&mut self) -> (f64, CellSet) {
         let cfg = self.config;
         let scene = self.scene;
         let world = &scene.world;
@@ -275,7 +312,7 @@ impl<'s> Episode<'s> {
         self.belief.update(world, &cfg.sensor, &visible, &detected);
         self.information = self.belief.information_map(&cfg.sensor);
         self.local_grid = LocalGrid::around(world, &self.state, &cfg.episode);
-        information_nats
+        (information_nats, visible)
     }
 
     /// The record of a finished (or abandoned) episode.

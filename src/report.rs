@@ -6,7 +6,9 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::episode::EpisodeRecord;
-use crate::sweep::{write_atomic, SweepManifest, WallTime};
+use crate::provenance::Provenance;
+use crate::sweep::SweepManifest;
+use crate::util::write_atomic;
 
 /// One row of the published Table II (SPEC), per obstacle count 1, 2, 3.
 pub struct PublishedRow {
@@ -142,12 +144,12 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
     out
 }
 
-pub fn write_summary(dir: &Path, summaries: &[Summary]) -> anyhow::Result<()> {
+pub fn write_summary(path: &Path, summaries: &[Summary]) -> anyhow::Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for s in summaries {
         w.serialize(s)?;
     }
-    write_atomic(&dir.join("summary.csv"), &w.into_inner()?)
+    write_atomic(path, &w.into_inner()?)
 }
 
 /// Per-map reward differences `planner − baseline` on the maps both ran.
@@ -169,40 +171,6 @@ pub fn paired_differences(
         .collect()
 }
 
-/// Facts about the run printed under the table.
-pub struct RunInfo {
-    pub command: String,
-    pub git_commit: String,
-    pub cpu: String,
-    pub wall: WallTime,
-}
-
-impl RunInfo {
-    pub fn collect(command: String, wall: WallTime) -> Self {
-        let git_commit = std::process::Command::new("git")
-            .args(["rev-parse", "--short", "HEAD"])
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-            .unwrap_or_else(|| "unknown".into());
-        let cpu = std::fs::read_to_string("/proc/cpuinfo")
-            .ok()
-            .and_then(|t| {
-                t.lines()
-                    .find(|l| l.starts_with("model name"))
-                    .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-            })
-            .unwrap_or_else(|| "unknown CPU".into());
-        Self {
-            command,
-            git_commit,
-            cpu,
-            wall,
-        }
-    }
-}
-
 fn fmt_opt(x: Option<f64>, digits: usize) -> String {
     x.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
@@ -212,7 +180,7 @@ pub fn table_markdown(
     manifest: &SweepManifest,
     records: &[EpisodeRecord],
     summaries: &[Summary],
-    info: &RunInfo,
+    provenance: &Provenance,
 ) -> String {
     let counts = &manifest.obstacle_counts;
     let get = |p: &str, n: usize| {
@@ -354,7 +322,6 @@ pub fn table_markdown(
     let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms ({mpc_iterations:.1} interior-point iterations per QP).", records.len(), mpc_mean * 1e3);
     let s = &manifest.scenario;
     let _ = writeln!(t, "\n## Run\n");
-    let _ = writeln!(t, "- command: `{}`", info.command);
     let _ = writeln!(
         t,
         "- scenario: `{}`, seed {}, obstacle counts {:?}, {} maps each, t_max {} s, β {}",
@@ -365,12 +332,20 @@ pub fn table_markdown(
         s.experiment.episode.t_max_s,
         s.experiment.episode.coverage_beta
     );
-    let _ = writeln!(t, "- git commit: {}", info.git_commit);
-    let _ = writeln!(t, "- machine: {}, {} threads", info.cpu, info.wall.threads);
     let _ = writeln!(
         t,
-        "- wall time: {:.1} s for {} episodes",
-        info.wall.wall_s, info.wall.episodes_run
+        "- episodes made by (a sweep resumed across commits or machines lists each run):\n"
     );
+    let _ = writeln!(
+        t,
+        "| commit | machine | threads | episodes | wall s | command |\n|---|---|---|---|---|---|"
+    );
+    for r in &provenance.runs {
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {} | {:.1} | `{}` |",
+            r.commit, r.cpu, r.threads, r.episodes, r.wall_s, r.command
+        );
+    }
     t
 }

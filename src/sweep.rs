@@ -6,7 +6,8 @@
 //! - `sweep.json`: what was run (scenario, planners, maps, planner configs);
 //!   a rerun into the same folder must match it.
 //! - `episodes.csv`: one row per episode (see [`EpisodeRecord`]).
-//! - `wall.json`: wall time spent on the episodes, summed over resumed runs.
+//! - `wall.json`: who made the episodes: one [`Run`] per call that ran
+//!   some (commit, machine, threads, command, count, wall time).
 
 use std::collections::{BTreeMap, HashSet};
 use std::fs::{self, OpenOptions};
@@ -24,6 +25,8 @@ use crate::config::Scenario;
 use crate::episode::{run_episode, EpisodeRecord};
 use crate::generator;
 use crate::planners::{self, PlannerFiles};
+use crate::provenance::{Provenance, Run};
+use crate::util::write_atomic;
 use crate::world::Fnv1a;
 
 /// One of N disjoint slices of a sweep (K counted from 1).
@@ -68,6 +71,9 @@ pub struct SweepManifest {
     /// Fingerprint of each file that defines a planner (configs, weights),
     /// so that a changed file is not mixed into old rows.
     pub planner_configs: BTreeMap<String, String>,
+    /// Policy files run as planners of their own name (`--planners mine=path`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub policy_files: BTreeMap<String, PathBuf>,
     pub shard: Option<Shard>,
 }
 
@@ -94,6 +100,11 @@ impl SweepManifest {
         jobs
     }
 
+    /// Where the sweep's planners are defined: `dir` and the named policy files.
+    pub fn planner_files(&self, dir: &Path) -> PlannerFiles {
+        PlannerFiles::new(dir).with_policies(self.policy_files.clone())
+    }
+
     /// The same sweep without its shard, for merging.
     pub fn unsharded(&self) -> SweepManifest {
         SweepManifest {
@@ -112,7 +123,7 @@ pub struct Job {
 }
 
 impl Job {
-    fn of(r: &EpisodeRecord) -> Job {
+    pub fn of(r: &EpisodeRecord) -> Job {
         Job {
             planner: r.planner.clone(),
             obstacles: r.obstacles,
@@ -121,26 +132,8 @@ impl Job {
     }
 }
 
-/// Wall time spent on a folder's episodes.
-#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
-pub struct WallTime {
-    pub wall_s: f64,
-    pub episodes_run: usize,
-    pub threads: usize,
-}
-
 pub const MANIFEST: &str = "sweep.json";
 pub const EPISODES: &str = "episodes.csv";
-pub const WALL: &str = "wall.json";
-
-/// Writes `contents` to `path` through a temporary file and a rename, so a
-/// crash never leaves a half-written file.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    fs::write(&tmp, contents).with_context(|| format!("cannot write {}", tmp.display()))?;
-    fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
-}
 
 /// Reads a folder's manifest, if it has one.
 pub fn read_manifest(dir: &Path) -> anyhow::Result<Option<SweepManifest>> {
@@ -214,7 +207,6 @@ pub fn sort_canonically(manifest: &SweepManifest, records: &mut [EpisodeRecord])
     records.sort_by_key(|r| (count_rank(r.obstacles), r.map, planner_rank(&r.planner)));
 }
 
-/// Runs the sweep's missing episodes into `dir`; returns all its rows in canonical order.
 /// What [`run`] did: every episode of the sweep, and how many of them this
 /// call ran (0 when the folder already held them all).
 pub struct SweepOutcome {
@@ -222,13 +214,26 @@ pub struct SweepOutcome {
     pub ran: usize,
 }
 
+/// How to run a sweep's episodes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Worker threads; the rows do not depend on it.
+    pub threads: usize,
+    /// A progress bar on stderr when it is a terminal.
+    pub progress: bool,
+    /// The command line, recorded with the run in `wall.json`.
+    pub command: String,
+}
+
+/// Runs the sweep's missing episodes into `dir`; returns all its rows in
+/// canonical order. A folder that holds them all is left untouched.
 pub fn run(
     manifest: &SweepManifest,
     files: &PlannerFiles,
     dir: &Path,
-    threads: usize,
-    progress: bool,
+    options: &RunOptions,
 ) -> anyhow::Result<SweepOutcome> {
+    let threads = options.threads.max(1);
     fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     match read_manifest(dir)? {
         Some(existing) if existing != *manifest => bail!(
@@ -261,7 +266,7 @@ pub fn run(
     for p in &manifest.planners {
         planners::recommender(p, files, &manifest.scenario.experiment)?;
     }
-    let bar = if progress && std::io::stderr().is_terminal() {
+    let bar = if options.progress && std::io::stderr().is_terminal() {
         ProgressBar::new(pending.len() as u64)
     } else {
         ProgressBar::hidden()
@@ -309,14 +314,12 @@ pub fn run(
     });
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
-    let mut wall = read_wall(dir);
-    wall.wall_s += elapsed;
-    wall.episodes_run += pending.len();
-    wall.threads = threads;
-    write_atomic(
-        &dir.join(WALL),
-        serde_json::to_string_pretty(&wall)?.as_bytes(),
-    )?;
+    let ran = read_episodes(dir)?.len() - done.len();
+    let mut provenance = Provenance::read(dir)?;
+    provenance
+        .runs
+        .push(Run::here(options.command.clone(), threads, ran, elapsed));
+    provenance.write(dir)?;
     result?;
     let mut records = read_episodes(dir)?;
     sort_canonically(manifest, &mut records);
@@ -325,13 +328,6 @@ pub fn run(
         records,
         ran: pending.len(),
     })
-}
-
-pub fn read_wall(dir: &Path) -> WallTime {
-    fs::read_to_string(dir.join(WALL))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default()
 }
 
 fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
@@ -351,7 +347,7 @@ fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
     if a.maps != b.maps {
         d.push(format!("{} vs {} maps", a.maps, b.maps));
     }
-    if a.planner_configs != b.planner_configs {
+    if a.planner_configs != b.planner_configs || a.policy_files != b.policy_files {
         d.push("planner configuration or weights files".into());
     }
     if a.shard != b.shard {
@@ -410,10 +406,10 @@ pub fn planner_configs(
 pub fn merge(
     shards: &[PathBuf],
     out: &Path,
-) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>, WallTime)> {
+) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>)> {
     let mut manifest: Option<SweepManifest> = None;
     let mut records = Vec::new();
-    let mut wall = WallTime::default();
+    let mut provenance = Provenance::default();
     for dir in shards {
         let m = read_manifest(dir)?
             .with_context(|| format!("{} has no {MANIFEST}: not a sweep folder", dir.display()))?;
@@ -428,10 +424,7 @@ pub fn merge(
             None => manifest = Some(whole),
         }
         records.extend(read_episodes(dir)?);
-        let w = read_wall(dir);
-        wall.wall_s += w.wall_s;
-        wall.episodes_run += w.episodes_run;
-        wall.threads = wall.threads.max(w.threads);
+        provenance.runs.extend(Provenance::read(dir)?.runs);
     }
     let manifest = manifest.context("merge needs at least one folder")?;
     let expected: HashSet<Job> = manifest.jobs().into_iter().collect();
@@ -461,9 +454,6 @@ pub fn merge(
         serde_json::to_string_pretty(&manifest)?.as_bytes(),
     )?;
     write_atomic(&out.join(EPISODES), &episodes_csv(&records)?)?;
-    write_atomic(
-        &out.join(WALL),
-        serde_json::to_string_pretty(&wall)?.as_bytes(),
-    )?;
-    Ok((manifest, records, wall))
+    provenance.write(out)?;
+    Ok((manifest, records))
 }

@@ -368,6 +368,52 @@ fn render_draws_a_map_file() {
     assert!(out.with_extension("svg").exists());
 }
 
+/// Frames of a GIF, decoded; panics on an invalid file.
+fn gif_frames(path: &Path) -> (u16, u16, usize) {
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options
+        .read_info(std::fs::File::open(path).unwrap())
+        .unwrap();
+    let mut frames = 0;
+    while decoder.read_next_frame().unwrap().is_some() {
+        frames += 1;
+    }
+    (decoder.width(), decoder.height(), frames)
+}
+
+#[test]
+fn render_animates_one_frame_per_policy_step() {
+    let d = tmp();
+    let gif = path(&d, "room.gif");
+    let map = ["--map-file", "scenarios/maps/room_with_door.toml"];
+    ok(&[
+        &[
+            "render",
+            "--planner",
+            "greedy",
+            "--animate",
+            gif.to_str().unwrap(),
+        ][..],
+        &map,
+    ]
+    .concat());
+    let record: serde_json::Value = serde_json::from_str(&ok(&[
+        &["episode", "--planner", "greedy", "--json"][..],
+        &map,
+    ]
+    .concat()))
+    .unwrap();
+    let steps = record["policy_steps"].as_u64().unwrap() as usize;
+    assert!(steps > 20);
+    let (w, h, frames) = gif_frames(&gif);
+    assert_eq!((w, h, frames), (480, 480, steps));
+    let bytes = std::fs::metadata(&gif).unwrap().len();
+    // A few MB at most for a whole 128 s episode (256 frames).
+    assert!(bytes < 3_000_000 * steps as u64 / 256, "{bytes} bytes");
+    assert!(err(&["render", "--planner", "greedy"]).contains("--out"));
+}
+
 #[test]
 fn sweeps_that_would_run_nothing_or_twice_are_refused() {
     let d = tmp();
@@ -483,4 +529,162 @@ fn a_finished_sweep_says_so_and_rewrites_nothing() {
     );
     assert_eq!(String::from_utf8(again.stdout).unwrap(), first);
     assert_eq!(snapshot(&out), before, "a finished sweep's files changed");
+    // It names the run that made the episodes, as the table does.
+    let wall: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("wall.json")).unwrap()).unwrap();
+    let commit = wall["runs"][0]["commit"].as_str().unwrap();
+    assert_eq!(wall["runs"].as_array().unwrap().len(), 1);
+    assert!(
+        stderr.contains(&format!("2 episodes at commit {commit} on")),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("--rerun") && stderr.contains("--out DIR"),
+        "{stderr}"
+    );
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains(&format!("| {commit} | ")), "{table}");
+    // --rerun starts over: one run again, the same rows.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    ok(&[&args[..], &["--rerun"]].concat());
+    let wall: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("wall.json")).unwrap()).unwrap();
+    assert_eq!(wall["runs"].as_array().unwrap().len(), 1);
+    assert_eq!(wall["runs"][0]["episodes"], 2);
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+}
+
+#[test]
+fn a_resumed_sweep_lists_every_run_that_made_it() {
+    let d = tmp();
+    let (whole, cut) = (path(&d, "whole"), path(&d, "cut"));
+    let args = |out: &Path| {
+        ok(&[
+            "table",
+            "--maps",
+            "2",
+            "--obstacles",
+            "1",
+            "--planners",
+            "greedy,random",
+            "--threads",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    args(&whole);
+    // The first run, elsewhere, made one row before it stopped.
+    std::fs::create_dir_all(&cut).unwrap();
+    std::fs::copy(whole.join("sweep.json"), cut.join("sweep.json")).unwrap();
+    let text = std::fs::read_to_string(whole.join("episodes.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    std::fs::write(
+        cut.join("episodes.csv"),
+        format!("{}\n{}\n", lines[0], lines[1]),
+    )
+    .unwrap();
+    std::fs::write(
+        cut.join("wall.json"),
+        r#"{"runs": [{"commit": "abc1234", "cpu": "Old CPU", "threads": 1, "command": "cargo run --release -- table", "episodes": 1, "wall_s": 0.5}]}"#,
+    )
+    .unwrap();
+    args(&cut);
+    let table = std::fs::read_to_string(cut.join("table.md")).unwrap();
+    assert!(
+        table.contains("| abc1234 | Old CPU | 1 | 1 | 0.5 |"),
+        "{table}"
+    );
+    let runs = table.lines().filter(|l| l.contains("| `cargo run")).count();
+    assert_eq!(runs, 2, "{table}");
+    assert!(
+        table.contains(" | 2 | 3 | "),
+        "the second run made 3 episodes: {table}"
+    );
+}
+
+#[test]
+fn verify_reruns_stored_episodes_and_names_a_changed_field() {
+    let d = tmp();
+    let out = path(&d, "o");
+    ok(&[
+        "table",
+        "--maps",
+        "1",
+        "--obstacles",
+        "1,2",
+        "--planners",
+        "greedy,random",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let dir = out.to_str().unwrap();
+    let passed = ok(&["verify", dir, "--episodes", "4"]);
+    assert_eq!(
+        passed.lines().filter(|l| l.contains("same")).count(),
+        4,
+        "{passed}"
+    );
+    assert!(passed.contains("every field matches"), "{passed}");
+    // Alter one stored row's path length.
+    let text = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let mut rows: Vec<Vec<String>> = text
+        .lines()
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    let col = rows[0].iter().position(|h| h == "path_length_m").unwrap();
+    rows[2][col] = "1.5".into();
+    let altered: String = rows.iter().map(|r| r.join(",") + "\n").collect();
+    std::fs::write(out.join("episodes.csv"), altered).unwrap();
+    let out = wtln(&["verify", dir, "--episodes", "4"]);
+    assert!(!out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    let differs: Vec<&str> = stdout.lines().filter(|l| l.contains("DIFFERS")).collect();
+    assert_eq!(differs.len(), 1, "{stdout}");
+    assert!(
+        differs[0].contains("path_length_m: stored 1.5, rerun "),
+        "{stdout}"
+    );
+    assert!(stderr.contains("1 of 4 rerun episodes differ"), "{stderr}");
+    assert!(!stderr.contains("Only learned-policy rows"), "{stderr}");
+    assert!(err(&["verify", dir, "--planners", "mcts"]).contains("not in the sweep"));
+    assert!(err(&["verify", d.path().to_str().unwrap()]).contains("not a results folder"));
+}
+
+/// The committed table reproduces here: a draw of its non-learned rows
+/// matches exactly; learned rows may round differently on another CPU
+/// (libtorch's kernels), which `verify` must then say.
+#[cfg(feature = "learned")]
+#[test]
+fn the_committed_results_verify() {
+    let mcts_greedy = ok(&[
+        "verify",
+        "results",
+        "--episodes",
+        "6",
+        "--planners",
+        "mcts,greedy",
+    ]);
+    assert!(mcts_greedy.contains("every field matches"), "{mcts_greedy}");
+    let out = wtln(&[
+        "verify",
+        "results",
+        "--episodes",
+        "3",
+        "--planners",
+        "learned",
+        "--seed",
+        "1",
+    ]);
+    if !out.status.success() {
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert!(
+            stderr.contains("Only learned-policy rows differ"),
+            "{stderr}"
+        );
+    }
 }

@@ -727,3 +727,72 @@ curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, 
         "{e}"
     );
 }
+
+/// `table --planners NAME=FILE`: a policy file is a row of its own, runs
+/// exactly like `learned` when it holds the same weights, and is
+/// fingerprinted in sweep.json.
+#[test]
+fn named_policy_files_are_rows_of_their_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = config();
+    let (vs, net, _) = saved_network(
+        dir.path(),
+        "mine.safetensors",
+        &NetworkConfig::default(),
+        &exp,
+        5,
+    );
+    let pt = dir.path().join("mine.pt");
+    export_torchscript(&vs, &net, &pt).unwrap();
+    let out = dir.path().join("sweep");
+    let planners = format!(
+        "learned,same=planners/learned/policy.safetensors,mine={}",
+        pt.display()
+    );
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
+        .args([
+            "table",
+            "--maps",
+            "1",
+            "--obstacles",
+            "1",
+            "--planners",
+            &planners,
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut reader = csv::Reader::from_path(out.join("episodes.csv")).unwrap();
+    let rows: Vec<wtln::episode::EpisodeRecord> =
+        reader.deserialize().map(|r| r.unwrap()).collect();
+    let row = |p: &str| rows.iter().find(|r| r.planner == p).unwrap().clone();
+    let (learned, same, mine) = (row("learned"), row("same"), row("mine"));
+    let comparable = |r: wtln::episode::EpisodeRecord| wtln::episode::EpisodeRecord {
+        planner: String::new(),
+        runtime_mean_s: 0.0,
+        runtime_max_s: 0.0,
+        mpc_mean_s: 0.0,
+        ..r
+    };
+    assert_eq!(comparable(same), comparable(learned.clone()));
+    assert_ne!(mine.path_length_m, learned.path_length_m);
+    let manifest = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    assert!(
+        manifest.contains(&format!("\"{}\"", pt.display())),
+        "{manifest}"
+    );
+    assert!(out.join("plots/trajectory_mine_n1_map0.png").exists());
+    assert!(out.join("plots/episode_mine_n1_map0.gif").exists());
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(
+        table.contains("| mine |") && table.contains("| same |"),
+        "{table}"
+    );
+}

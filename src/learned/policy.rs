@@ -76,6 +76,8 @@ enum Backend {
 
 /// The learned viewpoint policy as a recommender.
 pub struct LearnedRecommender {
+    /// The planner name of reports and seeds: `learned`, or the name a policy file was given.
+    name: String,
     backend: Backend,
     /// The file the policy came from, named in every error.
     path: PathBuf,
@@ -91,6 +93,21 @@ impl LearnedRecommender {
         let cfg = LearnedConfig::load(&files.path("learned.toml"))?;
         tch::set_num_threads(cfg.torch_threads as i32);
         Self::load(&files.dir.join(&cfg.weights), &cfg, config)
+    }
+
+    /// The policy in `path` as the planner `name`, with the sizes and
+    /// settings of `learned.toml` (its `weights` key aside).
+    pub fn from_policy_file(
+        name: &str,
+        path: &Path,
+        files: &PlannerFiles,
+        config: &ExperimentConfig,
+    ) -> anyhow::Result<Self> {
+        let cfg = LearnedConfig::load(&files.path("learned.toml"))?;
+        tch::set_num_threads(cfg.torch_threads as i32);
+        let mut policy = Self::load(path, &cfg, config)?;
+        policy.name = name.to_string();
+        Ok(policy)
     }
 
     /// Loads a policy file: `.safetensors` weights for [`PolicyNet`] or a
@@ -133,6 +150,7 @@ impl LearnedRecommender {
             ),
         };
         let mut policy = Self {
+            name: "learned".into(),
             backend,
             path: path.to_path_buf(),
             shape,
@@ -309,7 +327,7 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
 
 impl ViewpointRecommender for LearnedRecommender {
     fn name(&self) -> &str {
-        "learned"
+        &self.name
     }
 
     fn reset(&mut self, _world: &World, _seed: u64) -> anyhow::Result<()> {

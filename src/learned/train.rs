@@ -73,7 +73,7 @@ use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
 use crate::planners::{self, PlannerFiles};
 use crate::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
-use crate::sweep::write_atomic;
+use crate::util::write_atomic;
 use crate::world::Scene;
 
 /// `planners/learned/train.toml`: the whole training recipe.
@@ -667,9 +667,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
     tch::set_num_threads(cfg.threads as i32);
     tch::manual_seed(cfg.seed as i64);
     let started = Instant::now();
-    let files = PlannerFiles {
-        dir: opts.planners_dir.clone(),
-    };
+    let files = PlannerFiles::new(opts.planners_dir.clone());
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let checkpoint = Checkpoint {

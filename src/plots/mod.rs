@@ -7,8 +7,15 @@ use std::sync::Once;
 use anyhow::anyhow;
 use plotters::prelude::*;
 
-use crate::belief::{entropy_bits, probability};
-use crate::episode::{EpisodeRecord, Trace};
+use plotters::coord::Shift;
+
+mod gif;
+use gif::GifWriter;
+
+use crate::belief::{entropy_bits, probability, BeliefMap};
+use crate::config::RobotConfig;
+use crate::episode::{EpisodeRecord, Frame, Trace};
+use crate::geometry::Vec2;
 use crate::report::{published, quantile, Summary};
 use crate::sweep::SweepManifest;
 use crate::world::Scene;
@@ -19,7 +26,7 @@ static FONT: Once = Once::new();
 /// same on machines without system fonts.
 fn register_font() {
     FONT.call_once(|| {
-        let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
+        let bytes: &'static [u8] = include_bytes!("../../assets/DejaVuSans.ttf");
         plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
             .unwrap_or_else(|_| panic!("the shipped font is a valid TTF"));
     });
@@ -351,96 +358,214 @@ pub fn sweep_figures(
     Ok(())
 }
 
-/// Draws one episode: the final belief (entropy as grey, likely targets
-/// tinted red), obstacles, the path, the recommended viewpoints, the start
-/// and the true targets.
+/// What one picture of an episode shows.
+struct EpisodeView<'a> {
+    title: &'a str,
+    belief: Option<&'a BeliefMap>,
+    /// The path so far.
+    path: &'a [Vec2],
+    /// The references so far.
+    references: &'a [Vec2],
+    /// The robot, its reference, the MPC's plan and the cells it saw, in an animation frame.
+    now: Option<&'a Frame>,
+}
+
+const PATH_COLOR: RGBColor = RGBColor(31, 119, 180);
+const REFERENCE_COLOR: RGBColor = RGBColor(255, 127, 14);
+const SEEN_COLOR: RGBColor = RGBColor(255, 215, 0);
+const PLAN_COLOR: RGBColor = RGBColor(148, 103, 189);
+/// Points of the polygon that draws the robot disc.
+const DISC_POINTS: usize = 24;
+
+/// Draws one episode: the belief (entropy as grey, likely targets tinted
+/// red), obstacles, the path, the recommended viewpoints, the start and the
+/// true targets; in an animation frame also the cells seen at that step,
+/// the MPC's planned positions, the current reference and the robot disc
+/// with its heading.
+fn draw_episode<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    scene: &Scene,
+    radius_m: f64,
+    view: &EpisodeView<'_>,
+) -> DrawResult<DB> {
+    let h = scene.world.half_size();
+    let lattice = *scene.world.lattice();
+    let cell_rect = |c: usize| {
+        let lo = lattice.center(c) - Vec2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
+        [(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)]
+    };
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(view.title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(-h..h, -h..h)?;
+    chart.configure_mesh().disable_mesh().draw()?;
+    if let Some(belief) = view.belief {
+        chart.draw_series((0..lattice.cells()).map(|c| {
+            let l = belief.logodds()[c];
+            let shade = (255.0 * (1.0 - 0.6 * entropy_bits(l))) as u8;
+            let color = if probability(l) > 0.5 {
+                RGBColor(255, shade / 2, shade / 2)
+            } else {
+                RGBColor(shade, shade, shade)
+            };
+            Rectangle::new(cell_rect(c), color.filled())
+        }))?;
+    }
+    if let Some(frame) = view.now {
+        chart.draw_series(
+            frame
+                .seen
+                .iter()
+                .map(|c| Rectangle::new(cell_rect(c), SEEN_COLOR.stroke_width(2))),
+        )?;
+    }
+    let clip = |v: &Vec2| (v.x.clamp(-h, h), v.y.clamp(-h, h));
+    chart.draw_series(scene.world.shapes().iter().map(|s| {
+        Polygon::new(
+            s.vertices().iter().map(clip).collect::<Vec<_>>(),
+            BLACK.mix(0.85).filled(),
+        )
+    }))?;
+    chart
+        .draw_series(LineSeries::new(
+            view.path.iter().map(|p| (p.x, p.y)),
+            PATH_COLOR.stroke_width(2),
+        ))?
+        .label("path")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], PATH_COLOR.stroke_width(2)));
+    chart
+        .draw_series(
+            view.references
+                .iter()
+                .map(|p| Circle::new((p.x, p.y), 3, REFERENCE_COLOR.filled())),
+        )?
+        .label("recommended viewpoints")
+        .legend(|(x, y)| Circle::new((x + 7, y), 3, REFERENCE_COLOR.filled()));
+    let s = scene.start.position;
+    chart
+        .draw_series(std::iter::once(Circle::new((s.x, s.y), 6, GREEN.filled())))?
+        .label("start")
+        .legend(|(x, y)| Circle::new((x + 7, y), 5, GREEN.filled()));
+    chart
+        .draw_series(
+            scene
+                .targets
+                .iter()
+                .map(|t| Cross::new((t.x, t.y), 6, RED.stroke_width(3))),
+        )?
+        .label("targets")
+        .legend(|(x, y)| Cross::new((x + 7, y), 5, RED.stroke_width(2)));
+    if let Some(frame) = view.now {
+        chart
+            .draw_series(
+                frame
+                    .plan
+                    .iter()
+                    .map(|p| Circle::new((p.x, p.y), 2, PLAN_COLOR.filled())),
+            )?
+            .label("MPC plan")
+            .legend(|(x, y)| Circle::new((x + 7, y), 2, PLAN_COLOR.filled()));
+        let r = frame.reference;
+        chart.draw_series(std::iter::once(Circle::new(
+            (r.x, r.y),
+            7,
+            REFERENCE_COLOR.stroke_width(3),
+        )))?;
+        let p = frame.state.position;
+        let disc: Vec<(f64, f64)> = (0..DISC_POINTS)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / DISC_POINTS as f64;
+                (p.x + radius_m * a.cos(), p.y + radius_m * a.sin())
+            })
+            .collect();
+        chart.draw_series(std::iter::once(Polygon::new(
+            disc,
+            PATH_COLOR.mix(0.6).filled(),
+        )))?;
+        let ahead = p + radius_m * Vec2::new(frame.state.heading.cos(), frame.state.heading.sin());
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(p.x, p.y), (ahead.x, ahead.y)],
+            BLACK.stroke_width(2),
+        )))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+const EPISODE_FIGURE_SIZE: (u32, u32) = (720, 720);
+
+/// Draws one episode at its end into `stem.png` and `stem.svg`.
 pub fn episode_figure(
     stem: &Path,
     scene: &Scene,
+    robot: &RobotConfig,
     trace: &Trace,
     title: &str,
 ) -> anyhow::Result<()> {
-    let h = scene.world.half_size();
-    let lattice = *scene.world.lattice();
-    macro_rules! figure {
-        ($root:expr) => {{
-            let root = $root;
-            root.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(root)
-                .caption(title, ("sans-serif", 20))
-                .margin(10)
-                .x_label_area_size(30)
-                .y_label_area_size(40)
-                .build_cartesian_2d(-h..h, -h..h)?;
-            chart.configure_mesh().disable_mesh().draw()?;
-            if let Some(belief) = &trace.final_belief {
-                chart.draw_series((0..lattice.cells()).map(|c| {
-                    let l = belief.logodds()[c];
-                    let shade = (255.0 * (1.0 - 0.6 * entropy_bits(l))) as u8;
-                    let color = if probability(l) > 0.5 {
-                        RGBColor(255, shade / 2, shade / 2)
-                    } else {
-                        RGBColor(shade, shade, shade)
-                    };
-                    let lo = lattice.center(c)
-                        - nalgebra::Vector2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
-                    Rectangle::new(
-                        [(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)],
-                        color.filled(),
-                    )
-                }))?;
-            }
-            let clip = |v: &crate::geometry::Vec2| (v.x.clamp(-h, h), v.y.clamp(-h, h));
-            chart.draw_series(scene.world.shapes().iter().map(|s| {
-                Polygon::new(
-                    s.vertices().iter().map(clip).collect::<Vec<_>>(),
-                    BLACK.mix(0.85).filled(),
-                )
-            }))?;
-            chart
-                .draw_series(LineSeries::new(
-                    trace.positions.iter().map(|p| (p.x, p.y)),
-                    RGBColor(31, 119, 180).stroke_width(2),
-                ))?
-                .label("path")
-                .legend(|(x, y)| {
-                    PathElement::new(
-                        vec![(x, y), (x + 14, y)],
-                        RGBColor(31, 119, 180).stroke_width(2),
-                    )
-                });
-            chart
-                .draw_series(
-                    trace
-                        .references
-                        .iter()
-                        .map(|p| Circle::new((p.x, p.y), 3, RGBColor(255, 127, 14).filled())),
-                )?
-                .label("recommended viewpoints")
-                .legend(|(x, y)| Circle::new((x + 7, y), 3, RGBColor(255, 127, 14).filled()));
-            let s = scene.start.position;
-            chart
-                .draw_series(std::iter::once(Circle::new((s.x, s.y), 6, GREEN.filled())))?
-                .label("start")
-                .legend(|(x, y)| Circle::new((x + 7, y), 5, GREEN.filled()));
-            chart
-                .draw_series(
-                    scene
-                        .targets
-                        .iter()
-                        .map(|t| Cross::new((t.x, t.y), 6, RED.stroke_width(3))),
-                )?
-                .label("targets")
-                .legend(|(x, y)| Cross::new((x + 7, y), 5, RED.stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
-            Ok(())
-        }};
+    register_font();
+    let view = EpisodeView {
+        title,
+        belief: trace.final_belief.as_ref(),
+        path: &trace.positions,
+        references: &trace.references,
+        now: None,
+    };
+    let png = stem.with_extension("png");
+    let root = BitMapBackend::new(&png, EPISODE_FIGURE_SIZE).into_drawing_area();
+    draw_episode(&root, scene, robot.radius_m, &view)
+        .and_then(|()| root.present())
+        .map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
+    let svg = stem.with_extension("svg");
+    let root = SVGBackend::new(&svg, EPISODE_FIGURE_SIZE).into_drawing_area();
+    draw_episode(&root, scene, robot.radius_m, &view)
+        .and_then(|()| root.present())
+        .map_err(|e| anyhow!("cannot write {}: {e}", svg.display()))?;
+    Ok(())
+}
+
+/// Side of an animation frame, px.
+const ANIMATION_SIZE: (u32, u32) = (480, 480);
+/// Display time of one frame, ms: a policy step (0.5 s) in 0.1 s.
+const ANIMATION_FRAME_MS: u32 = 100;
+
+/// Writes a GIF of an episode, one frame per policy step: belief, path,
+/// recommended viewpoints, the current reference, the MPC's plan, the
+/// cells seen at that step, the robot disc and heading, and the time.
+pub fn episode_animation(
+    path: &Path,
+    scene: &Scene,
+    robot: &RobotConfig,
+    trace: &Trace,
+    title: &str,
+) -> anyhow::Result<()> {
+    register_font();
+    let mut gif = GifWriter::create(path, ANIMATION_SIZE, ANIMATION_FRAME_MS)?;
+    let (w, h) = ANIMATION_SIZE;
+    let mut pixels = vec![0u8; 3 * w as usize * h as usize];
+    for (i, frame) in trace.frames.iter().enumerate() {
+        let title = format!("{title}, t = {:.1} s", frame.time_s);
+        let view = EpisodeView {
+            title: &title,
+            belief: Some(&frame.belief),
+            path: &trace.positions[..frame.path_points],
+            references: &trace.references[..=i],
+            now: Some(frame),
+        };
+        {
+            let root = BitMapBackend::with_buffer(&mut pixels, ANIMATION_SIZE).into_drawing_area();
+            draw_episode(&root, scene, robot.radius_m, &view)
+                .and_then(|()| root.present())
+                .map_err(|e| anyhow!("cannot draw frame {i} of {}: {e}", path.display()))?;
+        }
+        gif.write(&pixels)?;
     }
-    both!(stem, (720, 720), figure);
     Ok(())
 }

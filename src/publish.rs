@@ -1,0 +1,115 @@
+//! What a finished sweep leaves in its folder besides the rows: the
+//! summary, the table and the figures, with traced reruns of map 0 for the
+//! trajectory figures and animations.
+
+use std::path::Path;
+
+use crate::config::ExperimentConfig;
+use crate::episode::{run_episode, EpisodeRecord, Failure};
+use crate::planners::{self, PlannerFiles};
+use crate::provenance::Provenance;
+use crate::sweep::SweepManifest;
+use crate::util::write_atomic;
+use crate::world::Scene;
+use crate::{generator, plots, report};
+
+pub const SUMMARY: &str = "summary.csv";
+pub const TABLE: &str = "table.md";
+pub const PLOTS: &str = "plots";
+
+/// Where a traced episode is drawn: a PNG (with an SVG beside it) of its
+/// end, a GIF of its policy steps, or both.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Drawings<'a> {
+    pub figure: Option<&'a Path>,
+    pub animation: Option<&'a Path>,
+}
+
+/// Runs `planner` on `scene` with the MPC, tracing it, and draws it.
+pub fn draw_episode(
+    scene: &Scene,
+    config: &ExperimentConfig,
+    planner: &str,
+    files: &PlannerFiles,
+    drawings: Drawings<'_>,
+) -> anyhow::Result<EpisodeRecord> {
+    let mut recommender = planners::recommender(planner, files, config)?;
+    let mut controller = planners::controller("mpc", config)?;
+    let (record, trace) = run_episode(
+        scene,
+        config,
+        recommender.as_mut(),
+        controller.as_mut(),
+        true,
+    )?;
+    let trace = trace.expect("the episode was traced");
+    let title = format!(
+        "{planner}, {}: reward {:.2}, {}",
+        scene.label,
+        record.reward,
+        outcome(&record)
+    );
+    for path in [drawings.figure, drawings.animation].into_iter().flatten() {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)?;
+        }
+    }
+    if let Some(png) = drawings.figure {
+        plots::episode_figure(
+            &png.with_extension(""),
+            scene,
+            &config.robot,
+            &trace,
+            &title,
+        )?;
+    }
+    if let Some(gif) = drawings.animation {
+        let short = format!("{planner}, {}", scene.label);
+        plots::episode_animation(gif, scene, &config.robot, &trace, &short)?;
+    }
+    Ok(record)
+}
+
+fn outcome(r: &EpisodeRecord) -> String {
+    match (r.completion_time_s, r.failure) {
+        (Some(t), _) => format!("done in {t:.1} s"),
+        (None, Failure::Collision) => format!("collision at {:.1} s", r.sim_time_s),
+        (None, _) => format!("timeout at {:.1} s", r.sim_time_s),
+    }
+}
+
+/// Writes summary.csv, table.md and the figures of a finished sweep: the
+/// sweep charts, the trajectory of map 0 of every obstacle count and
+/// planner (as in the paper's figures), and an animation of map 0 of the
+/// highest obstacle count per planner.
+pub fn write_report(
+    dir: &Path,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+    files: &PlannerFiles,
+) -> anyhow::Result<()> {
+    let summaries = report::summarize(manifest, records);
+    report::write_summary(&dir.join(SUMMARY), &summaries)?;
+    let provenance = Provenance::read(dir)?;
+    write_atomic(
+        &dir.join(TABLE),
+        report::table_markdown(manifest, records, &summaries, &provenance).as_bytes(),
+    )?;
+    let plots_dir = dir.join(PLOTS);
+    plots::sweep_figures(&plots_dir, manifest, records, &summaries)?;
+    let s = &manifest.scenario;
+    let animated = manifest.obstacle_counts.iter().max();
+    for &n in &manifest.obstacle_counts {
+        let scene = generator::generate(&s.experiment, s.seed, n, 0)?;
+        for p in &manifest.planners {
+            let figure = plots_dir.join(format!("trajectory_{p}_n{n}_map0.png"));
+            let animation = plots_dir.join(format!("episode_{p}_n{n}_map0.gif"));
+            let drawings = Drawings {
+                figure: Some(&figure),
+                animation: (animated == Some(&n)).then_some(animation.as_path()),
+            };
+            draw_episode(&scene, &s.experiment, p, files, drawings)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,191 @@
+//! Checking a results folder: rerun some of its episodes and compare them
+//! with the stored rows, field by field, wall-time columns aside.
+
+use std::path::Path;
+
+use anyhow::{bail, Context};
+use rand::seq::index::sample;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::episode::{EpisodeRecord, WALL_TIME_FIELDS};
+use crate::planners::PlannerFiles;
+use crate::sweep::{self, Job, SweepManifest};
+
+/// A field whose rerun value differs from the stored one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldMismatch {
+    pub field: String,
+    pub stored: String,
+    pub rerun: String,
+}
+
+/// One rerun episode and what differed.
+#[derive(Debug, Clone)]
+pub struct Checked {
+    pub job: Job,
+    pub mismatches: Vec<FieldMismatch>,
+    /// Whether the planner runs a network on libtorch (its kernels may
+    /// round differently on another CPU).
+    pub libtorch: bool,
+}
+
+/// What [`verify`] found.
+#[derive(Debug, Clone)]
+pub struct Verification {
+    pub checked: Vec<Checked>,
+    /// Rows in the folder.
+    pub stored: usize,
+}
+
+impl Verification {
+    pub fn differing(&self) -> impl Iterator<Item = &Checked> {
+        self.checked.iter().filter(|c| !c.mismatches.is_empty())
+    }
+}
+
+/// Which episodes of a folder to rerun.
+#[derive(Debug, Clone)]
+pub struct Draw {
+    /// How many, drawn without replacement.
+    pub episodes: usize,
+    pub seed: u64,
+    /// Only rows of these planners (all when empty).
+    pub planners: Vec<String>,
+}
+
+/// Reruns episodes of the sweep in `dir` drawn as `draw` says, and
+/// compares each with its stored row. The planners are built from
+/// `planners_dir` and the sweep's named policy files, which must be the
+/// files the sweep ran with.
+pub fn verify(
+    dir: &Path,
+    planners_dir: &Path,
+    draw: &Draw,
+    threads: usize,
+) -> anyhow::Result<Verification> {
+    let manifest = sweep::read_manifest(dir)?.with_context(|| {
+        format!(
+            "{} has no {}: not a results folder of `table`",
+            dir.display(),
+            sweep::MANIFEST
+        )
+    })?;
+    let files = manifest.planner_files(planners_dir);
+    check_same_files(&manifest, &files)?;
+    if draw.episodes == 0 {
+        bail!("--episodes 0 would check nothing; give at least 1");
+    }
+    if let Some(p) = draw
+        .planners
+        .iter()
+        .find(|p| !manifest.planners.contains(p))
+    {
+        bail!(
+            "planner `{p}` is not in the sweep of {}; it ran {}",
+            dir.display(),
+            manifest.planners.join(", ")
+        );
+    }
+    let stored = sweep::read_episodes(dir)?;
+    let candidates: Vec<usize> = (0..stored.len())
+        .filter(|&i| draw.planners.is_empty() || draw.planners.contains(&stored[i].planner))
+        .collect();
+    if candidates.is_empty() {
+        bail!("{} holds no episodes to verify", dir.display());
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(draw.seed);
+    let mut picked: Vec<usize> = sample(
+        &mut rng,
+        candidates.len(),
+        draw.episodes.min(candidates.len()),
+    )
+    .into_iter()
+    .map(|i| candidates[i])
+    .collect();
+    picked.sort_unstable();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()?;
+    let checked = pool.install(|| {
+        picked
+            .par_iter()
+            .map(|&i| {
+                let row = &stored[i];
+                let job = Job::of(row);
+                let rerun = sweep::run_job(&manifest, &files, &job)?;
+                Ok(Checked {
+                    libtorch: files.runs_libtorch(&job.planner),
+                    mismatches: compare(row, &rerun)?,
+                    job,
+                })
+            })
+            .collect::<anyhow::Result<Vec<_>>>()
+    })?;
+    Ok(Verification {
+        checked,
+        stored: stored.len(),
+    })
+}
+
+/// Refuses to verify against planner files other than the sweep's: the
+/// rows would differ for a reason verification cannot tell apart.
+fn check_same_files(manifest: &SweepManifest, files: &PlannerFiles) -> anyhow::Result<()> {
+    let now = sweep::planner_configs(&manifest.planners, files)?;
+    let changed: Vec<&String> = manifest
+        .planner_configs
+        .iter()
+        .filter(|(path, fingerprint)| now.get(*path) != Some(fingerprint))
+        .map(|(path, _)| path)
+        .collect();
+    if !changed.is_empty() {
+        bail!(
+            "the sweep ran with other planner files than these: {} changed since; \
+             verify on a checkout of the commit that made the folder (see its table.md)",
+            changed
+                .iter()
+                .map(|p| p.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// The fields of a record as `episodes.csv` writes them: (column, value) in column order.
+fn fields(record: &EpisodeRecord) -> anyhow::Result<Vec<(String, String)>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.serialize(record)?;
+    let text = String::from_utf8(w.into_inner()?)?;
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let header = reader.headers()?.clone();
+    let row = reader
+        .records()
+        .next()
+        .context("a serialised record has a row")??;
+    Ok(header
+        .iter()
+        .zip(row.iter())
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect())
+}
+
+/// The fields that differ between a stored row and its rerun, wall-time
+/// columns aside, compared as written in `episodes.csv`.
+pub fn compare(
+    stored: &EpisodeRecord,
+    rerun: &EpisodeRecord,
+) -> anyhow::Result<Vec<FieldMismatch>> {
+    Ok(fields(stored)?
+        .into_iter()
+        .zip(fields(rerun)?)
+        .filter(|((field, _), _)| !WALL_TIME_FIELDS.contains(&field.as_str()))
+        .filter(|((_, a), (_, b))| a != b)
+        .map(|((field, stored), (_, rerun))| FieldMismatch {
+            field,
+            stored,
+            rerun,
+        })
+        .collect())
+}
