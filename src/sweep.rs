@@ -11,13 +11,12 @@
 
 use std::collections::{BTreeMap, HashSet};
 use std::fs::{self, OpenOptions};
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -26,7 +25,7 @@ use crate::episode::{run_episode, EpisodeRecord};
 use crate::generator;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{Provenance, Run};
-use crate::util::write_atomic;
+use crate::util::{write_atomic, Progress};
 use crate::world::Fnv1a;
 
 /// One of N disjoint slices of a sweep (K counted from 1).
@@ -266,15 +265,11 @@ pub fn run(
     for p in &manifest.planners {
         planners::recommender(p, files, &manifest.scenario.experiment)?;
     }
-    let bar = if options.progress && std::io::stderr().is_terminal() {
-        ProgressBar::new(pending.len() as u64)
+    let bar = if options.progress {
+        Progress::new(pending.len() as u64, 0, "episodes")
     } else {
-        ProgressBar::hidden()
+        Progress::hidden()
     };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}")
-            .expect("valid template"),
-    );
     let path = dir.join(EPISODES);
     let needs_header = !path.exists() || fs::metadata(&path)?.len() == 0;
     let out = OpenOptions::new()
@@ -308,11 +303,11 @@ pub fn run(
             file.write_all(&row)?;
             file.flush()?;
             drop(guard);
-            bar.inc(1);
+            bar.inc();
             Ok(())
         })
     });
-    bar.finish_and_clear();
+    bar.finish();
     let elapsed = started.elapsed().as_secs_f64();
     let ran = read_episodes(dir)?.len() - done.len();
     let mut provenance = Provenance::read(dir)?;

@@ -73,7 +73,7 @@ use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
 use crate::planners::{self, PlannerFiles};
 use crate::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
-use crate::util::write_atomic;
+use crate::util::{write_atomic, Progress};
 use crate::world::Scene;
 
 /// `planners/learned/train.toml`: the whole training recipe.
@@ -650,6 +650,8 @@ struct Trainer<'a> {
     state: TrainState,
     started: Instant,
     wall_before_s: f64,
+    /// The bar of the running phase; its lines are the log.
+    progress: Progress,
 }
 
 /// `wtln train`: runs (or resumes) the whole recipe and writes the policy.
@@ -755,6 +757,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         state,
         started,
         wall_before_s,
+        progress: Progress::hidden(),
     };
     if t.state.phase == Phase::Cloning {
         t.clone_expert()?;
@@ -778,13 +781,15 @@ impl<'a> Trainer<'a> {
     /// Evaluates the current weights; keeps them as the best if they are.
     fn evaluate_and_keep(&mut self, phase: Phase, iteration: usize) -> anyhow::Result<EvalSummary> {
         let started = Instant::now();
+        self.progress.doing("held-out evaluation");
         let eval = evaluate_network(&self.net, self.config, self.eval_pool)?;
+        self.progress.doing("");
         let better = self
             .state
             .best
             .as_ref()
             .is_none_or(|b| eval.reward_mean > b.eval.reward_mean);
-        eprintln!(
+        self.progress.say(format!(
             "  held-out: {:.2} reward, {:.1} % failures [{}] (greedy {:.2}, {:.1} %), {:.0} s{}",
             eval.reward_mean,
             eval.failure_pct,
@@ -797,7 +802,7 @@ impl<'a> Trainer<'a> {
             self.state.greedy_eval.failure_pct,
             started.elapsed().as_secs_f64(),
             if better { "  [best so far]" } else { "" }
-        );
+        ));
         if better {
             std::fs::create_dir_all(&self.checkpoint.dir)?;
             save_weights(&self.vs, &self.checkpoint.best_path())?;
@@ -820,14 +825,16 @@ impl<'a> Trainer<'a> {
             return Ok(());
         }
         let started = Instant::now();
+        self.progress = Progress::new(total as u64, self.state.cloning_epochs_done as u64, "cloning epochs");
+        self.progress.doing("expert demonstrations");
         let mut data = self.demonstrations()?;
         let steps: usize = data.iter().map(|d| d.labels.len()).sum();
         let mut collected_reward = mean_reward(&data);
-        eprintln!(
+        self.progress.say(format!(
             "cloning: {} expert episodes, {steps} policy steps, mean reward {collected_reward:.2}, {:.0} s",
             data.len(),
             started.elapsed().as_secs_f64()
-        );
+        ));
         if self.state.cloning_epochs_done == 0 {
             self.state.policy_steps = steps as u64;
         }
@@ -877,12 +884,13 @@ impl<'a> Trainer<'a> {
                 weight += n;
             }
             let [actor, value, recon] = sums.map(|s| s / weight);
-            eprintln!(
+            self.progress.inc();
+            self.progress.say(format!(
                 "cloning epoch {}/{total}: {} episodes, action {actor:.4}, value {value:.4}, reconstruction {recon:.4}, {:.0} s",
                 epoch + 1,
                 data.len(),
                 self.wall_s()
-            );
+            ));
             // Evaluate where a stage of the schedule ends: after plain
             // cloning and after each aggregation round.
             let stage_end = (0..=c.dagger_rounds).any(|r| self.round_start(r) == epoch + 1);
@@ -913,6 +921,7 @@ impl<'a> Trainer<'a> {
         if self.state.cloning_epochs_done >= total {
             self.state.phase = Phase::Ppo;
         }
+        self.progress.finish();
         Ok(())
     }
 
@@ -932,6 +941,7 @@ impl<'a> Trainer<'a> {
     ) -> anyhow::Result<(Vec<Demonstration>, f64)> {
         let c = &self.cfg.cloning;
         let started = Instant::now();
+        self.progress.doing(format!("aggregation round {}", round + 1));
         let first = c.episodes_per_count + round * c.dagger_episodes_per_count;
         let scenes: Vec<&Scene> = self
             .train_pool
@@ -953,14 +963,15 @@ impl<'a> Trainer<'a> {
             .iter()
             .map(|d| d.expert_labelled.iter().filter(|&&e| e).count())
             .sum();
-        eprintln!(
+        self.progress.doing("");
+        self.progress.say(format!(
             "aggregation round {}: {} policy episodes (mean reward {reward:.2}, {:.0} % succeeded), {} labelled steps ({expert_steps} by the expert), {:.0} s",
             round + 1,
             demos.len(),
             demos.iter().filter(|d| d.succeeded).count() as f64 / demos.len().max(1) as f64 * 100.0,
             demos.iter().map(|d| d.labels.len()).sum::<usize>(),
             started.elapsed().as_secs_f64()
-        );
+        ));
         Ok((demos, reward))
     }
 
@@ -1095,13 +1106,17 @@ impl<'a> Trainer<'a> {
         let mut envs = self.make_envs(first)?;
         let mut lstm = LstmState::zeros(p.envs as i64, hidden);
         let mut keep = vec![0.0f32; p.envs];
+        self.progress = Progress::new(p.iterations as u64, first as u64, "PPO iterations");
         for iteration in first..p.iterations {
+            let iteration_started = Instant::now();
             tch::manual_seed(mix_seed(&[self.cfg.seed, 0x990, iteration as u64]) as i64);
             let allowed = cfg.curriculum_at(iteration).to_vec();
             let rollout = self.rollout(&mut envs, &mut lstm, &mut keep, &allowed)?;
             self.state.policy_steps += (p.envs * p.horizon_steps) as u64;
             let actor_on = iteration >= p.critic_warmup_iterations;
             let losses = self.ppo_update(&mut opt, &rollout, actor_on)?;
+            let steps_per_s =
+                (p.envs * p.horizon_steps) as f64 / iteration_started.elapsed().as_secs_f64();
             let done = iteration + 1;
             let evaluate = done % p.eval_every_iterations == 0 || done == p.iterations;
             let eval = if evaluate {
@@ -1111,8 +1126,9 @@ impl<'a> Trainer<'a> {
             };
             let mean_reward = (!rollout.ended.is_empty())
                 .then(|| rollout.ended.iter().sum::<f64>() / rollout.ended.len() as f64);
-            eprintln!(
-                "ppo {done}/{}: obstacles {allowed:?}, {} episodes ended{}, policy {:.4}, value {:.4}, std {:.2} m, {:.0} s",
+            self.progress.inc();
+            self.progress.say(format!(
+                "ppo {done}/{}: obstacles {allowed:?}, {} episodes ended{}, policy {:.4}, value {:.4}, std {:.2} m, {steps_per_s:.0} policy steps/s, {:.0} s",
                 p.iterations,
                 rollout.ended.len(),
                 mean_reward.map_or(String::new(), |r| format!(" (mean reward {r:.2})")),
@@ -1120,7 +1136,7 @@ impl<'a> Trainer<'a> {
                 losses[1],
                 losses[3],
                 self.wall_s()
-            );
+            ));
             self.state.rows.push(CurveRow {
                 phase: "ppo".into(),
                 iteration: done,
@@ -1145,6 +1161,7 @@ impl<'a> Trainer<'a> {
         if p.iterations == 0 || first >= p.iterations {
             self.state.phase = Phase::Done;
         }
+        self.progress.finish();
         Ok(())
     }
 
