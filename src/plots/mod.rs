@@ -24,7 +24,7 @@ static FONT: Once = Once::new();
 
 /// Text is drawn with a font shipped in the repository, so figures look the
 /// same on machines without system fonts.
-fn register_font() {
+pub fn register_font() {
     FONT.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../../assets/DejaVuSans.ttf");
         plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)

@@ -1,0 +1,353 @@
+//! Behaviour cloning and aggregation (DAgger, with takeover): expert
+//! demonstrations, labelled policy rollouts and fitting on whole episodes.
+
+use std::time::Instant;
+
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use tch::nn::{self, OptimizerConfig};
+use tch::{Device, Kind, Tensor};
+
+use super::config::{ActionLoss, CloningConfig};
+use super::curve::CurveRow;
+use super::lockstep::{lockstep, Labeller};
+use super::{Phase, Trainer};
+use crate::config::ExperimentConfig;
+use crate::generator::mix_seed;
+use crate::learned::env::{demonstrate, Demonstration};
+use crate::learned::network::{save_weights, LstmState, ObservationBatch, PolicyNet};
+use crate::learned::symmetry::Symmetry;
+use crate::observation::PolicyObservation;
+use crate::planners::{self, PlannerFiles};
+use crate::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
+use crate::util::Progress;
+use crate::world::Scene;
+
+impl<'a> Trainer<'a> {
+    /// Behaviour cloning: demonstrations, then `epochs` passes.
+    pub(super) fn clone_expert(&mut self) -> anyhow::Result<()> {
+        let cfg = self.cfg;
+        let c = &cfg.cloning;
+        let total = c.epochs + c.dagger_rounds * c.dagger_epochs;
+        if total == 0 {
+            self.state.phase = Phase::Ppo;
+            return Ok(());
+        }
+        let started = Instant::now();
+        self.progress = Progress::new(
+            total as u64,
+            self.state.cloning_epochs_done as u64,
+            "cloning epochs",
+        );
+        self.progress.doing("expert demonstrations");
+        let mut data = self.demonstrations()?;
+        let steps: usize = data.iter().map(|d| d.labels.len()).sum();
+        let mut collected_reward = mean_reward(&data);
+        self.progress.say(format!(
+            "cloning: {} expert episodes, {steps} policy steps, mean reward {collected_reward:.2}, {:.0} s",
+            data.len(),
+            started.elapsed().as_secs_f64()
+        ));
+        if self.state.cloning_epochs_done == 0 {
+            self.state.policy_steps = steps as u64;
+        }
+        let done = self.state.cloning_epochs_done;
+        // After a resume, the rounds already collected are collected again
+        // from the weights they were collected with (rollouts are deterministic).
+        for round in 0..c.dagger_rounds {
+            if self.round_start(round) < done {
+                let vs = nn::VarStore::new(Device::Cpu);
+                let net = PolicyNet::new(
+                    &vs.root(),
+                    &cfg.network,
+                    self.shape,
+                    self.net.action_half_extent_m(),
+                );
+                crate::learned::network::load_weights(&vs, &self.checkpoint.round_path(round))?;
+                let (new, reward) = self.aggregate(round, &net)?;
+                data.extend(new);
+                collected_reward = reward;
+            }
+        }
+        let mut opt = nn::Adam::default().build(&self.vs, c.learning_rate)?;
+        for epoch in done..total {
+            if let Some(round) = (0..c.dagger_rounds).find(|&r| self.round_start(r) == epoch) {
+                std::fs::create_dir_all(&self.checkpoint.dir)?;
+                save_weights(&self.vs, &self.checkpoint.round_path(round))?;
+                let (new, reward) = self.aggregate(round, &self.net)?;
+                self.state.policy_steps += new.iter().map(|d| d.labels.len() as u64).sum::<u64>();
+                data.extend(new);
+                collected_reward = reward;
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[cfg.seed, 0xc10e, epoch as u64]));
+            let batches = episode_batches(&data, c.batch_episodes, &mut rng);
+            let (mut sums, mut weight) = ([0.0f64; 3], 0.0);
+            for batch in &batches {
+                // Each batch sees the world under one of its symmetries (or as drawn).
+                let symmetry = Symmetry::new(if c.symmetry_augmentation {
+                    rng.random_range(0..Symmetry::COUNT)
+                } else {
+                    0
+                });
+                let losses = self.cloning_step(&mut opt, &data, batch, symmetry)?;
+                let n = batch.iter().map(|&i| data[i].labels.len()).sum::<usize>() as f64;
+                for k in 0..3 {
+                    sums[k] += losses[k] * n;
+                }
+                weight += n;
+            }
+            let [actor, value, recon] = sums.map(|s| s / weight);
+            self.progress.inc();
+            self.progress.say(format!(
+                "cloning epoch {}/{total}: {} episodes, action {actor:.4}, value {value:.4}, reconstruction {recon:.4}, {:.0} s",
+                epoch + 1,
+                data.len(),
+                self.wall_s()
+            ));
+            // Evaluate where a stage of the schedule ends: after plain
+            // cloning and after each aggregation round.
+            let stage_end = (0..=c.dagger_rounds).any(|r| self.round_start(r) == epoch + 1);
+            let eval = if stage_end {
+                Some(self.evaluate_and_keep(Phase::Cloning, epoch + 1)?)
+            } else {
+                None
+            };
+            self.state.rows.push(CurveRow {
+                phase: "cloning".into(),
+                iteration: epoch + 1,
+                policy_steps: self.state.policy_steps,
+                episodes: data.len(),
+                mean_episode_reward: Some(collected_reward),
+                actor_loss: actor,
+                value_loss: value,
+                reconstruction_loss: recon,
+                eval_reward: eval.as_ref().map(|e| e.reward_mean),
+                eval_failure_pct: eval.as_ref().map(|e| e.failure_pct),
+                wall_s: self.wall_s(),
+            });
+            self.state.cloning_epochs_done = epoch + 1;
+            if epoch + 1 == total {
+                self.state.phase = Phase::Ppo;
+            }
+            self.save_checkpoint()?;
+        }
+        if self.state.cloning_epochs_done >= total {
+            self.state.phase = Phase::Ppo;
+        }
+        self.progress.finish();
+        Ok(())
+    }
+
+    /// The cloning epoch before which aggregation round `round` collects its data.
+    pub(super) fn round_start(&self, round: usize) -> usize {
+        let c = &self.cfg.cloning;
+        c.epochs + round * c.dagger_epochs
+    }
+
+    /// DAgger round `round`: `net` (mean action) drives on fresh training
+    /// maps while the expert labels every state it visits. Returns the
+    /// labelled episodes and their mean reward (the policy's).
+    pub(super) fn aggregate(
+        &self,
+        round: usize,
+        net: &PolicyNet,
+    ) -> anyhow::Result<(Vec<Demonstration>, f64)> {
+        let c = &self.cfg.cloning;
+        let started = Instant::now();
+        self.progress
+            .doing(format!("aggregation round {}", round + 1));
+        let first = c.episodes_per_count + round * c.dagger_episodes_per_count;
+        let scenes: Vec<&Scene> = self
+            .train_pool
+            .scenes
+            .iter()
+            .flat_map(|maps| &maps[first..first + c.dagger_episodes_per_count])
+            .collect();
+        let (files, config) = (&self.files, self.config);
+        let make = || make_expert(c, files, config);
+        let labeller = Labeller {
+            make: &make,
+            label: c.label,
+            takeover: c.takeover.as_ref(),
+        };
+        let runs = lockstep(net, self.config, &scenes, Some(&labeller))?;
+        let demos: Vec<Demonstration> = runs.into_iter().filter_map(|r| r.demonstration).collect();
+        let reward = mean_reward(&demos);
+        let expert_steps: usize = demos
+            .iter()
+            .map(|d| d.expert_labelled.iter().filter(|&&e| e).count())
+            .sum();
+        self.progress.doing("");
+        self.progress.say(format!(
+            "aggregation round {}: {} policy episodes (mean reward {reward:.2}, {:.0} % succeeded), {} labelled steps ({expert_steps} by the expert), {:.0} s",
+            round + 1,
+            demos.len(),
+            demos.iter().filter(|d| d.succeeded).count() as f64 / demos.len().max(1) as f64 * 100.0,
+            demos.iter().map(|d| d.labels.len()).sum::<usize>(),
+            started.elapsed().as_secs_f64()
+        ));
+        Ok((demos, reward))
+    }
+
+    /// Expert episodes on the first `episodes_per_count` training maps of every count.
+    pub(super) fn demonstrations(&self) -> anyhow::Result<Vec<Demonstration>> {
+        let (c, files, config, pool) =
+            (&self.cfg.cloning, &self.files, self.config, self.train_pool);
+        let jobs: Vec<(usize, usize)> = (0..pool.counts.len())
+            .flat_map(|k| (0..c.episodes_per_count).map(move |i| (k, i)))
+            .collect();
+        jobs.par_iter()
+            .map(|&(k, i)| {
+                let mut expert = make_expert(c, files, config)?;
+                demonstrate(&pool.scenes[k][i], config, expert.as_mut(), c.label)
+            })
+            .collect()
+    }
+
+    /// One gradient step on whole episodes; returns the (action, value,
+    /// reconstruction) losses.
+    pub(super) fn cloning_step(
+        &self,
+        opt: &mut nn::Optimizer,
+        demos: &[Demonstration],
+        batch: &[usize],
+        symmetry: Symmetry,
+    ) -> anyhow::Result<[f64; 3]> {
+        let c = &self.cfg.cloning;
+        let b = batch.len();
+        let t = batch
+            .iter()
+            .map(|&i| demos[i].labels.len())
+            .max()
+            .unwrap_or(0);
+        let mut obs: Vec<&PolicyObservation> = Vec::with_capacity(t * b);
+        let mut labels = Vec::with_capacity(t * b * 2);
+        let mut targets = Vec::with_capacity(t * b);
+        let mut valid = Vec::with_capacity(t * b);
+        let mut expert = Vec::with_capacity(t * b);
+        let returns: Vec<Vec<f32>> = batch
+            .iter()
+            .map(|&i| demos[i].returns(self.cfg.ppo.gamma))
+            .collect();
+        for step in 0..t {
+            for (&i, returns) in batch.iter().zip(&returns) {
+                let d = &demos[i];
+                // Past its end an episode repeats its last step, masked out.
+                let s = step.min(d.labels.len() - 1);
+                obs.push(&d.observations[s]);
+                labels.extend_from_slice(&d.labels[s]);
+                targets.push(returns[s]);
+                valid.push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
+                expert.push(if d.expert_labelled[s] { 1.0f32 } else { 0.0 });
+            }
+        }
+        let raw = ObservationBatch::from_observations(self.shape, &obs)?;
+        let batch_obs = ObservationBatch {
+            maps: symmetry.maps(&raw.maps),
+            local: symmetry.local(&raw.local),
+            state: symmetry.state(&raw.state),
+        };
+        let (t, b) = (t as i64, b as i64);
+        let keep = Tensor::ones([t, b], (Kind::Float, Device::Cpu));
+        let _ = keep.get(0).fill_(0.0);
+        let init = LstmState::zeros(b, self.cfg.network.lstm_hidden);
+        let (heads, recon) = self.net.sequence(&batch_obs, t, b, &init, &keep);
+        let valid = Tensor::from_slice(&valid);
+        let n = valid.sum(Kind::Float);
+        let scale = self.net.action_half_extent_m();
+        let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([t * b, 2]));
+        let squared_error = |labels: &Tensor| {
+            ((&heads.mean - labels) / scale)
+                .square()
+                .sum_dim_intlist(1, false, Kind::Float)
+        };
+        let expert_loss = match c.action_loss {
+            ActionLoss::SquaredError => squared_error(&labels),
+            ActionLoss::DirectionAndLength => {
+                let length = |v: &Tensor| {
+                    v.square()
+                        .sum_dim_intlist(1, false, Kind::Float)
+                        .clamp_min(1e-12)
+                        .sqrt()
+                };
+                let (got, want) = (length(&heads.mean), length(&labels));
+                let cosine =
+                    (&heads.mean * &labels).sum_dim_intlist(1, false, Kind::Float) / (&got * &want);
+                // An expert that stays put (no valid candidate) gives no direction.
+                let directed = want.gt(1e-3).to_kind(Kind::Float);
+                let target = match c.label_length_m {
+                    Some(l) => want.ones_like() * l,
+                    None => want,
+                };
+                (cosine.neg() + 1.0) * directed + ((got - target) / scale).square()
+            }
+        };
+        // Where the policy drove, its own action is kept by squared error,
+        // whatever the expert's loss.
+        let per_step = match &c.takeover {
+            Some(t) => {
+                let expert = Tensor::from_slice(&expert);
+                &expert * t.expert_weight * expert_loss
+                    + (expert.ones_like() - &expert) * squared_error(&labels)
+            }
+            None => expert_loss,
+        };
+        let action = (per_step * &valid).sum(Kind::Float) / &n;
+        let value =
+            (heads
+                .value
+                .huber_loss(&Tensor::from_slice(&targets), tch::Reduction::None, 1.0)
+                * &valid)
+                .sum(Kind::Float)
+                / &n;
+        let recon = (recon * &valid).sum(Kind::Float) / &n;
+        let loss = &action + &value * c.value_weight + &recon * c.reconstruction_weight;
+        opt.backward_step_clip_norm(&loss, c.max_grad_norm);
+        Ok([
+            action.double_value(&[]),
+            value.double_value(&[]),
+            recon.double_value(&[]),
+        ])
+    }
+}
+
+/// The cloning expert: a registered planner, the greedy one possibly with more candidates.
+pub(super) fn make_expert(
+    c: &CloningConfig,
+    files: &PlannerFiles,
+    config: &ExperimentConfig,
+) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
+    match (c.expert.as_str(), c.expert_greedy_samples) {
+        ("greedy", Some(samples)) => {
+            let mut g = GreedyConfig::load(&files.path("greedy.toml"))?;
+            g.samples = samples;
+            Ok(Box::new(GreedyRecommender::new(g)))
+        }
+        (name, _) => planners::recommender(name, files, config),
+    }
+}
+
+/// Episodes in batches of about equal length: shuffled, then sorted by
+/// length within groups of four batches, so little of a batch is padding.
+pub(super) fn episode_batches(
+    demos: &[Demonstration],
+    per_batch: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vec<usize>> {
+    let mut order: Vec<usize> = (0..demos.len()).collect();
+    order.shuffle(rng);
+    let mut batches = Vec::new();
+    for group in order.chunks(4 * per_batch) {
+        let mut group = group.to_vec();
+        group.sort_by_key(|&i| demos[i].labels.len());
+        batches.extend(group.chunks(per_batch).map(<[usize]>::to_vec));
+    }
+    batches.shuffle(rng);
+    batches
+}
+
+pub(super) fn mean_reward(demos: &[Demonstration]) -> f64 {
+    demos.iter().map(Demonstration::reward).sum::<f64>() / demos.len().max(1) as f64
+}

@@ -1,0 +1,417 @@
+//! The training recipe (`train.toml`): its types, defaults and validation.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::{check, read_toml, ConfigError, Invalid};
+use crate::learned::env::CloningLabel;
+use crate::learned::network::NetworkConfig;
+
+/// `planners/learned/train.toml`: the whole training recipe.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Scenario whose experiment settings (world, sensor, reward, robot,
+    /// MPC) the policy is trained in. Its map seed is not used.
+    pub scenario: PathBuf,
+    /// Seed of the network initialisation, of the episode draws and of the
+    /// action noise.
+    pub seed: u64,
+    /// Generator seed of the training maps (disjoint from the table's).
+    pub train_map_seed: u64,
+    /// Training maps per obstacle count.
+    pub train_maps_per_count: usize,
+    /// Generator seed of the held-out evaluation maps.
+    pub eval_map_seed: u64,
+    /// Evaluation maps per obstacle count.
+    pub eval_maps_per_count: usize,
+    /// Obstacle counts of the training and evaluation maps.
+    pub obstacle_counts: Vec<usize>,
+    /// Worker threads for the environments and for libtorch.
+    pub threads: usize,
+    /// Weights to start from instead of a random initialisation (a
+    /// `.safetensors` file of this network, e.g. a cloned policy), relative
+    /// to the working directory like `scenario`. With no cloning epochs and
+    /// no aggregation rounds the run is PPO alone.
+    pub initial_weights: Option<PathBuf>,
+    pub network: NetworkConfig,
+    pub cloning: CloningConfig,
+    pub ppo: PpoConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            scenario: crate::config::default_scenario_path(),
+            seed: 1,
+            train_map_seed: 7001,
+            train_maps_per_count: 200,
+            eval_map_seed: 7002,
+            eval_maps_per_count: 10,
+            obstacle_counts: vec![1, 2, 3],
+            threads: 2,
+            initial_weights: None,
+            network: NetworkConfig::default(),
+            cloning: CloningConfig::default(),
+            ppo: PpoConfig::default(),
+        }
+    }
+}
+
+/// Behaviour cloning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CloningConfig {
+    /// The expert: a planner of the registry ("greedy" or "mcts"), with its
+    /// configuration from the planners folder.
+    pub expert: String,
+    /// For the greedy expert: candidates per call instead of the planners
+    /// file's (more candidates make a less noisy teacher). Omitted: as in
+    /// the file.
+    pub expert_greedy_samples: Option<usize>,
+    pub label: CloningLabel,
+    /// How the mean action is fitted to the labels.
+    pub action_loss: ActionLoss,
+    /// With `action_loss = "direction_and_length"`: the length the mean
+    /// action is fitted to, m. Omitted: the label's own length.
+    pub label_length_m: Option<f64>,
+    /// Present each batch of demonstrations rotated or mirrored by a random
+    /// symmetry of the square world (eight times the data for free).
+    pub symmetry_augmentation: bool,
+    /// Expert episodes per obstacle count (on the first training maps).
+    pub episodes_per_count: usize,
+    /// Passes over the demonstrations.
+    pub epochs: usize,
+    /// Whole episodes per gradient step.
+    pub batch_episodes: usize,
+    /// Adam step size.
+    pub learning_rate: f64,
+    /// Weight of the critic's Huber loss against the expert's returns.
+    pub value_weight: f64,
+    /// Weight of the decoders' reconstruction loss.
+    pub reconstruction_weight: f64,
+    /// Gradients are clipped to this global norm.
+    pub max_grad_norm: f64,
+    /// DAgger rounds after plain cloning: the policy drives, the expert
+    /// labels the states it reaches, the network is fitted on all data.
+    pub dagger_rounds: usize,
+    /// Policy episodes per obstacle count and round (on training maps not
+    /// used before).
+    pub dagger_episodes_per_count: usize,
+    /// Passes over all data after each round.
+    pub dagger_epochs: usize,
+    /// Aggregation with expert takeover (HG-DAgger) instead of an expert
+    /// label on every state: omitted, the expert labels every state the
+    /// policy reaches.
+    pub takeover: Option<TakeoverConfig>,
+}
+
+/// `[cloning.takeover]`: in each aggregation round the policy drives until
+/// it stalls, then the expert drives for a while. The expert labels the
+/// steps it drove and the stall window before them; every other step is
+/// labelled with the policy's own mean action, so fitting keeps the policy
+/// where it did well and teaches it the way out of the traps it meets
+/// itself.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TakeoverConfig {
+    /// Policy steps over which the robot's progress is measured.
+    pub stall_window_steps: usize,
+    /// The policy has stalled when the robot ended up less than this far
+    /// from where it was `stall_window_steps` policy steps before, m.
+    pub stall_distance_m: f64,
+    /// Policy steps the expert drives once the policy stalled.
+    pub expert_steps: usize,
+    /// Weight of an expert label in the action loss, relative to a label
+    /// of the policy's own action (expert steps are few).
+    pub expert_weight: f64,
+    /// A second trigger, for a robot that keeps moving but circles.
+    #[serde(default)]
+    pub revisit: Option<RevisitConfig>,
+}
+
+/// `[cloning.takeover.revisit]`: the expert also takes over when the robot
+/// comes back to where it was a while ago: it passes within `distance_m`
+/// of a position it had between `after_steps` and `within_steps` policy
+/// steps before. Closed orbits through explored space do that; the stall
+/// test (net distance over its window) does not see them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RevisitConfig {
+    /// Youngest earlier position compared, policy steps back (older than
+    /// the stall window, or a slow robot would count).
+    pub after_steps: usize,
+    /// Oldest earlier position compared, policy steps back.
+    pub within_steps: usize,
+    /// How close counts as the same place, m.
+    pub distance_m: f64,
+}
+
+impl Default for CloningConfig {
+    fn default() -> Self {
+        Self {
+            expert: "greedy".into(),
+            expert_greedy_samples: None,
+            label: CloningLabel::MpcPlanEnd,
+            action_loss: ActionLoss::SquaredError,
+            label_length_m: None,
+            symmetry_augmentation: true,
+            episodes_per_count: 100,
+            epochs: 20,
+            batch_episodes: 8,
+            learning_rate: 1e-3,
+            value_weight: 0.5,
+            reconstruction_weight: 0.1,
+            max_grad_norm: 1.0,
+            dagger_rounds: 0,
+            dagger_episodes_per_count: 30,
+            dagger_epochs: 4,
+            takeover: None,
+        }
+    }
+}
+
+/// The cloning loss of the mean action δ̂ against the label δ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionLoss {
+    /// ‖δ̂ − δ‖² / a² (a: the action half extent).
+    SquaredError,
+    /// (1 − cos∠(δ̂, δ)) + (‖δ̂‖ − L)² / a², L the label length or
+    /// `label_length_m`. Squared error shrinks δ̂ wherever the expert's
+    /// choices scatter (the mean of vectors pointing different ways is
+    /// short), and a short reference makes the MPC drive slowly: the
+    /// direction and the length are fitted separately instead.
+    DirectionAndLength,
+}
+
+/// Recurrent PPO.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    /// Rollout-and-update iterations.
+    pub iterations: usize,
+    /// Environments stepped in parallel.
+    pub envs: usize,
+    /// Policy steps per environment per iteration (S).
+    pub horizon_steps: usize,
+    /// Passes over each rollout.
+    pub epochs: usize,
+    /// Minibatches per pass (each holds envs / minibatches whole sequences).
+    pub minibatches: usize,
+    /// Adam step size.
+    pub learning_rate: f64,
+    /// Discount per policy step.
+    pub gamma: f64,
+    /// GAE λ.
+    pub gae_lambda: f64,
+    /// Clip range of the probability ratio.
+    pub clip: f64,
+    /// Weight of the critic's Huber loss.
+    pub value_weight: f64,
+    /// Weight of the Gaussian's entropy bonus.
+    pub entropy_weight: f64,
+    /// Weight of the decoders' reconstruction loss.
+    pub reconstruction_weight: f64,
+    /// Gradients are clipped to this global norm.
+    pub max_grad_norm: f64,
+    /// First iterations that train only the critic and the decoders.
+    pub critic_warmup_iterations: usize,
+    /// Held-out evaluation every this many iterations (and after the last).
+    pub eval_every_iterations: usize,
+    /// Checkpoint every this many iterations.
+    pub checkpoint_every_iterations: usize,
+    /// Obstacle counts of the training episodes, by iteration.
+    pub curriculum: Vec<CurriculumStage>,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            iterations: 200,
+            envs: 8,
+            horizon_steps: 128,
+            epochs: 2,
+            minibatches: 4,
+            learning_rate: 1e-4,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            value_weight: 0.5,
+            entropy_weight: 0.0,
+            reconstruction_weight: 0.1,
+            max_grad_norm: 0.5,
+            critic_warmup_iterations: 5,
+            eval_every_iterations: 20,
+            checkpoint_every_iterations: 10,
+            curriculum: vec![
+                CurriculumStage {
+                    from_iteration: 0,
+                    obstacles: vec![1],
+                },
+                CurriculumStage {
+                    from_iteration: 40,
+                    obstacles: vec![1, 2],
+                },
+                CurriculumStage {
+                    from_iteration: 80,
+                    obstacles: vec![1, 2, 3],
+                },
+            ],
+        }
+    }
+}
+
+/// From iteration `from_iteration` on, episodes draw their obstacle count
+/// uniformly from `obstacles`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurriculumStage {
+    pub from_iteration: usize,
+    pub obstacles: Vec<usize>,
+}
+
+impl TrainConfig {
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let cfg: Self = read_toml(path)?;
+        cfg.validate().map_err(|e| e.in_file(path))?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check::at_least("train_maps_per_count", self.train_maps_per_count, 1)?;
+        check::at_least("eval_maps_per_count", self.eval_maps_per_count, 1)?;
+        check::at_least("threads", self.threads, 1)?;
+        if self.obstacle_counts.is_empty() {
+            return Err(Invalid::new(
+                "obstacle_counts",
+                "must list at least one count",
+            ));
+        }
+        self.network.validate()?;
+        let c = &self.cloning;
+        if !["greedy", "mcts"].contains(&c.expert.as_str()) {
+            return Err(Invalid::new(
+                "cloning.expert",
+                format!("must be \"greedy\" or \"mcts\", got \"{}\"", c.expert),
+            ));
+        }
+        if let Some(l) = c.label_length_m {
+            check::positive("cloning.label_length_m", l)?;
+        }
+        if let Some(n) = c.expert_greedy_samples {
+            check::at_least("cloning.expert_greedy_samples", n, 1)?;
+        }
+        check::at_least("cloning.batch_episodes", c.batch_episodes, 1)?;
+        check::positive("cloning.learning_rate", c.learning_rate)?;
+        check::non_negative("cloning.value_weight", c.value_weight)?;
+        check::non_negative("cloning.reconstruction_weight", c.reconstruction_weight)?;
+        check::positive("cloning.max_grad_norm", c.max_grad_norm)?;
+        let maps_needed = c.episodes_per_count + c.dagger_rounds * c.dagger_episodes_per_count;
+        if maps_needed > self.train_maps_per_count {
+            return Err(Invalid::new(
+                "cloning.episodes_per_count",
+                format!(
+                    "cloning and its aggregation rounds use {maps_needed} maps per count; train_maps_per_count has {}",
+                    self.train_maps_per_count
+                ),
+            ));
+        }
+        if c.dagger_rounds > 0 {
+            check::at_least(
+                "cloning.dagger_episodes_per_count",
+                c.dagger_episodes_per_count,
+                1,
+            )?;
+            check::at_least("cloning.dagger_epochs", c.dagger_epochs, 1)?;
+        }
+        if let Some(t) = &c.takeover {
+            check::at_least(
+                "cloning.takeover.stall_window_steps",
+                t.stall_window_steps,
+                1,
+            )?;
+            check::positive("cloning.takeover.stall_distance_m", t.stall_distance_m)?;
+            check::at_least("cloning.takeover.expert_steps", t.expert_steps, 1)?;
+            check::positive("cloning.takeover.expert_weight", t.expert_weight)?;
+            if let Some(r) = &t.revisit {
+                check::at_least("cloning.takeover.revisit.after_steps", r.after_steps, 1)?;
+                check::at_least(
+                    "cloning.takeover.revisit.within_steps",
+                    r.within_steps,
+                    r.after_steps,
+                )?;
+                check::positive("cloning.takeover.revisit.distance_m", r.distance_m)?;
+            }
+        }
+        let p = &self.ppo;
+        check::at_least("ppo.envs", p.envs, 1)?;
+        check::at_least("ppo.horizon_steps", p.horizon_steps, 1)?;
+        check::at_least("ppo.minibatches", p.minibatches, 1)?;
+        if !p.envs.is_multiple_of(p.minibatches) {
+            return Err(Invalid::new(
+                "ppo.minibatches",
+                format!("must divide ppo.envs ({})", p.envs),
+            ));
+        }
+        check::positive("ppo.learning_rate", p.learning_rate)?;
+        check::probability_open("ppo.gamma", p.gamma)?;
+        if !(0.0..=1.0).contains(&p.gae_lambda) {
+            return Err(Invalid::new(
+                "ppo.gae_lambda",
+                format!("must be in [0, 1], got {}", p.gae_lambda),
+            ));
+        }
+        check::positive("ppo.clip", p.clip)?;
+        check::non_negative("ppo.value_weight", p.value_weight)?;
+        check::non_negative("ppo.entropy_weight", p.entropy_weight)?;
+        check::non_negative("ppo.reconstruction_weight", p.reconstruction_weight)?;
+        check::positive("ppo.max_grad_norm", p.max_grad_norm)?;
+        check::at_least("ppo.eval_every_iterations", p.eval_every_iterations, 1)?;
+        check::at_least(
+            "ppo.checkpoint_every_iterations",
+            p.checkpoint_every_iterations,
+            1,
+        )?;
+        if p.curriculum.first().map(|s| s.from_iteration) != Some(0) {
+            return Err(Invalid::new(
+                "ppo.curriculum",
+                "the first stage must start at iteration 0",
+            ));
+        }
+        for (i, s) in p.curriculum.iter().enumerate() {
+            if i > 0 && s.from_iteration <= p.curriculum[i - 1].from_iteration {
+                return Err(Invalid::new(
+                    "ppo.curriculum",
+                    "stages must start at increasing iterations",
+                ));
+            }
+            if s.obstacles.is_empty()
+                || s.obstacles
+                    .iter()
+                    .any(|n| !self.obstacle_counts.contains(n))
+            {
+                return Err(Invalid::new(
+                    "ppo.curriculum",
+                    format!(
+                        "every stage needs obstacle counts out of obstacle_counts {:?}",
+                        self.obstacle_counts
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Obstacle counts of PPO iteration `iteration`.
+    pub(super) fn curriculum_at(&self, iteration: usize) -> &[usize] {
+        let stage = self
+            .ppo
+            .curriculum
+            .iter()
+            .rev()
+            .find(|s| s.from_iteration <= iteration);
+        &stage.expect("validated: a stage starts at 0").obstacles
+    }
+}

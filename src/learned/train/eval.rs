@@ -1,0 +1,133 @@
+//! Held-out evaluation: the network (mean action) and registered planners
+//! on the evaluation maps, and keeping the best weights.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::lockstep::lockstep;
+use super::{Best, Phase, Trainer};
+use crate::config::ExperimentConfig;
+use crate::control::MpcController;
+use crate::episode::{run_episode, Status};
+use crate::learned::env::MapPool;
+use crate::learned::network::{save_weights, PolicyNet};
+use crate::planners::{self, PlannerFiles};
+use crate::world::Scene;
+
+/// A policy's results on the held-out maps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalSummary {
+    pub reward_mean: f64,
+    pub failure_pct: f64,
+    /// (obstacle count, mean reward, failure %) per count.
+    pub per_count: Vec<(usize, f64, f64)>,
+}
+
+impl EvalSummary {
+    fn of(results: &[(usize, f64, bool)], counts: &[usize]) -> Self {
+        let stats = |rs: Vec<&(usize, f64, bool)>| {
+            let n = rs.len().max(1) as f64;
+            let reward = rs.iter().map(|r| r.1).sum::<f64>() / n;
+            let failed = rs.iter().filter(|r| !r.2).count() as f64 / n * 100.0;
+            (reward, failed)
+        };
+        let (reward_mean, failure_pct) = stats(results.iter().collect());
+        let per_count = counts
+            .iter()
+            .map(|&c| {
+                let (r, f) = stats(results.iter().filter(|r| r.0 == c).collect());
+                (c, r, f)
+            })
+            .collect();
+        Self {
+            reward_mean,
+            failure_pct,
+            per_count,
+        }
+    }
+}
+
+impl Trainer<'_> {
+    /// Evaluates the current weights; keeps them as the best if they are.
+    pub(super) fn evaluate_and_keep(
+        &mut self,
+        phase: Phase,
+        iteration: usize,
+    ) -> anyhow::Result<EvalSummary> {
+        let started = Instant::now();
+        self.progress.doing("held-out evaluation");
+        let eval = evaluate_network(&self.net, self.config, self.eval_pool)?;
+        self.progress.doing("");
+        let better = self
+            .state
+            .best
+            .as_ref()
+            .is_none_or(|b| eval.reward_mean > b.eval.reward_mean);
+        self.progress.say(format!(
+            "  held-out: {:.2} reward, {:.1} % failures [{}] (greedy {:.2}, {:.1} %), {:.0} s{}",
+            eval.reward_mean,
+            eval.failure_pct,
+            eval.per_count
+                .iter()
+                .map(|(n, r, f)| format!("n={n}: {r:.2}/{f:.0} %"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            self.state.greedy_eval.reward_mean,
+            self.state.greedy_eval.failure_pct,
+            started.elapsed().as_secs_f64(),
+            if better { "  [best so far]" } else { "" }
+        ));
+        if better {
+            std::fs::create_dir_all(&self.checkpoint.dir)?;
+            save_weights(&self.vs, &self.checkpoint.best_path())?;
+            self.state.best = Some(Best {
+                phase,
+                iteration,
+                eval: eval.clone(),
+            });
+        }
+        Ok(eval)
+    }
+}
+
+/// The network's mean action on every held-out map.
+pub fn evaluate_network(
+    net: &PolicyNet,
+    config: &ExperimentConfig,
+    pool: &MapPool,
+) -> anyhow::Result<EvalSummary> {
+    let scenes: Vec<&Scene> = pool.scenes.iter().flatten().collect();
+    let results: Vec<(usize, f64, bool)> = lockstep(net, config, &scenes, None)?
+        .iter()
+        .map(|r| {
+            (
+                r.episode.scene().obstacle_count,
+                r.reward,
+                r.episode.status() == Status::Succeeded,
+            )
+        })
+        .collect();
+    Ok(EvalSummary::of(&results, &pool.counts))
+}
+
+/// Runs a registered planner on every held-out map (in parallel).
+pub fn evaluate_planner(
+    name: &str,
+    files: &PlannerFiles,
+    config: &ExperimentConfig,
+    pool: &MapPool,
+) -> anyhow::Result<EvalSummary> {
+    let scenes: Vec<&crate::world::Scene> = pool.scenes.iter().flatten().collect();
+    let results = scenes
+        .par_iter()
+        .map(|scene| {
+            let mut planner = planners::recommender(name, files, config)?;
+            let mut mpc = MpcController::new(config.mpc.clone(), config.robot.clone())?;
+            let (record, _) = run_episode(scene, config, planner.as_mut(), &mut mpc, false)?;
+            Ok((scene.obstacle_count, record.reward, record.success))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok(EvalSummary::of(&results, &pool.counts))
+}

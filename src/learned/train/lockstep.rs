@@ -1,0 +1,177 @@
+//! Driving many episodes in lockstep, one batched forward pass per policy
+//! step, optionally labelled by an expert that may take over.
+
+use anyhow::{anyhow, Context};
+use rayon::prelude::*;
+use tch::Kind;
+
+use super::config::TakeoverConfig;
+use super::takeover::{Driver, StallWatch};
+use crate::config::ExperimentConfig;
+use crate::control::{Controller, MpcController};
+use crate::episode::{planner_seed, Episode, Status};
+use crate::geometry::Vec2;
+use crate::learned::env::{CloningLabel, Demonstration, PlanEndRecorder};
+use crate::learned::network::{LstmState, ObservationBatch, PolicyNet};
+use crate::observation::PolicyObservation;
+use crate::recommender::ViewpointRecommender;
+use crate::world::Scene;
+
+/// The expert of an aggregation round: its factory, the label kind, and
+/// whether it takes over where the policy stalls.
+pub(super) struct Labeller<'f> {
+    pub(super) make: &'f (dyn Fn() -> anyhow::Result<Box<dyn ViewpointRecommender>> + Sync),
+    pub(super) label: CloningLabel,
+    pub(super) takeover: Option<&'f TakeoverConfig>,
+}
+
+/// One episode of [`lockstep`].
+pub(super) struct Run<'s> {
+    pub(super) episode: Episode<'s>,
+    pub(super) mpc: MpcController,
+    pub(super) reward: f64,
+    /// The expert and a shadow MPC that plans for the expert's reference
+    /// (for the plan-end label), when the run is labelled.
+    pub(super) expert: Option<(Box<dyn ViewpointRecommender>, PlanEndRecorder)>,
+    pub(super) demonstration: Option<Demonstration>,
+    pub(super) stall: StallWatch,
+    /// The expert's label of every step so far, for relabelling the steps
+    /// that led into a stall.
+    pub(super) expert_labels: Vec<[f32; 2]>,
+}
+
+/// Runs the network's mean action on every scene, all episodes in lockstep
+/// so that each policy step is one batched forward pass. With a labeller,
+/// every visited state is also labelled: by the expert, or with takeover
+/// by the expert where it drives and by the policy's own action elsewhere.
+pub(super) fn lockstep<'s>(
+    net: &PolicyNet,
+    config: &'s ExperimentConfig,
+    scenes: &[&'s Scene],
+    labeller: Option<&Labeller<'_>>,
+) -> anyhow::Result<Vec<Run<'s>>> {
+    let mut runs: Vec<Run<'s>> = scenes
+        .iter()
+        .map(|s| {
+            let mut mpc = MpcController::new(config.mpc.clone(), config.robot.clone())?;
+            mpc.reset(&s.world, &s.start);
+            let expert = match labeller {
+                Some(l) => {
+                    let mut e = (l.make)()?;
+                    e.reset(&s.world, planner_seed(s, e.name()))?;
+                    let mut shadow = PlanEndRecorder::new(config)?;
+                    shadow.reset(&s.world, &s.start);
+                    Some((e, shadow))
+                }
+                None => None,
+            };
+            Ok(Run {
+                episode: Episode::new(s, config, false),
+                mpc,
+                reward: 0.0,
+                demonstration: expert.as_ref().map(|_| Demonstration::default()),
+                expert,
+                stall: StallWatch::default(),
+                expert_labels: Vec::new(),
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let n = runs.len() as i64;
+    let mut lstm = LstmState::zeros(n, net.config().lstm_hidden);
+    let scale = net.action_half_extent_m();
+    let takeover = labeller.and_then(|l| l.takeover);
+    while runs.iter().any(|r| r.episode.status() == Status::Running) {
+        let observations: Vec<PolicyObservation> = runs
+            .par_iter_mut()
+            .map(|r| {
+                let ctx = r.episode.context();
+                PolicyObservation::new(
+                    ctx.world,
+                    &config.robot,
+                    ctx.state,
+                    ctx.belief,
+                    ctx.local_grid,
+                )
+            })
+            .collect();
+        let refs: Vec<&PolicyObservation> = observations.iter().collect();
+        let obs = ObservationBatch::from_observations(net.shape(), &refs)?;
+        let (heads, next) = tch::no_grad(|| net.step(&obs, &lstm));
+        lstm = next;
+        let deltas: Vec<f64> = Vec::<f64>::try_from(
+            heads
+                .mean
+                .clamp(-scale, scale)
+                .to_kind(Kind::Double)
+                .flatten(0, -1),
+        )
+        .map_err(|e| anyhow!("reading actions: {e}"))?;
+        runs.par_iter_mut()
+            .zip(observations)
+            .enumerate()
+            .try_for_each(|(i, (r, o))| -> anyhow::Result<()> {
+                if r.episode.status() != Status::Running {
+                    return Ok(());
+                }
+                let position = r.episode.state().position;
+                let own = Vec2::new(deltas[2 * i], deltas[2 * i + 1]);
+                let mut reference = position + own;
+                let driver = match takeover {
+                    Some(t) => r.stall.driver(t, position),
+                    None => Driver::Policy,
+                };
+                if let (Some((expert, shadow)), Some(demo), Some(l)) =
+                    (&mut r.expert, &mut r.demonstration, labeller)
+                {
+                    let ctx = r.episode.context();
+                    let expert_reference =
+                        r.episode
+                            .clamp_reference(expert.recommend(&ctx).with_context(|| {
+                                format!("expert `{}` on {}", expert.name(), r.episode.scene().label)
+                            })?);
+                    // Only the plan-end label needs the shadow MPC's plan.
+                    let plan_end = (l.label == CloningLabel::MpcPlanEnd)
+                        .then(|| {
+                            shadow.arm();
+                            shadow.control(ctx.world, ctx.state, expert_reference);
+                            shadow.plan_end
+                        })
+                        .flatten();
+                    let expert_label = l.label.delta(position, expert_reference, plan_end, scale);
+                    r.expert_labels.push(expert_label);
+                    demo.observations.push(o);
+                    match (takeover, driver) {
+                        (None, _) => {
+                            demo.labels.push(expert_label);
+                            demo.expert_labelled.push(true);
+                        }
+                        (Some(_), Driver::Policy) => {
+                            demo.labels.push([own.x as f32, own.y as f32]);
+                            demo.expert_labelled.push(false);
+                        }
+                        (Some(t), Driver::Expert { stall_start }) => {
+                            reference = expert_reference;
+                            demo.labels.push(expert_label);
+                            demo.expert_labelled.push(true);
+                            // The steps that drove into the stall are the
+                            // expert's to label too.
+                            if stall_start {
+                                let n = demo.labels.len();
+                                let first = n.saturating_sub(t.stall_window_steps + 1);
+                                demo.labels[first..n].copy_from_slice(&r.expert_labels[first..n]);
+                                demo.expert_labelled[first..n].fill(true);
+                            }
+                        }
+                    }
+                }
+                let out = r.episode.advance(reference, &mut r.mpc);
+                r.reward += out.reward;
+                if let Some(demo) = &mut r.demonstration {
+                    demo.rewards.push(out.reward as f32);
+                    demo.succeeded = out.status == Status::Succeeded;
+                }
+                Ok(())
+            })?;
+    }
+    Ok(runs)
+}

@@ -1,0 +1,330 @@
+//! Training in Rust: behaviour cloning from an expert driving the MPC, then
+//! recurrent PPO with the MPC in the loop, evaluated on held-out maps.
+//!
+//! * **Cloning.** The expert (greedy NBV by default, MCTS possible) runs
+//!   whole episodes on the training maps. Each policy step is labelled with
+//!   the last position of the MPC plan made for the expert's reference,
+//!   minus the robot position (the SPEC), or with the expert's reference
+//!   itself (`label = "reference"`). The network is fitted on whole
+//!   episodes (LSTM from a zero state at the episode start,
+//!   back-propagation through the whole episode), each batch turned by one
+//!   of the eight symmetries of the square world: the action loss
+//!   ([`ActionLoss`]), a Huber loss of the critic against the discounted
+//!   returns (so PPO starts with a critic that knows the task) and the
+//!   decoders' reconstruction loss.
+//! * **Aggregation (DAgger).** For `dagger_rounds` rounds the cloned policy
+//!   drives (mean action) on fresh training maps while the expert labels
+//!   every state it reaches (a shadow MPC gives the plan-end label); the
+//!   network is fitted again on all data. This teaches the policy what to
+//!   do in the states its own mistakes lead to, which the expert never visits.
+//! * **Takeover (HG-DAgger).** With `[cloning.takeover]` the rounds run
+//!   differently, for fine-tuning a policy that is already good: it drives
+//!   until the robot stalls (it moved less than `stall_distance_m` over
+//!   `stall_window_steps` policy steps); then the expert drives for
+//!   `expert_steps`. The takeover steps and the steps that led into the
+//!   stall get the expert's label (weighted `expert_weight`); every other
+//!   step gets the policy's own mean action, fitted by squared error, so
+//!   the policy keeps what it does well and learns the way out of its own
+//!   traps. `[cloning.takeover.revisit]` adds a second trigger for orbits:
+//!   the robot came back near a position it had a while before.
+//! * **PPO.** `envs` environments, each with its own MPC and episode, are
+//!   stepped in parallel (rayon) for `horizon_steps` policy steps; the LSTM
+//!   state is carried across steps and iterations and zeroed where an
+//!   episode starts. GAE(λ) on the SPEC reward, clipped surrogate, several
+//!   epochs over minibatches of whole environment sequences replayed from
+//!   the stored LSTM state with the same reset masks. The obstacle counts
+//!   follow the curriculum. The first `critic_warmup_iterations` fit only
+//!   the critic (and the decoders), so the cloned actor is not pushed around
+//!   by a critic that has not seen its returns yet.
+//! * **Selection.** The policy is evaluated (mean action) on held-out maps
+//!   after cloning and every `eval_every_iterations`; the best mean reward
+//!   is what `policy.safetensors` receives.
+//! * **Checkpoints.** Weights and a JSON state (phase, counters, curve,
+//!   best so far) are written to the checkpoint folder; `--resume`
+//!   continues from there. Adam's moments are not saved: they restart on
+//!   resume. Demonstrations are regenerated (they are a pure function of the
+//!   seeds); PPO environments restart on fresh episodes seeded by the
+//!   iteration.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+use tch::nn;
+use tch::Device;
+
+use crate::config::{ExperimentConfig, Scenario};
+use crate::learned::env::MapPool;
+use crate::learned::network::{save_weights, ObservationShape, PolicyNet};
+use crate::planners::PlannerFiles;
+use crate::util::{write_atomic, Progress};
+use checkpoint::Checkpoint;
+use curve::{plot_curve, write_curve};
+
+mod checkpoint;
+mod cloning;
+mod config;
+mod curve;
+mod eval;
+mod lockstep;
+mod ppo;
+mod takeover;
+
+pub use config::{
+    ActionLoss, CloningConfig, CurriculumStage, PpoConfig, RevisitConfig, TakeoverConfig,
+    TrainConfig,
+};
+pub use curve::CurveRow;
+pub use eval::{evaluate_network, evaluate_planner, EvalSummary};
+
+/// What `wtln train` was asked to do.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// The recipe (`train.toml`).
+    pub config: PathBuf,
+    /// Where `policy.safetensors`, `training.csv`, `training.png` and
+    /// `training.json` go.
+    pub out: PathBuf,
+    /// Where checkpoints go.
+    pub checkpoints: PathBuf,
+    /// Continue from the checkpoint instead of starting afresh.
+    pub resume: bool,
+    /// Planner configuration files (the expert's and greedy's for the baseline).
+    pub planners_dir: PathBuf,
+}
+
+/// Phases of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Phase {
+    Cloning,
+    Ppo,
+    Done,
+}
+
+/// Which policy is the best so far.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Best {
+    phase: Phase,
+    iteration: usize,
+    eval: EvalSummary,
+}
+
+/// The checkpointed state of a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct TrainState {
+    config: TrainConfig,
+    phase: Phase,
+    cloning_epochs_done: usize,
+    ppo_iterations_done: usize,
+    policy_steps: u64,
+    rows: Vec<CurveRow>,
+    greedy_eval: EvalSummary,
+    best: Option<Best>,
+    wall_s: f64,
+}
+
+/// What `training.json` records.
+#[derive(Debug, Serialize)]
+struct TrainingRecord<'a> {
+    config: &'a TrainConfig,
+    config_file: String,
+    policy_steps: u64,
+    wall_s: f64,
+    threads: usize,
+    best: &'a Option<Best>,
+    greedy_eval: &'a EvalSummary,
+}
+
+/// Everything a run works with.
+struct Trainer<'a> {
+    cfg: &'a TrainConfig,
+    config: &'a ExperimentConfig,
+    files: PlannerFiles,
+    shape: ObservationShape,
+    vs: nn::VarStore,
+    net: PolicyNet,
+    train_pool: &'a MapPool,
+    eval_pool: &'a MapPool,
+    checkpoint: Checkpoint,
+    state: TrainState,
+    started: Instant,
+    wall_before_s: f64,
+    /// The bar of the running phase; its lines are the log.
+    progress: Progress,
+}
+
+/// `wtln train`: runs (or resumes) the whole recipe and writes the policy.
+pub fn run(opts: &TrainOptions) -> anyhow::Result<()> {
+    let cfg = TrainConfig::load(&opts.config)?;
+    let scenario = Scenario::load(&cfg.scenario)?;
+    let threads = rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    threads.install(|| train(&cfg, &scenario.experiment, opts))
+}
+
+fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> anyhow::Result<()> {
+    tch::set_num_threads(cfg.threads as i32);
+    tch::manual_seed(cfg.seed as i64);
+    let started = Instant::now();
+    let files = PlannerFiles::new(opts.planners_dir.clone());
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("cannot create {}", opts.out.display()))?;
+    let checkpoint = Checkpoint {
+        dir: opts.checkpoints.clone(),
+    };
+    if !opts.resume && checkpoint.state_path().exists() {
+        bail!(
+            "{} holds a checkpoint; pass --resume to continue it, or remove the folder to start afresh",
+            checkpoint.dir.display()
+        );
+    }
+    eprintln!(
+        "drawing {} training and {} evaluation maps per count",
+        cfg.train_maps_per_count, cfg.eval_maps_per_count
+    );
+    let train_pool = MapPool::generate(
+        config,
+        cfg.train_map_seed,
+        &cfg.obstacle_counts,
+        cfg.train_maps_per_count,
+    )?;
+    let eval_pool = MapPool::generate(
+        config,
+        cfg.eval_map_seed,
+        &cfg.obstacle_counts,
+        cfg.eval_maps_per_count,
+    )?;
+
+    let shape = ObservationShape::of(config, &cfg.network);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(
+        &vs.root(),
+        &cfg.network,
+        shape,
+        config.episode.action_half_extent_m,
+    );
+    let state = if opts.resume {
+        let state = checkpoint.load()?;
+        if &state.config != cfg {
+            bail!(
+                "{} was made with a different recipe than {}; resume with the same train.toml",
+                checkpoint.state_path().display(),
+                opts.config.display()
+            );
+        }
+        crate::learned::network::load_weights(&vs, &checkpoint.weights_path())?;
+        eprintln!(
+            "resuming: phase {:?}, {} cloning epochs and {} PPO iterations done",
+            state.phase, state.cloning_epochs_done, state.ppo_iterations_done
+        );
+        state
+    } else {
+        if let Some(path) = &cfg.initial_weights {
+            crate::learned::network::load_weights(&vs, path)?;
+            eprintln!("starting from {}", path.display());
+        }
+        let greedy_eval = evaluate_planner("greedy", &files, config, &eval_pool)?;
+        eprintln!(
+            "greedy on the held-out maps: {:.2} reward, {:.1} % failures",
+            greedy_eval.reward_mean, greedy_eval.failure_pct
+        );
+        TrainState {
+            config: cfg.clone(),
+            phase: Phase::Cloning,
+            cloning_epochs_done: 0,
+            ppo_iterations_done: 0,
+            policy_steps: 0,
+            rows: Vec::new(),
+            greedy_eval,
+            best: None,
+            wall_s: 0.0,
+        }
+    };
+    let wall_before_s = state.wall_s;
+    let mut t = Trainer {
+        cfg,
+        config,
+        files,
+        shape,
+        vs,
+        net,
+        train_pool: &train_pool,
+        eval_pool: &eval_pool,
+        checkpoint,
+        state,
+        started,
+        wall_before_s,
+        progress: Progress::hidden(),
+    };
+    if t.state.phase == Phase::Cloning {
+        t.clone_expert()?;
+    }
+    if t.state.phase == Phase::Ppo {
+        t.ppo()?;
+    }
+    t.finish(opts)
+}
+
+impl<'a> Trainer<'a> {
+    fn wall_s(&self) -> f64 {
+        self.wall_before_s + self.started.elapsed().as_secs_f64()
+    }
+
+    fn save_checkpoint(&mut self) -> anyhow::Result<()> {
+        self.state.wall_s = self.wall_s();
+        self.checkpoint.save(&self.vs, &self.state)
+    }
+
+    /// Writes the best policy, the curve, the plot and the record.
+    fn finish(&mut self, opts: &TrainOptions) -> anyhow::Result<()> {
+        self.state.wall_s = self.wall_s();
+        let best = self.checkpoint.best_path();
+        let target = opts.out.join("policy.safetensors");
+        if best.is_file() {
+            std::fs::copy(&best, &target).with_context(|| {
+                format!("cannot copy {} to {}", best.display(), target.display())
+            })?;
+        } else {
+            save_weights(&self.vs, &target)?;
+        }
+        write_curve(&opts.out.join("training.csv"), &self.state.rows)?;
+        plot_curve(
+            &opts.out.join("training.png"),
+            &self.state.rows,
+            &self.state.greedy_eval,
+        )?;
+        let record = TrainingRecord {
+            config: self.cfg,
+            config_file: opts.config.display().to_string(),
+            policy_steps: self.state.policy_steps,
+            wall_s: self.state.wall_s,
+            threads: self.cfg.threads,
+            best: &self.state.best,
+            greedy_eval: &self.state.greedy_eval,
+        };
+        write_atomic(
+            &opts.out.join("training.json"),
+            &serde_json::to_vec_pretty(&record)?,
+        )?;
+        self.state.phase = Phase::Done;
+        self.save_checkpoint()?;
+        if let Some(b) = &self.state.best {
+            eprintln!(
+                "wrote {} (from {:?} {}: held-out reward {:.2}, {:.1} % failures; greedy {:.2}, {:.1} %) after {:.0} s",
+                target.display(),
+                b.phase,
+                b.iteration,
+                b.eval.reward_mean,
+                b.eval.failure_pct,
+                self.state.greedy_eval.reward_mean,
+                self.state.greedy_eval.failure_pct,
+                self.state.wall_s
+            );
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,361 @@
+//! Recurrent PPO with the MPC in the loop: rollouts, GAE, the clipped
+//! surrogate update.
+
+use std::time::Instant;
+
+use anyhow::anyhow;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use tch::nn::{self, OptimizerConfig};
+use tch::{Device, Kind, Tensor};
+
+use super::curve::CurveRow;
+use super::{Phase, Trainer};
+use crate::generator::mix_seed;
+use crate::geometry::Vec2;
+use crate::learned::env::TrainEnv;
+use crate::learned::network::{LstmState, ObservationBatch};
+use crate::observation::PolicyObservation;
+use crate::util::Progress;
+
+impl<'a> Trainer<'a> {
+    /// Recurrent PPO from the current weights.
+    pub(super) fn ppo(&mut self) -> anyhow::Result<()> {
+        let cfg = self.cfg;
+        let p = &cfg.ppo;
+        let mut opt = nn::Adam::default().build(&self.vs, p.learning_rate)?;
+        let hidden = self.cfg.network.lstm_hidden;
+        let first = self.state.ppo_iterations_done;
+        let mut envs = self.make_envs(first)?;
+        let mut lstm = LstmState::zeros(p.envs as i64, hidden);
+        let mut keep = vec![0.0f32; p.envs];
+        self.progress = Progress::new(p.iterations as u64, first as u64, "PPO iterations");
+        for iteration in first..p.iterations {
+            let iteration_started = Instant::now();
+            tch::manual_seed(mix_seed(&[self.cfg.seed, 0x990, iteration as u64]) as i64);
+            let allowed = cfg.curriculum_at(iteration).to_vec();
+            let rollout = self.rollout(&mut envs, &mut lstm, &mut keep, &allowed)?;
+            self.state.policy_steps += (p.envs * p.horizon_steps) as u64;
+            let actor_on = iteration >= p.critic_warmup_iterations;
+            let losses = self.ppo_update(&mut opt, &rollout, actor_on)?;
+            let steps_per_s =
+                (p.envs * p.horizon_steps) as f64 / iteration_started.elapsed().as_secs_f64();
+            let done = iteration + 1;
+            let evaluate = done % p.eval_every_iterations == 0 || done == p.iterations;
+            let eval = if evaluate {
+                Some(self.evaluate_and_keep(Phase::Ppo, done)?)
+            } else {
+                None
+            };
+            let mean_reward = (!rollout.ended.is_empty())
+                .then(|| rollout.ended.iter().sum::<f64>() / rollout.ended.len() as f64);
+            self.progress.inc();
+            self.progress.say(format!(
+                "ppo {done}/{}: obstacles {allowed:?}, {} episodes ended{}, policy {:.4}, value {:.4}, std {:.2} m, {steps_per_s:.0} policy steps/s, {:.0} s",
+                p.iterations,
+                rollout.ended.len(),
+                mean_reward.map_or(String::new(), |r| format!(" (mean reward {r:.2})")),
+                losses[0],
+                losses[1],
+                losses[3],
+                self.wall_s()
+            ));
+            self.state.rows.push(CurveRow {
+                phase: "ppo".into(),
+                iteration: done,
+                policy_steps: self.state.policy_steps,
+                episodes: rollout.ended.len(),
+                mean_episode_reward: mean_reward,
+                actor_loss: losses[0],
+                value_loss: losses[1],
+                reconstruction_loss: losses[2],
+                eval_reward: eval.as_ref().map(|e| e.reward_mean),
+                eval_failure_pct: eval.as_ref().map(|e| e.failure_pct),
+                wall_s: self.wall_s(),
+            });
+            self.state.ppo_iterations_done = done;
+            if done == p.iterations {
+                self.state.phase = Phase::Done;
+            }
+            if done % p.checkpoint_every_iterations == 0 || done == p.iterations {
+                self.save_checkpoint()?;
+            }
+        }
+        if p.iterations == 0 || first >= p.iterations {
+            self.state.phase = Phase::Done;
+        }
+        self.progress.finish();
+        Ok(())
+    }
+
+    /// Fresh environments for PPO starting at `iteration`.
+    pub(super) fn make_envs(&self, iteration: usize) -> anyhow::Result<Vec<TrainEnv<'a>>> {
+        let allowed = self.cfg.curriculum_at(iteration);
+        (0..self.cfg.ppo.envs)
+            .map(|e| {
+                let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[
+                    self.cfg.seed,
+                    0xe4,
+                    iteration as u64,
+                    e as u64,
+                ]));
+                let scene = self.train_pool.draw(allowed, &mut rng);
+                TrainEnv::new(self.config, scene, rng)
+            })
+            .collect()
+    }
+
+    /// Steps every environment `horizon_steps` times with sampled actions.
+    /// `lstm` and `keep` (0.0 where an episode starts at the next step)
+    /// carry over between iterations.
+    pub(super) fn rollout(
+        &self,
+        envs: &mut [TrainEnv<'a>],
+        lstm: &mut LstmState,
+        keep: &mut [f32],
+        allowed: &[usize],
+    ) -> anyhow::Result<Rollout> {
+        let p = &self.cfg.ppo;
+        let (s, e) = (p.horizon_steps, p.envs);
+        let initial = lstm.detach();
+        let mut steps = Vec::with_capacity(s);
+        let mut ended = Vec::new();
+        let mut keeps = Vec::with_capacity(s * e);
+        let mut rewards = Vec::with_capacity(s * e);
+        let mut dones = Vec::with_capacity(s * e);
+        let scale = self.net.action_half_extent_m();
+        let pool = self.train_pool;
+        for _ in 0..s {
+            let observations: Vec<PolicyObservation> =
+                envs.par_iter_mut().map(|env| env.observation()).collect();
+            let refs: Vec<&PolicyObservation> = observations.iter().collect();
+            let obs = ObservationBatch::from_observations(self.shape, &refs)?;
+            let keep_t = Tensor::from_slice(keep);
+            keeps.extend_from_slice(keep);
+            let (heads, next) = tch::no_grad(|| self.net.step(&obs, &lstm.masked(&keep_t)));
+            *lstm = next;
+            let std = heads.log_std.exp();
+            let action = &heads.mean + &std * Tensor::randn_like(&heads.mean);
+            let log_prob = gaussian_log_prob(&action, &heads.mean, &heads.log_std);
+            let deltas: Vec<f64> = Vec::<f64>::try_from(
+                action
+                    .clamp(-scale, scale)
+                    .to_kind(Kind::Double)
+                    .flatten(0, -1),
+            )
+            .map_err(|e| anyhow!("reading actions: {e}"))?;
+            let outcomes: Vec<_> = envs
+                .par_iter_mut()
+                .enumerate()
+                .map(|(i, env)| {
+                    env.step(Vec2::new(deltas[2 * i], deltas[2 * i + 1]), pool, allowed)
+                })
+                .collect();
+            for (i, o) in outcomes.iter().enumerate() {
+                rewards.push(o.reward as f32);
+                dones.push(if o.done { 1.0f32 } else { 0.0 });
+                keep[i] = if o.done { 0.0 } else { 1.0 };
+                if let Some(end) = o.ended {
+                    ended.push(end.reward);
+                }
+            }
+            steps.push(StepRecord {
+                obs,
+                action,
+                log_prob,
+                value: heads.value,
+            });
+        }
+        // The value after the last step bootstraps the unfinished episodes.
+        let observations: Vec<PolicyObservation> =
+            envs.par_iter_mut().map(|env| env.observation()).collect();
+        let refs: Vec<&PolicyObservation> = observations.iter().collect();
+        let obs = ObservationBatch::from_observations(self.shape, &refs)?;
+        let keep_t = Tensor::from_slice(keep);
+        let (heads, _) = tch::no_grad(|| self.net.step(&obs, &lstm.masked(&keep_t)));
+        let values: Vec<f32> = Vec::<f32>::try_from(
+            Tensor::stack(
+                &steps
+                    .iter()
+                    .map(|r| r.value.shallow_clone())
+                    .collect::<Vec<_>>(),
+                0,
+            )
+            .flatten(0, -1),
+        )
+        .map_err(|e| anyhow!("reading values: {e}"))?;
+        let last_value: Vec<f32> =
+            Vec::<f32>::try_from(heads.value).map_err(|e| anyhow!("reading values: {e}"))?;
+        let (advantages, returns) = gae(
+            &rewards,
+            &values,
+            &dones,
+            &last_value,
+            e,
+            p.gamma,
+            p.gae_lambda,
+        );
+        let t = s as i64;
+        let en = e as i64;
+        let (c, m, l) = (
+            self.shape.map_channels,
+            self.shape.map_side,
+            self.shape.local_side,
+        );
+        let stack = |f: &dyn Fn(&StepRecord) -> Tensor| {
+            Tensor::stack(&steps.iter().map(f).collect::<Vec<_>>(), 0)
+        };
+        Ok(Rollout {
+            maps: stack(&|r| r.obs.maps.shallow_clone()).view([t, en, c, m, m]),
+            local: stack(&|r| r.obs.local.shallow_clone()).view([t, en, 1, l, l]),
+            state: stack(&|r| r.obs.state.shallow_clone()).view([t, en, -1]),
+            actions: stack(&|r| r.action.shallow_clone()).view([t, en, 2]),
+            log_probs: stack(&|r| r.log_prob.shallow_clone()).view([t, en]),
+            keep: Tensor::from_slice(&keeps).view([t, en]),
+            advantages: Tensor::from_slice(&advantages).view([t, en]),
+            returns: Tensor::from_slice(&returns).view([t, en]),
+            initial,
+            ended,
+        })
+    }
+
+    /// PPO epochs over minibatches of whole environment sequences; returns
+    /// the mean (surrogate, value, reconstruction, action std) over the steps.
+    pub(super) fn ppo_update(
+        &self,
+        opt: &mut nn::Optimizer,
+        r: &Rollout,
+        actor_on: bool,
+    ) -> anyhow::Result<[f64; 4]> {
+        let p = &self.cfg.ppo;
+        let (t, e) = (p.horizon_steps as i64, p.envs as i64);
+        let per = e / p.minibatches as i64;
+        let (c, m, l) = (
+            self.shape.map_channels,
+            self.shape.map_side,
+            self.shape.local_side,
+        );
+        let mut sums = [0.0f64; 4];
+        let mut count = 0.0;
+        for _ in 0..p.epochs {
+            let order = Tensor::randperm(e, (Kind::Int64, Device::Cpu));
+            for k in 0..p.minibatches as i64 {
+                let idx = order.narrow(0, k * per, per);
+                let n = t * per;
+                let obs = ObservationBatch {
+                    maps: r.maps.index_select(1, &idx).reshape([n, c, m, m]),
+                    local: r.local.index_select(1, &idx).reshape([n, 1, l, l]),
+                    state: r.state.index_select(1, &idx).reshape([n, -1]),
+                };
+                let init = LstmState {
+                    h: r.initial.h.index_select(0, &idx),
+                    c: r.initial.c.index_select(0, &idx),
+                };
+                let keep = r.keep.index_select(1, &idx);
+                let (heads, recon) = self.net.sequence(&obs, t, per, &init, &keep);
+                let actions = r.actions.index_select(1, &idx).reshape([n, 2]);
+                let old_log_prob = r.log_probs.index_select(1, &idx).reshape([n]);
+                let adv = r.advantages.index_select(1, &idx).reshape([n]);
+                let adv = (&adv - adv.mean(Kind::Float)) / (adv.std(true) + 1e-8);
+                let returns = r.returns.index_select(1, &idx).reshape([n]);
+                let log_prob = gaussian_log_prob(&actions, &heads.mean, &heads.log_std);
+                let ratio = (&log_prob - old_log_prob).exp();
+                let surrogate = -(&ratio * &adv)
+                    .min_other(&(ratio.clamp(1.0 - p.clip, 1.0 + p.clip) * &adv))
+                    .mean(Kind::Float);
+                let value = heads.value.huber_loss(&returns, tch::Reduction::Mean, 1.0);
+                let entropy = gaussian_entropy(&heads.log_std).mean(Kind::Float);
+                let recon = recon.mean(Kind::Float);
+                let mut loss = &value * p.value_weight + &recon * p.reconstruction_weight;
+                if actor_on {
+                    loss = loss + &surrogate - &entropy * p.entropy_weight;
+                }
+                opt.backward_step_clip_norm(&loss, p.max_grad_norm);
+                let std = heads.log_std.exp().mean(Kind::Float);
+                for (s, v) in sums.iter_mut().zip([&surrogate, &value, &recon, &std]) {
+                    *s += v.double_value(&[]);
+                }
+                count += 1.0;
+            }
+        }
+        Ok(sums.map(|s| s / count))
+    }
+}
+
+/// One policy step of the rollout, for all environments.
+pub(super) struct StepRecord {
+    obs: ObservationBatch,
+    /// Sampled δ before clipping to the square, [E, 2], m.
+    action: Tensor,
+    log_prob: Tensor,
+    value: Tensor,
+}
+
+/// A rollout, time-major: `[S, E, …]`.
+pub(super) struct Rollout {
+    maps: Tensor,
+    local: Tensor,
+    state: Tensor,
+    actions: Tensor,
+    log_probs: Tensor,
+    /// 0.0 where an episode starts at that step.
+    keep: Tensor,
+    advantages: Tensor,
+    returns: Tensor,
+    /// LSTM state before the first step.
+    initial: LstmState,
+    /// Rewards of the episodes that ended.
+    ended: Vec<f64>,
+}
+
+/// Log density of a diagonal Gaussian, summed over the action's axes.
+pub(super) fn gaussian_log_prob(x: &Tensor, mean: &Tensor, log_std: &Tensor) -> Tensor {
+    let z = (x - mean) / log_std.exp();
+    (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(
+        1,
+        false,
+        Kind::Float,
+    )
+}
+
+pub(super) fn gaussian_entropy(log_std: &Tensor) -> Tensor {
+    (log_std + 0.5 * (1.0 + (2.0 * std::f64::consts::PI).ln())).sum_dim_intlist(
+        1,
+        false,
+        Kind::Float,
+    )
+}
+
+/// Generalised advantage estimation over a time-major [S, E] rollout; an
+/// episode's end (success, failure or timeout) stops the bootstrap.
+/// Returns (advantages, returns = advantages + values).
+pub(super) fn gae(
+    rewards: &[f32],
+    values: &[f32],
+    dones: &[f32],
+    last_value: &[f32],
+    envs: usize,
+    gamma: f64,
+    lambda: f64,
+) -> (Vec<f32>, Vec<f32>) {
+    let steps = rewards.len() / envs;
+    let mut adv = vec![0.0f32; rewards.len()];
+    for (e, &last) in last_value.iter().enumerate().take(envs) {
+        let mut running = 0.0f64;
+        for t in (0..steps).rev() {
+            let i = t * envs + e;
+            let next_value = if t + 1 == steps {
+                last
+            } else {
+                values[i + envs]
+            } as f64;
+            let live = 1.0 - dones[i] as f64;
+            let delta = rewards[i] as f64 + gamma * next_value * live - values[i] as f64;
+            running = delta + gamma * lambda * live * running;
+            adv[i] = running as f32;
+        }
+    }
+    let returns = adv.iter().zip(values).map(|(a, v)| a + v).collect();
+    (adv, returns)
+}
