@@ -25,8 +25,9 @@ fn policy_step(c: &mut Criterion) {
         .iter()
         .map(|s| common::part_way(s, &cfg, 20, &mut mpc))
         .collect();
-    let mut policy = LearnedRecommender::from_files(&PlannerFiles::default(), &cfg)
-        .expect("the shipped policy loads (planners/learned.toml)");
+    let mut policy =
+        LearnedRecommender::from_config(&PlannerFiles::default().path("learned.toml"), &cfg)
+            .expect("the shipped policy loads (planners/learned.toml)");
     policy.reset(&scenes[0].world, 0).unwrap();
     let mut k = 0;
     c.bench_function("policy_step", |b| {

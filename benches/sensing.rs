@@ -18,7 +18,11 @@ fn visibility(c: &mut Criterion) {
         b.iter(|| {
             let (world, p) = poses[k % poses.len()];
             k += 1;
-            black_box(world.visible_cells(black_box(p), &cfg.sensor))
+            black_box(wtln::sensing::visible_cells(
+                &world,
+                &cfg.sensor,
+                black_box(p),
+            ))
         })
     });
 }

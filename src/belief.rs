@@ -116,7 +116,7 @@ mod tests {
         let world = World::new(&crate::config::WorldConfig::default(), vec![]);
         let s = SensorConfig::default();
         let mut b = BeliefMap::prior(400);
-        let visible = world.visible_cells(Vec2::zeros(), &s);
+        let visible = crate::sensing::visible_cells(&world, &s, Vec2::zeros());
         let target = Vec2::new(0.6, 0.4);
         let hit_cell = world.lattice().cell_of(Vec2::new(0.5, 0.5)).unwrap();
         for _ in 0..40 {

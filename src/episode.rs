@@ -13,13 +13,14 @@ use crate::belief::BeliefMap;
 use crate::cells::CellSet;
 use crate::config::ExperimentConfig;
 use crate::control::{ControlStats, Controller};
-use crate::generator::mix_seed;
 use crate::geometry::Vec2;
 use crate::observation::LocalGrid;
 use crate::recommender::{PlanningContext, ViewpointRecommender};
 use crate::robot::{self, RobotState};
 use crate::sensing;
-use crate::world::{Fnv1a, Scene};
+use crate::util::mix_seed;
+use crate::util::Fnv1a;
+use crate::world::Scene;
 
 /// How an episode failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::ExperimentConfig;
 use crate::geometry::{ConvexPolygon, Vec2};
 use crate::robot::RobotState;
+use crate::util::mix_seed;
 use crate::world::{Scene, World};
 
 /// The generator gave up: no observable map in the allowed number of draws.
@@ -17,22 +18,6 @@ pub struct GenerationError {
     pub obstacles: usize,
     pub index: usize,
     pub draws: usize,
-}
-
-/// Mixes seeds into one 64-bit seed (SplitMix64 finaliser over a running hash).
-pub fn mix_seed(parts: &[u64]) -> u64 {
-    let mut h: u64 = 0x9e37_79b9_7f4a_7c15;
-    for &p in parts {
-        h ^= p
-            .wrapping_add(0x9e37_79b9_7f4a_7c15)
-            .wrapping_add(h << 6)
-            .wrapping_add(h >> 2);
-        let mut z = h;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        h = z ^ (z >> 31);
-    }
-    h
 }
 
 /// Seed of map `index` with `obstacles` obstacles in a scenario.

@@ -124,7 +124,7 @@ pub fn recommender(
         "greedy" => Ok(Box::new(GreedyRecommender::new(GreedyConfig::load(&files.path("greedy.toml"))?))),
         "mcts" => Ok(Box::new(MctsRecommender::new(MctsConfig::load(&files.path("mcts.toml"))?))),
         #[cfg(feature = "learned")]
-        "learned" => Ok(Box::new(crate::learned::LearnedRecommender::from_files(files, _config)?)),
+        "learned" => Ok(Box::new(crate::learned::LearnedRecommender::from_config(&files.path("learned.toml"), _config)?)),
         #[cfg(not(feature = "learned"))]
         "learned" => bail!("planner `learned` needs libtorch: rebuild with the `learned` feature (the default; see README)"),
         other => bail!("unknown planner `{other}`; known planners: {}", all_planners().join(", ")),
@@ -139,7 +139,12 @@ fn policy_file_recommender(
     config: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
     Ok(Box::new(
-        crate::learned::LearnedRecommender::from_policy_file(name, path, files, config)?,
+        crate::learned::LearnedRecommender::from_policy_file(
+            name,
+            path,
+            &files.path("learned.toml"),
+            config,
+        )?,
     ))
 }
 
@@ -166,8 +171,7 @@ pub fn defining_files(name: &str, files: &PlannerFiles) -> anyhow::Result<Vec<Pa
         #[cfg(feature = "learned")]
         "learned" => {
             let config = files.path("learned.toml");
-            let weights = files
-                .dir
+            let weights = crate::learned::policy::weights_dir(&config)
                 .join(crate::learned::LearnedConfig::load(&config)?.weights);
             vec![config, weights]
         }

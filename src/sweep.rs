@@ -25,8 +25,8 @@ use crate::episode::{run_episode, EpisodeRecord};
 use crate::generator;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{Provenance, Run};
+use crate::util::Fnv1a;
 use crate::util::{write_atomic, Progress};
-use crate::world::Fnv1a;
 
 /// One of N disjoint slices of a sweep (K counted from 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

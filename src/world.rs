@@ -9,7 +9,7 @@ use crate::cells::{CellSet, Lattice, MAX_CELLS};
 use crate::config::{RobotConfig, SensorConfig, WorldConfig};
 use crate::geometry::{segment_aabb, Aabb, ConvexPolygon, Vec2};
 use crate::robot::RobotState;
-use crate::sensing;
+use crate::util::Fnv1a;
 
 /// Shapes closer than this count as touching, m: a numerical tolerance for
 /// edges that lie on grid lines, so that 0.5 and −10 + 105 · 0.1 agree.
@@ -389,11 +389,6 @@ impl World {
         });
         unobservable
     }
-
-    /// The cells visible from `p`; a convenience for [`sensing::visible_cells`].
-    pub fn visible_cells(&self, p: Vec2, sensor: &SensorConfig) -> CellSet {
-        sensing::visible_cells(self, sensor, p)
-    }
 }
 
 /// Exact distance from `p` to the nearest of `shapes`, 0 inside one, m.
@@ -443,39 +438,6 @@ impl Scene {
             h.write_f64(t.y);
         }
         format!("{:016x}", h.0)
-    }
-}
-
-/// 64-bit FNV-1a, stable across platforms and Rust versions.
-#[derive(Debug, Clone, Copy)]
-pub struct Fnv1a(pub u64);
-
-impl Default for Fnv1a {
-    fn default() -> Self {
-        Self(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv1a {
-    pub fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= b as u64;
-            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-
-    pub fn write_u64(&mut self, x: u64) {
-        self.write(&x.to_le_bytes());
-    }
-
-    pub fn write_f64(&mut self, x: f64) {
-        self.write_u64(x.to_bits());
-    }
-
-    pub fn hash_str(s: &str) -> u64 {
-        let mut h = Self::default();
-        h.write(s.as_bytes());
-        h.0
     }
 }
 

@@ -13,7 +13,6 @@ use super::network::{
 use crate::config::{check, read_toml, ConfigError, ExperimentConfig, Invalid};
 use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
-use crate::planners::PlannerFiles;
 use crate::recommender::{PlanningContext, ViewpointRecommender};
 use crate::world::World;
 
@@ -63,6 +62,11 @@ impl LearnedConfig {
     }
 }
 
+/// The folder `weights` in a `learned.toml` is relative to: the file's own.
+pub fn weights_dir(config_file: &Path) -> &Path {
+    config_file.parent().unwrap_or(Path::new(""))
+}
+
 /// What computes the actions.
 enum Backend {
     /// Our network with its weights (the VarStore owns the tensors).
@@ -88,22 +92,22 @@ pub struct LearnedRecommender {
 }
 
 impl LearnedRecommender {
-    /// Reads `learned.toml` from the planners folder and loads the policy it names.
-    pub fn from_files(files: &PlannerFiles, config: &ExperimentConfig) -> anyhow::Result<Self> {
-        let cfg = LearnedConfig::load(&files.path("learned.toml"))?;
+    /// Reads a `learned.toml` and loads the policy it names (relative to the file's folder).
+    pub fn from_config(config_file: &Path, config: &ExperimentConfig) -> anyhow::Result<Self> {
+        let cfg = LearnedConfig::load(config_file)?;
         tch::set_num_threads(cfg.torch_threads as i32);
-        Self::load(&files.dir.join(&cfg.weights), &cfg, config)
+        Self::load(&weights_dir(config_file).join(&cfg.weights), &cfg, config)
     }
 
     /// The policy in `path` as the planner `name`, with the sizes and
-    /// settings of `learned.toml` (its `weights` key aside).
+    /// settings of the `learned.toml` at `config_file` (its `weights` key aside).
     pub fn from_policy_file(
         name: &str,
         path: &Path,
-        files: &PlannerFiles,
+        config_file: &Path,
         config: &ExperimentConfig,
     ) -> anyhow::Result<Self> {
-        let cfg = LearnedConfig::load(&files.path("learned.toml"))?;
+        let cfg = LearnedConfig::load(config_file)?;
         tch::set_num_threads(cfg.torch_threads as i32);
         let mut policy = Self::load(path, &cfg, config)?;
         policy.name = name.to_string();

@@ -15,13 +15,13 @@ use super::curve::CurveRow;
 use super::lockstep::{lockstep, Labeller};
 use super::{Phase, Trainer};
 use crate::config::ExperimentConfig;
-use crate::generator::mix_seed;
 use crate::learned::env::{demonstrate, Demonstration};
 use crate::learned::network::{save_weights, LstmState, ObservationBatch, PolicyNet};
 use crate::learned::symmetry::Symmetry;
 use crate::observation::PolicyObservation;
 use crate::planners::{self, PlannerFiles};
 use crate::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
+use crate::util::mix_seed;
 use crate::util::Progress;
 use crate::world::Scene;
 

@@ -12,11 +12,11 @@ use tch::{Device, Kind, Tensor};
 
 use super::curve::CurveRow;
 use super::{Phase, Trainer};
-use crate::generator::mix_seed;
 use crate::geometry::Vec2;
 use crate::learned::env::TrainEnv;
 use crate::learned::network::{LstmState, ObservationBatch};
 use crate::observation::PolicyObservation;
+use crate::util::mix_seed;
 use crate::util::Progress;
 
 impl<'a> Trainer<'a> {

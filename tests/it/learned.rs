@@ -1,6 +1,5 @@
 //! The learned policy: observation tensors, saving and loading, refusing
 //! bad files, and a short end-to-end training run.
-#![cfg(feature = "learned")]
 
 use std::path::{Path, PathBuf};
 
@@ -98,7 +97,7 @@ fn sensed_in_empty_world(exp: &ExperimentConfig) -> (PolicyObservation, wtln::be
     let world = World::new(&exp.world, vec![]);
     let state = RobotState::at_rest(Vec2::new(-3.4, 6.2), 0.3);
     let mut belief = wtln::belief::BeliefMap::prior(400);
-    let visible = world.visible_cells(state.position, &exp.sensor);
+    let visible = wtln::sensing::visible_cells(&world, &exp.sensor, state.position);
     belief.update(&world, &exp.sensor, &visible, &[]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
@@ -269,7 +268,7 @@ fn observed(exp: &ExperimentConfig, net: &NetworkConfig, g: Symmetry) -> Observa
     };
     let target = r(Vec2::new(2.2, 1.6));
     let mut belief = wtln::belief::BeliefMap::prior(400);
-    let visible = world.visible_cells(state.position, &exp.sensor);
+    let visible = wtln::sensing::visible_cells(&world, &exp.sensor, state.position);
     belief.update(&world, &exp.sensor, &visible, &[&target]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);

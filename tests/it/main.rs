@@ -1,0 +1,10 @@
+//! The integration tests, in one binary (every test binary links libtorch:
+//! one link instead of one per area). A module per area.
+
+mod architecture;
+mod cli;
+mod episode;
+#[cfg(feature = "learned")]
+mod learned;
+mod mpc;
+mod planners;
