@@ -18,7 +18,7 @@ use wtln::world::Scene;
 
 fn recommenders(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
-    let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+    let mut mpc = MpcController::for_experiment(&cfg).unwrap();
     for n in 1..=3 {
         let scenes: Vec<Scene> = (0..4)
             .map(|i| generator::generate(&cfg, 2022, n, i).unwrap())
@@ -91,7 +91,7 @@ fn mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, Robot
     let mut out = Vec::new();
     for (i, scene) in scenes.iter().enumerate() {
         let mut rec = Recorder {
-            mpc: MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap(),
+            mpc: MpcController::for_experiment(cfg).unwrap(),
             log: Vec::new(),
         };
         let mut g = GreedyRecommender::new(GreedyConfig::default());

@@ -17,7 +17,7 @@ use wtln::world::Scene;
 
 fn policy_step(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
-    let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+    let mut mpc = MpcController::for_experiment(&cfg).unwrap();
     let scenes: Vec<Scene> = (1..=3)
         .map(|n| generator::generate(&cfg, 2022, n, 0).unwrap())
         .collect();

@@ -19,7 +19,7 @@ fn visibility(c: &mut Criterion) {
             let (world, p) = poses[k % poses.len()];
             k += 1;
             black_box(wtln::sensing::visible_cells(
-                &world,
+                world,
                 &cfg.sensor,
                 black_box(p),
             ))

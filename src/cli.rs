@@ -6,7 +6,8 @@ use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
 use crate::config::{default_scenario_path, Scenario};
-use crate::episode::{run_episode, EpisodeRecord, Failure};
+use crate::control;
+use crate::episode::{EpisodeRecord, Failure};
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::Provenance;
 use crate::publish::{self, Drawings};
@@ -187,7 +188,7 @@ pub struct EpisodeArgs {
     #[command(flatten)]
     pub map: MapArgs,
     /// Local controller.
-    #[arg(long, default_value = "mpc")]
+    #[arg(long, default_value = control::names::MPC)]
     pub controller: String,
     /// Folder of planner configuration files.
     #[arg(long, default_value = "planners")]
@@ -398,13 +399,12 @@ fn verify(args: VerifyArgs) -> anyhow::Result<()> {
 fn episode(args: EpisodeArgs) -> anyhow::Result<()> {
     let (scenario, scene) = args.map.load()?;
     let files = PlannerFiles::new(args.planners_dir);
-    let mut recommender = planners::recommender(&args.planner, &files, &scenario.experiment)?;
-    let mut controller = planners::controller(&args.controller, &scenario.experiment)?;
-    let (record, _) = run_episode(
+    let (record, _) = planners::run_episode(
+        &args.planner,
+        &args.controller,
+        &files,
         &scene,
         &scenario.experiment,
-        recommender.as_mut(),
-        controller.as_mut(),
         false,
     )
     .with_context(|| format!("episode of `{}` on {}", args.planner, scene.label))?;

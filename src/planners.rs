@@ -1,6 +1,8 @@
 //! The registry of recommenders and controllers, by name, with their
 //! configuration files under `planners/`, and policy files given by name on
-//! the command line (`mine=path/to/policy.pt`).
+//! the command line (`mine=path/to/policy.pt`). The command line's planner
+//! list, the sweep, its fingerprint of planner files and training's expert
+//! all read [`PLANNERS`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,28 +10,98 @@ use std::path::{Path, PathBuf};
 use anyhow::bail;
 
 use crate::config::ExperimentConfig;
-use crate::control::{Controller, MpcController, PursuitConfig, PursuitController};
+use crate::control::{self, Controller, MpcController, PursuitConfig, PursuitController};
+use crate::episode::{self, EpisodeRecord, Trace};
 use crate::recommender::{
-    GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender,
+    names, GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender,
     ViewpointRecommender,
 };
+use crate::world::Scene;
 
-/// Recommenders the harness knows, in table order.
+/// A recommender the harness ships.
+pub struct Planner {
+    /// Its name on the command line and in reports; hashed into its seeds.
+    pub name: &'static str,
+    /// Its configuration file in the planners folder, if it has one.
+    pub config_file: Option<&'static str>,
+    /// Whether it is a row of the paper's table.
+    pub in_table: bool,
+    build: fn(&PlannerFiles, &ExperimentConfig) -> anyhow::Result<Box<dyn ViewpointRecommender>>,
+    /// Files its configuration names (the learned policy's weights).
+    named_files: fn(&PlannerFiles) -> anyhow::Result<Vec<PathBuf>>,
+}
+
+const MCTS_TOML: &str = "mcts.toml";
+pub const GREEDY_TOML: &str = "greedy.toml";
+const LEARNED_TOML: &str = "learned.toml";
+
+/// Every shipped recommender, in table order.
+pub const PLANNERS: &[Planner] = &[
+    Planner {
+        name: names::MCTS,
+        config_file: Some(MCTS_TOML),
+        in_table: true,
+        build: |files, _| {
+            let cfg = MctsConfig::load(&files.path(MCTS_TOML))?;
+            Ok(Box::new(MctsRecommender::new(cfg)))
+        },
+        named_files: |_| Ok(Vec::new()),
+    },
+    Planner {
+        name: names::GREEDY,
+        config_file: Some(GREEDY_TOML),
+        in_table: true,
+        build: |files, _| {
+            let cfg = GreedyConfig::load(&files.path(GREEDY_TOML))?;
+            Ok(Box::new(GreedyRecommender::new(cfg)))
+        },
+        named_files: |_| Ok(Vec::new()),
+    },
+    #[cfg(feature = "learned")]
+    Planner {
+        name: names::LEARNED,
+        config_file: Some(LEARNED_TOML),
+        in_table: true,
+        build: |files, experiment| {
+            let policy = crate::learned::LearnedRecommender::from_config(
+                &files.path(LEARNED_TOML),
+                experiment,
+            )?;
+            Ok(Box::new(policy))
+        },
+        named_files: |files| {
+            let config = files.path(LEARNED_TOML);
+            let weights = crate::learned::LearnedConfig::load(&config)?.weights;
+            Ok(vec![
+                crate::learned::policy::weights_dir(&config).join(weights)
+            ])
+        },
+    },
+    Planner {
+        name: names::RANDOM,
+        config_file: None,
+        in_table: false,
+        build: |_, _| Ok(Box::new(RandomRecommender::default())),
+        named_files: |_| Ok(Vec::new()),
+    },
+];
+
+/// The shipped recommender called `name`.
+pub fn registered(name: &str) -> Option<&'static Planner> {
+    PLANNERS.iter().find(|p| p.name == name)
+}
+
+/// Names of the shipped recommenders, in table order.
 pub fn all_planners() -> Vec<&'static str> {
-    let mut p = vec!["mcts", "greedy"];
-    if cfg!(feature = "learned") {
-        p.push("learned");
-    }
-    p.push("random");
-    p
+    PLANNERS.iter().map(|p| p.name).collect()
 }
 
 /// The planners of the paper's table that this build has.
 pub fn table_planners() -> Vec<String> {
-    all_planners()
-        .into_iter()
-        .filter(|p| *p != "random")
-        .map(String::from)
+    PLANNERS
+        .iter()
+        .filter(|p| p.in_table)
+        .map(|p| p.name.to_string())
         .collect()
 }
 
@@ -68,7 +140,7 @@ impl PlannerFiles {
 
     /// Whether `name` is a registered planner or one of the named policies.
     pub fn knows(&self, name: &str) -> bool {
-        all_planners().contains(&name) || self.policies.contains_key(name)
+        registered(name).is_some() || self.policies.contains_key(name)
     }
 
     /// Whether `name` runs a network on libtorch, whose kernels may round
@@ -98,7 +170,7 @@ pub fn parse_entries(
         {
             bail!("`{entry}`: a policy's name (before `=`) must be letters, digits, `_` or `-`, e.g. mine=path/to/policy.pt");
         }
-        if all_planners().contains(&name) {
+        if registered(name).is_some() {
             bail!("`{entry}`: `{name}` is a registered planner; give the policy another name");
         }
         if path.is_empty() {
@@ -110,24 +182,24 @@ pub fn parse_entries(
     Ok((names, policies))
 }
 
-/// Builds the recommender called `name`.
+/// Builds the recommender called `name`: a named policy file or a shipped planner.
 pub fn recommender(
     name: &str,
     files: &PlannerFiles,
-    _config: &ExperimentConfig,
+    experiment: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
     if let Some(path) = files.policies.get(name) {
-        return policy_file_recommender(name, path, files, _config);
+        return policy_file_recommender(name, path, files, experiment);
     }
-    match name {
-        "random" => Ok(Box::new(RandomRecommender::default())),
-        "greedy" => Ok(Box::new(GreedyRecommender::new(GreedyConfig::load(&files.path("greedy.toml"))?))),
-        "mcts" => Ok(Box::new(MctsRecommender::new(MctsConfig::load(&files.path("mcts.toml"))?))),
-        #[cfg(feature = "learned")]
-        "learned" => Ok(Box::new(crate::learned::LearnedRecommender::from_config(&files.path("learned.toml"), _config)?)),
-        #[cfg(not(feature = "learned"))]
-        "learned" => bail!("planner `learned` needs libtorch: rebuild with the `learned` feature (the default; see README)"),
-        other => bail!("unknown planner `{other}`; known planners: {}", all_planners().join(", ")),
+    match registered(name) {
+        Some(planner) => (planner.build)(files, experiment),
+        None if name == names::LEARNED => bail!(
+            "planner `{name}` needs libtorch: rebuild with the `learned` feature (the default; see README)"
+        ),
+        None => bail!(
+            "unknown planner `{name}`; known planners: {}",
+            all_planners().join(", ")
+        ),
     }
 }
 
@@ -136,16 +208,15 @@ fn policy_file_recommender(
     name: &str,
     path: &Path,
     files: &PlannerFiles,
-    config: &ExperimentConfig,
+    experiment: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
-    Ok(Box::new(
-        crate::learned::LearnedRecommender::from_policy_file(
-            name,
-            path,
-            &files.path("learned.toml"),
-            config,
-        )?,
-    ))
+    let policy = crate::learned::LearnedRecommender::from_policy_file(
+        name,
+        path,
+        &files.path(LEARNED_TOML),
+        experiment,
+    )?;
+    Ok(Box::new(policy))
 }
 
 #[cfg(not(feature = "learned"))]
@@ -153,7 +224,7 @@ fn policy_file_recommender(
     name: &str,
     _path: &Path,
     _files: &PlannerFiles,
-    _config: &ExperimentConfig,
+    _experiment: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
     bail!("policy `{name}` needs libtorch: rebuild with the `learned` feature (the default; see README)")
 }
@@ -163,38 +234,77 @@ fn policy_file_recommender(
 /// never mixed into old rows.
 pub fn defining_files(name: &str, files: &PlannerFiles) -> anyhow::Result<Vec<PathBuf>> {
     if let Some(path) = files.policies.get(name) {
-        return Ok(vec![files.path("learned.toml"), path.clone()]);
+        return Ok(vec![files.path(LEARNED_TOML), path.clone()]);
     }
-    Ok(match name {
-        "greedy" => vec![files.path("greedy.toml")],
-        "mcts" => vec![files.path("mcts.toml")],
-        #[cfg(feature = "learned")]
-        "learned" => {
-            let config = files.path("learned.toml");
-            let weights = crate::learned::policy::weights_dir(&config)
-                .join(crate::learned::LearnedConfig::load(&config)?.weights);
-            vec![config, weights]
-        }
-        _ => vec![],
-    })
+    let Some(planner) = registered(name) else {
+        return Ok(Vec::new());
+    };
+    let mut out: Vec<PathBuf> = planner
+        .config_file
+        .map(|f| files.path(f))
+        .into_iter()
+        .collect();
+    out.extend((planner.named_files)(files)?);
+    Ok(out)
 }
 
-/// Local controllers the harness knows.
-pub const CONTROLLERS: &[&str] = &["mpc", "pursuit"];
+/// A local controller the harness knows.
+pub struct ControllerEntry {
+    pub name: &'static str,
+    build: fn(&ExperimentConfig) -> anyhow::Result<Box<dyn Controller>>,
+}
 
-pub fn controller(name: &str, config: &ExperimentConfig) -> anyhow::Result<Box<dyn Controller>> {
-    match name {
-        "mpc" => Ok(Box::new(MpcController::new(
-            config.mpc.clone(),
-            config.robot.clone(),
-        )?)),
-        "pursuit" => Ok(Box::new(PursuitController::new(
-            PursuitConfig::default(),
-            config.robot.clone(),
-        ))),
-        other => bail!(
-            "unknown controller `{other}`; known controllers: {}",
-            CONTROLLERS.join(", ")
+/// Every local controller; the first is the default.
+pub const CONTROLLERS: &[ControllerEntry] = &[
+    ControllerEntry {
+        name: control::names::MPC,
+        build: |experiment| Ok(Box::new(MpcController::for_experiment(experiment)?)),
+    },
+    ControllerEntry {
+        name: control::names::PURSUIT,
+        build: |experiment| {
+            Ok(Box::new(PursuitController::new(
+                PursuitConfig::default(),
+                experiment.robot.clone(),
+            )))
+        },
+    },
+];
+
+pub fn controller(
+    name: &str,
+    experiment: &ExperimentConfig,
+) -> anyhow::Result<Box<dyn Controller>> {
+    match CONTROLLERS.iter().find(|c| c.name == name) {
+        Some(c) => (c.build)(experiment),
+        None => bail!(
+            "unknown controller `{name}`; known controllers: {}",
+            CONTROLLERS
+                .iter()
+                .map(|c| c.name)
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     }
+}
+
+/// Runs the recommender `planner` with the controller `controller` on
+/// `scene`: one episode, traced if asked.
+pub fn run_episode(
+    planner: &str,
+    controller: &str,
+    files: &PlannerFiles,
+    scene: &Scene,
+    experiment: &ExperimentConfig,
+    record_trace: bool,
+) -> anyhow::Result<(EpisodeRecord, Option<Trace>)> {
+    let mut recommender = recommender(planner, files, experiment)?;
+    let mut controller = self::controller(controller, experiment)?;
+    episode::run_episode(
+        scene,
+        experiment,
+        recommender.as_mut(),
+        controller.as_mut(),
+        record_trace,
+    )
 }

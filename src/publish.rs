@@ -5,7 +5,8 @@
 use std::path::Path;
 
 use crate::config::ExperimentConfig;
-use crate::episode::{run_episode, EpisodeRecord, Failure};
+use crate::control;
+use crate::episode::{EpisodeRecord, Failure};
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::Provenance;
 use crate::sweep::SweepManifest;
@@ -33,15 +34,8 @@ pub fn draw_episode(
     files: &PlannerFiles,
     drawings: Drawings<'_>,
 ) -> anyhow::Result<EpisodeRecord> {
-    let mut recommender = planners::recommender(planner, files, config)?;
-    let mut controller = planners::controller("mpc", config)?;
-    let (record, trace) = run_episode(
-        scene,
-        config,
-        recommender.as_mut(),
-        controller.as_mut(),
-        true,
-    )?;
+    let (record, trace) =
+        planners::run_episode(planner, control::names::MPC, files, scene, config, true)?;
     let trace = trace.expect("the episode was traced");
     let title = format!(
         "{planner}, {}: reward {:.2}, {}",

@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use crate::episode::EpisodeRecord;
 use crate::provenance::Provenance;
+use crate::recommender::names;
 use crate::sweep::SweepManifest;
 use crate::util::write_atomic;
 
@@ -24,7 +25,7 @@ pub struct PublishedRow {
 /// The paper's Table II (100 maps per obstacle count).
 pub const PUBLISHED: [PublishedRow; 3] = [
     PublishedRow {
-        planner: "mcts",
+        planner: names::MCTS,
         reward_mean: [19.60, 18.24, 16.79],
         reward_std: [1.99, 1.09, 2.00],
         failure_pct: [1.0, 2.0, 2.0],
@@ -32,7 +33,7 @@ pub const PUBLISHED: [PublishedRow; 3] = [
         runtime_s: 2.486,
     },
     PublishedRow {
-        planner: "greedy",
+        planner: names::GREEDY,
         reward_mean: [18.98, 17.50, 15.64],
         reward_std: [2.25, 2.65, 3.75],
         failure_pct: [6.0, 2.0, 8.0],
@@ -40,7 +41,7 @@ pub const PUBLISHED: [PublishedRow; 3] = [
         runtime_s: 0.046,
     },
     PublishedRow {
-        planner: "learned",
+        planner: names::LEARNED,
         reward_mean: [19.41, 18.03, 16.49],
         reward_std: [0.89, 1.17, 1.41],
         failure_pct: [0.0, 1.0, 1.0],
@@ -278,7 +279,7 @@ pub fn table_markdown(
     if let Some(base) = manifest
         .planners
         .iter()
-        .find(|p| *p == "mcts")
+        .find(|p| *p == names::MCTS)
         .or(manifest.planners.first())
     {
         let _ = writeln!(t, "\nPaired reward difference to `{base}` on the same maps (mean ± 95 % CI; positive: better than `{base}`):\n");

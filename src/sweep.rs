@@ -21,7 +21,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Scenario;
-use crate::episode::{run_episode, EpisodeRecord};
+use crate::control;
+use crate::episode::EpisodeRecord;
 use crate::generator;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{Provenance, Run};
@@ -359,13 +360,12 @@ pub fn run_job(
 ) -> anyhow::Result<EpisodeRecord> {
     let s = &manifest.scenario;
     let scene = generator::generate(&s.experiment, s.seed, job.obstacles, job.map)?;
-    let mut recommender = planners::recommender(&job.planner, files, &s.experiment)?;
-    let mut controller = planners::controller("mpc", &s.experiment)?;
-    let (record, _) = run_episode(
+    let (record, _) = planners::run_episode(
+        &job.planner,
+        control::names::MPC,
+        files,
         &scene,
         &s.experiment,
-        recommender.as_mut(),
-        controller.as_mut(),
         false,
     )
     .with_context(|| {

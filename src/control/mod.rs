@@ -7,6 +7,12 @@ mod pursuit;
 pub use mpc::MpcController;
 pub use pursuit::{PursuitConfig, PursuitController};
 
+/// Names of the controllers, on the command line.
+pub mod names {
+    pub const MPC: &str = "mpc";
+    pub const PURSUIT: &str = "pursuit";
+}
+
 use crate::geometry::Vec2;
 use crate::robot::{Input, RobotState};
 use crate::world::World;

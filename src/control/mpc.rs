@@ -36,7 +36,7 @@ use clarabel::solver::{
 };
 
 use super::{ControlStats, Controller, PursuitConfig, PursuitController};
-use crate::config::{MpcConfig, RobotConfig};
+use crate::config::{ExperimentConfig, MpcConfig, RobotConfig};
 use crate::geometry::Vec2;
 use crate::robot::{self, braking_input, Input, RobotState};
 use crate::world::World;
@@ -181,6 +181,11 @@ pub struct MpcController {
 }
 
 impl MpcController {
+    /// The MPC with the experiment's settings and robot.
+    pub fn for_experiment(config: &ExperimentConfig) -> anyhow::Result<Self> {
+        Self::new(config.mpc.clone(), config.robot.clone())
+    }
+
     pub fn new(cfg: MpcConfig, robot: RobotConfig) -> anyhow::Result<Self> {
         let qps = (0..=cfg.constrained_obstacles)
             .map(|m| StepQp::new(&cfg, &robot, m))

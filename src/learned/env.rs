@@ -71,7 +71,7 @@ pub struct PlanEndRecorder {
 impl PlanEndRecorder {
     pub fn new(config: &ExperimentConfig) -> anyhow::Result<Self> {
         Ok(Self {
-            mpc: MpcController::new(config.mpc.clone(), config.robot.clone())?,
+            mpc: MpcController::for_experiment(config)?,
             armed: false,
             plan_end: None,
         })
@@ -140,7 +140,7 @@ impl<'a> TrainEnv<'a> {
         scene: &'a Scene,
         rng: ChaCha8Rng,
     ) -> anyhow::Result<Self> {
-        let mut controller = MpcController::new(config.mpc.clone(), config.robot.clone())?;
+        let mut controller = MpcController::for_experiment(config)?;
         controller.reset(&scene.world, &scene.start);
         Ok(Self {
             config,
@@ -153,14 +153,7 @@ impl<'a> TrainEnv<'a> {
 
     /// The policy input now.
     pub fn observation(&self) -> PolicyObservation {
-        let ctx = self.episode.context();
-        PolicyObservation::new(
-            ctx.world,
-            &self.config.robot,
-            ctx.state,
-            ctx.belief,
-            ctx.local_grid,
-        )
+        self.episode.context().policy_observation()
     }
 
     /// Moves towards robot position + `delta` (m, world frame) for one
@@ -269,13 +262,7 @@ pub fn demonstrate(
     while episode.status() == Status::Running {
         let ctx = episode.context();
         let position = ctx.state.position;
-        demo.observations.push(PolicyObservation::new(
-            ctx.world,
-            &config.robot,
-            ctx.state,
-            ctx.belief,
-            ctx.local_grid,
-        ));
+        demo.observations.push(ctx.policy_observation());
         let reference = expert
             .recommend(&ctx)
             .with_context(|| format!("expert `{}` on {}", expert.name(), scene.label))?;

@@ -13,7 +13,7 @@ use super::network::{
 use crate::config::{check, read_toml, ConfigError, ExperimentConfig, Invalid};
 use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
-use crate::recommender::{PlanningContext, ViewpointRecommender};
+use crate::recommender::{names, PlanningContext, ViewpointRecommender};
 use crate::world::World;
 
 /// `planners/learned.toml`.
@@ -154,7 +154,7 @@ impl LearnedRecommender {
             ),
         };
         let mut policy = Self {
-            name: "learned".into(),
+            name: names::LEARNED.into(),
             backend,
             path: path.to_path_buf(),
             shape,
@@ -341,13 +341,6 @@ impl ViewpointRecommender for LearnedRecommender {
 
     /// The robot position plus the mean action (deterministic at evaluation).
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
-        let obs = PolicyObservation::new(
-            ctx.world,
-            &ctx.config.robot,
-            ctx.state,
-            ctx.belief,
-            ctx.local_grid,
-        );
-        Ok(ctx.state.position + self.action(&obs)?)
+        Ok(ctx.state.position + self.action(&ctx.policy_observation())?)
     }
 }

@@ -116,7 +116,7 @@ impl GreedyRecommender {
 
 impl ViewpointRecommender for GreedyRecommender {
     fn name(&self) -> &str {
-        "greedy"
+        super::names::GREEDY
     }
 
     fn reset(&mut self, _world: &World, seed: u64) -> anyhow::Result<()> {

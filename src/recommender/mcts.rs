@@ -355,7 +355,7 @@ impl MctsRecommender {
 
 impl ViewpointRecommender for MctsRecommender {
     fn name(&self) -> &str {
-        "mcts"
+        super::names::MCTS
     }
 
     fn reset(&mut self, world: &World, seed: u64) -> anyhow::Result<()> {

@@ -9,10 +9,20 @@ pub use greedy::{GreedyConfig, GreedyRecommender};
 pub use mcts::{MctsConfig, MctsRecommender};
 pub use random::RandomRecommender;
 
+/// Names of the recommenders the harness ships: on the command line, in
+/// reports, and hashed into every per-episode seed (a rename changes every
+/// seed), so each is written here only.
+pub mod names {
+    pub const MCTS: &str = "mcts";
+    pub const GREEDY: &str = "greedy";
+    pub const LEARNED: &str = "learned";
+    pub const RANDOM: &str = "random";
+}
+
 use crate::belief::BeliefMap;
 use crate::config::ExperimentConfig;
 use crate::geometry::Vec2;
-use crate::observation::LocalGrid;
+use crate::observation::{LocalGrid, PolicyObservation};
 use crate::robot::RobotState;
 use crate::world::World;
 
@@ -40,6 +50,17 @@ pub struct PlanningContext<'a> {
 }
 
 impl PlanningContext<'_> {
+    /// The learned policy's input in this situation.
+    pub fn policy_observation(&self) -> PolicyObservation {
+        PolicyObservation::new(
+            self.world,
+            &self.config.robot,
+            self.state,
+            self.belief,
+            self.local_grid,
+        )
+    }
+
     /// The square of admissible references around the robot, as (min, max) corners, m.
     pub fn action_square(&self) -> (Vec2, Vec2) {
         let e = self.config.episode.action_half_extent_m;

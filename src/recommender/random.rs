@@ -21,7 +21,7 @@ impl Default for RandomRecommender {
 
 impl ViewpointRecommender for RandomRecommender {
     fn name(&self) -> &str {
-        "random"
+        super::names::RANDOM
     }
 
     fn reset(&mut self, _world: &World, seed: u64) -> anyhow::Result<()> {

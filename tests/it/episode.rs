@@ -83,7 +83,7 @@ fn timeout_and_success() {
 
     let mut cfg = ExperimentConfig::default();
     cfg.episode.coverage_beta = 0.0; // any information reaches the goal
-    let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+    let mut mpc = MpcController::for_experiment(&cfg).unwrap();
     let (r, _) = run_episode(
         &generated,
         &cfg,
@@ -106,7 +106,7 @@ fn entropy_never_rises_without_evidence() {
         targets: vec![],
         ..g
     };
-    let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+    let mut mpc = MpcController::for_experiment(&cfg).unwrap();
     mpc.reset(&s.world, &s.start);
     let mut rec = RandomRecommender::default();
     rec.reset(&s.world, 3).unwrap();
@@ -133,7 +133,7 @@ fn every_planner_gets_the_same_map() {
     let cfg = ExperimentConfig::default();
     let a = generator::generate(&cfg, 2022, 3, 7).unwrap();
     let b = generator::generate(&cfg, 2022, 3, 7).unwrap();
-    let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+    let mut mpc = MpcController::for_experiment(&cfg).unwrap();
     let (ra, _) =
         run_episode(&a, &cfg, &mut RandomRecommender::default(), &mut mpc, false).unwrap();
     let (rb, _) = run_episode(
@@ -260,7 +260,7 @@ fn maps_with_edges_on_half_metre_lines_load_and_are_completed() {
         for c in w.free_cells().iter() {
             assert!(w.distance_to_obstacles(w.lattice().center(c)) > 0.0);
         }
-        let mut mpc = MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap();
+        let mut mpc = MpcController::for_experiment(&cfg).unwrap();
         let mut greedy = GreedyRecommender::new(GreedyConfig::default());
         let (r, _) = run_episode(&s, &cfg, &mut greedy, &mut mpc, false).unwrap();
         assert!(r.success, "{}: {r:?}", s.label);

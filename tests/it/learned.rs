@@ -58,7 +58,7 @@ fn saved_network(
 /// the robot moves, the belief changes, so the LSTM sees varied inputs.
 fn episode_observations(exp: &ExperimentConfig, steps: usize) -> Vec<PolicyObservation> {
     let scene = generator::generate(exp, 9001, 2, 0).unwrap();
-    let mut mpc = MpcController::new(exp.mpc.clone(), exp.robot.clone()).unwrap();
+    let mut mpc = MpcController::for_experiment(exp).unwrap();
     let mut ep = Episode::new(&scene, exp, false);
     let mut out = Vec::new();
     for k in 0..steps {

@@ -12,7 +12,7 @@ use wtln::world::World;
 use rand::{Rng, SeedableRng};
 
 fn mpc(cfg: &ExperimentConfig) -> MpcController {
-    MpcController::new(cfg.mpc.clone(), cfg.robot.clone()).unwrap()
+    MpcController::for_experiment(cfg).unwrap()
 }
 
 /// Drives with the MPC towards `reference` for `seconds`; returns the states.

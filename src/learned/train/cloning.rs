@@ -20,7 +20,7 @@ use crate::learned::network::{save_weights, LstmState, ObservationBatch, PolicyN
 use crate::learned::symmetry::Symmetry;
 use crate::observation::PolicyObservation;
 use crate::planners::{self, PlannerFiles};
-use crate::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
+use crate::recommender::{names, GreedyConfig, GreedyRecommender, ViewpointRecommender};
 use crate::util::mix_seed;
 use crate::util::Progress;
 use crate::world::Scene;
@@ -320,8 +320,8 @@ pub(super) fn make_expert(
     config: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
     match (c.expert.as_str(), c.expert_greedy_samples) {
-        ("greedy", Some(samples)) => {
-            let mut g = GreedyConfig::load(&files.path("greedy.toml"))?;
+        (names::GREEDY, Some(samples)) => {
+            let mut g = GreedyConfig::load(&files.path(planners::GREEDY_TOML))?;
             g.samples = samples;
             Ok(Box::new(GreedyRecommender::new(g)))
         }

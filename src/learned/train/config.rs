@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::{check, read_toml, ConfigError, Invalid};
 use crate::learned::env::CloningLabel;
 use crate::learned::network::NetworkConfig;
+use crate::recommender::names;
 
 /// `planners/learned/train.toml`: the whole training recipe.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -151,7 +152,7 @@ pub struct RevisitConfig {
 impl Default for CloningConfig {
     fn default() -> Self {
         Self {
-            expert: "greedy".into(),
+            expert: names::GREEDY.into(),
             expert_greedy_samples: None,
             label: CloningLabel::MpcPlanEnd,
             action_loss: ActionLoss::SquaredError,
@@ -291,10 +292,11 @@ impl TrainConfig {
         }
         self.network.validate()?;
         let c = &self.cloning;
-        if !["greedy", "mcts"].contains(&c.expert.as_str()) {
+        let experts = [names::GREEDY, names::MCTS];
+        if !experts.contains(&c.expert.as_str()) {
             return Err(Invalid::new(
                 "cloning.expert",
-                format!("must be \"greedy\" or \"mcts\", got \"{}\"", c.expert),
+                format!("must be one of {experts:?}, got \"{}\"", c.expert),
             ));
         }
         if let Some(l) = c.label_length_m {

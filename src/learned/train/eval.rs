@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 use super::lockstep::lockstep;
 use super::{Best, Phase, Trainer};
 use crate::config::ExperimentConfig;
-use crate::control::MpcController;
-use crate::episode::{run_episode, Status};
+use crate::control;
+use crate::episode::Status;
 use crate::learned::env::MapPool;
 use crate::learned::network::{save_weights, PolicyNet};
 use crate::planners::{self, PlannerFiles};
@@ -123,9 +123,8 @@ pub fn evaluate_planner(
     let results = scenes
         .par_iter()
         .map(|scene| {
-            let mut planner = planners::recommender(name, files, config)?;
-            let mut mpc = MpcController::new(config.mpc.clone(), config.robot.clone())?;
-            let (record, _) = run_episode(scene, config, planner.as_mut(), &mut mpc, false)?;
+            let (record, _) =
+                planners::run_episode(name, control::names::MPC, files, scene, config, false)?;
             Ok((scene.obstacle_count, record.reward, record.success))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;

@@ -53,7 +53,7 @@ pub(super) fn lockstep<'s>(
     let mut runs: Vec<Run<'s>> = scenes
         .iter()
         .map(|s| {
-            let mut mpc = MpcController::new(config.mpc.clone(), config.robot.clone())?;
+            let mut mpc = MpcController::for_experiment(config)?;
             mpc.reset(&s.world, &s.start);
             let expert = match labeller {
                 Some(l) => {
@@ -83,16 +83,7 @@ pub(super) fn lockstep<'s>(
     while runs.iter().any(|r| r.episode.status() == Status::Running) {
         let observations: Vec<PolicyObservation> = runs
             .par_iter_mut()
-            .map(|r| {
-                let ctx = r.episode.context();
-                PolicyObservation::new(
-                    ctx.world,
-                    &config.robot,
-                    ctx.state,
-                    ctx.belief,
-                    ctx.local_grid,
-                )
-            })
+            .map(|r| r.episode.context().policy_observation())
             .collect();
         let refs: Vec<&PolicyObservation> = observations.iter().collect();
         let obs = ObservationBatch::from_observations(net.shape(), &refs)?;

@@ -58,6 +58,7 @@ use crate::config::{ExperimentConfig, Scenario};
 use crate::learned::env::MapPool;
 use crate::learned::network::{save_weights, ObservationShape, PolicyNet};
 use crate::planners::PlannerFiles;
+use crate::recommender::names;
 use crate::util::{write_atomic, Progress};
 use checkpoint::Checkpoint;
 use curve::{plot_curve, write_curve};
@@ -227,7 +228,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
             crate::learned::network::load_weights(&vs, path)?;
             eprintln!("starting from {}", path.display());
         }
-        let greedy_eval = evaluate_planner("greedy", &files, config, &eval_pool)?;
+        let greedy_eval = evaluate_planner(names::GREEDY, &files, config, &eval_pool)?;
         eprintln!(
             "greedy on the held-out maps: {:.2} reward, {:.1} % failures",
             greedy_eval.reward_mean, greedy_eval.failure_pct
