@@ -28,8 +28,8 @@ use crate::world::Scene;
 impl<'a> Trainer<'a> {
     /// Behaviour cloning: demonstrations, then `epochs` passes.
     pub(super) fn clone_expert(&mut self) -> anyhow::Result<()> {
-        let cfg = self.cfg;
-        let c = &cfg.cloning;
+        let recipe = self.recipe;
+        let c = &recipe.cloning;
         let total = c.epochs + c.dagger_rounds * c.dagger_epochs;
         if total == 0 {
             self.state.phase = Phase::Ppo;
@@ -61,7 +61,7 @@ impl<'a> Trainer<'a> {
                 let vs = nn::VarStore::new(Device::Cpu);
                 let net = PolicyNet::new(
                     &vs.root(),
-                    &cfg.network,
+                    &recipe.network,
                     self.shape,
                     self.net.action_half_extent_m(),
                 );
@@ -81,7 +81,7 @@ impl<'a> Trainer<'a> {
                 data.extend(new);
                 collected_reward = reward;
             }
-            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[cfg.seed, 0xc10e, epoch as u64]));
+            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[recipe.seed, 0xc10e, epoch as u64]));
             let batches = episode_batches(&data, c.batch_episodes, &mut rng);
             let (mut sums, mut weight) = ([0.0f64; 3], 0.0);
             for batch in &batches {
@@ -115,7 +115,7 @@ impl<'a> Trainer<'a> {
                 None
             };
             self.state.rows.push(CurveRow {
-                phase: "cloning".into(),
+                phase: Phase::Cloning,
                 iteration: epoch + 1,
                 policy_steps: self.state.policy_steps,
                 episodes: data.len(),
@@ -142,7 +142,7 @@ impl<'a> Trainer<'a> {
 
     /// The cloning epoch before which aggregation round `round` collects its data.
     pub(super) fn round_start(&self, round: usize) -> usize {
-        let c = &self.cfg.cloning;
+        let c = &self.recipe.cloning;
         c.epochs + round * c.dagger_epochs
     }
 
@@ -154,7 +154,7 @@ impl<'a> Trainer<'a> {
         round: usize,
         net: &PolicyNet,
     ) -> anyhow::Result<(Vec<Demonstration>, f64)> {
-        let c = &self.cfg.cloning;
+        let c = &self.recipe.cloning;
         let started = Instant::now();
         self.progress
             .doing(format!("aggregation round {}", round + 1));
@@ -165,14 +165,14 @@ impl<'a> Trainer<'a> {
             .iter()
             .flat_map(|maps| &maps[first..first + c.dagger_episodes_per_count])
             .collect();
-        let (files, config) = (&self.files, self.config);
+        let (files, config) = (&self.files, self.experiment);
         let make = || make_expert(c, files, config);
         let labeller = Labeller {
             make: &make,
             label: c.label,
             takeover: c.takeover.as_ref(),
         };
-        let runs = lockstep(net, self.config, &scenes, Some(&labeller))?;
+        let runs = lockstep(net, self.experiment, &scenes, Some(&labeller))?;
         let demos: Vec<Demonstration> = runs.into_iter().filter_map(|r| r.demonstration).collect();
         let reward = mean_reward(&demos);
         let expert_steps: usize = demos
@@ -193,8 +193,12 @@ impl<'a> Trainer<'a> {
 
     /// Expert episodes on the first `episodes_per_count` training maps of every count.
     pub(super) fn demonstrations(&self) -> anyhow::Result<Vec<Demonstration>> {
-        let (c, files, config, pool) =
-            (&self.cfg.cloning, &self.files, self.config, self.train_pool);
+        let (c, files, config, pool) = (
+            &self.recipe.cloning,
+            &self.files,
+            self.experiment,
+            self.train_pool,
+        );
         let jobs: Vec<(usize, usize)> = (0..pool.counts.len())
             .flat_map(|k| (0..c.episodes_per_count).map(move |i| (k, i)))
             .collect();
@@ -215,23 +219,23 @@ impl<'a> Trainer<'a> {
         batch: &[usize],
         symmetry: Symmetry,
     ) -> anyhow::Result<[f64; 3]> {
-        let c = &self.cfg.cloning;
+        let c = &self.recipe.cloning;
         let b = batch.len();
-        let t = batch
+        let steps = batch
             .iter()
             .map(|&i| demos[i].labels.len())
             .max()
             .unwrap_or(0);
-        let mut obs: Vec<&PolicyObservation> = Vec::with_capacity(t * b);
-        let mut labels = Vec::with_capacity(t * b * 2);
-        let mut targets = Vec::with_capacity(t * b);
-        let mut valid = Vec::with_capacity(t * b);
-        let mut expert = Vec::with_capacity(t * b);
+        let mut obs: Vec<&PolicyObservation> = Vec::with_capacity(steps * b);
+        let mut labels = Vec::with_capacity(steps * b * 2);
+        let mut targets = Vec::with_capacity(steps * b);
+        let mut valid = Vec::with_capacity(steps * b);
+        let mut expert = Vec::with_capacity(steps * b);
         let returns: Vec<Vec<f32>> = batch
             .iter()
-            .map(|&i| demos[i].returns(self.cfg.ppo.gamma))
+            .map(|&i| demos[i].returns(self.recipe.ppo.gamma))
             .collect();
-        for step in 0..t {
+        for step in 0..steps {
             for (&i, returns) in batch.iter().zip(&returns) {
                 let d = &demos[i];
                 // Past its end an episode repeats its last step, masked out.
@@ -249,15 +253,15 @@ impl<'a> Trainer<'a> {
             local: symmetry.local(&raw.local),
             state: symmetry.state(&raw.state),
         };
-        let (t, b) = (t as i64, b as i64);
-        let keep = Tensor::ones([t, b], (Kind::Float, Device::Cpu));
+        let (steps, b) = (steps as i64, b as i64);
+        let keep = Tensor::ones([steps, b], (Kind::Float, Device::Cpu));
         let _ = keep.get(0).fill_(0.0);
-        let init = LstmState::zeros(b, self.cfg.network.lstm_hidden);
-        let (heads, recon) = self.net.sequence(&batch_obs, t, b, &init, &keep);
+        let init = LstmState::zeros(b, self.recipe.network.lstm_hidden);
+        let (heads, recon) = self.net.sequence(&batch_obs, steps, b, &init, &keep);
         let valid = Tensor::from_slice(&valid);
         let n = valid.sum(Kind::Float);
         let scale = self.net.action_half_extent_m();
-        let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([t * b, 2]));
+        let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([steps * b, 2]));
         let squared_error = |labels: &Tensor| {
             ((&heads.mean - labels) / scale)
                 .square()
@@ -287,9 +291,9 @@ impl<'a> Trainer<'a> {
         // Where the policy drove, its own action is kept by squared error,
         // whatever the expert's loss.
         let per_step = match &c.takeover {
-            Some(t) => {
+            Some(steps) => {
                 let expert = Tensor::from_slice(&expert);
-                &expert * t.expert_weight * expert_loss
+                &expert * steps.expert_weight * expert_loss
                     + (expert.ones_like() - &expert) * squared_error(&labels)
             }
             None => expert_loss,

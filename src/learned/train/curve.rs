@@ -6,13 +6,14 @@ use anyhow::anyhow;
 use serde::{Deserialize, Serialize};
 
 use super::eval::EvalSummary;
+use super::Phase;
 use crate::util::write_atomic;
 
 /// One row of `training.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CurveRow {
-    /// "cloning" (one row per epoch) or "ppo" (one row per iteration).
-    pub phase: String,
+    /// Cloning (one row per epoch) or PPO (one row per iteration).
+    pub phase: Phase,
     /// Epoch or iteration, from 1.
     pub iteration: usize,
     /// Environment policy steps consumed so far (expert steps included).
@@ -55,8 +56,8 @@ pub(super) fn plot_curve(
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
         root.fill(&WHITE)?;
-        let cloning: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == "cloning").collect();
-        let ppo: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == "ppo").collect();
+        let cloning: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == Phase::Cloning).collect();
+        let ppo: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == Phase::Ppo).collect();
         // A stage without cloning epochs (PPO alone) gets the reward panel only.
         let right = if cloning.is_empty() {
             root.clone()

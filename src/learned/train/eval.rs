@@ -58,7 +58,7 @@ impl Trainer<'_> {
     ) -> anyhow::Result<EvalSummary> {
         let started = Instant::now();
         self.progress.doing("held-out evaluation");
-        let eval = evaluate_network(&self.net, self.config, self.eval_pool)?;
+        let eval = evaluate_network(&self.net, self.experiment, self.eval_pool)?;
         self.progress.doing("");
         let better = self
             .state

@@ -3,7 +3,7 @@
 
 use anyhow::{anyhow, Context};
 use rayon::prelude::*;
-use tch::Kind;
+use tch::{Kind, Tensor};
 
 use super::config::TakeoverConfig;
 use super::takeover::{Driver, StallWatch};
@@ -12,7 +12,7 @@ use crate::control::{Controller, MpcController};
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
 use crate::learned::env::{CloningLabel, Demonstration, PlanEndRecorder};
-use crate::learned::network::{LstmState, ObservationBatch, PolicyNet};
+use crate::learned::network::{Heads, LstmState, ObservationBatch, PolicyNet};
 use crate::observation::PolicyObservation;
 use crate::recommender::ViewpointRecommender;
 use crate::world::Scene;
@@ -38,6 +38,35 @@ pub(super) struct Run<'s> {
     /// The expert's label of every step so far, for relabelling the steps
     /// that led into a stall.
     pub(super) expert_labels: Vec<[f32; 2]>,
+}
+
+/// One batched forward pass of the policy on one observation per
+/// environment (without gradients): the batch, the heads and the next LSTM state.
+pub(super) fn policy_step(
+    net: &PolicyNet,
+    observations: &[PolicyObservation],
+    lstm: &LstmState,
+) -> anyhow::Result<(ObservationBatch, Heads, LstmState)> {
+    let refs: Vec<&PolicyObservation> = observations.iter().collect();
+    let obs = ObservationBatch::from_observations(net.shape(), &refs)?;
+    let (heads, next) = tch::no_grad(|| net.step(&obs, lstm));
+    Ok((obs, heads, next))
+}
+
+/// Actions [N, 2] as displacements, clamped to the action square of half
+/// side `half_extent_m`, m.
+pub(super) fn displacements(actions: &Tensor, half_extent_m: f64) -> anyhow::Result<Vec<Vec2>> {
+    let flat: Vec<f64> = Vec::<f64>::try_from(
+        actions
+            .clamp(-half_extent_m, half_extent_m)
+            .to_kind(Kind::Double)
+            .flatten(0, -1),
+    )
+    .map_err(|e| anyhow!("reading actions: {e}"))?;
+    Ok(flat
+        .chunks_exact(2)
+        .map(|d| Vec2::new(d[0], d[1]))
+        .collect())
 }
 
 /// Runs the network's mean action on every scene, all episodes in lockstep
@@ -85,18 +114,9 @@ pub(super) fn lockstep<'s>(
             .par_iter_mut()
             .map(|r| r.episode.context().policy_observation())
             .collect();
-        let refs: Vec<&PolicyObservation> = observations.iter().collect();
-        let obs = ObservationBatch::from_observations(net.shape(), &refs)?;
-        let (heads, next) = tch::no_grad(|| net.step(&obs, &lstm));
+        let (_, heads, next) = policy_step(net, &observations, &lstm)?;
         lstm = next;
-        let deltas: Vec<f64> = Vec::<f64>::try_from(
-            heads
-                .mean
-                .clamp(-scale, scale)
-                .to_kind(Kind::Double)
-                .flatten(0, -1),
-        )
-        .map_err(|e| anyhow!("reading actions: {e}"))?;
+        let deltas = displacements(&heads.mean, scale)?;
         runs.par_iter_mut()
             .zip(observations)
             .enumerate()
@@ -105,10 +125,10 @@ pub(super) fn lockstep<'s>(
                     return Ok(());
                 }
                 let position = r.episode.state().position;
-                let own = Vec2::new(deltas[2 * i], deltas[2 * i + 1]);
+                let own = deltas[i];
                 let mut reference = position + own;
                 let driver = match takeover {
-                    Some(t) => r.stall.driver(t, position),
+                    Some(takeover) => r.stall.driver(takeover, position),
                     None => Driver::Policy,
                 };
                 if let (Some((expert, shadow)), Some(demo), Some(l)) =
@@ -140,7 +160,7 @@ pub(super) fn lockstep<'s>(
                             demo.labels.push([own.x as f32, own.y as f32]);
                             demo.expert_labelled.push(false);
                         }
-                        (Some(t), Driver::Expert { stall_start }) => {
+                        (Some(takeover), Driver::Expert { stall_start }) => {
                             reference = expert_reference;
                             demo.labels.push(expert_label);
                             demo.expert_labelled.push(true);
@@ -148,7 +168,7 @@ pub(super) fn lockstep<'s>(
                             // expert's to label too.
                             if stall_start {
                                 let n = demo.labels.len();
-                                let first = n.saturating_sub(t.stall_window_steps + 1);
+                                let first = n.saturating_sub(takeover.stall_window_steps + 1);
                                 demo.labels[first..n].copy_from_slice(&r.expert_labels[first..n]);
                                 demo.expert_labelled[first..n].fill(true);
                             }

@@ -98,7 +98,7 @@ pub struct TrainOptions {
 /// Phases of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-enum Phase {
+pub enum Phase {
     Cloning,
     Ppo,
     Done,
@@ -140,8 +140,8 @@ struct TrainingRecord<'a> {
 
 /// Everything a run works with.
 struct Trainer<'a> {
-    cfg: &'a TrainConfig,
-    config: &'a ExperimentConfig,
+    recipe: &'a TrainConfig,
+    experiment: &'a ExperimentConfig,
     files: PlannerFiles,
     shape: ObservationShape,
     vs: nn::VarStore,
@@ -246,9 +246,9 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         }
     };
     let wall_before_s = state.wall_s;
-    let mut t = Trainer {
-        cfg,
-        config,
+    let mut trainer = Trainer {
+        recipe: cfg,
+        experiment: config,
         files,
         shape,
         vs,
@@ -261,13 +261,13 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         wall_before_s,
         progress: Progress::hidden(),
     };
-    if t.state.phase == Phase::Cloning {
-        t.clone_expert()?;
+    if trainer.state.phase == Phase::Cloning {
+        trainer.clone_expert()?;
     }
-    if t.state.phase == Phase::Ppo {
-        t.ppo()?;
+    if trainer.state.phase == Phase::Ppo {
+        trainer.ppo()?;
     }
-    t.finish(opts)
+    trainer.finish(opts)
 }
 
 impl<'a> Trainer<'a> {
@@ -299,11 +299,11 @@ impl<'a> Trainer<'a> {
             &self.state.greedy_eval,
         )?;
         let record = TrainingRecord {
-            config: self.cfg,
+            config: self.recipe,
             config_file: opts.config.display().to_string(),
             policy_steps: self.state.policy_steps,
             wall_s: self.state.wall_s,
-            threads: self.cfg.threads,
+            threads: self.recipe.threads,
             best: &self.state.best,
             greedy_eval: &self.state.greedy_eval,
         };

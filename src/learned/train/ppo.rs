@@ -11,8 +11,8 @@ use tch::nn::{self, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
 use super::curve::CurveRow;
+use super::lockstep::{displacements, policy_step};
 use super::{Phase, Trainer};
-use crate::geometry::Vec2;
 use crate::learned::env::TrainEnv;
 use crate::learned::network::{LstmState, ObservationBatch};
 use crate::observation::PolicyObservation;
@@ -22,10 +22,10 @@ use crate::util::Progress;
 impl<'a> Trainer<'a> {
     /// Recurrent PPO from the current weights.
     pub(super) fn ppo(&mut self) -> anyhow::Result<()> {
-        let cfg = self.cfg;
-        let p = &cfg.ppo;
+        let recipe = self.recipe;
+        let p = &recipe.ppo;
         let mut opt = nn::Adam::default().build(&self.vs, p.learning_rate)?;
-        let hidden = self.cfg.network.lstm_hidden;
+        let hidden = self.recipe.network.lstm_hidden;
         let first = self.state.ppo_iterations_done;
         let mut envs = self.make_envs(first)?;
         let mut lstm = LstmState::zeros(p.envs as i64, hidden);
@@ -33,8 +33,8 @@ impl<'a> Trainer<'a> {
         self.progress = Progress::new(p.iterations as u64, first as u64, "PPO iterations");
         for iteration in first..p.iterations {
             let iteration_started = Instant::now();
-            tch::manual_seed(mix_seed(&[self.cfg.seed, 0x990, iteration as u64]) as i64);
-            let allowed = cfg.curriculum_at(iteration).to_vec();
+            tch::manual_seed(mix_seed(&[self.recipe.seed, 0x990, iteration as u64]) as i64);
+            let allowed = recipe.curriculum_at(iteration).to_vec();
             let rollout = self.rollout(&mut envs, &mut lstm, &mut keep, &allowed)?;
             self.state.policy_steps += (p.envs * p.horizon_steps) as u64;
             let actor_on = iteration >= p.critic_warmup_iterations;
@@ -62,7 +62,7 @@ impl<'a> Trainer<'a> {
                 self.wall_s()
             ));
             self.state.rows.push(CurveRow {
-                phase: "ppo".into(),
+                phase: Phase::Ppo,
                 iteration: done,
                 policy_steps: self.state.policy_steps,
                 episodes: rollout.ended.len(),
@@ -91,17 +91,17 @@ impl<'a> Trainer<'a> {
 
     /// Fresh environments for PPO starting at `iteration`.
     pub(super) fn make_envs(&self, iteration: usize) -> anyhow::Result<Vec<TrainEnv<'a>>> {
-        let allowed = self.cfg.curriculum_at(iteration);
-        (0..self.cfg.ppo.envs)
+        let allowed = self.recipe.curriculum_at(iteration);
+        (0..self.recipe.ppo.envs)
             .map(|e| {
                 let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[
-                    self.cfg.seed,
+                    self.recipe.seed,
                     0xe4,
                     iteration as u64,
                     e as u64,
                 ]));
                 let scene = self.train_pool.draw(allowed, &mut rng);
-                TrainEnv::new(self.config, scene, rng)
+                TrainEnv::new(self.experiment, scene, rng)
             })
             .collect()
     }
@@ -116,7 +116,7 @@ impl<'a> Trainer<'a> {
         keep: &mut [f32],
         allowed: &[usize],
     ) -> anyhow::Result<Rollout> {
-        let p = &self.cfg.ppo;
+        let p = &self.recipe.ppo;
         let (s, e) = (p.horizon_steps, p.envs);
         let initial = lstm.detach();
         let mut steps = Vec::with_capacity(s);
@@ -129,28 +129,21 @@ impl<'a> Trainer<'a> {
         for _ in 0..s {
             let observations: Vec<PolicyObservation> =
                 envs.par_iter_mut().map(|env| env.observation()).collect();
-            let refs: Vec<&PolicyObservation> = observations.iter().collect();
-            let obs = ObservationBatch::from_observations(self.shape, &refs)?;
-            let keep_t = Tensor::from_slice(keep);
             keeps.extend_from_slice(keep);
-            let (heads, next) = tch::no_grad(|| self.net.step(&obs, &lstm.masked(&keep_t)));
+            let (obs, heads, next) = policy_step(
+                &self.net,
+                &observations,
+                &lstm.masked(&Tensor::from_slice(keep)),
+            )?;
             *lstm = next;
             let std = heads.log_std.exp();
             let action = &heads.mean + &std * Tensor::randn_like(&heads.mean);
             let log_prob = gaussian_log_prob(&action, &heads.mean, &heads.log_std);
-            let deltas: Vec<f64> = Vec::<f64>::try_from(
-                action
-                    .clamp(-scale, scale)
-                    .to_kind(Kind::Double)
-                    .flatten(0, -1),
-            )
-            .map_err(|e| anyhow!("reading actions: {e}"))?;
+            let deltas = displacements(&action, scale)?;
             let outcomes: Vec<_> = envs
                 .par_iter_mut()
-                .enumerate()
-                .map(|(i, env)| {
-                    env.step(Vec2::new(deltas[2 * i], deltas[2 * i + 1]), pool, allowed)
-                })
+                .zip(deltas)
+                .map(|(env, delta)| env.step(delta, pool, allowed))
                 .collect();
             for (i, o) in outcomes.iter().enumerate() {
                 rewards.push(o.reward as f32);
@@ -170,10 +163,11 @@ impl<'a> Trainer<'a> {
         // The value after the last step bootstraps the unfinished episodes.
         let observations: Vec<PolicyObservation> =
             envs.par_iter_mut().map(|env| env.observation()).collect();
-        let refs: Vec<&PolicyObservation> = observations.iter().collect();
-        let obs = ObservationBatch::from_observations(self.shape, &refs)?;
-        let keep_t = Tensor::from_slice(keep);
-        let (heads, _) = tch::no_grad(|| self.net.step(&obs, &lstm.masked(&keep_t)));
+        let (_, heads, _) = policy_step(
+            &self.net,
+            &observations,
+            &lstm.masked(&Tensor::from_slice(keep)),
+        )?;
         let values: Vec<f32> = Vec::<f32>::try_from(
             Tensor::stack(
                 &steps
@@ -228,7 +222,7 @@ impl<'a> Trainer<'a> {
         r: &Rollout,
         actor_on: bool,
     ) -> anyhow::Result<[f64; 4]> {
-        let p = &self.cfg.ppo;
+        let p = &self.recipe.ppo;
         let (t, e) = (p.horizon_steps as i64, p.envs as i64);
         let per = e / p.minibatches as i64;
         let (c, m, l) = (

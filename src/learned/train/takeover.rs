@@ -29,12 +29,12 @@ pub(super) struct StallWatch {
 
 impl StallWatch {
     /// Who drives the policy step that starts at `position`.
-    pub(super) fn driver(&mut self, t: &TakeoverConfig, position: Vec2) -> Driver {
-        let memory = t
+    pub(super) fn driver(&mut self, takeover: &TakeoverConfig, position: Vec2) -> Driver {
+        let memory = takeover
             .revisit
             .as_ref()
             .map_or(0, |r| r.within_steps)
-            .max(t.stall_window_steps);
+            .max(takeover.stall_window_steps);
         self.recent.push_back(position);
         if self.recent.len() > memory + 1 {
             self.recent.pop_front();
@@ -44,16 +44,16 @@ impl StallWatch {
             let n = self.recent.len();
             (back < n).then(|| self.recent[n - 1 - back])
         };
-        let stalled = before(t.stall_window_steps)
-            .is_some_and(|p| (position - p).norm() < t.stall_distance_m);
-        let revisited = t.revisit.as_ref().is_some_and(|r| {
+        let stalled = before(takeover.stall_window_steps)
+            .is_some_and(|p| (position - p).norm() < takeover.stall_distance_m);
+        let revisited = takeover.revisit.as_ref().is_some_and(|r| {
             (r.after_steps..=r.within_steps)
                 .filter_map(before)
                 .any(|p| (position - p).norm() < r.distance_m)
         });
         let stall_start = self.expert_drives_for == 0 && (stalled || revisited);
         if stall_start {
-            self.expert_drives_for = t.expert_steps;
+            self.expert_drives_for = takeover.expert_steps;
         }
         if self.expert_drives_for == 0 {
             return Driver::Policy;
