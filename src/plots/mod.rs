@@ -10,13 +10,16 @@ use plotters::prelude::*;
 use plotters::coord::Shift;
 
 mod gif;
+mod sweep;
+
 use gif::GifWriter;
+use sweep::{CompletionChart, PerCountChart, RuntimeChart, SweepData};
 
 use crate::belief::{entropy_bits, probability, BeliefMap};
 use crate::config::RobotConfig;
 use crate::episode::{EpisodeRecord, Frame, Trace};
 use crate::geometry::Vec2;
-use crate::report::{published, quantile, Summary};
+use crate::report::Summary;
 use crate::sweep::SweepManifest;
 use crate::world::Scene;
 
@@ -43,31 +46,28 @@ const PALETTE: [RGBColor; 5] = [
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-/// Draws the chart macro `$draw` into `$stem.png` and `$stem.svg`.
-macro_rules! both {
-    ($stem:expr, $size:expr, $draw:ident) => {{
-        register_font();
-        let png = $stem.with_extension("png");
-        {
-            let root = BitMapBackend::new(&png, $size).into_drawing_area();
-            let drawn: DrawResult<BitMapBackend<'_>> = (|| $draw!(&root))();
-            drawn.map_err(|e| anyhow!("cannot draw {}: {e}", png.display()))?;
-            root.present()
-                .map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
-        }
-        let svg = $stem.with_extension("svg");
-        let root = SVGBackend::new(&svg, $size).into_drawing_area();
-        let drawn: DrawResult<SVGBackend<'_>> = (|| $draw!(&root))();
-        drawn.map_err(|e| anyhow!("cannot draw {}: {e}", svg.display()))?;
-        root.present()
-            .map_err(|e| anyhow!("cannot write {}: {e}", svg.display()))?;
-    }};
+/// A picture drawable on any plotters backend, so that one drawing serves
+/// the PNG and the SVG.
+trait Chart {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
 }
 
-/// Horizontal position of planner `j` of `planners` in group `i` (0-based).
-fn slot(i: usize, j: usize, planners: usize) -> f64 {
-    let width = 0.7 / planners as f64;
-    i as f64 + 1.0 + (j as f64 - (planners as f64 - 1.0) / 2.0) * width
+/// Draws `chart` into `stem.png` and `stem.svg`.
+fn write_png_and_svg(stem: &Path, size: (u32, u32), chart: &impl Chart) -> anyhow::Result<()> {
+    register_font();
+    let png = stem.with_extension("png");
+    let root = BitMapBackend::new(&png, size).into_drawing_area();
+    chart
+        .draw(&root)
+        .and_then(|()| root.present())
+        .map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
+    let svg = stem.with_extension("svg");
+    let root = SVGBackend::new(&svg, size).into_drawing_area();
+    chart
+        .draw(&root)
+        .and_then(|()| root.present())
+        .map_err(|e| anyhow!("cannot write {}: {e}", svg.display()))?;
+    Ok(())
 }
 
 /// Writes reward, failure, completion-time and runtime figures into `dir`.
@@ -78,284 +78,15 @@ pub fn sweep_figures(
     summaries: &[Summary],
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let planners = &manifest.planners;
-    let counts = &manifest.obstacle_counts;
-    let get = |p: &str, n: usize| {
-        summaries
-            .iter()
-            .find(|s| s.planner == p && s.obstacles == n)
+    let data = SweepData {
+        manifest,
+        records,
+        summaries,
     };
-    let x_range = 0.5..counts.len() as f64 + 0.5;
-    let x_label = |x: &f64| {
-        let i = x.round() as i64 - 1;
-        if (x - x.round()).abs() < 1e-6 && i >= 0 && (i as usize) < counts.len() {
-            format!("{} obstacles", counts[i as usize])
-        } else {
-            String::new()
-        }
-    };
-
-    // Reward: mean ± std, the paper's mean as a cross.
-    let (lo, hi) = summaries
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-            (
-                lo.min(s.reward_mean - s.reward_std),
-                hi.max(s.reward_mean + s.reward_std),
-            )
-        });
-    let (lo, hi) = (lo.min(14.0).floor(), hi.max(22.0).ceil());
-    macro_rules! reward_chart {
-        ($root:expr) => {{
-            let root = $root;
-            root.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(root)
-                .caption("Episode reward (mean ± std; × = paper)", ("sans-serif", 22))
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(50)
-                .build_cartesian_2d(x_range.clone(), lo..hi)?;
-            chart
-                .configure_mesh()
-                .disable_x_mesh()
-                .x_labels(counts.len() * 2 + 1)
-                .x_label_formatter(&x_label)
-                .y_desc("reward")
-                .draw()?;
-            for (j, p) in planners.iter().enumerate() {
-                let color = PALETTE[j % PALETTE.len()];
-                let bars: Vec<_> = counts
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, &n)| get(p, n).map(|s| (slot(i, j, planners.len()), s)))
-                    .collect();
-                chart
-                    .draw_series(bars.iter().map(|(x, s)| {
-                        ErrorBar::new_vertical(
-                            *x,
-                            s.reward_mean - s.reward_std,
-                            s.reward_mean,
-                            s.reward_mean + s.reward_std,
-                            color.filled(),
-                            10,
-                        )
-                    }))?
-                    .label(p.as_str())
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
-                    });
-                if let Some(r) = published(p) {
-                    chart.draw_series(
-                        counts
-                            .iter()
-                            .enumerate()
-                            .filter(|(_, &n)| (1..=3).contains(&n))
-                            .map(|(i, &n)| {
-                                Cross::new(
-                                    (slot(i, j, planners.len()), r.reward_mean[n - 1]),
-                                    6,
-                                    color.stroke_width(2),
-                                )
-                            }),
-                    )?;
-                }
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
-            Ok(())
-        }};
-    }
-    both!(dir.join("reward"), SIZE, reward_chart);
-
-    // Failure %: bars, the paper's value as a cross.
-    macro_rules! failure_chart {
-        ($root:expr) => {{
-            let root = $root;
-            root.fill(&WHITE)?;
-            let top = summaries.iter().map(|s| s.failure_pct).fold(10.0, f64::max) * 1.15;
-            let mut chart = ChartBuilder::on(root)
-                .caption(
-                    "Failures (collision or timeout), %  (× = paper)",
-                    ("sans-serif", 22),
-                )
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(50)
-                .build_cartesian_2d(x_range.clone(), 0.0..top)?;
-            chart
-                .configure_mesh()
-                .disable_x_mesh()
-                .x_labels(counts.len() * 2 + 1)
-                .x_label_formatter(&x_label)
-                .y_desc("% of episodes")
-                .draw()?;
-            let w = 0.35 / planners.len() as f64;
-            for (j, p) in planners.iter().enumerate() {
-                let color = PALETTE[j % PALETTE.len()];
-                chart
-                    .draw_series(counts.iter().enumerate().filter_map(|(i, &n)| {
-                        get(p, n).map(|s| {
-                            let x = slot(i, j, planners.len());
-                            Rectangle::new([(x - w, 0.0), (x + w, s.failure_pct)], color.filled())
-                        })
-                    }))?
-                    .label(p.as_str())
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
-                    });
-                if let Some(r) = published(p) {
-                    chart.draw_series(
-                        counts
-                            .iter()
-                            .enumerate()
-                            .filter(|(_, &n)| (1..=3).contains(&n))
-                            .map(|(i, &n)| {
-                                Cross::new(
-                                    (slot(i, j, planners.len()), r.failure_pct[n - 1]),
-                                    6,
-                                    BLACK.stroke_width(2),
-                                )
-                            }),
-                    )?;
-                }
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
-            Ok(())
-        }};
-    }
-    both!(dir.join("failure"), SIZE, failure_chart);
-
-    // Completion time: box (quartiles), median, whiskers to min and max.
-    let times = |p: &str, n: usize| -> Vec<f64> {
-        records
-            .iter()
-            .filter(|r| r.planner == p && r.obstacles == n)
-            .filter_map(|r| r.completion_time_s)
-            .collect()
-    };
-    let t_max = manifest.scenario.experiment.episode.t_max_s;
-    macro_rules! completion_chart {
-        ($root:expr) => {{
-            let root = $root;
-            root.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(root)
-                .caption(
-                    "Time to the coverage goal, successful episodes (s)",
-                    ("sans-serif", 22),
-                )
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(50)
-                .build_cartesian_2d(x_range.clone(), 0.0..t_max)?;
-            chart
-                .configure_mesh()
-                .disable_x_mesh()
-                .x_labels(counts.len() * 2 + 1)
-                .x_label_formatter(&x_label)
-                .y_desc("simulated s")
-                .draw()?;
-            let w = 0.3 / planners.len() as f64;
-            for (j, p) in planners.iter().enumerate() {
-                let color = PALETTE[j % PALETTE.len()];
-                let mut boxes = Vec::new();
-                for (i, &n) in counts.iter().enumerate() {
-                    let t = times(p, n);
-                    if t.is_empty() {
-                        continue;
-                    }
-                    let x = slot(i, j, planners.len());
-                    let (q1, q2, q3) = (quantile(&t, 0.25), quantile(&t, 0.5), quantile(&t, 0.75));
-                    let (min, max) = (quantile(&t, 0.0), quantile(&t, 1.0));
-                    boxes.push((x, q1, q2, q3, min, max));
-                }
-                chart
-                    .draw_series(boxes.iter().map(|&(x, q1, _, q3, _, _)| {
-                        Rectangle::new([(x - w, q1), (x + w, q3)], color.mix(0.5).filled())
-                    }))?
-                    .label(p.as_str())
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
-                    });
-                chart.draw_series(boxes.iter().map(|&(x, _, q2, _, _, _)| {
-                    PathElement::new(vec![(x - w, q2), (x + w, q2)], BLACK.stroke_width(2))
-                }))?;
-                chart.draw_series(boxes.iter().map(|&(x, _, _, _, min, max)| {
-                    PathElement::new(vec![(x, min), (x, max)], color.stroke_width(1))
-                }))?;
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
-            Ok(())
-        }};
-    }
-    both!(dir.join("completion_time"), SIZE, completion_chart);
-
-    // Runtime per call, log axis; the paper's Python runtimes as crosses.
-    let runtime = |p: &str| -> f64 {
-        let rows: Vec<&Summary> = summaries.iter().filter(|s| s.planner == p).collect();
-        rows.iter().map(|s| s.runtime_mean_s).sum::<f64>() / rows.len().max(1) as f64
-    };
-    macro_rules! runtime_chart {
-        ($root:expr) => {{
-            let root = $root;
-            root.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(root)
-                .caption(
-                    "Recommender runtime per call, s (log; × = paper, Python)",
-                    ("sans-serif", 22),
-                )
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(60)
-                .build_cartesian_2d(
-                    0.5..planners.len() as f64 + 0.5,
-                    (1e-7f64..10.0).log_scale(),
-                )?;
-            chart
-                .configure_mesh()
-                .disable_x_mesh()
-                .x_labels(planners.len() * 2 + 1)
-                .x_label_formatter(&|x: &f64| {
-                    let i = x.round() as i64 - 1;
-                    if (x - x.round()).abs() < 1e-6 && i >= 0 && (i as usize) < planners.len() {
-                        planners[i as usize].clone()
-                    } else {
-                        String::new()
-                    }
-                })
-                .y_label_formatter(&|y: &f64| format!("{y:.0e}"))
-                .draw()?;
-            for (j, p) in planners.iter().enumerate() {
-                let color = PALETTE[j % PALETTE.len()];
-                let x = j as f64 + 1.0;
-                let ours = runtime(p).max(1e-7);
-                chart.draw_series(std::iter::once(Rectangle::new(
-                    [(x - 0.2, 1e-7), (x + 0.2, ours)],
-                    color.filled(),
-                )))?;
-                if let Some(r) = published(p) {
-                    chart.draw_series(std::iter::once(Cross::new(
-                        (x, r.runtime_s),
-                        8,
-                        BLACK.stroke_width(3),
-                    )))?;
-                }
-            }
-            Ok(())
-        }};
-    }
-    both!(dir.join("runtime"), SIZE, runtime_chart);
-    Ok(())
+    write_png_and_svg(&dir.join("reward"), SIZE, &PerCountChart::reward(&data))?;
+    write_png_and_svg(&dir.join("failure"), SIZE, &PerCountChart::failures(&data))?;
+    write_png_and_svg(&dir.join("completion_time"), SIZE, &CompletionChart(&data))?;
+    write_png_and_svg(&dir.join("runtime"), SIZE, &RuntimeChart(&data))
 }
 
 /// What one picture of an episode shows.
@@ -376,6 +107,20 @@ const SEEN_COLOR: RGBColor = RGBColor(255, 215, 0);
 const PLAN_COLOR: RGBColor = RGBColor(148, 103, 189);
 /// Points of the polygon that draws the robot disc.
 const DISC_POINTS: usize = 24;
+
+/// One episode drawn as [`EpisodeView`] says.
+struct EpisodeChart<'a> {
+    scene: &'a Scene,
+    /// Robot radius, m.
+    radius_m: f64,
+    view: EpisodeView<'a>,
+}
+
+impl Chart for EpisodeChart<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw_episode(root, self.scene, self.radius_m, &self.view)
+    }
+}
 
 /// Draws one episode: the belief (entropy as grey, likely targets tinted
 /// red), obstacles, the path, the recommended viewpoints, the start and the
@@ -510,25 +255,18 @@ pub fn episode_figure(
     trace: &Trace,
     title: &str,
 ) -> anyhow::Result<()> {
-    register_font();
-    let view = EpisodeView {
-        title,
-        belief: trace.final_belief.as_ref(),
-        path: &trace.positions,
-        references: &trace.references,
-        now: None,
+    let chart = EpisodeChart {
+        scene,
+        radius_m: robot.radius_m,
+        view: EpisodeView {
+            title,
+            belief: trace.final_belief.as_ref(),
+            path: &trace.positions,
+            references: &trace.references,
+            now: None,
+        },
     };
-    let png = stem.with_extension("png");
-    let root = BitMapBackend::new(&png, EPISODE_FIGURE_SIZE).into_drawing_area();
-    draw_episode(&root, scene, robot.radius_m, &view)
-        .and_then(|()| root.present())
-        .map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
-    let svg = stem.with_extension("svg");
-    let root = SVGBackend::new(&svg, EPISODE_FIGURE_SIZE).into_drawing_area();
-    draw_episode(&root, scene, robot.radius_m, &view)
-        .and_then(|()| root.present())
-        .map_err(|e| anyhow!("cannot write {}: {e}", svg.display()))?;
-    Ok(())
+    write_png_and_svg(stem, EPISODE_FIGURE_SIZE, &chart)
 }
 
 /// Side of an animation frame, px.
