@@ -350,3 +350,72 @@ pub fn table_markdown(
     }
     t
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::Failure;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-12
+    }
+
+    #[test]
+    fn mean_std_and_interval_match_hand_values() {
+        // Mean 5, squared deviations 32 over n − 1 = 7.
+        let (mean, std, ci) = mean_std_ci(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
+        assert!(close(mean, 5.0));
+        assert!(close(std, (32.0f64 / 7.0).sqrt()));
+        assert!(close(ci, 1.959_963_984_540_054 * (32.0f64 / 7.0).sqrt() / 8.0f64.sqrt()));
+        assert!((ci - 1.481_593_509).abs() < 1e-9);
+        assert_eq!(mean_std_ci(&[3.0]), (3.0, 0.0, 0.0));
+        assert!(mean_std_ci(&[]).0.is_nan());
+    }
+
+    #[test]
+    fn quantiles_interpolate_between_sorted_values() {
+        let xs = [4.0, 1.0, 3.0, 2.0];
+        for (q, want) in [(0.0, 1.0), (0.25, 1.75), (0.5, 2.5), (0.95, 3.85), (1.0, 4.0)] {
+            assert!(close(quantile(&xs, q), want), "q = {q}: {}", quantile(&xs, q));
+        }
+        assert!(quantile(&[], 0.5).is_nan());
+    }
+
+    fn row(planner: &str, obstacles: usize, map: usize, reward: f64) -> EpisodeRecord {
+        EpisodeRecord {
+            planner: planner.into(),
+            obstacles,
+            map,
+            map_hash: format!("{map:016x}"),
+            success: true,
+            failure: Failure::None,
+            reward,
+            completion_time_s: Some(50.0),
+            sim_time_s: 50.0,
+            policy_steps: 100,
+            runtime_mean_s: 0.0,
+            runtime_max_s: 0.0,
+            mpc_mean_s: 0.0,
+            mpc_iterations_mean: 0.0,
+            mpc_fallbacks: 0,
+            entropy_ratio: 0.1,
+            min_clearance_m: 0.1,
+            path_length_m: 10.0,
+        }
+    }
+
+    #[test]
+    fn paired_differences_pair_the_same_map_only() {
+        let records = [
+            row("mcts", 1, 0, 20.0),
+            row("greedy", 1, 0, 18.5),
+            row("mcts", 1, 1, 19.0),
+            row("greedy", 1, 1, 19.5),
+            // No mcts episode on map 2, and another obstacle count: not paired.
+            row("greedy", 1, 2, 10.0),
+            row("mcts", 2, 0, 5.0),
+        ];
+        assert_eq!(paired_differences(&records, "greedy", "mcts", 1), [-1.5, 0.5]);
+        assert_eq!(paired_differences(&records, "greedy", "mcts", 2), Vec::<f64>::new());
+    }
+}

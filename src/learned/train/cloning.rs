@@ -355,3 +355,48 @@ pub(super) fn episode_batches(
 pub(super) fn mean_reward(demos: &[Demonstration]) -> f64 {
     demos.iter().map(Demonstration::reward).sum::<f64>() / demos.len().max(1) as f64
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn episode_batches_hold_each_episode_once_with_neighbours_in_length() {
+        // Lengths 8, 7, …, 1: one group of 4 batches of 2; within it the
+        // batches are neighbours in length whatever the shuffle.
+        let demos: Vec<Demonstration> = (1..=8)
+            .rev()
+            .map(|len| Demonstration {
+                labels: vec![[0.0, 0.0]; len],
+                ..Demonstration::default()
+            })
+            .collect();
+        for seed in 0..5 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let batches = episode_batches(&demos, 2, &mut rng);
+            let mut lengths: Vec<Vec<usize>> = batches
+                .iter()
+                .map(|b| {
+                    let mut l: Vec<usize> = b.iter().map(|&i| demos[i].labels.len()).collect();
+                    l.sort_unstable();
+                    l
+                })
+                .collect();
+            lengths.sort();
+            assert_eq!(lengths, [[1, 2], [3, 4], [5, 6], [7, 8]]);
+        }
+        // More episodes than a group: every one exactly once.
+        let many: Vec<Demonstration> = (0..21)
+            .map(|i| Demonstration {
+                labels: vec![[0.0, 0.0]; 1 + i % 5],
+                ..Demonstration::default()
+            })
+            .collect();
+        let mut seen: Vec<usize> = episode_batches(&many, 3, &mut ChaCha8Rng::seed_from_u64(1))
+            .into_iter()
+            .flatten()
+            .collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..21).collect::<Vec<_>>());
+    }
+}

@@ -353,3 +353,49 @@ pub(super) fn gae(
     let returns = adv.iter().zip(values).map(|(a, v)| a + v).collect();
     (adv, returns)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f32, b: f32) -> bool {
+        (a - b).abs() < 1e-5
+    }
+
+    #[test]
+    fn gae_matches_a_hand_computed_rollout() {
+        // Two environments, time-major. Env 0 ends at its last step (no
+        // bootstrap); env 1 runs on and bootstraps from last_value = 1.
+        let rewards = [1.0, 0.0, 0.0, 0.0, 2.0, 0.0];
+        let values = [0.5, 0.0, 0.2, 0.0, 0.1, 0.0];
+        let dones = [0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        let last = [9.0, 1.0];
+        let (adv, ret) = gae(&rewards, &values, &dones, &last, 2, 0.9, 0.8);
+        // Env 0: δ2 = 2 − 0.1 = 1.9; δ1 = 0.9·0.1 − 0.2 = −0.11, A1 = δ1 + 0.72·1.9;
+        // δ0 = 1 + 0.9·0.2 − 0.5 = 0.68, A0 = δ0 + 0.72·A1.
+        let a1 = -0.11 + 0.72 * 1.9;
+        let a0 = 0.68 + 0.72 * a1;
+        // Env 1 (zero rewards and values): A2 = 0.9·1, A1 = 0.72·A2, A0 = 0.72·A1.
+        let b2 = 0.9;
+        let want = [a0, 0.72 * 0.72 * b2, a1, 0.72 * b2, 1.9, b2];
+        for (i, (&a, w)) in adv.iter().zip(want).enumerate() {
+            assert!(close(a, w as f32), "advantage {i}: {a} vs {w}");
+        }
+        for i in 0..6 {
+            assert!(close(ret[i], adv[i] + values[i]));
+        }
+    }
+
+    #[test]
+    fn gaussian_log_density_and_entropy_match_the_formulas() {
+        let x = Tensor::from_slice(&[1.0f32, 2.0]).view([1, 2]);
+        let mean = Tensor::from_slice(&[0.0f32, 2.0]).view([1, 2]);
+        let log_std = Tensor::from_slice(&[0.0f32, 2.0f32.ln()]).view([1, 2]);
+        // Axis 0: z = 1, σ = 1; axis 1: z = 0, σ = 2.
+        let tau = std::f64::consts::TAU;
+        let log_prob = gaussian_log_prob(&x, &mean, &log_std).double_value(&[0]);
+        assert!((log_prob - (-0.5 - 2f64.ln() - tau.ln())).abs() < 1e-5, "{log_prob}");
+        let entropy = gaussian_entropy(&log_std).double_value(&[0]);
+        assert!((entropy - (2f64.ln() + 1.0 + tau.ln())).abs() < 1e-5, "{entropy}");
+    }
+}
