@@ -483,6 +483,35 @@ impl EpisodeConfig {
     }
 }
 
+/// Gains of the pursuit controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PursuitConfig {
+    /// Desired yaw rate per radian of heading error, 1/s.
+    pub heading_gain_per_s: f64,
+    /// Desired speed per metre of distance to the reference, 1/s.
+    pub speed_gain_per_s: f64,
+}
+
+impl Default for PursuitConfig {
+    fn default() -> Self {
+        Self {
+            heading_gain_per_s: 3.0,
+            speed_gain_per_s: 1.0,
+        }
+    }
+}
+
+impl PursuitConfig {
+    pub fn validate(&self, key: &str) -> Result<(), Invalid> {
+        check::positive(
+            &format!("{key}.heading_gain_per_s"),
+            self.heading_gain_per_s,
+        )?;
+        check::positive(&format!("{key}.speed_gain_per_s"), self.speed_gain_per_s)
+    }
+}
+
 /// The shared model-predictive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -527,6 +556,8 @@ pub struct MpcConfig {
     pub max_solver_iterations: u32,
     /// Clarabel's duality-gap and feasibility tolerances (absolute and relative).
     pub solver_tolerance: f64,
+    /// The pursuit rollout that is one of the two initial guesses of every solve.
+    pub warm_start_pursuit: PursuitConfig,
 }
 
 impl Default for MpcConfig {
@@ -548,6 +579,7 @@ impl Default for MpcConfig {
             sqp_iterations: 1,
             max_solver_iterations: 30,
             solver_tolerance: 1e-4,
+            warm_start_pursuit: PursuitConfig::default(),
         }
     }
 }
@@ -555,6 +587,7 @@ impl Default for MpcConfig {
 impl MpcConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
         check::at_least("mpc.horizon_steps", self.horizon_steps, 1)?;
+        self.warm_start_pursuit.validate("mpc.warm_start_pursuit")?;
         if self.stage_steps.is_empty() || self.stage_steps.contains(&0) {
             return Err(Invalid::new(
                 "mpc.stage_steps",

@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 use anyhow::bail;
 
 use crate::config::ExperimentConfig;
-use crate::control::{self, Controller, MpcController, PursuitConfig, PursuitController};
+use crate::config::PursuitConfig;
+use crate::control::{self, Controller, MpcController, PursuitController};
 use crate::episode::{self, EpisodeRecord, Trace};
 use crate::recommender::{
     names, GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender,

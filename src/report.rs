@@ -366,7 +366,10 @@ mod tests {
         let (mean, std, ci) = mean_std_ci(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
         assert!(close(mean, 5.0));
         assert!(close(std, (32.0f64 / 7.0).sqrt()));
-        assert!(close(ci, 1.959_963_984_540_054 * (32.0f64 / 7.0).sqrt() / 8.0f64.sqrt()));
+        assert!(close(
+            ci,
+            1.959_963_984_540_054 * (32.0f64 / 7.0).sqrt() / 8.0f64.sqrt()
+        ));
         assert!((ci - 1.481_593_509).abs() < 1e-9);
         assert_eq!(mean_std_ci(&[3.0]), (3.0, 0.0, 0.0));
         assert!(mean_std_ci(&[]).0.is_nan());
@@ -375,8 +378,18 @@ mod tests {
     #[test]
     fn quantiles_interpolate_between_sorted_values() {
         let xs = [4.0, 1.0, 3.0, 2.0];
-        for (q, want) in [(0.0, 1.0), (0.25, 1.75), (0.5, 2.5), (0.95, 3.85), (1.0, 4.0)] {
-            assert!(close(quantile(&xs, q), want), "q = {q}: {}", quantile(&xs, q));
+        for (q, want) in [
+            (0.0, 1.0),
+            (0.25, 1.75),
+            (0.5, 2.5),
+            (0.95, 3.85),
+            (1.0, 4.0),
+        ] {
+            assert!(
+                close(quantile(&xs, q), want),
+                "q = {q}: {}",
+                quantile(&xs, q)
+            );
         }
         assert!(quantile(&[], 0.5).is_nan());
     }
@@ -415,7 +428,13 @@ mod tests {
             row("greedy", 1, 2, 10.0),
             row("mcts", 2, 0, 5.0),
         ];
-        assert_eq!(paired_differences(&records, "greedy", "mcts", 1), [-1.5, 0.5]);
-        assert_eq!(paired_differences(&records, "greedy", "mcts", 2), Vec::<f64>::new());
+        assert_eq!(
+            paired_differences(&records, "greedy", "mcts", 1),
+            [-1.5, 0.5]
+        );
+        assert_eq!(
+            paired_differences(&records, "greedy", "mcts", 2),
+            Vec::<f64>::new()
+        );
     }
 }

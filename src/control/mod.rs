@@ -5,7 +5,7 @@ mod mpc;
 mod pursuit;
 
 pub use mpc::MpcController;
-pub use pursuit::{PursuitConfig, PursuitController};
+pub use pursuit::PursuitController;
 
 /// Names of the controllers, on the command line.
 pub mod names {

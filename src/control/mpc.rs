@@ -35,7 +35,7 @@ use clarabel::solver::{
     SolverStatus, SupportedConeT, ZeroConeT,
 };
 
-use super::{ControlStats, Controller, PursuitConfig, PursuitController};
+use super::{ControlStats, Controller, PursuitController};
 use crate::config::{ExperimentConfig, MpcConfig, RobotConfig};
 use crate::geometry::Vec2;
 use crate::robot::{self, braking_input, Input, RobotState};
@@ -43,12 +43,22 @@ use crate::world::World;
 
 const INPUTS: usize = 2;
 const STATES: usize = 5;
+/// Offsets of the state variables within a stage's state x_{k+1}.
+const X: usize = 0;
+const Y: usize = 1;
+const HEADING: usize = 2;
+const SPEED: usize = 3;
+const YAW_RATE: usize = 4;
+/// Offsets of the inputs within a stage's input.
+const ACCEL: usize = 0;
+const YAW_ACCEL: usize = 1;
 /// Variables per stage: input, next state, slack.
 const STAGE_VARS: usize = INPUTS + STATES + 1;
 /// Equality rows per stage: one per state.
 const STAGE_EQ: usize = STATES;
-/// Input and state bound rows per stage, plus the slack's sign.
-const STAGE_BOUNDS: usize = 9;
+/// Input and state bound rows per stage, plus the slack's sign: the
+/// length of the bounds table in `assemble_constraints`, which the compiler checks.
+const STAGE_BOUNDS: usize = 2 * INPUTS + 2 * 2 + 1;
 
 /// One entry of a fixed sparsity pattern, filled in the same order every time.
 struct Triplets {
@@ -269,16 +279,16 @@ impl MpcController {
         for k in 0..n {
             qp.q[slack(k)] = self.cfg.slack_weight;
         }
-        qp.q[pos_x(n - 1)] = -2.0 * w * reference.x;
-        qp.q[pos_x(n - 1) + 1] = -2.0 * w * reference.y;
+        qp.q[state_var(n - 1) + X] = -2.0 * w * reference.x;
+        qp.q[state_var(n - 1) + Y] = -2.0 * w * reference.y;
 
-        let updated = qp.solver.update_P(&qp.p.nzval).is_ok()
-            && qp.solver.update_q(&qp.q).is_ok()
-            && qp.solver.update_A(&qp.a.matrix.nzval).is_ok()
-            && qp.solver.update_b(&qp.b).is_ok();
-        if !updated {
-            return None;
-        }
+        // The sparsity pattern and sizes are fixed when the problem is
+        // built, so an update can only fail on a bug here.
+        const FIXED: &str = "the MPC's problem data keep the sizes and pattern of construction";
+        qp.solver.update_P(&qp.p.nzval).expect(FIXED);
+        qp.solver.update_q(&qp.q).expect(FIXED);
+        qp.solver.update_A(&qp.a.matrix.nzval).expect(FIXED);
+        qp.solver.update_b(&qp.b).expect(FIXED);
         qp.solver.solve();
         self.stats.qp_solves += 1;
         self.stats.solver_iterations += qp.solver.info.iterations as usize;
@@ -298,8 +308,8 @@ impl MpcController {
             .enumerate()
             .flat_map(|(k, &steps)| {
                 let u = Input {
-                    accel: z[input_var(k)],
-                    yaw_accel: z[input_var(k) + 1],
+                    accel: z[input_var(k) + ACCEL],
+                    yaw_accel: z[input_var(k) + YAW_ACCEL],
                 };
                 std::iter::repeat_n(u, steps)
             })
@@ -336,7 +346,8 @@ impl MpcController {
         reference: Vec2,
     ) -> Vec<Vec<Input>> {
         let shifted = self.shifted_inputs();
-        let pursuit = PursuitController::new(PursuitConfig::default(), self.robot.clone());
+        let pursuit =
+            PursuitController::new(self.cfg.warm_start_pursuit.clone(), self.robot.clone());
         let mut s = *state;
         let chase: Vec<Input> = (0..self.cfg.horizon_steps)
             .map(|_| {
@@ -397,8 +408,8 @@ fn input_var(k: usize) -> usize {
     k * STAGE_VARS
 }
 
-/// Index of x in the state x_{k+1}; y, ψ, v, ω follow.
-fn pos_x(k: usize) -> usize {
+/// Index of the first variable of the state x_{k+1} (offsets [`X`] … [`YAW_RATE`]).
+fn state_var(k: usize) -> usize {
     k * STAGE_VARS + INPUTS
 }
 
@@ -423,13 +434,13 @@ fn objective_matrix(cfg: &MpcConfig, n: usize, w: f64) -> CscMatrix<f64> {
     let mut diag = vec![0.0; vars];
     for (k, &steps) in cfg.stage_steps.iter().enumerate() {
         let l = steps as f64;
-        diag[input_var(k)] = 2.0 * l * cfg.accel_weight;
-        diag[input_var(k) + 1] = 2.0 * l * cfg.yaw_accel_weight;
-        diag[pos_x(k) + 4] = 2.0 * l * cfg.yaw_rate_weight;
+        diag[input_var(k) + ACCEL] = 2.0 * l * cfg.accel_weight;
+        diag[input_var(k) + YAW_ACCEL] = 2.0 * l * cfg.yaw_accel_weight;
+        diag[state_var(k) + YAW_RATE] = 2.0 * l * cfg.yaw_rate_weight;
         diag[slack(k)] = 2.0 * cfg.slack_weight_quadratic;
     }
-    diag[pos_x(n - 1)] += 2.0 * w;
-    diag[pos_x(n - 1) + 1] += 2.0 * w;
+    diag[state_var(n - 1) + X] += 2.0 * w;
+    diag[state_var(n - 1) + Y] += 2.0 * w;
     // Keep every diagonal entry in the pattern, zero or not.
     let colptr = (0..=vars).collect();
     let rowval = (0..vars).collect();
@@ -495,7 +506,7 @@ fn assemble_constraints(
 ) {
     let n = cfg.stage_steps.len();
     let dt = robot.dt_s;
-    let (xx, yy, psi, v, om) = (0, 1, 2, 3, 4);
+    let (xx, yy, psi, v, om) = (X, Y, HEADING, SPEED, YAW_RATE);
     let x0v = [
         x0.position.x,
         x0.position.y,
@@ -510,18 +521,18 @@ fn assemble_constraints(
     let mut step = 0;
     for (k, &steps) in cfg.stage_steps.iter().enumerate() {
         let row = k * STAGE_EQ;
-        let end = |i: usize| pos_x(k) + i;
+        let end = |i: usize| state_var(k) + i;
         // Adds `coef · (start state)_i` to row r: an entry on the previous
         // stage's end state, or at k = 0 a constant moved to the right (x0).
         let on_start = |r: usize, i: usize, coef: f64, t: &mut Triplets| {
             if k > 0 {
-                t.push(r, pos_x(k - 1) + i, coef);
+                t.push(r, state_var(k - 1) + i, coef);
                 0.0
             } else {
                 -coef * x0v[i]
             }
         };
-        let (ua, ualpha) = (input_var(k), input_var(k) + 1);
+        let (ua, ualpha) = (input_var(k) + ACCEL, input_var(k) + YAW_ACCEL);
         let l = steps as f64;
         let mut maps = Vec::with_capacity(steps);
         let mut map = PositionMap::default();
@@ -554,7 +565,7 @@ fn assemble_constraints(
             t.push(r, ualpha, -map.a_yaw_accel[axis]);
         }
 
-        let bounds = [
+        let bounds: [(usize, f64, f64); STAGE_BOUNDS] = [
             (ua, 1.0, robot.accel_max_mps2),
             (ua, -1.0, robot.accel_max_mps2),
             (ualpha, 1.0, robot.yaw_accel_max_radps2),
@@ -752,10 +763,10 @@ mod tests {
             for (k, &l) in stage_steps.iter().enumerate() {
                 end += l;
                 let e = &nominal[end - 1];
-                z[input_var(k)] = stage_inputs[k].accel;
-                z[input_var(k) + 1] = stage_inputs[k].yaw_accel;
+                z[input_var(k) + ACCEL] = stage_inputs[k].accel;
+                z[input_var(k) + YAW_ACCEL] = stage_inputs[k].yaw_accel;
                 let state = [e.position.x, e.position.y, e.heading, e.speed, e.yaw_rate];
-                z[pos_x(k)..pos_x(k) + STATES].copy_from_slice(&state);
+                z[state_var(k)..state_var(k) + STATES].copy_from_slice(&state);
             }
             let r = residuals(&t, &b, &z);
             for (row, res) in r[..n * STAGE_EQ].iter().enumerate() {

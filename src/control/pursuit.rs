@@ -2,32 +2,11 @@
 //! exists for tests that need a controller that does exactly what it is
 //! told (driving into a wall, for instance), not for experiments.
 
-use serde::{Deserialize, Serialize};
-
 use super::{ControlStats, Controller};
-use crate::config::RobotConfig;
+use crate::config::{PursuitConfig, RobotConfig};
 use crate::geometry::Vec2;
 use crate::robot::{Input, RobotState};
 use crate::world::World;
-
-/// Gains of the pursuit controller.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PursuitConfig {
-    /// Desired yaw rate per radian of heading error, 1/s.
-    pub heading_gain_per_s: f64,
-    /// Desired speed per metre of distance to the reference, 1/s.
-    pub speed_gain_per_s: f64,
-}
-
-impl Default for PursuitConfig {
-    fn default() -> Self {
-        Self {
-            heading_gain_per_s: 3.0,
-            speed_gain_per_s: 1.0,
-        }
-    }
-}
 
 pub struct PursuitController {
     gains: PursuitConfig,

@@ -1,8 +1,9 @@
 //! The episode loop: termination kinds, entropy, identical maps.
 
 use wtln::belief::{self, BeliefMap};
+use wtln::config::PursuitConfig;
 use wtln::config::{ExperimentConfig, SensorWindow};
-use wtln::control::{ControlStats, Controller, MpcController, PursuitConfig, PursuitController};
+use wtln::control::{ControlStats, Controller, MpcController, PursuitController};
 use wtln::episode::{run_episode, Episode, Failure, Status};
 use wtln::generator;
 use wtln::geometry::{ConvexPolygon, Vec2};

@@ -394,8 +394,14 @@ mod tests {
         // Axis 0: z = 1, σ = 1; axis 1: z = 0, σ = 2.
         let tau = std::f64::consts::TAU;
         let log_prob = gaussian_log_prob(&x, &mean, &log_std).double_value(&[0]);
-        assert!((log_prob - (-0.5 - 2f64.ln() - tau.ln())).abs() < 1e-5, "{log_prob}");
+        assert!(
+            (log_prob - (-0.5 - 2f64.ln() - tau.ln())).abs() < 1e-5,
+            "{log_prob}"
+        );
         let entropy = gaussian_entropy(&log_std).double_value(&[0]);
-        assert!((entropy - (2f64.ln() + 1.0 + tau.ln())).abs() < 1e-5, "{entropy}");
+        assert!(
+            (entropy - (2f64.ln() + 1.0 + tau.ln())).abs() < 1e-5,
+            "{entropy}"
+        );
     }
 }
