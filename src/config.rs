@@ -552,6 +552,9 @@ pub struct MpcConfig {
     pub slack_tolerance_m: f64,
     /// QP iterations per control step (1 = real-time iteration).
     pub sqp_iterations: usize,
+    /// Extra QP iterations, each linearised around the plan just found,
+    /// while the plan's first step ends inside the safety margin.
+    pub margin_refinements: usize,
     /// Clarabel iteration cap per QP.
     pub max_solver_iterations: u32,
     /// Clarabel's duality-gap and feasibility tolerances (absolute and relative).
@@ -580,6 +583,7 @@ impl Default for MpcConfig {
             max_solver_iterations: 30,
             solver_tolerance: 1e-4,
             warm_start_pursuit: PursuitConfig::default(),
+            margin_refinements: 2,
         }
     }
 }

@@ -36,5 +36,7 @@ fn passive_openmp_workers() {
     }
     // `exec` returns only if the restart failed; then run on as we are.
     let error = command.args(args).env(POLICY, "PASSIVE").exec();
-    eprintln!("note: could not restart with {POLICY}=PASSIVE ({error}); libtorch's threads may spin");
+    eprintln!(
+        "note: could not restart with {POLICY}=PASSIVE ({error}); libtorch's threads may spin"
+    );
 }

@@ -14,6 +14,9 @@
 //! eq. 3), softened by the stage's slack. One stage per step
 //! (`stage_steps = [1, 1, …]`) is the paper's formulation exactly.
 //!
+//! When the true first step of a plan ends inside the safety margin, the
+//! QP is solved again linearised around that plan (`margin_refinements`).
+//!
 //! Rows go only to the shapes the robot can reach before the horizon ends
 //! (top speed × horizon + clearance + `constraint_reach_margin_m`), at most
 //! `constrained_obstacles` of them; one QP per row count is built once
@@ -374,6 +377,39 @@ impl MpcController {
     }
 
     /// The previous plan shifted by one step, its last input repeated.
+    /// The linearised model is exact only along its nominal trajectory, so
+    /// the first step of a plan that turns away from it can end a little
+    /// inside the safety margin. Re-linearising around the plan itself (an
+    /// SQP iteration) shrinks that error; it is done, up to
+    /// `margin_refinements` times, only while the first step's true
+    /// clearance is short of the margin.
+    fn refine_first_step(
+        &mut self,
+        world: &World,
+        state: &RobotState,
+        shapes: &[usize],
+        reference: Vec2,
+        mut inputs: Vec<Input>,
+    ) -> Vec<Input> {
+        let robot = self.robot.clone();
+        let clearance = robot.radius_m + self.cfg.safety_margin_m;
+        let first_clearance = |inputs: &[Input]| {
+            world.distance_to_obstacles(robot::step(&robot, state, inputs[0]).position)
+        };
+        for _ in 0..self.cfg.margin_refinements {
+            let before = first_clearance(&inputs);
+            if before >= clearance {
+                break;
+            }
+            let nominal = self.rollout(state, &inputs);
+            match self.solve_once(world, state, &nominal, shapes, reference) {
+                Some((refined, _)) if first_clearance(&refined) > before => inputs = refined,
+                _ => break,
+            }
+        }
+        inputs
+    }
+
     fn shifted_inputs(&self) -> Vec<Input> {
         let n = self.cfg.horizon_steps;
         let mut u: Vec<Input> = self.inputs.iter().skip(1).copied().collect();
@@ -650,7 +686,8 @@ impl Controller for MpcController {
                 break;
             }
         }
-        let solved = solved.map(|(inputs, _)| inputs);
+        let solved = solved
+            .map(|(inputs, _)| self.refine_first_step(world, state, &shapes, reference, inputs));
         self.stats.solves += 1;
         let input = match solved {
             Some(inputs) => {
