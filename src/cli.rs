@@ -7,7 +7,7 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::config::{default_scenario_path, Scenario};
 use crate::control;
-use crate::episode::{EpisodeRecord, Failure};
+use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::Provenance;
 use crate::publish::{self, Drawings};
@@ -427,11 +427,7 @@ fn first_repeated<T: PartialEq>(items: &[T]) -> Option<&T> {
 
 /// A short human-readable account of one episode.
 fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
-    let outcome = match (r.completion_time_s, r.failure) {
-        (Some(t), _) => format!("covered in {t:.1} s ({} policy steps)", r.policy_steps),
-        (None, Failure::Collision) => format!("collision at {:.1} s", r.sim_time_s),
-        (None, _) => format!("timeout: not covered by {:.1} s", r.sim_time_s),
-    };
+    let outcome = format!("{} ({} policy steps)", r.outcome_in_words(), r.policy_steps);
     let ms = |s: f64| s * 1e3;
     let mut out = format!("{} on {label} (map hash {})\n", r.planner, r.map_hash);
     for (what, value) in [

@@ -22,34 +22,38 @@ use crate::util::mix_seed;
 use crate::util::Fnv1a;
 use crate::world::Scene;
 
-/// How an episode failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Failure {
-    None,
-    Timeout,
-    Collision,
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// The coverage goal was reached.
+    Succeeded,
+    /// No coverage by `t_max`.
+    TimedOut,
+    /// The robot touched an obstacle or a wall.
+    Collided,
 }
 
-impl Failure {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Failure::None => "none",
-            Failure::Timeout => "timeout",
-            Failure::Collision => "collision",
-        }
+impl Outcome {
+    pub fn succeeded(self) -> bool {
+        self == Outcome::Succeeded
+    }
+
+    /// The `failure` column of `episodes.csv`.
+    pub fn failure_str(self) -> &'static str {
+        FailureColumn::from(self).as_str()
     }
 }
 
 /// The outcome of one episode: one row of `episodes.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(into = "EpisodeRow", try_from = "EpisodeRow")]
 pub struct EpisodeRecord {
     pub planner: String,
     pub obstacles: usize,
     pub map: usize,
     pub map_hash: String,
-    pub success: bool,
-    pub failure: Failure,
+    /// Written as the `success` and `failure` columns.
+    pub outcome: Outcome,
     /// Sum of normalised step rewards.
     pub reward: f64,
     /// Simulated time to success, s; `None` on failure.
@@ -73,6 +77,140 @@ pub struct EpisodeRecord {
     pub path_length_m: f64,
 }
 
+impl EpisodeRecord {
+    /// The outcome in words, with its time: "covered in 55.5 s",
+    /// "collision at 12.3 s" or "timeout: not covered by 128.0 s".
+    pub fn outcome_in_words(&self) -> String {
+        match (self.outcome, self.completion_time_s) {
+            (Outcome::Succeeded, Some(t)) => format!("covered in {t:.1} s"),
+            (Outcome::Collided, _) => format!("collision at {:.1} s", self.sim_time_s),
+            _ => format!("timeout: not covered by {:.1} s", self.sim_time_s),
+        }
+    }
+}
+
+/// The `failure` column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum FailureColumn {
+    None,
+    Timeout,
+    Collision,
+}
+
+impl FailureColumn {
+    fn as_str(self) -> &'static str {
+        match self {
+            FailureColumn::None => "none",
+            FailureColumn::Timeout => "timeout",
+            FailureColumn::Collision => "collision",
+        }
+    }
+}
+
+impl From<Outcome> for FailureColumn {
+    fn from(o: Outcome) -> Self {
+        match o {
+            Outcome::Succeeded => FailureColumn::None,
+            Outcome::TimedOut => FailureColumn::Timeout,
+            Outcome::Collided => FailureColumn::Collision,
+        }
+    }
+}
+
+/// A row of `episodes.csv` as written: the outcome as the two columns
+/// `success` and `failure` (kept for readers of the file), checked to agree
+/// when read.
+#[derive(Serialize, Deserialize)]
+struct EpisodeRow {
+    planner: String,
+    obstacles: usize,
+    map: usize,
+    map_hash: String,
+    success: bool,
+    failure: FailureColumn,
+    reward: f64,
+    completion_time_s: Option<f64>,
+    sim_time_s: f64,
+    policy_steps: usize,
+    runtime_mean_s: f64,
+    runtime_max_s: f64,
+    mpc_mean_s: f64,
+    mpc_iterations_mean: f64,
+    mpc_fallbacks: usize,
+    entropy_ratio: f64,
+    min_clearance_m: f64,
+    path_length_m: f64,
+}
+
+impl From<EpisodeRecord> for EpisodeRow {
+    fn from(r: EpisodeRecord) -> Self {
+        Self {
+            planner: r.planner,
+            obstacles: r.obstacles,
+            map: r.map,
+            map_hash: r.map_hash,
+            success: r.outcome.succeeded(),
+            failure: r.outcome.into(),
+            reward: r.reward,
+            completion_time_s: r.completion_time_s,
+            sim_time_s: r.sim_time_s,
+            policy_steps: r.policy_steps,
+            runtime_mean_s: r.runtime_mean_s,
+            runtime_max_s: r.runtime_max_s,
+            mpc_mean_s: r.mpc_mean_s,
+            mpc_iterations_mean: r.mpc_iterations_mean,
+            mpc_fallbacks: r.mpc_fallbacks,
+            entropy_ratio: r.entropy_ratio,
+            min_clearance_m: r.min_clearance_m,
+            path_length_m: r.path_length_m,
+        }
+    }
+}
+
+impl TryFrom<EpisodeRow> for EpisodeRecord {
+    type Error = String;
+
+    fn try_from(r: EpisodeRow) -> Result<Self, String> {
+        let outcome = match (r.success, r.failure) {
+            (true, FailureColumn::None) => Outcome::Succeeded,
+            (false, FailureColumn::Timeout) => Outcome::TimedOut,
+            (false, FailureColumn::Collision) => Outcome::Collided,
+            (success, failure) => {
+                return Err(format!(
+                    "success {success} disagrees with failure {}",
+                    failure.as_str()
+                ))
+            }
+        };
+        if outcome.succeeded() != r.completion_time_s.is_some() {
+            return Err(format!(
+                "a completion time is given exactly for successful episodes (success {})",
+                r.success
+            ));
+        }
+        Ok(Self {
+            planner: r.planner,
+            obstacles: r.obstacles,
+            map: r.map,
+            map_hash: r.map_hash,
+            outcome,
+            reward: r.reward,
+            completion_time_s: r.completion_time_s,
+            sim_time_s: r.sim_time_s,
+            policy_steps: r.policy_steps,
+            runtime_mean_s: r.runtime_mean_s,
+            runtime_max_s: r.runtime_max_s,
+            mpc_mean_s: r.mpc_mean_s,
+            mpc_iterations_mean: r.mpc_iterations_mean,
+            mpc_fallbacks: r.mpc_fallbacks,
+            entropy_ratio: r.entropy_ratio,
+            min_clearance_m: r.min_clearance_m,
+            path_length_m: r.path_length_m,
+        })
+    }
+}
+
 /// Columns of [`EpisodeRecord`] that measure wall time and so differ
 /// between runs of the same episode; everything else is reproducible.
 pub const WALL_TIME_FIELDS: &[&str] = &["runtime_mean_s", "runtime_max_s", "mpc_mean_s"];
@@ -81,8 +219,14 @@ pub const WALL_TIME_FIELDS: &[&str] = &["runtime_mean_s", "runtime_max_s", "mpc_
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Status {
     Running,
-    Succeeded,
-    Failed(Failure),
+    Ended(Outcome),
+}
+
+impl Status {
+    /// Whether the episode ended at the coverage goal.
+    pub fn succeeded(self) -> bool {
+        self == Status::Ended(Outcome::Succeeded)
+    }
 }
 
 /// What one policy step gave.
@@ -283,11 +427,11 @@ impl<'s> Episode<'s> {
         self.policy_steps += 1;
         let goal = (1.0 - cfg.episode.coverage_beta) * self.prior_entropy;
         self.status = if collided {
-            Status::Failed(Failure::Collision)
+            Status::Ended(Outcome::Collided)
         } else if self.belief.entropy_of(world.free_cells()) <= goal {
-            Status::Succeeded
+            Status::Ended(Outcome::Succeeded)
         } else if self.steps >= max_steps {
-            Status::Failed(Failure::Timeout)
+            Status::Ended(Outcome::TimedOut)
         } else {
             Status::Running
         };
@@ -323,19 +467,17 @@ impl<'s> Episode<'s> {
         runtimes_s: &[f64],
         control: ControlStats,
     ) -> EpisodeRecord {
-        let failure = match self.status {
-            Status::Failed(f) => f,
-            Status::Succeeded => Failure::None,
-            Status::Running => Failure::Timeout,
+        let outcome = match self.status {
+            Status::Ended(o) => o,
+            Status::Running => Outcome::TimedOut,
         };
-        let success = self.status == Status::Succeeded;
+        let success = outcome.succeeded();
         EpisodeRecord {
             planner: planner.to_string(),
             obstacles: self.scene.obstacle_count,
             map: self.scene.map_index,
             map_hash: self.scene.content_hash(),
-            success,
-            failure,
+            outcome,
             reward: self.reward,
             completion_time_s: success.then(|| self.time_s()),
             sim_time_s: self.time_s(),

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::config::ExperimentConfig;
 use crate::control;
-use crate::episode::{EpisodeRecord, Failure};
+use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::Provenance;
 use crate::sweep::SweepManifest;
@@ -41,7 +41,7 @@ pub fn draw_episode(
         "{planner}, {}: reward {:.2}, {}",
         scene.label,
         record.reward,
-        outcome(&record)
+        record.outcome_in_words()
     );
     for path in [drawings.figure, drawings.animation].into_iter().flatten() {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
@@ -62,14 +62,6 @@ pub fn draw_episode(
         plots::episode_animation(gif, scene, &config.robot, &trace, &short)?;
     }
     Ok(record)
-}
-
-fn outcome(r: &EpisodeRecord) -> String {
-    match (r.completion_time_s, r.failure) {
-        (Some(t), _) => format!("done in {t:.1} s"),
-        (None, Failure::Collision) => format!("collision at {:.1} s", r.sim_time_s),
-        (None, _) => format!("timeout at {:.1} s", r.sim_time_s),
-    }
 }
 
 /// Writes summary.csv, table.md and the figures of a finished sweep: the

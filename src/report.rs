@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::episode::EpisodeRecord;
+use crate::episode::{EpisodeRecord, Outcome};
 use crate::provenance::Provenance;
 use crate::recommender::names;
 use crate::sweep::SweepManifest;
@@ -129,7 +129,7 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
                 reward_mean: mean,
                 reward_std: std,
                 reward_ci95: ci,
-                failure_pct: 100.0 * rows.iter().filter(|r| !r.success).count() as f64
+                failure_pct: 100.0 * rows.iter().filter(|r| !r.outcome.succeeded()).count() as f64
                     / rows.len() as f64,
                 completion_time_mean_s: (!times.is_empty())
                     .then(|| times.iter().sum::<f64>() / times.len() as f64),
@@ -310,7 +310,7 @@ pub fn table_markdown(
     }
     let collisions = records
         .iter()
-        .filter(|r| r.failure == crate::episode::Failure::Collision)
+        .filter(|r| r.outcome == Outcome::Collided)
         .count();
     let min_clearance = records
         .iter()
@@ -354,7 +354,6 @@ pub fn table_markdown(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::episode::Failure;
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-12
@@ -400,8 +399,7 @@ mod tests {
             obstacles,
             map,
             map_hash: format!("{map:016x}"),
-            success: true,
-            failure: Failure::None,
+            outcome: Outcome::Succeeded,
             reward,
             completion_time_s: Some(50.0),
             sim_time_s: 50.0,

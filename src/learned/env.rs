@@ -165,7 +165,7 @@ impl<'a> TrainEnv<'a> {
         self.reward += out.reward;
         let ended = (out.status != Status::Running).then(|| EpisodeEnd {
             reward: self.reward,
-            succeeded: out.status == Status::Succeeded,
+            succeeded: out.status.succeeded(),
         });
         if ended.is_some() {
             let scene = pool.draw(allowed, &mut self.rng);
@@ -277,7 +277,7 @@ pub fn demonstrate(
         ));
         demo.expert_labelled.push(true);
         demo.rewards.push(out.reward as f32);
-        demo.succeeded = out.status == Status::Succeeded;
+        demo.succeeded = out.status.succeeded();
     }
     Ok(demo)
 }

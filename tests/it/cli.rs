@@ -688,3 +688,40 @@ fn the_committed_results_verify() {
         );
     }
 }
+
+#[test]
+fn a_row_whose_success_and_failure_disagree_is_refused_naming_it() {
+    let d = tmp();
+    let out = path(&d, "o");
+    let args = [
+        "table",
+        "--maps",
+        "1",
+        "--obstacles",
+        "1",
+        "--planners",
+        "greedy,random",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    ok(&args);
+    let csv_path = out.join("episodes.csv");
+    let text = std::fs::read_to_string(&csv_path).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let (s, f) = (
+        header.iter().position(|h| *h == "success").unwrap(),
+        header.iter().position(|h| *h == "failure").unwrap(),
+    );
+    let mut cells: Vec<String> = lines[1].split(',').map(String::from).collect();
+    cells[s] = "true".into();
+    cells[f] = "collision".into();
+    lines[1] = cells.join(",");
+    std::fs::write(&csv_path, lines.join("\n") + "\n").unwrap();
+    let e = err(&args);
+    assert!(
+        e.contains("episodes.csv: row 2 is malformed")
+            && e.contains("success true disagrees with failure collision"),
+        "{e}"
+    );
+}

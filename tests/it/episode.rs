@@ -4,7 +4,7 @@ use wtln::belief::{self, BeliefMap};
 use wtln::config::PursuitConfig;
 use wtln::config::{ExperimentConfig, SensorWindow};
 use wtln::control::{ControlStats, Controller, MpcController, PursuitController};
-use wtln::episode::{run_episode, Episode, Failure, Status};
+use wtln::episode::{run_episode, Episode, Outcome, Status};
 use wtln::generator;
 use wtln::geometry::{ConvexPolygon, Vec2};
 use wtln::recommender::{GreedyConfig, GreedyRecommender, RandomRecommender, ViewpointRecommender};
@@ -52,10 +52,10 @@ fn driving_into_an_obstacle_is_a_collision() {
         }
     }
     let o = last.unwrap();
-    assert_eq!(o.status, Status::Failed(Failure::Collision));
+    assert_eq!(o.status, Status::Ended(Outcome::Collided));
     let r = e.record("pursuit-test", &[], c.stats());
-    assert_eq!(r.failure, Failure::Collision);
-    assert!(!r.success && r.completion_time_s.is_none() && r.min_clearance_m < 0.0);
+    assert_eq!(r.outcome, Outcome::Collided);
+    assert!(r.completion_time_s.is_none() && r.min_clearance_m < 0.0);
     // The collision step carries the extra penalty.
     let expected = cfg.reward.step_reward(o.information_nats, true);
     assert!(
@@ -78,8 +78,8 @@ fn timeout_and_success() {
     )
     .unwrap();
     assert_eq!(
-        (r.failure, r.sim_time_s, r.policy_steps),
-        (Failure::Timeout, 2.0, 4)
+        (r.outcome, r.sim_time_s, r.policy_steps),
+        (Outcome::TimedOut, 2.0, 4)
     );
 
     let mut cfg = ExperimentConfig::default();
@@ -93,7 +93,7 @@ fn timeout_and_success() {
         false,
     )
     .unwrap();
-    assert!(r.success && r.failure == Failure::None);
+    assert!(r.outcome.succeeded() && r.completion_time_s.is_some());
     assert_eq!((r.completion_time_s, r.policy_steps), (Some(0.5), 1));
     assert!(r.entropy_ratio < 1.0);
 }
@@ -264,7 +264,7 @@ fn maps_with_edges_on_half_metre_lines_load_and_are_completed() {
         let mut mpc = MpcController::for_experiment(&cfg).unwrap();
         let mut greedy = GreedyRecommender::new(GreedyConfig::default());
         let (r, _) = run_episode(&s, &cfg, &mut greedy, &mut mpc, false).unwrap();
-        assert!(r.success, "{}: {r:?}", s.label);
+        assert!(r.outcome.succeeded(), "{}: {r:?}", s.label);
         assert!(r.min_clearance_m >= 0.0);
     }
     // The pillars' corners lie on cell centres: those cells are not free.

@@ -10,7 +10,6 @@ use super::lockstep::lockstep;
 use super::{Best, Phase, Trainer};
 use crate::config::ExperimentConfig;
 use crate::control;
-use crate::episode::Status;
 use crate::learned::env::MapPool;
 use crate::learned::network::{save_weights, PolicyNet};
 use crate::planners::{self, PlannerFiles};
@@ -105,7 +104,7 @@ pub fn evaluate_network(
             (
                 r.episode.scene().obstacle_count,
                 r.reward,
-                r.episode.status() == Status::Succeeded,
+                r.episode.status().succeeded(),
             )
         })
         .collect();
@@ -125,7 +124,11 @@ pub fn evaluate_planner(
         .map(|scene| {
             let (record, _) =
                 planners::run_episode(name, control::names::MPC, files, scene, config, false)?;
-            Ok((scene.obstacle_count, record.reward, record.success))
+            Ok((
+                scene.obstacle_count,
+                record.reward,
+                record.outcome.succeeded(),
+            ))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     Ok(EvalSummary::of(&results, &pool.counts))

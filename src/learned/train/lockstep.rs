@@ -179,7 +179,7 @@ pub(super) fn lockstep<'s>(
                 r.reward += out.reward;
                 if let Some(demo) = &mut r.demonstration {
                     demo.rewards.push(out.reward as f32);
-                    demo.succeeded = out.status == Status::Succeeded;
+                    demo.succeeded = out.status.succeeded();
                 }
                 Ok(())
             })?;
