@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn wtln(args: &[&str]) -> Output {
+fn wtln<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wtln"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -11,7 +11,7 @@ fn wtln(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
-fn ok(args: &[&str]) -> String {
+fn ok<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
     let out = wtln(args);
     assert!(
         out.status.success(),
@@ -21,10 +21,29 @@ fn ok(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
-fn err(args: &[&str]) -> String {
+fn err<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
     let out = wtln(args);
     assert!(!out.status.success(), "{args:?} should fail");
     String::from_utf8(out.stderr).unwrap()
+}
+
+/// `table` on `maps` maps of each obstacle count in `obstacles` with
+/// `planners`, into `out`.
+fn table_args(maps: &str, obstacles: &str, planners: &str, out: &Path) -> Vec<String> {
+    [
+        "table",
+        "--maps",
+        maps,
+        "--obstacles",
+        obstacles,
+        "--planners",
+        planners,
+        "--out",
+    ]
+    .iter()
+    .map(|a| a.to_string())
+    .chain([out.display().to_string()])
+    .collect()
 }
 
 const RUNTIME_COLUMNS: [&str; 3] = ["runtime_mean_s", "runtime_max_s", "mpc_mean_s"];
@@ -313,28 +332,8 @@ fn bad_input_gets_clear_errors() {
         "{e}"
     );
     let out = path(&d, "r");
-    ok(&[
-        "table",
-        "--maps",
-        "1",
-        "--obstacles",
-        "1",
-        "--planners",
-        "random",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let e = err(&[
-        "table",
-        "--maps",
-        "2",
-        "--obstacles",
-        "1",
-        "--planners",
-        "random",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    ok(&table_args("1", "1", "random", &out));
+    let e = err(&table_args("2", "1", "random", &out));
     assert!(
         e.contains("different sweep") && e.contains("1 vs 2 maps"),
         "{e}"
@@ -506,17 +505,7 @@ fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 fn a_finished_sweep_says_so_and_rewrites_nothing() {
     let d = tmp();
     let out = path(&d, "o");
-    let args = [
-        "table",
-        "--maps",
-        "1",
-        "--obstacles",
-        "1",
-        "--planners",
-        "random,greedy",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let args = table_args("1", "1", "random,greedy", &out);
     let first = ok(&args);
     let before = snapshot(&out);
     assert!(before.len() > 5);
@@ -546,7 +535,7 @@ fn a_finished_sweep_says_so_and_rewrites_nothing() {
     assert!(table.contains(&format!("| {commit} | ")), "{table}");
     // --rerun starts over: one run again, the same rows.
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
-    ok(&[&args[..], &["--rerun"]].concat());
+    ok(&[&args[..], &["--rerun".to_string()]].concat());
     let wall: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("wall.json")).unwrap()).unwrap();
     assert_eq!(wall["runs"].as_array().unwrap().len(), 1);
@@ -610,17 +599,7 @@ fn a_resumed_sweep_lists_every_run_that_made_it() {
 fn verify_reruns_stored_episodes_and_names_a_changed_field() {
     let d = tmp();
     let out = path(&d, "o");
-    ok(&[
-        "table",
-        "--maps",
-        "1",
-        "--obstacles",
-        "1,2",
-        "--planners",
-        "greedy,random",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    ok(&table_args("1", "1,2", "greedy,random", &out));
     let dir = out.to_str().unwrap();
     let passed = ok(&["verify", dir, "--episodes", "4"]);
     assert_eq!(
@@ -693,17 +672,7 @@ fn the_committed_results_verify() {
 fn a_row_whose_success_and_failure_disagree_is_refused_naming_it() {
     let d = tmp();
     let out = path(&d, "o");
-    let args = [
-        "table",
-        "--maps",
-        "1",
-        "--obstacles",
-        "1",
-        "--planners",
-        "greedy,random",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let args = table_args("1", "1", "greedy,random", &out);
     ok(&args);
     let csv_path = out.join("episodes.csv");
     let text = std::fs::read_to_string(&csv_path).unwrap();
