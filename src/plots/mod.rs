@@ -52,22 +52,29 @@ trait Chart {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
 }
 
+/// Draws `chart` on `root` and presents it; errors name `path`.
+fn draw_on<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    chart: &impl Chart,
+    path: &Path,
+) -> anyhow::Result<()> {
+    chart
+        .draw(&root)
+        .and_then(|()| root.present())
+        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
+}
+
 /// Draws `chart` into `stem.png` and `stem.svg`.
 fn write_png_and_svg(stem: &Path, size: (u32, u32), chart: &impl Chart) -> anyhow::Result<()> {
     register_font();
     let png = stem.with_extension("png");
-    let root = BitMapBackend::new(&png, size).into_drawing_area();
-    chart
-        .draw(&root)
-        .and_then(|()| root.present())
-        .map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
+    draw_on(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        chart,
+        &png,
+    )?;
     let svg = stem.with_extension("svg");
-    let root = SVGBackend::new(&svg, size).into_drawing_area();
-    chart
-        .draw(&root)
-        .and_then(|()| root.present())
-        .map_err(|e| anyhow!("cannot write {}: {e}", svg.display()))?;
-    Ok(())
+    draw_on(SVGBackend::new(&svg, size).into_drawing_area(), chart, &svg)
 }
 
 /// Writes reward, failure, completion-time and runtime figures into `dir`.
@@ -290,19 +297,19 @@ pub fn episode_animation(
     let mut pixels = vec![0u8; 3 * w as usize * h as usize];
     for (i, frame) in trace.frames.iter().enumerate() {
         let title = format!("{title}, t = {:.1} s", frame.time_s);
-        let view = EpisodeView {
-            title: &title,
-            belief: Some(&frame.belief),
-            path: &trace.positions[..frame.path_points],
-            references: &trace.references[..=i],
-            now: Some(frame),
+        let chart = EpisodeChart {
+            scene,
+            radius_m: robot.radius_m,
+            view: EpisodeView {
+                title: &title,
+                belief: Some(&frame.belief),
+                path: &trace.positions[..frame.path_points],
+                references: &trace.references[..=i],
+                now: Some(frame),
+            },
         };
-        {
-            let root = BitMapBackend::with_buffer(&mut pixels, ANIMATION_SIZE).into_drawing_area();
-            draw_episode(&root, scene, robot.radius_m, &view)
-                .and_then(|()| root.present())
-                .map_err(|e| anyhow!("cannot draw frame {i} of {}: {e}", path.display()))?;
-        }
+        let root = BitMapBackend::with_buffer(&mut pixels, ANIMATION_SIZE).into_drawing_area();
+        draw_on(root, &chart, path)?;
         gif.write(&pixels)?;
     }
     Ok(())
