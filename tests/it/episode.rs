@@ -292,3 +292,25 @@ fn the_shipped_scenarios_and_maps_load() {
         mapfile::load(&path, &cfg).unwrap_or_else(|e| panic!("{e}"));
     }
 }
+
+/// The structured maps are solvable: MCTS and greedy reach the coverage
+/// goal on each, with the MPC, without touching anything.
+#[test]
+fn mcts_and_greedy_cover_every_shipped_map() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/maps");
+    let cfg = ExperimentConfig::default();
+    let files = wtln::planners::PlannerFiles::default();
+    for entry in std::fs::read_dir(root).unwrap() {
+        let scene = mapfile::load(&entry.unwrap().path(), &cfg).unwrap();
+        for planner in ["mcts", "greedy"] {
+            let (r, _) =
+                wtln::planners::run_episode(planner, "mpc", &files, &scene, &cfg, false).unwrap();
+            assert!(
+                r.outcome.succeeded() && r.min_clearance_m > 0.0,
+                "{planner} on {}: {}",
+                scene.label,
+                r.outcome_in_words()
+            );
+        }
+    }
+}
