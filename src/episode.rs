@@ -410,10 +410,11 @@ impl<'s> Episode<'s> {
             }
         }
         let (information_nats, seen) = self.measure();
+        let time_s = self.time_s();
         if let Some(t) = &mut self.trace {
             t.references.push(reference);
             t.frames.push(Frame {
-                time_s: self.steps as f64 * cfg.robot.dt_s,
+                time_s,
                 state: self.state,
                 reference,
                 plan: controller.plan().to_vec(),

@@ -9,8 +9,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 
-use crate::config::ExperimentConfig;
-use crate::config::PursuitConfig;
+use crate::config::{ExperimentConfig, PursuitConfig};
 use crate::control::{self, Controller, MpcController, PursuitController};
 use crate::episode::{self, EpisodeRecord, Trace};
 use crate::recommender::{

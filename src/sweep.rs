@@ -26,8 +26,7 @@ use crate::episode::EpisodeRecord;
 use crate::generator;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{Provenance, Run};
-use crate::util::Fnv1a;
-use crate::util::{write_atomic, Progress};
+use crate::util::{write_atomic, Fnv1a, Progress};
 
 /// One of N disjoint slices of a sweep (K counted from 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -249,7 +248,8 @@ pub fn run(
             write_atomic(&dir.join(MANIFEST), serde_json::to_string_pretty(manifest)?.as_bytes())?;
         }
     }
-    let done: HashSet<Job> = read_episodes(dir)?.iter().map(Job::of).collect();
+    let stored = read_episodes(dir)?;
+    let done: HashSet<Job> = stored.iter().map(Job::of).collect();
     let pending: Vec<Job> = manifest
         .jobs()
         .into_iter()
@@ -257,7 +257,7 @@ pub fn run(
         .collect();
     if pending.is_empty() {
         // Nothing to run: leave every file as it is.
-        let mut records = read_episodes(dir)?;
+        let mut records = stored;
         sort_canonically(manifest, &mut records);
         return Ok(SweepOutcome { records, ran: 0 });
     }
@@ -310,20 +310,18 @@ pub fn run(
     });
     bar.finish();
     let elapsed = started.elapsed().as_secs_f64();
-    let ran = read_episodes(dir)?.len() - done.len();
+    // Rows written before a failure count too: they are in the file.
+    let mut records = read_episodes(dir)?;
+    let ran = records.len() - done.len();
     let mut provenance = Provenance::read(dir)?;
     provenance
         .runs
         .push(Run::here(options.command.clone(), threads, ran, elapsed));
     provenance.write(dir)?;
     result?;
-    let mut records = read_episodes(dir)?;
     sort_canonically(manifest, &mut records);
     write_atomic(&path, &episodes_csv(&records)?)?;
-    Ok(SweepOutcome {
-        records,
-        ran: pending.len(),
-    })
+    Ok(SweepOutcome { records, ran })
 }
 
 fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {

@@ -391,23 +391,26 @@ impl MpcController {
         reference: Vec2,
         mut inputs: Vec<Input>,
     ) -> Vec<Input> {
-        let robot = self.robot.clone();
-        let clearance = robot.radius_m + self.cfg.safety_margin_m;
-        let first_clearance = |inputs: &[Input]| {
-            world.distance_to_obstacles(robot::step(&robot, state, inputs[0]).position)
-        };
+        let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
         for _ in 0..self.cfg.margin_refinements {
-            let before = first_clearance(&inputs);
+            let before = self.first_step_distance(world, state, &inputs);
             if before >= clearance {
                 break;
             }
             let nominal = self.rollout(state, &inputs);
             match self.solve_once(world, state, &nominal, shapes, reference) {
-                Some((refined, _)) if first_clearance(&refined) > before => inputs = refined,
+                Some((refined, _)) if self.first_step_distance(world, state, &refined) > before => {
+                    inputs = refined
+                }
                 _ => break,
             }
         }
         inputs
+    }
+
+    /// Distance from the obstacles of the robot's centre after the plan's first step, m.
+    fn first_step_distance(&self, world: &World, state: &RobotState, inputs: &[Input]) -> f64 {
+        world.distance_to_obstacles(robot::step(&self.robot, state, inputs[0]).position)
     }
 
     fn shifted_inputs(&self) -> Vec<Input> {
