@@ -47,6 +47,62 @@ impl LocalGrid {
     }
 }
 
+/// A lattice of displacements over the action square, for a policy that
+/// picks one of them: `cells_per_side`² points δ from −e to +e per axis (e
+/// the action half extent), row-major with row = δy and column = δx, as the
+/// belief maps. `cells_per_side` is odd, so the centre point is δ = 0.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionGrid {
+    /// Points per axis (odd).
+    pub cells_per_side: usize,
+    /// A point is feasible when the distance field there is at least the
+    /// robot radius plus this, m (greedy's candidate rule).
+    pub clearance_margin_m: f64,
+}
+
+impl ActionGrid {
+    /// Spacing of the points for an action square of half side `half_extent_m`, m.
+    pub fn spacing_m(&self, half_extent_m: f64) -> f64 {
+        2.0 * half_extent_m / (self.cells_per_side - 1) as f64
+    }
+
+    /// The displacement of point `index`, m, world frame.
+    pub fn delta(&self, index: usize, half_extent_m: f64) -> Vec2 {
+        let (row, col) = (index / self.cells_per_side, index % self.cells_per_side);
+        let h = self.spacing_m(half_extent_m);
+        Vec2::new(
+            col as f64 * h - half_extent_m,
+            row as f64 * h - half_extent_m,
+        )
+    }
+
+    /// 1.0 where robot position + δ is a feasible viewpoint (inside the
+    /// world, clear of obstacles by radius + margin, in line of sight), else
+    /// 0.0. Staying (the centre point) is always feasible, so a choice exists.
+    pub fn feasibility(
+        &self,
+        world: &World,
+        robot: &RobotConfig,
+        position: Vec2,
+        half_extent_m: f64,
+    ) -> Vec<f32> {
+        let min_edf = robot.radius_m + self.clearance_margin_m;
+        let n = self.cells_per_side * self.cells_per_side;
+        (0..n)
+            .map(|i| {
+                let stay = i == n / 2;
+                let p = position + self.delta(i, half_extent_m);
+                if stay || world.admissible_viewpoint(position, p, min_edf) {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+}
+
 /// Entries of the robot-state vector of the policy input.
 pub const STATE_FEATURES: usize = 6;
 
@@ -77,6 +133,9 @@ pub struct PolicyObservation {
     pub local_grid: Vec<f32>,
     /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max, ω / ω_max].
     pub state: [f32; STATE_FEATURES],
+    /// For a policy with an [`ActionGrid`]: the feasibility of each of its
+    /// points ([`ActionGrid::feasibility`]); empty otherwise.
+    pub feasible_actions: Vec<f32>,
 }
 
 impl PolicyObservation {
@@ -118,6 +177,7 @@ impl PolicyObservation {
                 (state.speed / robot.speed_max_mps) as f32,
                 (state.yaw_rate / robot.yaw_rate_max_radps) as f32,
             ],
+            feasible_actions: Vec::new(),
         }
     }
 }
@@ -148,6 +208,43 @@ mod tests {
         let corner = RobotState::at_rest(Vec2::new(-9.0, 0.0), std::f64::consts::PI);
         let g = LocalGrid::around(&world, &corner, &cfg.episode);
         assert_eq!(g.occupied[39 * 40 + 20], 1.0);
+    }
+
+    #[test]
+    fn action_grid_points_span_the_square_and_feasibility_follows_greedy_rules() {
+        let cfg = ExperimentConfig::default();
+        let grid = ActionGrid {
+            cells_per_side: 17,
+            clearance_margin_m: 0.1,
+        };
+        let e = cfg.episode.action_half_extent_m;
+        assert_eq!(grid.delta(0, e), Vec2::new(-e, -e));
+        assert_eq!(grid.delta(16, e), Vec2::new(e, -e));
+        assert_eq!(grid.delta(17 * 17 / 2, e), Vec2::zeros());
+        assert_eq!(grid.delta(17 * 17 - 1, e), Vec2::new(e, e));
+        // A wall-to-wall obstacle 2 m to the east: every point at or behind
+        // it is infeasible, every point west of it is feasible.
+        let world = World::new(
+            &WorldConfig::default(),
+            vec![ConvexPolygon::rectangle(Vec2::new(2.5, 0.0), 1.0, 20.0, 0.0)],
+        );
+        let feasible = grid.feasibility(&world, &cfg.robot, Vec2::zeros(), e);
+        for (i, &f) in feasible.iter().enumerate() {
+            let d = grid.delta(i, e);
+            if d.x >= 1.5 {
+                assert_eq!(f, 0.0, "δ = {d:?}");
+            } else if d.x <= 1.0 {
+                assert_eq!(f, 1.0, "δ = {d:?}");
+            }
+        }
+        // Enclosed by obstacles, only staying remains.
+        let boxed = World::new(
+            &WorldConfig::default(),
+            vec![ConvexPolygon::rectangle(Vec2::zeros(), 20.0, 20.0, 0.0)],
+        );
+        let only_stay = grid.feasibility(&boxed, &cfg.robot, Vec2::zeros(), e);
+        assert_eq!(only_stay.iter().sum::<f32>(), 1.0);
+        assert_eq!(only_stay[17 * 17 / 2], 1.0);
     }
 
     #[test]

@@ -309,6 +309,14 @@ impl World {
             .any(|s| s.aabb().intersects(&bb) && s.intersects_segment(a, b))
     }
 
+    /// Whether a robot at `from` may be sent to look from `p`: inside the
+    /// world, at least `min_edf_m` from every obstacle and wall (grid
+    /// distance field), and in line of sight. Greedy's candidate rule, and
+    /// the feasibility mask of the learned policy's grid head.
+    pub fn admissible_viewpoint(&self, from: Vec2, p: Vec2, min_edf_m: f64) -> bool {
+        self.contains(p) && self.edf(p) >= min_edf_m && self.line_of_sight(from, p)
+    }
+
     /// The `k` obstacles or walls nearest to `p` as (shape index, distance), nearest first.
     pub fn nearest_shapes(&self, p: Vec2, k: usize) -> Vec<(usize, f64)> {
         let mut all: Vec<(usize, f64)> = self

@@ -9,7 +9,7 @@ use crate::config::ExperimentConfig;
 use crate::control::{ControlStats, Controller, MpcController};
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
-use crate::observation::PolicyObservation;
+use crate::observation::{ActionGrid, PolicyObservation};
 use crate::recommender::ViewpointRecommender;
 use crate::robot::{Input, RobotState};
 use crate::world::{Scene, World};
@@ -151,9 +151,9 @@ impl<'a> TrainEnv<'a> {
         })
     }
 
-    /// The policy input now.
-    pub fn observation(&self) -> PolicyObservation {
-        self.episode.context().policy_observation()
+    /// The policy input now (with the feasibility of `action_grid`'s points).
+    pub fn observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
+        self.episode.context().policy_observation(action_grid)
     }
 
     /// Moves towards robot position + `delta` (m, world frame) for one
@@ -220,6 +220,10 @@ pub struct Demonstration {
     pub observations: Vec<PolicyObservation>,
     /// δ labels, m, world frame.
     pub labels: Vec<[f32; 2]>,
+    /// The expert's weighted alternatives at each step (δ as the labels;
+    /// weights sum to 1), when they are recorded and the expert labelled
+    /// the step; empty otherwise.
+    pub alternatives: Vec<Alternatives>,
     /// Whether each label is the expert's; otherwise it is the driving
     /// policy's own mean action, a target that keeps what the policy does
     /// where the expert did not take over.
@@ -247,12 +251,48 @@ impl Demonstration {
     }
 }
 
+/// Weighted δ, m, world frame.
+pub type Alternatives = Vec<(f32, [f32; 2])>;
+
+/// What a labelled episode records.
+#[derive(Debug, Clone, Copy)]
+pub struct Labelling {
+    pub label: CloningLabel,
+    /// Whether the expert's [`ViewpointRecommender::alternatives`] are recorded too.
+    pub alternatives: bool,
+    /// The action grid of the policy the observations are for.
+    pub action_grid: Option<ActionGrid>,
+}
+
+impl Labelling {
+    /// The expert's alternatives after its latest call as δ from `position`
+    /// (clamped like the labels), when they are recorded.
+    pub fn alternatives_of(
+        &self,
+        expert: &dyn ViewpointRecommender,
+        position: Vec2,
+        half_extent_m: f64,
+    ) -> Alternatives {
+        if !self.alternatives {
+            return Vec::new();
+        }
+        expert
+            .alternatives()
+            .into_iter()
+            .map(|(w, p)| {
+                let d = CloningLabel::Reference.delta(position, p, None, half_extent_m);
+                (w as f32, d)
+            })
+            .collect()
+    }
+}
+
 /// Runs the expert with the MPC on `scene` and records what it did.
 pub fn demonstrate(
     scene: &Scene,
     config: &ExperimentConfig,
     expert: &mut dyn ViewpointRecommender,
-    label: CloningLabel,
+    labelling: Labelling,
 ) -> anyhow::Result<Demonstration> {
     let mut controller = PlanEndRecorder::new(config)?;
     controller.reset(&scene.world, &scene.start);
@@ -262,18 +302,21 @@ pub fn demonstrate(
     while episode.status() == Status::Running {
         let ctx = episode.context();
         let position = ctx.state.position;
-        demo.observations.push(ctx.policy_observation());
+        demo.observations.push(ctx.policy_observation(labelling.action_grid.as_ref()));
         let reference = expert
             .recommend(&ctx)
             .with_context(|| format!("expert `{}` on {}", expert.name(), scene.label))?;
         let reference = episode.clamp_reference(reference);
+        let half_extent = config.episode.action_half_extent_m;
+        demo.alternatives
+            .push(labelling.alternatives_of(expert, position, half_extent));
         controller.arm();
         let out = episode.advance(reference, &mut controller);
-        demo.labels.push(label.delta(
+        demo.labels.push(labelling.label.delta(
             position,
             reference,
             controller.plan_end,
-            config.episode.action_half_extent_m,
+            half_extent,
         ));
         demo.expert_labelled.push(true);
         demo.rewards.push(out.reward as f32);

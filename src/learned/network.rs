@@ -10,6 +10,13 @@
 //!                                                                  └─ critic: value (1)
 //! ```
 //!
+//! With `[network.action_grid]` the actor is a categorical head instead
+//! (a variant of the SPEC's, RECORD.md): one logit per point of an
+//! [`ActionGrid`] over the action square, infeasible points masked out
+//! (outside the world, too close to an obstacle, out of sight), so every
+//! action is a viewpoint the robot can reach and see, and the head can
+//! hold several good answers without averaging them into a bad one.
+//!
 //! With `map_frame = "robot"` the map encoder sees 39 × 39 maps centred on
 //! the robot's cell ([`MapFrame::Robot`]).
 //!
@@ -27,7 +34,7 @@ use tch::nn;
 use tch::{Device, Kind, Tensor};
 
 use crate::config::{check, ExperimentConfig, Invalid};
-use crate::observation::{PolicyObservation, STATE_FEATURES};
+use crate::observation::{ActionGrid, PolicyObservation, STATE_FEATURES};
 
 /// Sizes of the network. The shipped weights use the defaults; a weights
 /// file is checked against these shapes before it is used.
@@ -60,6 +67,9 @@ pub struct NetworkConfig {
     pub obstacle_map: bool,
     /// Where the maps are centred: the world (the SPEC) or the robot's cell.
     pub map_frame: MapFrame,
+    /// A categorical actor over these feasible points instead of the SPEC's
+    /// Gaussian; omitted: the Gaussian.
+    pub action_grid: Option<ActionGrid>,
 }
 
 /// The frame of the policy's belief-resolution maps.
@@ -94,6 +104,7 @@ impl Default for NetworkConfig {
             initial_std_m: 0.7,
             obstacle_map: false,
             map_frame: MapFrame::World,
+            action_grid: None,
         }
     }
 }
@@ -115,13 +126,27 @@ impl NetworkConfig {
         check::at_least("network.latent", self.latent.max(0) as usize, 1)?;
         check::at_least("network.lstm_hidden", self.lstm_hidden.max(0) as usize, 1)?;
         check::ordered("network.log_std_max", self.log_std_min, self.log_std_max)?;
-        check::positive("network.initial_std_m", self.initial_std_m)
+        check::positive("network.initial_std_m", self.initial_std_m)?;
+        if let Some(grid) = &self.action_grid {
+            let n = grid.cells_per_side;
+            if n < 3 || n % 2 == 0 {
+                return Err(Invalid::new(
+                    "network.action_grid.cells_per_side",
+                    format!("is {n}; it must be odd and at least 3 (the centre point is δ = 0)"),
+                ));
+            }
+            check::non_negative(
+                "network.action_grid.clearance_margin_m",
+                grid.clearance_margin_m,
+            )?;
+        }
+        Ok(())
     }
 }
 
 /// Sizes of the observation the network is built for: map sides from the
 /// experiment, map channels and frame from the network.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObservationShape {
     /// Cells per side of the maps the network sees: the belief lattice's
     /// side in the world frame, 2·side − 1 in the robot frame.
@@ -133,6 +158,8 @@ pub struct ObservationShape {
     /// Cells per side of the belief lattice the observation's maps cover.
     pub belief_side: i64,
     pub map_frame: MapFrame,
+    /// The points of a categorical actor, whose feasibility the observation carries.
+    pub action_grid: Option<ActionGrid>,
 }
 
 impl ObservationShape {
@@ -147,7 +174,14 @@ impl ObservationShape {
             local_side: config.episode.local_grid_cells as i64,
             belief_side,
             map_frame: network.map_frame,
+            action_grid: network.action_grid,
         }
+    }
+
+    /// Points of the action grid (0 without one).
+    pub fn action_points(&self) -> usize {
+        self.action_grid
+            .map_or(0, |g| g.cells_per_side * g.cells_per_side)
     }
 
     /// Refuses an observation whose maps do not have these sides.
@@ -165,6 +199,13 @@ impl ObservationShape {
                 obs.position.len(),
                 obs.blocked.len(),
                 obs.local_grid.len()
+            );
+        }
+        if obs.feasible_actions.len() != self.action_points() {
+            bail!(
+                "observation has the feasibility of {} action points; the network's action grid has {}",
+                obs.feasible_actions.len(),
+                self.action_points()
             );
         }
         if self.map_frame == MapFrame::Robot && obs.robot_cell.is_none() {
@@ -218,13 +259,16 @@ impl ObservationShape {
 /// entropy in bits, channel 1 the robot-cell one-hot (world frame) or the
 /// inside-the-world mask (robot frame), with C = 3 channel 2 the obstacle
 /// fraction; row = y, column = x), `local` [N, 1, l, l] (1 = occupied, row
-/// = forward, column = left, as in [`crate::observation::LocalGrid`]) and
-/// `state` [N, 6] (the normalised robot state of [`PolicyObservation`]).
+/// = forward, column = left, as in [`crate::observation::LocalGrid`]),
+/// `state` [N, 6] (the normalised robot state of [`PolicyObservation`])
+/// and, for a network with an action grid, `feasible` [N, G, G] (1.0 where
+/// the point is feasible; row = δy, column = δx).
 #[derive(Debug)]
 pub struct ObservationBatch {
     pub maps: Tensor,
     pub local: Tensor,
     pub state: Tensor,
+    pub feasible: Option<Tensor>,
 }
 
 impl ObservationBatch {
@@ -236,6 +280,10 @@ impl ObservationBatch {
             maps: Tensor::zeros([1, c, m, m], opts),
             local: Tensor::zeros([1, 1, l, l], opts),
             state: Tensor::zeros([1, STATE_FEATURES as i64], opts),
+            feasible: shape.action_grid.map(|g| {
+                let side = g.cells_per_side as i64;
+                Tensor::ones([1, side, side], opts)
+            }),
         }
     }
 
@@ -251,24 +299,39 @@ impl ObservationBatch {
         let mut maps = Vec::with_capacity(obs.len() * shape.map_channels as usize * m);
         let mut local = Vec::with_capacity(obs.len() * l);
         let mut state = Vec::with_capacity(obs.len() * STATE_FEATURES);
+        let mut feasible = Vec::with_capacity(obs.len() * shape.action_points());
         for o in obs {
             shape.check(o)?;
             shape.push_maps(o, &mut maps);
             local.extend_from_slice(&o.local_grid);
             state.extend_from_slice(&o.state);
+            feasible.extend_from_slice(&o.feasible_actions);
         }
-        Ok(Self::from_parts(shape, obs.len(), &maps, &local, &state))
+        Ok(Self::from_parts(
+            shape,
+            obs.len(),
+            &maps,
+            &local,
+            &state,
+            &feasible,
+        ))
     }
 
-    /// From flat row-major buffers of `n` observations, laid out as the tensors.
+    /// From flat row-major buffers of `n` observations, laid out as the
+    /// tensors (`feasible` empty without an action grid).
     pub fn from_parts(
         shape: ObservationShape,
         n: usize,
         maps: &[f32],
         local: &[f32],
         state: &[f32],
+        feasible: &[f32],
     ) -> Self {
         let n = n as i64;
+        let feasible = shape.action_grid.map(|g| {
+            let side = g.cells_per_side as i64;
+            Tensor::from_slice(feasible).view([n, side, side])
+        });
         Self {
             maps: Tensor::from_slice(maps).view([
                 n,
@@ -278,6 +341,7 @@ impl ObservationBatch {
             ]),
             local: Tensor::from_slice(local).view([n, 1, shape.local_side, shape.local_side]),
             state: Tensor::from_slice(state).view([n, STATE_FEATURES as i64]),
+            feasible,
         }
     }
 
@@ -322,16 +386,167 @@ impl LstmState {
     }
 }
 
-/// What the heads give for a batch: the Gaussian over δ (m, world frame)
-/// and the value.
+/// What the heads give for a batch: the distribution of δ (m, world
+/// frame), its deterministic action and the value.
 #[derive(Debug)]
 pub struct Heads {
-    /// Mean of δ, [N, 2], m; inside the action square.
+    /// The action at evaluation, [N, 2], m, inside the action square: the
+    /// Gaussian's mean, or the grid's most likely feasible point.
     pub mean: Tensor,
-    /// Log standard deviation of δ, [N, 2], ln m.
-    pub log_std: Tensor,
+    pub distribution: ActionDistribution,
     /// State value, [N], in units of the normalised episode reward.
     pub value: Tensor,
+}
+
+/// The actor's distribution over δ.
+#[derive(Debug)]
+pub enum ActionDistribution {
+    /// Diagonal Gaussian around [`Heads::mean`] (the SPEC's head).
+    Gaussian {
+        /// Log standard deviation of δ, [N, 2], ln m.
+        log_std: Tensor,
+    },
+    /// Categorical over the points of an action grid.
+    Grid {
+        /// Log-probability of each point, [N, G²]; about −10⁹ where infeasible.
+        log_probs: Tensor,
+        /// 1.0 where the point is feasible, [N, G²].
+        feasible: Tensor,
+        /// δ of each point, [G², 2], m.
+        points: Tensor,
+        grid: ActionGrid,
+        half_extent_m: f64,
+    },
+}
+
+/// Added to the logits of infeasible points: finite (0 · it stays 0 in a
+/// cross-entropy), and far below any logit a trained network produces.
+const INFEASIBLE_LOGIT: f64 = -1e9;
+
+impl Heads {
+    /// Draws δ, [N, 2], m: Gaussian noise around the mean, or a point of the grid.
+    pub fn sample(&self) -> Tensor {
+        match &self.distribution {
+            ActionDistribution::Gaussian { log_std } => {
+                &self.mean + log_std.exp() * Tensor::randn_like(&self.mean)
+            }
+            ActionDistribution::Grid {
+                log_probs, points, ..
+            } => {
+                let index = log_probs.exp().multinomial(1, true).squeeze_dim(1);
+                points.index_select(0, &index)
+            }
+        }
+    }
+
+    /// Log-density (Gaussian) or log-probability (grid; `actions` must be
+    /// grid points) of `actions` [N, 2], [N].
+    pub fn log_prob(&self, actions: &Tensor) -> Tensor {
+        match &self.distribution {
+            ActionDistribution::Gaussian { log_std } => {
+                gaussian_log_prob(actions, &self.mean, log_std)
+            }
+            ActionDistribution::Grid {
+                log_probs,
+                grid,
+                half_extent_m,
+                ..
+            } => {
+                let h = grid.spacing_m(*half_extent_m);
+                let cr = ((actions + *half_extent_m) / h)
+                    .round()
+                    .to_kind(Kind::Int64)
+                    .clamp(0, grid.cells_per_side as i64 - 1);
+                let index = cr.select(1, 1) * grid.cells_per_side as i64 + cr.select(1, 0);
+                log_probs.gather(1, &index.unsqueeze(1), false).squeeze_dim(1)
+            }
+        }
+    }
+
+    /// Entropy of the distribution, [N] (nats; differential for the Gaussian).
+    pub fn entropy(&self) -> Tensor {
+        match &self.distribution {
+            ActionDistribution::Gaussian { log_std } => gaussian_entropy(log_std),
+            ActionDistribution::Grid { log_probs, .. } => {
+                -(log_probs.exp() * log_probs).sum_dim_intlist(1, false, Kind::Float)
+            }
+        }
+    }
+
+    /// Mean spread of the actions, m: the Gaussian's standard deviation, or
+    /// the grid distribution's root-mean-square distance from its mean.
+    pub fn spread_m(&self) -> f64 {
+        let spread = match &self.distribution {
+            ActionDistribution::Gaussian { log_std } => log_std.exp().mean(Kind::Float),
+            ActionDistribution::Grid {
+                log_probs, points, ..
+            } => {
+                let p = log_probs.exp();
+                let mean = p.matmul(points);
+                let second = p.matmul(&points.square().sum_dim_intlist(1, true, Kind::Float));
+                (second.squeeze_dim(1) - mean.square().sum_dim_intlist(1, false, Kind::Float))
+                    .clamp_min(0.0)
+                    .sqrt()
+                    .mean(Kind::Float)
+            }
+        };
+        spread.double_value(&[])
+    }
+
+    /// Cross-entropy of the grid distribution against a mixture of targets,
+    /// [N]: each of the A labels of a step ([N, A, 2], m) spread over the
+    /// feasible points by a Gaussian kernel of width `spread_m` (onto the
+    /// nearest feasible point alone when `spread_m` is 0), mixed with
+    /// `weights` [N, A] (summing to 1 per step). `None` for the Gaussian head.
+    pub fn grid_cross_entropy(
+        &self,
+        labels: &Tensor,
+        weights: &Tensor,
+        spread_m: f64,
+    ) -> Option<Tensor> {
+        let ActionDistribution::Grid {
+            log_probs,
+            feasible,
+            points,
+            ..
+        } = &self.distribution
+        else {
+            return None;
+        };
+        // [N, A, K]: every label against every point.
+        let squared_distance = (points.view([1, 1, -1, 2]) - labels.unsqueeze(2))
+            .square()
+            .sum_dim_intlist(3, false, Kind::Float);
+        let infeasible = ((feasible.ones_like() - feasible) * -INFEASIBLE_LOGIT).unsqueeze(1);
+        let per_label = if spread_m > 0.0 {
+            (squared_distance / (-2.0 * spread_m * spread_m) - infeasible).softmax(2, Kind::Float)
+        } else {
+            let nearest = (squared_distance + &infeasible).argmin(2, true);
+            let shape = [labels.size()[0], labels.size()[1], feasible.size()[1]];
+            Tensor::zeros(shape, (Kind::Float, Device::Cpu)).scatter_value(2, &nearest, 1.0)
+        };
+        let target = (per_label * weights.unsqueeze(2)).sum_dim_intlist(1, false, Kind::Float);
+        Some(-(target * log_probs).sum_dim_intlist(1, false, Kind::Float))
+    }
+}
+
+/// Log-density of a diagonal Gaussian, summed over the action axes, [N].
+pub fn gaussian_log_prob(x: &Tensor, mean: &Tensor, log_std: &Tensor) -> Tensor {
+    let z = (x - mean) / log_std.exp();
+    (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(
+        1,
+        false,
+        Kind::Float,
+    )
+}
+
+/// Differential entropy of a diagonal Gaussian, [N].
+pub fn gaussian_entropy(log_std: &Tensor) -> Tensor {
+    (log_std + 0.5 * (1.0 + (2.0 * std::f64::consts::PI).ln())).sum_dim_intlist(
+        1,
+        false,
+        Kind::Float,
+    )
 }
 
 fn conv_side(side: i64, kernel: i64, stride: i64) -> i64 {
@@ -465,6 +680,8 @@ pub struct PolicyNet {
     lstm_hh: nn::Linear,
     actor: nn::Linear,
     critic: nn::Linear,
+    /// δ of each action-grid point, [G², 2], m (a constant, not a weight).
+    grid_points: Option<Tensor>,
 }
 
 impl PolicyNet {
@@ -499,25 +716,32 @@ impl PolicyNet {
         let gates = 4 * cfg.lstm_hidden;
         let lstm_ih = nn::linear(&lstm / "ih", cfg.hidden[1], gates, Default::default());
         let lstm_hh = nn::linear(&lstm / "hh", cfg.lstm_hidden, gates, Default::default());
-        // The actor starts near δ = 0 with the configured spread: small mean
-        // weights, and log-std rows that ignore the input at first.
-        let actor = nn::linear(
-            root / "actor",
-            cfg.lstm_hidden,
-            4,
-            nn::LinearConfig {
-                ws_init: nn::Init::Const(0.0),
-                bs_init: Some(nn::Init::Const(0.0)),
-                bias: true,
-            },
-        );
-        tch::no_grad(|| {
-            let mean_rows = Tensor::randn([2, cfg.lstm_hidden], (Kind::Float, Device::Cpu)) * 0.01;
-            let mut rows = actor.ws.narrow(0, 0, 2);
-            rows.copy_(&mean_rows);
-            if let Some(b) = &actor.bs {
-                let _ = b.narrow(0, 2, 2).fill_(cfg.initial_std_m.ln());
-            }
+        let actor = match &cfg.action_grid {
+            None => gaussian_actor(&(root / "actor"), cfg),
+            // Near-uniform over the feasible points at first.
+            Some(grid) => nn::linear(
+                root / "actor",
+                cfg.lstm_hidden,
+                (grid.cells_per_side * grid.cells_per_side) as i64,
+                nn::LinearConfig {
+                    ws_init: nn::Init::Randn {
+                        mean: 0.0,
+                        stdev: 0.01,
+                    },
+                    bs_init: Some(nn::Init::Const(0.0)),
+                    bias: true,
+                },
+            ),
+        };
+        let grid_points = cfg.action_grid.map(|grid| {
+            let n = grid.cells_per_side * grid.cells_per_side;
+            let flat: Vec<f32> = (0..n)
+                .flat_map(|i| {
+                    let d = grid.delta(i, action_half_extent_m);
+                    [d.x as f32, d.y as f32]
+                })
+                .collect();
+            Tensor::from_slice(&flat).view([n as i64, 2])
         });
         let critic = nn::linear(root / "critic", cfg.lstm_hidden, 1, Default::default());
         Self {
@@ -534,6 +758,7 @@ impl PolicyNet {
             lstm_hh,
             actor,
             critic,
+            grid_points,
         }
     }
 
@@ -578,16 +803,37 @@ impl PolicyNet {
         LstmState { h, c }
     }
 
-    fn heads(&self, h: &Tensor) -> Heads {
+    /// The heads on LSTM outputs `h` [N, lstm_hidden]; `feasible` [N, G, G]
+    /// is the observations' action-grid mask (for a grid head).
+    fn heads(&self, h: &Tensor, feasible: Option<&Tensor>) -> Heads {
         let a = h.apply(&self.actor);
-        let mean = a.narrow(1, 0, 2).tanh() * self.action_half_extent_m;
-        let log_std = a
-            .narrow(1, 2, 2)
-            .clamp(self.cfg.log_std_min, self.cfg.log_std_max);
         let value = h.apply(&self.critic).squeeze_dim(1);
+        let (Some(grid), Some(points)) = (self.cfg.action_grid, &self.grid_points) else {
+            return Heads {
+                mean: a.narrow(1, 0, 2).tanh() * self.action_half_extent_m,
+                distribution: ActionDistribution::Gaussian {
+                    log_std: a
+                        .narrow(1, 2, 2)
+                        .clamp(self.cfg.log_std_min, self.cfg.log_std_max),
+                },
+                value,
+            };
+        };
+        let feasible = feasible
+            .expect("an observation batch of a grid-head network carries the mask (ObservationShape::check)")
+            .flatten(1, -1);
+        let masked = a + (feasible.ones_like() - &feasible) * INFEASIBLE_LOGIT;
+        let log_probs = masked.log_softmax(1, Kind::Float);
+        let best = log_probs.argmax(1, false);
         Heads {
-            mean,
-            log_std,
+            mean: points.index_select(0, &best),
+            distribution: ActionDistribution::Grid {
+                log_probs,
+                feasible,
+                points: points.shallow_clone(),
+                grid,
+                half_extent_m: self.action_half_extent_m,
+            },
             value,
         }
     }
@@ -596,7 +842,7 @@ impl PolicyNet {
     pub fn step(&self, obs: &ObservationBatch, state: &LstmState) -> (Heads, LstmState) {
         let (x, _, _) = self.features(obs);
         let next = self.lstm_step(&x, state);
-        (self.heads(&next.h), next)
+        (self.heads(&next.h, obs.feasible.as_ref()), next)
     }
 
     /// Runs sequences: `obs` holds T·B observations, time-major (row t·B + b
@@ -626,7 +872,7 @@ impl PolicyNet {
         }
         let h = Tensor::stack(&hs, 0).view([t * b, -1]);
         let recon = self.reconstruction_loss(obs, &zm, &zl);
-        (self.heads(&h), recon)
+        (self.heads(&h, obs.feasible.as_ref()), recon)
     }
 
     fn reconstruction_loss(&self, obs: &ObservationBatch, zm: &Tensor, zl: &Tensor) -> Tensor {
@@ -644,6 +890,31 @@ impl PolicyNet {
         bce(self.map_decoder.forward(zm), &obs.maps)
             + bce(self.local_decoder.forward(zl), &obs.local)
     }
+}
+
+/// The SPEC's actor: mean and log-std of δ (2 + 2 outputs). It starts near
+/// δ = 0 with the configured spread: small mean weights, and log-std rows
+/// that ignore the input at first.
+fn gaussian_actor(p: &nn::Path, cfg: &NetworkConfig) -> nn::Linear {
+    let actor = nn::linear(
+        p,
+        cfg.lstm_hidden,
+        4,
+        nn::LinearConfig {
+            ws_init: nn::Init::Const(0.0),
+            bs_init: Some(nn::Init::Const(0.0)),
+            bias: true,
+        },
+    );
+    tch::no_grad(|| {
+        let mean_rows = Tensor::randn([2, cfg.lstm_hidden], (Kind::Float, Device::Cpu)) * 0.01;
+        let mut rows = actor.ws.narrow(0, 0, 2);
+        rows.copy_(&mean_rows);
+        if let Some(b) = &actor.bs {
+            let _ = b.narrow(0, 2, 2).fill_(cfg.initial_std_m.ln());
+        }
+    });
+    actor
 }
 
 /// Reads a safetensors file into the variables of `vs`, refusing it unless
@@ -670,7 +941,7 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
         };
         if src.size() != var.size() {
             bail!(
-                "policy weights {shown}: tensor `{name}` has shape {:?}, the network needs {:?} (the observation or the [network] settings — sizes, obstacle_map, map_frame — differ from the ones it was trained with)",
+                "policy weights {shown}: tensor `{name}` has shape {:?}, the network needs {:?} (the observation or the [network] settings — sizes, obstacle_map, map_frame, action_grid — differ from the ones it was trained with)",
                 src.size(),
                 var.size()
             );
@@ -710,4 +981,110 @@ pub fn save_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path)
         .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_log_density_and_entropy_match_the_formulas() {
+        let x = Tensor::from_slice(&[1.0f32, 2.0]).view([1, 2]);
+        let mean = Tensor::from_slice(&[0.0f32, 2.0]).view([1, 2]);
+        let log_std = Tensor::from_slice(&[0.0f32, 2.0f32.ln()]).view([1, 2]);
+        // Axis 0: z = 1, σ = 1; axis 1: z = 0, σ = 2.
+        let tau = std::f64::consts::TAU;
+        let log_prob = gaussian_log_prob(&x, &mean, &log_std).double_value(&[0]);
+        assert!(
+            (log_prob - (-0.5 - 2f64.ln() - tau.ln())).abs() < 1e-5,
+            "{log_prob}"
+        );
+        let entropy = gaussian_entropy(&log_std).double_value(&[0]);
+        assert!(
+            (entropy - (2f64.ln() + 1.0 + tau.ln())).abs() < 1e-5,
+            "{entropy}"
+        );
+    }
+
+    /// A grid-head network's heads on one blank observation whose mask
+    /// allows only the points in `feasible` of a 5 × 5 grid over ±4 m.
+    fn grid_heads(feasible: &[usize]) -> Heads {
+        let cfg = NetworkConfig {
+            action_grid: Some(ActionGrid {
+                cells_per_side: 5,
+                clearance_margin_m: 0.1,
+            }),
+            ..NetworkConfig::default()
+        };
+        let shape = ObservationShape::of(&ExperimentConfig::default(), &cfg);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = PolicyNet::new(&vs.root(), &cfg, shape, 4.0);
+        let mut obs = ObservationBatch::zeros(shape);
+        let mut mask = vec![0.0f32; 25];
+        for &i in feasible {
+            mask[i] = 1.0;
+        }
+        obs.feasible = Some(Tensor::from_slice(&mask).view([1, 5, 5]));
+        tch::no_grad(|| net.step(&obs, &LstmState::zeros(1, cfg.lstm_hidden)).0)
+    }
+
+    fn point(t: &Tensor) -> (f64, f64) {
+        (t.double_value(&[0, 0]), t.double_value(&[0, 1]))
+    }
+
+    #[test]
+    fn the_grid_head_acts_and_samples_only_feasible_points() {
+        // Points 3 (δ = (2, −4)), 12 (δ = 0) and 19 (δ = (4, 2)).
+        let heads = grid_heads(&[3, 12, 19]);
+        let allowed = [(2.0, -4.0), (0.0, 0.0), (4.0, 2.0)];
+        assert!(allowed.contains(&point(&heads.mean)));
+        tch::manual_seed(3);
+        let mut seen = std::collections::HashSet::new();
+        for _ in 0..60 {
+            let a = heads.sample();
+            let p = point(&a);
+            assert!(allowed.contains(&p), "sampled {p:?}");
+            seen.insert(format!("{p:?}"));
+            // A sampled point's log-probability is its entry of the distribution.
+            let lp = heads.log_prob(&a).double_value(&[0]);
+            assert!(lp > -2.0 && lp <= 0.0, "{lp}");
+        }
+        assert_eq!(seen.len(), 3, "a near-uniform start reaches every feasible point");
+        let entropy = heads.entropy().double_value(&[0]);
+        assert!(entropy > 0.0 && entropy <= 3f64.ln() + 1e-6, "{entropy}");
+        assert!(heads.spread_m() > 1.0);
+    }
+
+    #[test]
+    fn grid_cross_entropy_targets_the_nearest_feasible_points() {
+        let heads = grid_heads(&[3, 12, 19]);
+        let ActionDistribution::Grid { log_probs, .. } = &heads.distribution else {
+            panic!("a grid head");
+        };
+        // A label at δ = (3.6, 2.4): nearest feasible point 19.
+        let label = Tensor::from_slice(&[3.6f32, 2.4]).view([1, 2]);
+        let one = Tensor::ones([1, 1], (Kind::Float, Device::Cpu));
+        let hard = heads
+            .grid_cross_entropy(&label.unsqueeze(1), &one, 0.0)
+            .unwrap();
+        let want = -log_probs.double_value(&[0, 19]);
+        assert!((hard.double_value(&[0]) - want).abs() < 1e-5);
+        // A label inside an infeasible region is moved to feasible points only:
+        // the spread target's cross-entropy stays finite.
+        let blocked = Tensor::from_slice(&[-4.0f32, 4.0]).view([1, 2]);
+        let soft = heads
+            .grid_cross_entropy(&blocked.unsqueeze(1), &one, 0.5)
+            .unwrap()
+            .double_value(&[0]);
+        assert!(soft.is_finite() && soft < 10.0, "{soft}");
+        // Two alternatives, 3 : 1, on points 19 and 3: the mixture's cross-entropy.
+        let two = Tensor::from_slice(&[4.0f32, 2.0, 2.0, -4.0]).view([1, 2, 2]);
+        let weights = Tensor::from_slice(&[0.75f32, 0.25]).view([1, 2]);
+        let mixed = heads
+            .grid_cross_entropy(&two, &weights, 0.0)
+            .unwrap()
+            .double_value(&[0]);
+        let want = -0.75 * log_probs.double_value(&[0, 19]) - 0.25 * log_probs.double_value(&[0, 3]);
+        assert!((mixed - want).abs() < 1e-5, "{mixed} vs {want}");
+    }
 }

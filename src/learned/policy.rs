@@ -138,6 +138,12 @@ impl LearnedRecommender {
                 )
             }
             Some("pt") => {
+                if cfg.network.action_grid.is_some() {
+                    bail!(
+                        "policy module {}: a TorchScript module returns δ (the contract of src/learned/mod.rs) and cannot use the [network.action_grid] of the learned.toml; remove it there, or give .safetensors weights",
+                        path.display()
+                    );
+                }
                 if !path.is_file() {
                     bail!("policy module {}: no such file", path.display());
                 }
@@ -283,6 +289,12 @@ fn script_outputs(out: IValue, hidden: i64) -> anyhow::Result<(Tensor, Tensor, T
 /// Writes the network whose weights are in `vs` as a TorchScript module
 /// with the contract of [`super`], by tracing one step.
 pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> anyhow::Result<()> {
+    if net.config().action_grid.is_some() {
+        bail!(
+            "cannot write {}: the TorchScript contract has no action-grid mask, so only a Gaussian-head network can be exported",
+            path.display()
+        );
+    }
     // Tracing records weights as constants, which must not require gradients:
     // trace a frozen copy.
     let mut frozen_vs = nn::VarStore::new(Device::Cpu);
@@ -312,6 +324,7 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
                     maps: t[0].shallow_clone(),
                     local: t[1].shallow_clone(),
                     state: t[2].shallow_clone(),
+                    feasible: None,
                 };
                 let s = LstmState {
                     h: t[3].shallow_clone(),
@@ -341,6 +354,7 @@ impl ViewpointRecommender for LearnedRecommender {
 
     /// The robot position plus the mean action (deterministic at evaluation).
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
-        Ok(ctx.state.position + self.action(&ctx.policy_observation())?)
+        let observation = ctx.policy_observation(self.shape.action_grid.as_ref());
+        Ok(ctx.state.position + self.action(&observation)?)
     }
 }

@@ -5,6 +5,8 @@
 
 use tch::Tensor;
 
+use super::network::ObservationBatch;
+
 /// p ↦ R p with R = diag(±1, ±1) · (swap x and y, or not); `index` 0..8.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Symmetry {
@@ -52,6 +54,18 @@ impl Symmetry {
             t.flip([-1])
         } else {
             t.shallow_clone()
+        }
+    }
+
+    /// A batch of observations seen in the transformed world: maps, the
+    /// egocentric grid, the state and the action-grid mask (whose rows and
+    /// columns are δy and δx, like a map's).
+    pub fn observations(&self, obs: &ObservationBatch) -> ObservationBatch {
+        ObservationBatch {
+            maps: self.maps(&obs.maps),
+            local: self.local(&obs.local),
+            state: self.state(&obs.state),
+            feasible: obs.feasible.as_ref().map(|f| self.maps(f)),
         }
     }
 

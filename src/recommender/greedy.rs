@@ -102,8 +102,9 @@ impl GreedyRecommender {
     /// out of the robot's sight, else the MI of the cells visible from it.
     pub fn score(&self, ctx: &PlanningContext<'_>, candidate: Vec2) -> Option<f64> {
         let min_edf = ctx.config.robot.radius_m + self.cfg.clearance_margin_m;
-        if ctx.world.edf(candidate) < min_edf
-            || !ctx.world.line_of_sight(ctx.state.position, candidate)
+        if !ctx
+            .world
+            .admissible_viewpoint(ctx.state.position, candidate, min_edf)
         {
             return None;
         }

@@ -329,6 +329,19 @@ impl MctsRecommender {
         poses
     }
 
+    /// The reference node `k` stands for: the first pose of its best plan
+    /// that moves. The MPC tracks positions only, so a turn on the spot
+    /// would hand it the robot's own position again; that position is the
+    /// answer only when no plan moves.
+    fn answer_below(&self, k: usize) -> Vec2 {
+        let here = self.tree[0].pose.position;
+        self.tree[k]
+            .best
+            .as_ref()
+            .and_then(|(_, path)| path.iter().find(|p| (p.position - here).norm() > 1e-9))
+            .map_or(here, |p| p.position)
+    }
+
     fn update_distribution(&mut self) {
         let mut nodes: Vec<&Node> = self
             .tree
@@ -367,15 +380,27 @@ impl ViewpointRecommender for MctsRecommender {
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
         self.grow(ctx);
         self.update_distribution();
-        // The MPC tracks positions only: a turn on the spot would hand it the
-        // robot's own position again, so answer with the first pose of the
-        // best plan that moves.
-        let here = ctx.state.position;
-        Ok(self.tree[0]
-            .best
-            .as_ref()
-            .and_then(|(_, path)| path.iter().find(|p| (p.position - here).norm() > 1e-9))
-            .map_or(here, |p| p.position))
+        Ok(self.answer_below(0))
+    }
+
+    /// The root's children, each as the reference it would answer with
+    /// (the first moving pose of its best plan), weighted by its share of
+    /// the root's discounted visits: where the search spent its effort.
+    fn alternatives(&self) -> Vec<(f64, Vec2)> {
+        let Some(root) = self.tree.first() else {
+            return Vec::new();
+        };
+        let visited: Vec<usize> = root
+            .children
+            .iter()
+            .copied()
+            .filter(|&k| self.tree[k].visits > 0.0)
+            .collect();
+        let total: f64 = visited.iter().map(|&k| self.tree[k].visits).sum();
+        visited
+            .into_iter()
+            .map(|k| (self.tree[k].visits / total, self.answer_below(k)))
+            .collect()
     }
 }
 

@@ -22,7 +22,7 @@ pub mod names {
 use crate::belief::BeliefMap;
 use crate::config::ExperimentConfig;
 use crate::geometry::Vec2;
-use crate::observation::{LocalGrid, PolicyObservation};
+use crate::observation::{ActionGrid, LocalGrid, PolicyObservation};
 use crate::robot::RobotState;
 use crate::world::World;
 
@@ -50,15 +50,25 @@ pub struct PlanningContext<'a> {
 }
 
 impl PlanningContext<'_> {
-    /// The learned policy's input in this situation.
-    pub fn policy_observation(&self) -> PolicyObservation {
-        PolicyObservation::new(
+    /// The learned policy's input in this situation, with the feasibility
+    /// of the points of `action_grid` for a policy that picks one of them.
+    pub fn policy_observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
+        let mut obs = PolicyObservation::new(
             self.world,
             &self.config.robot,
             self.state,
             self.belief,
             self.local_grid,
-        )
+        );
+        if let Some(grid) = action_grid {
+            obs.feasible_actions = grid.feasibility(
+                self.world,
+                &self.config.robot,
+                self.state.position,
+                self.config.episode.action_half_extent_m,
+            );
+        }
+        obs
     }
 
     /// The square of admissible references around the robot, as (min, max) corners, m.
@@ -86,4 +96,12 @@ pub trait ViewpointRecommender: Send {
     /// The reference position (world frame, m), normally inside the action
     /// square around the robot; the episode clamps it there.
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2>;
+
+    /// The weighted references the latest [`recommend`](Self::recommend)
+    /// chose among (world frame, m; weights sum to 1), for a learner that
+    /// distils the planner's preferences rather than only its answer.
+    /// Empty (the default) for a planner that has none.
+    fn alternatives(&self) -> Vec<(f64, Vec2)> {
+        Vec::new()
+    }
 }

@@ -17,7 +17,8 @@ use wtln::learned::policy::export_torchscript;
 use wtln::learned::symmetry::Symmetry;
 use wtln::learned::train::{self, TrainConfig, TrainOptions};
 use wtln::learned::{LearnedConfig, LearnedRecommender};
-use wtln::observation::{LocalGrid, PolicyObservation};
+use wtln::observation::{ActionGrid, LocalGrid, PolicyObservation};
+use wtln::recommender::ViewpointRecommender;
 use wtln::robot::RobotState;
 use wtln::world::World;
 
@@ -271,7 +272,15 @@ fn observed(exp: &ExperimentConfig, net: &NetworkConfig, g: Symmetry) -> Observa
     let visible = wtln::sensing::visible_cells(&world, &exp.sensor, state.position);
     belief.update(&world, &exp.sensor, &visible, &[&target]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
-    let obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
+    let mut obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
+    if let Some(actions) = &net.action_grid {
+        obs.feasible_actions = actions.feasibility(
+            &world,
+            &exp.robot,
+            state.position,
+            exp.episode.action_half_extent_m,
+        );
+    }
     ObservationBatch::from_observations(ObservationShape::of(exp, net), &[&obs]).unwrap()
 }
 
@@ -280,9 +289,19 @@ fn symmetries_transform_observations_like_the_world() {
     let exp = config();
     // In the robot frame the maps turn about the robot's cell, which the
     // symmetry carries to the transformed robot's cell.
-    for map_frame in [MapFrame::World, MapFrame::Robot] {
+    // With a grid head the action mask turns with the world too.
+    let grid = ActionGrid {
+        cells_per_side: 17,
+        clearance_margin_m: 0.1,
+    };
+    for (map_frame, action_grid) in [
+        (MapFrame::World, None),
+        (MapFrame::Robot, None),
+        (MapFrame::World, Some(grid)),
+    ] {
         let net = NetworkConfig {
             map_frame,
+            action_grid,
             ..NetworkConfig::default()
         };
         let plain = observed(&exp, &net, Symmetry::new(0));
@@ -312,6 +331,18 @@ fn symmetries_transform_observations_like_the_world() {
                 expected.local.sum(Kind::Float).double_value(&[]) > 100.0,
                 "the box is in view"
             );
+            if let (Some(plain), Some(expected)) = (&plain.feasible, &expected.feasible) {
+                // Points on the distance field's cell edges may round either way.
+                let differ = (g.maps(plain) - expected)
+                    .abs()
+                    .sum(Kind::Float)
+                    .double_value(&[]);
+                let infeasible = 289.0 - expected.sum(Kind::Float).double_value(&[]);
+                assert!(
+                    differ <= 4.0 && infeasible > 40.0,
+                    "symmetry {k}: {differ} of 289 action points differ ({infeasible} infeasible)"
+                );
+            }
         }
     }
 }
@@ -794,4 +825,98 @@ fn named_policy_files_are_rows_of_their_own() {
         table.contains("| mine |") && table.contains("| same |"),
         "{table}"
     );
+}
+
+#[test]
+fn a_grid_head_trains_through_cloning_and_ppo_and_recommends_only_feasible_viewpoints() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("scenario.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [2]\n[episode]\nt_max_s = 10.0\n",
+    )
+    .unwrap();
+    let grid = "action_grid = { cells_per_side = 9, clearance_margin_m = 0.1 }";
+    let recipe = dir.path().join("grid.toml");
+    std::fs::write(
+        &recipe,
+        format!(
+            r#"scenario = "{}"
+seed = 5
+train_maps_per_count = 3
+eval_maps_per_count = 1
+obstacle_counts = [2]
+[network]
+{grid}
+[cloning]
+action_loss = "cross_entropy"
+episodes_per_count = 2
+epochs = 1
+batch_episodes = 2
+dagger_rounds = 1
+dagger_episodes_per_count = 1
+dagger_epochs = 1
+[ppo]
+iterations = 2
+envs = 2
+horizon_steps = 8
+minibatches = 2
+critic_warmup_iterations = 1
+eval_every_iterations = 2
+checkpoint_every_iterations = 1
+curriculum = [{{ from_iteration = 0, obstacles = [2] }}]
+"#,
+            scenario.display()
+        ),
+    )
+    .unwrap();
+    let opts = TrainOptions {
+        config: recipe.clone(),
+        out: dir.path().join("out"),
+        checkpoints: dir.path().join("checkpoint"),
+        resume: false,
+        planners_dir: PathBuf::from("planners"),
+    };
+    train::run(&opts).unwrap();
+    let csv = std::fs::read_to_string(opts.out.join("training.csv")).unwrap();
+    assert!(csv.lines().last().unwrap().starts_with("ppo,2,"), "{csv}");
+
+    // The weights load only with the grid's [network]; then every
+    // recommendation along an episode is the robot's position or a feasible viewpoint.
+    let exp = Scenario::load(&scenario).unwrap().experiment;
+    let weights = opts.out.join("policy.safetensors");
+    let e = error_of(LearnedRecommender::load(&weights, &LearnedConfig::default(), &exp));
+    assert!(e.contains("`actor.") && e.contains("action_grid"), "{e}");
+    let toml = dir.path().join("learned.toml");
+    std::fs::write(
+        &toml,
+        format!("weights = \"out/policy.safetensors\"\n[network]\n{grid}\n"),
+    )
+    .unwrap();
+    let mut policy = LearnedRecommender::from_config(&toml, &exp).unwrap();
+    let scene = generator::generate(&exp, 9002, 3, 0).unwrap();
+    let mut mpc = MpcController::for_experiment(&exp).unwrap();
+    let mut ep = Episode::new(&scene, &exp, false);
+    let min_edf = exp.robot.radius_m + 0.1;
+    let mut moved = 0;
+    while ep.status() == Status::Running {
+        let ctx = ep.context();
+        let here = ctx.state.position;
+        let reference = policy.recommend(&ctx).unwrap();
+        let delta = reference - here;
+        // On the 9 × 9 lattice of 1 m spacing.
+        assert!(
+            (delta.x - delta.x.round()).abs() < 1e-5 && (delta.y - delta.y.round()).abs() < 1e-5,
+            "{delta:?}"
+        );
+        if delta.norm() > 0.0 {
+            moved += 1;
+            assert!(
+                scene.world.admissible_viewpoint(here, reference, min_edf),
+                "{reference:?} from {here:?}"
+            );
+        }
+        ep.advance(reference, &mut mpc);
+    }
+    assert!(moved > 0);
 }

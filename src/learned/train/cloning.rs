@@ -15,7 +15,7 @@ use super::curve::CurveRow;
 use super::lockstep::{lockstep, Labeller};
 use super::{Phase, Trainer};
 use crate::config::ExperimentConfig;
-use crate::learned::env::{demonstrate, Demonstration};
+use crate::learned::env::{demonstrate, Demonstration, Labelling};
 use crate::learned::network::{save_weights, LstmState, ObservationBatch, PolicyNet};
 use crate::learned::symmetry::Symmetry;
 use crate::observation::PolicyObservation;
@@ -169,7 +169,7 @@ impl<'a> Trainer<'a> {
         let make = || make_expert(c, files, config);
         let labeller = Labeller {
             make: &make,
-            label: c.label,
+            labelling: self.labelling(),
             takeover: c.takeover.as_ref(),
         };
         let runs = lockstep(net, self.experiment, &scenes, Some(&labeller))?;
@@ -191,6 +191,15 @@ impl<'a> Trainer<'a> {
         Ok((demos, reward))
     }
 
+    /// What the expert's labelled steps record, for this recipe's network.
+    fn labelling(&self) -> Labelling {
+        Labelling {
+            label: self.recipe.cloning.label,
+            alternatives: self.recipe.cloning.expert_alternatives,
+            action_grid: self.shape.action_grid,
+        }
+    }
+
     /// Expert episodes on the first `episodes_per_count` training maps of every count.
     pub(super) fn demonstrations(&self) -> anyhow::Result<Vec<Demonstration>> {
         let (c, files, config, pool) = (
@@ -202,10 +211,11 @@ impl<'a> Trainer<'a> {
         let jobs: Vec<(usize, usize)> = (0..pool.counts.len())
             .flat_map(|k| (0..c.episodes_per_count).map(move |i| (k, i)))
             .collect();
+        let labelling = self.labelling();
         jobs.par_iter()
             .map(|&(k, i)| {
                 let mut expert = make_expert(c, files, config)?;
-                demonstrate(&pool.scenes[k][i], config, expert.as_mut(), c.label)
+                demonstrate(&pool.scenes[k][i], config, expert.as_mut(), labelling)
             })
             .collect()
     }
@@ -231,6 +241,16 @@ impl<'a> Trainer<'a> {
         let mut targets = Vec::with_capacity(steps * b);
         let mut valid = Vec::with_capacity(steps * b);
         let mut expert = Vec::with_capacity(steps * b);
+        // Every step's labels as a mixture of `width` weighted δ: the
+        // expert's alternatives where recorded, else the label alone.
+        let width = batch
+            .iter()
+            .flat_map(|&i| demos[i].alternatives.iter().map(Vec::len))
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let mut mixture = Vec::with_capacity(steps * b * width * 2);
+        let mut mixture_weights = Vec::with_capacity(steps * b * width);
         let returns: Vec<Vec<f32>> = batch
             .iter()
             .map(|&i| demos[i].returns(self.recipe.ppo.gamma))
@@ -242,17 +262,24 @@ impl<'a> Trainer<'a> {
                 let s = step.min(d.labels.len() - 1);
                 obs.push(&d.observations[s]);
                 labels.extend_from_slice(&d.labels[s]);
+                let alternatives = d.alternatives.get(s).filter(|a| !a.is_empty());
+                let entries = alternatives.map_or(1, Vec::len);
+                for k in 0..width {
+                    let (w, delta) = match alternatives {
+                        Some(a) if k < entries => a[k],
+                        None if k == 0 => (1.0, d.labels[s]),
+                        _ => (0.0, d.labels[s]),
+                    };
+                    mixture.extend_from_slice(&delta);
+                    mixture_weights.push(w);
+                }
                 targets.push(returns[s]);
                 valid.push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
                 expert.push(if d.expert_labelled[s] { 1.0f32 } else { 0.0 });
             }
         }
         let raw = ObservationBatch::from_observations(self.shape, &obs)?;
-        let batch_obs = ObservationBatch {
-            maps: symmetry.maps(&raw.maps),
-            local: symmetry.local(&raw.local),
-            state: symmetry.state(&raw.state),
-        };
+        let batch_obs = symmetry.observations(&raw);
         let (steps, b) = (steps as i64, b as i64);
         let keep = Tensor::ones([steps, b], (Kind::Float, Device::Cpu));
         let _ = keep.get(0).fill_(0.0);
@@ -267,8 +294,25 @@ impl<'a> Trainer<'a> {
                 .square()
                 .sum_dim_intlist(1, false, Kind::Float)
         };
+        // The grid head's loss on every step: the label mixture (a policy-
+        // labelled step's mixture is its own action alone).
+        let grid_loss = (c.action_loss == ActionLoss::CrossEntropy).then(|| {
+            let n = steps * b;
+            let mixture = symmetry
+                .vectors(&Tensor::from_slice(&mixture).view([n * width as i64, 2]))
+                .view([n, width as i64, 2]);
+            let weights = Tensor::from_slice(&mixture_weights).view([n, width as i64]);
+            heads
+                .grid_cross_entropy(&mixture, &weights, c.grid_label_spread_m)
+                .expect("validated: cross_entropy goes with a grid head")
+        });
+        let own_action_loss = |labels: &Tensor| match &grid_loss {
+            Some(loss) => loss.shallow_clone(),
+            None => squared_error(labels),
+        };
         let expert_loss = match c.action_loss {
             ActionLoss::SquaredError => squared_error(&labels),
+            ActionLoss::CrossEntropy => grid_loss.as_ref().expect("computed").shallow_clone(),
             ActionLoss::DirectionAndLength => {
                 let length = |v: &Tensor| {
                     v.square()
@@ -288,13 +332,13 @@ impl<'a> Trainer<'a> {
                 (cosine.neg() + 1.0) * directed + ((got - target) / scale).square()
             }
         };
-        // Where the policy drove, its own action is kept by squared error,
-        // whatever the expert's loss.
+        // Where the policy drove, its own action is kept: by squared error
+        // (whatever the Gaussian's expert loss) or by the grid's cross-entropy.
         let per_step = match &c.takeover {
             Some(steps) => {
                 let expert = Tensor::from_slice(&expert);
                 &expert * steps.expert_weight * expert_loss
-                    + (expert.ones_like() - &expert) * squared_error(&labels)
+                    + (expert.ones_like() - &expert) * own_action_loss(&labels)
             }
             None => expert_loss,
         };

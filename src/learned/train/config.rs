@@ -77,6 +77,15 @@ pub struct CloningConfig {
     /// With `action_loss = "direction_and_length"`: the length the mean
     /// action is fitted to, m. Omitted: the label's own length.
     pub label_length_m: Option<f64>,
+    /// With `action_loss = "cross_entropy"`: width of the Gaussian kernel
+    /// that spreads a label over the grid's feasible points, m; 0: the
+    /// nearest feasible point alone.
+    pub grid_label_spread_m: f64,
+    /// Record the expert's weighted alternatives (MCTS: its root children by
+    /// visits) and fit the grid head to their mixture, each spread like a
+    /// label, instead of the expert's answer alone. Needs
+    /// `action_loss = "cross_entropy"` and `label = "reference"`.
+    pub expert_alternatives: bool,
     /// Present each batch of demonstrations rotated or mirrored by a random
     /// symmetry of the square world (eight times the data for free).
     pub symmetry_augmentation: bool,
@@ -157,6 +166,8 @@ impl Default for CloningConfig {
             label: CloningLabel::MpcPlanEnd,
             action_loss: ActionLoss::SquaredError,
             label_length_m: None,
+            grid_label_spread_m: 0.25,
+            expert_alternatives: false,
             symmetry_augmentation: true,
             episodes_per_count: 100,
             epochs: 20,
@@ -185,6 +196,10 @@ pub enum ActionLoss {
     /// short), and a short reference makes the MPC drive slowly: the
     /// direction and the length are fitted separately instead.
     DirectionAndLength,
+    /// For a network with an action grid: cross-entropy of its categorical
+    /// head against the label spread over the feasible points
+    /// (`grid_label_spread_m`).
+    CrossEntropy,
 }
 
 /// Recurrent PPO.
@@ -301,6 +316,26 @@ impl TrainConfig {
         }
         if let Some(l) = c.label_length_m {
             check::positive("cloning.label_length_m", l)?;
+        }
+        check::non_negative("cloning.grid_label_spread_m", c.grid_label_spread_m)?;
+        if c.expert_alternatives
+            && (c.action_loss != ActionLoss::CrossEntropy || c.label != CloningLabel::Reference)
+        {
+            return Err(Invalid::new(
+                "cloning.expert_alternatives",
+                "needs action_loss = \"cross_entropy\" (a grid head) and label = \"reference\"",
+            ));
+        }
+        let grid_head = self.network.action_grid.is_some();
+        if grid_head != (c.action_loss == ActionLoss::CrossEntropy) {
+            return Err(Invalid::new(
+                "cloning.action_loss",
+                if grid_head {
+                    "must be \"cross_entropy\" for a network with [network.action_grid]"
+                } else {
+                    "\"cross_entropy\" needs a categorical head: add [network.action_grid]"
+                },
+            ));
         }
         if let Some(n) = c.expert_greedy_samples {
             check::at_least("cloning.expert_greedy_samples", n, 1)?;

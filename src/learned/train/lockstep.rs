@@ -11,7 +11,7 @@ use crate::config::ExperimentConfig;
 use crate::control::{Controller, MpcController};
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
-use crate::learned::env::{CloningLabel, Demonstration, PlanEndRecorder};
+use crate::learned::env::{Alternatives, CloningLabel, Demonstration, Labelling, PlanEndRecorder};
 use crate::learned::network::{Heads, LstmState, ObservationBatch, PolicyNet};
 use crate::observation::PolicyObservation;
 use crate::recommender::ViewpointRecommender;
@@ -21,7 +21,7 @@ use crate::world::Scene;
 /// whether it takes over where the policy stalls.
 pub(super) struct Labeller<'f> {
     pub(super) make: &'f (dyn Fn() -> anyhow::Result<Box<dyn ViewpointRecommender>> + Sync),
-    pub(super) label: CloningLabel,
+    pub(super) labelling: Labelling,
     pub(super) takeover: Option<&'f TakeoverConfig>,
 }
 
@@ -35,9 +35,9 @@ pub(super) struct Run<'s> {
     pub(super) expert: Option<(Box<dyn ViewpointRecommender>, PlanEndRecorder)>,
     pub(super) demonstration: Option<Demonstration>,
     pub(super) stall: StallWatch,
-    /// The expert's label of every step so far, for relabelling the steps
-    /// that led into a stall.
-    pub(super) expert_labels: Vec<[f32; 2]>,
+    /// The expert's label and alternatives of every step so far, for
+    /// relabelling the steps that led into a stall.
+    pub(super) expert_labels: Vec<([f32; 2], Alternatives)>,
 }
 
 /// One batched forward pass of the policy on one observation per
@@ -109,10 +109,11 @@ pub(super) fn lockstep<'s>(
     let mut lstm = LstmState::zeros(n, net.config().lstm_hidden);
     let scale = net.action_half_extent_m();
     let takeover = labeller.and_then(|l| l.takeover);
+    let grid = net.shape().action_grid;
     while runs.iter().any(|r| r.episode.status() == Status::Running) {
         let observations: Vec<PolicyObservation> = runs
             .par_iter_mut()
-            .map(|r| r.episode.context().policy_observation())
+            .map(|r| r.episode.context().policy_observation(grid.as_ref()))
             .collect();
         let (_, heads, next) = policy_step(net, &observations, &lstm)?;
         lstm = next;
@@ -141,35 +142,49 @@ pub(super) fn lockstep<'s>(
                                 format!("expert `{}` on {}", expert.name(), r.episode.scene().label)
                             })?);
                     // Only the plan-end label needs the shadow MPC's plan.
-                    let plan_end = (l.label == CloningLabel::MpcPlanEnd)
+                    let plan_end = (l.labelling.label == CloningLabel::MpcPlanEnd)
                         .then(|| {
                             shadow.arm();
                             shadow.control(ctx.world, ctx.state, expert_reference);
                             shadow.plan_end
                         })
                         .flatten();
-                    let expert_label = l.label.delta(position, expert_reference, plan_end, scale);
-                    r.expert_labels.push(expert_label);
+                    let expert_label = l
+                        .labelling
+                        .label
+                        .delta(position, expert_reference, plan_end, scale);
+                    let alternatives =
+                        l.labelling
+                            .alternatives_of(expert.as_ref(), position, scale);
+                    r.expert_labels.push((expert_label, alternatives.clone()));
                     demo.observations.push(o);
                     match (takeover, driver) {
                         (None, _) => {
                             demo.labels.push(expert_label);
+                            demo.alternatives.push(alternatives);
                             demo.expert_labelled.push(true);
                         }
                         (Some(_), Driver::Policy) => {
                             demo.labels.push([own.x as f32, own.y as f32]);
+                            demo.alternatives.push(Vec::new());
                             demo.expert_labelled.push(false);
                         }
                         (Some(takeover), Driver::Expert { stall_start }) => {
                             reference = expert_reference;
                             demo.labels.push(expert_label);
+                            demo.alternatives.push(alternatives);
                             demo.expert_labelled.push(true);
                             // The steps that drove into the stall are the
                             // expert's to label too.
                             if stall_start {
                                 let n = demo.labels.len();
                                 let first = n.saturating_sub(takeover.stall_window_steps + 1);
-                                demo.labels[first..n].copy_from_slice(&r.expert_labels[first..n]);
+                                for (k, (label, alternatives)) in
+                                    r.expert_labels[first..n].iter().enumerate()
+                                {
+                                    demo.labels[first + k] = *label;
+                                    demo.alternatives[first + k] = alternatives.clone();
+                                }
                                 demo.expert_labelled[first..n].fill(true);
                             }
                         }

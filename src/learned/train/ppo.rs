@@ -52,7 +52,7 @@ impl<'a> Trainer<'a> {
                 .then(|| rollout.ended.iter().sum::<f64>() / rollout.ended.len() as f64);
             self.progress.inc();
             self.progress.say(format!(
-                "ppo {done}/{}: obstacles {allowed:?}, {} episodes ended{}, policy {:.4}, value {:.4}, std {:.2} m, {steps_per_s:.0} policy steps/s, {:.0} s",
+                "ppo {done}/{}: obstacles {allowed:?}, {} episodes ended{}, policy {:.4}, value {:.4}, action spread {:.2} m, {steps_per_s:.0} policy steps/s, {:.0} s",
                 p.iterations,
                 rollout.ended.len(),
                 mean_reward.map_or(String::new(), |r| format!(" (mean reward {r:.2})")),
@@ -126,9 +126,10 @@ impl<'a> Trainer<'a> {
         let mut dones = Vec::with_capacity(s * e);
         let scale = self.net.action_half_extent_m();
         let pool = self.train_pool;
+        let grid = self.shape.action_grid.as_ref();
         for _ in 0..s {
             let observations: Vec<PolicyObservation> =
-                envs.par_iter_mut().map(|env| env.observation()).collect();
+                envs.par_iter_mut().map(|env| env.observation(grid)).collect();
             keeps.extend_from_slice(keep);
             let (obs, heads, next) = policy_step(
                 &self.net,
@@ -136,9 +137,8 @@ impl<'a> Trainer<'a> {
                 &lstm.masked(&Tensor::from_slice(keep)),
             )?;
             *lstm = next;
-            let std = heads.log_std.exp();
-            let action = &heads.mean + &std * Tensor::randn_like(&heads.mean);
-            let log_prob = gaussian_log_prob(&action, &heads.mean, &heads.log_std);
+            let action = heads.sample();
+            let log_prob = heads.log_prob(&action);
             let deltas = displacements(&action, scale)?;
             let outcomes: Vec<_> = envs
                 .par_iter_mut()
@@ -162,7 +162,7 @@ impl<'a> Trainer<'a> {
         }
         // The value after the last step bootstraps the unfinished episodes.
         let observations: Vec<PolicyObservation> =
-            envs.par_iter_mut().map(|env| env.observation()).collect();
+            envs.par_iter_mut().map(|env| env.observation(grid)).collect();
         let (_, heads, _) = policy_step(
             &self.net,
             &observations,
@@ -204,6 +204,11 @@ impl<'a> Trainer<'a> {
             maps: stack(&|r| r.obs.maps.shallow_clone()).view([t, en, c, m, m]),
             local: stack(&|r| r.obs.local.shallow_clone()).view([t, en, 1, l, l]),
             state: stack(&|r| r.obs.state.shallow_clone()).view([t, en, -1]),
+            feasible: self.shape.action_grid.map(|g| {
+                let side = g.cells_per_side as i64;
+                stack(&|r| r.obs.feasible.as_ref().expect("checked").shallow_clone())
+                    .view([t, en, side, side])
+            }),
             actions: stack(&|r| r.action.shallow_clone()).view([t, en, 2]),
             log_probs: stack(&|r| r.log_prob.shallow_clone()).view([t, en]),
             keep: Tensor::from_slice(&keeps).view([t, en]),
@@ -215,7 +220,7 @@ impl<'a> Trainer<'a> {
     }
 
     /// PPO epochs over minibatches of whole environment sequences; returns
-    /// the mean (surrogate, value, reconstruction, action std) over the steps.
+    /// the mean (surrogate, value, reconstruction, action spread in m) over the steps.
     pub(super) fn ppo_update(
         &self,
         opt: &mut nn::Optimizer,
@@ -241,6 +246,10 @@ impl<'a> Trainer<'a> {
                     maps: r.maps.index_select(1, &idx).reshape([n, c, m, m]),
                     local: r.local.index_select(1, &idx).reshape([n, 1, l, l]),
                     state: r.state.index_select(1, &idx).reshape([n, -1]),
+                    feasible: r.feasible.as_ref().map(|f| {
+                        let side = f.size()[2];
+                        f.index_select(1, &idx).reshape([n, side, side])
+                    }),
                 };
                 let init = LstmState {
                     h: r.initial.h.index_select(0, &idx),
@@ -253,23 +262,23 @@ impl<'a> Trainer<'a> {
                 let adv = r.advantages.index_select(1, &idx).reshape([n]);
                 let adv = (&adv - adv.mean(Kind::Float)) / (adv.std(true) + 1e-8);
                 let returns = r.returns.index_select(1, &idx).reshape([n]);
-                let log_prob = gaussian_log_prob(&actions, &heads.mean, &heads.log_std);
+                let log_prob = heads.log_prob(&actions);
                 let ratio = (&log_prob - old_log_prob).exp();
                 let surrogate = -(&ratio * &adv)
                     .min_other(&(ratio.clamp(1.0 - p.clip, 1.0 + p.clip) * &adv))
                     .mean(Kind::Float);
                 let value = heads.value.huber_loss(&returns, tch::Reduction::Mean, 1.0);
-                let entropy = gaussian_entropy(&heads.log_std).mean(Kind::Float);
+                let entropy = heads.entropy().mean(Kind::Float);
                 let recon = recon.mean(Kind::Float);
                 let mut loss = &value * p.value_weight + &recon * p.reconstruction_weight;
                 if actor_on {
                     loss = loss + &surrogate - &entropy * p.entropy_weight;
                 }
                 opt.backward_step_clip_norm(&loss, p.max_grad_norm);
-                let std = heads.log_std.exp().mean(Kind::Float);
-                for (s, v) in sums.iter_mut().zip([&surrogate, &value, &recon, &std]) {
+                for (s, v) in sums.iter_mut().zip([&surrogate, &value, &recon]) {
                     *s += v.double_value(&[]);
                 }
+                sums[3] += heads.spread_m();
                 count += 1.0;
             }
         }
@@ -291,6 +300,8 @@ pub(super) struct Rollout {
     maps: Tensor,
     local: Tensor,
     state: Tensor,
+    /// The action-grid masks, `[S, E, G, G]`, for a grid head.
+    feasible: Option<Tensor>,
     actions: Tensor,
     log_probs: Tensor,
     /// 0.0 where an episode starts at that step.
@@ -301,24 +312,6 @@ pub(super) struct Rollout {
     initial: LstmState,
     /// Rewards of the episodes that ended.
     ended: Vec<f64>,
-}
-
-/// Log density of a diagonal Gaussian, summed over the action's axes.
-pub(super) fn gaussian_log_prob(x: &Tensor, mean: &Tensor, log_std: &Tensor) -> Tensor {
-    let z = (x - mean) / log_std.exp();
-    (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(
-        1,
-        false,
-        Kind::Float,
-    )
-}
-
-pub(super) fn gaussian_entropy(log_std: &Tensor) -> Tensor {
-    (log_std + 0.5 * (1.0 + (2.0 * std::f64::consts::PI).ln())).sum_dim_intlist(
-        1,
-        false,
-        Kind::Float,
-    )
 }
 
 /// Generalised advantage estimation over a time-major [S, E] rollout; an
@@ -384,24 +377,5 @@ mod tests {
         for i in 0..6 {
             assert!(close(ret[i], adv[i] + values[i]));
         }
-    }
-
-    #[test]
-    fn gaussian_log_density_and_entropy_match_the_formulas() {
-        let x = Tensor::from_slice(&[1.0f32, 2.0]).view([1, 2]);
-        let mean = Tensor::from_slice(&[0.0f32, 2.0]).view([1, 2]);
-        let log_std = Tensor::from_slice(&[0.0f32, 2.0f32.ln()]).view([1, 2]);
-        // Axis 0: z = 1, σ = 1; axis 1: z = 0, σ = 2.
-        let tau = std::f64::consts::TAU;
-        let log_prob = gaussian_log_prob(&x, &mean, &log_std).double_value(&[0]);
-        assert!(
-            (log_prob - (-0.5 - 2f64.ln() - tau.ln())).abs() < 1e-5,
-            "{log_prob}"
-        );
-        let entropy = gaussian_entropy(&log_std).double_value(&[0]);
-        assert!(
-            (entropy - (2f64.ln() + 1.0 + tau.ln())).abs() < 1e-5,
-            "{entropy}"
-        );
     }
 }
