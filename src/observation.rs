@@ -226,7 +226,12 @@ mod tests {
         // it is infeasible, every point west of it is feasible.
         let world = World::new(
             &WorldConfig::default(),
-            vec![ConvexPolygon::rectangle(Vec2::new(2.5, 0.0), 1.0, 20.0, 0.0)],
+            vec![ConvexPolygon::rectangle(
+                Vec2::new(2.5, 0.0),
+                1.0,
+                20.0,
+                0.0,
+            )],
         );
         let feasible = grid.feasibility(&world, &cfg.robot, Vec2::zeros(), e);
         for (i, &f) in feasible.iter().enumerate() {

@@ -34,6 +34,7 @@ pub struct Planner {
 const MCTS_TOML: &str = "mcts.toml";
 pub const GREEDY_TOML: &str = "greedy.toml";
 const LEARNED_TOML: &str = "learned.toml";
+const LEARNED_SPEC_TOML: &str = "learned_spec.toml";
 
 /// Every shipped recommender, in table order.
 pub const PLANNERS: &[Planner] = &[
@@ -62,20 +63,18 @@ pub const PLANNERS: &[Planner] = &[
         name: names::LEARNED,
         config_file: Some(LEARNED_TOML),
         in_table: true,
+        build: |files, experiment| learned_policy(names::LEARNED, LEARNED_TOML, files, experiment),
+        named_files: |files| learned_weights(LEARNED_TOML, files),
+    },
+    #[cfg(feature = "learned")]
+    Planner {
+        name: names::LEARNED_SPEC,
+        config_file: Some(LEARNED_SPEC_TOML),
+        in_table: true,
         build: |files, experiment| {
-            let policy = crate::learned::LearnedRecommender::from_config(
-                &files.path(LEARNED_TOML),
-                experiment,
-            )?;
-            Ok(Box::new(policy))
+            learned_policy(names::LEARNED_SPEC, LEARNED_SPEC_TOML, files, experiment)
         },
-        named_files: |files| {
-            let config = files.path(LEARNED_TOML);
-            let weights = crate::learned::LearnedConfig::load(&config)?.weights;
-            Ok(vec![
-                crate::learned::policy::weights_dir(&config).join(weights)
-            ])
-        },
+        named_files: |files| learned_weights(LEARNED_SPEC_TOML, files),
     },
     Planner {
         name: names::RANDOM,
@@ -85,6 +84,29 @@ pub const PLANNERS: &[Planner] = &[
         named_files: |_| Ok(Vec::new()),
     },
 ];
+
+/// The learned policy of the `config_file` in the planners folder, as the planner `name`.
+#[cfg(feature = "learned")]
+fn learned_policy(
+    name: &str,
+    config_file: &str,
+    files: &PlannerFiles,
+    experiment: &ExperimentConfig,
+) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
+    let policy =
+        crate::learned::LearnedRecommender::from_config(&files.path(config_file), experiment)?;
+    Ok(Box::new(policy.named(name)))
+}
+
+/// The weights file a learned policy's `config_file` names.
+#[cfg(feature = "learned")]
+fn learned_weights(config_file: &str, files: &PlannerFiles) -> anyhow::Result<Vec<PathBuf>> {
+    let config = files.path(config_file);
+    let weights = crate::learned::LearnedConfig::load(&config)?.weights;
+    Ok(vec![
+        crate::learned::policy::weights_dir(&config).join(weights)
+    ])
+}
 
 /// The shipped recommender called `name`.
 pub fn registered(name: &str) -> Option<&'static Planner> {
@@ -146,7 +168,7 @@ impl PlannerFiles {
     /// Whether `name` runs a network on libtorch, whose kernels may round
     /// differently on another CPU.
     pub fn runs_libtorch(&self, name: &str) -> bool {
-        name == "learned" || self.policies.contains_key(name)
+        [names::LEARNED, names::LEARNED_SPEC].contains(&name) || self.policies.contains_key(name)
     }
 }
 
@@ -193,7 +215,7 @@ pub fn recommender(
     }
     match registered(name) {
         Some(planner) => (planner.build)(files, experiment),
-        None if name == names::LEARNED => bail!(
+        None if [names::LEARNED, names::LEARNED_SPEC].contains(&name) => bail!(
             "planner `{name}` needs libtorch: rebuild with the `learned` feature (the default; see README)"
         ),
         None => bail!(

@@ -50,7 +50,14 @@ pub const PUBLISHED: [PublishedRow; 3] = [
     },
 ];
 
+/// The published row `planner` reproduces; both learned variants stand for
+/// the paper's viewpoint policy.
 pub fn published(planner: &str) -> Option<&'static PublishedRow> {
+    let planner = if planner == names::LEARNED_SPEC {
+        names::LEARNED
+    } else {
+        planner
+    };
     PUBLISHED.iter().find(|r| r.planner == planner)
 }
 

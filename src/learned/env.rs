@@ -302,7 +302,8 @@ pub fn demonstrate(
     while episode.status() == Status::Running {
         let ctx = episode.context();
         let position = ctx.state.position;
-        demo.observations.push(ctx.policy_observation(labelling.action_grid.as_ref()));
+        demo.observations
+            .push(ctx.policy_observation(labelling.action_grid.as_ref()));
         let reference = expert
             .recommend(&ctx)
             .with_context(|| format!("expert `{}` on {}", expert.name(), scene.label))?;

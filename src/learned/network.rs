@@ -458,7 +458,9 @@ impl Heads {
                     .to_kind(Kind::Int64)
                     .clamp(0, grid.cells_per_side as i64 - 1);
                 let index = cr.select(1, 1) * grid.cells_per_side as i64 + cr.select(1, 0);
-                log_probs.gather(1, &index.unsqueeze(1), false).squeeze_dim(1)
+                log_probs
+                    .gather(1, &index.unsqueeze(1), false)
+                    .squeeze_dim(1)
             }
         }
     }
@@ -1049,7 +1051,11 @@ mod tests {
             let lp = heads.log_prob(&a).double_value(&[0]);
             assert!(lp > -2.0 && lp <= 0.0, "{lp}");
         }
-        assert_eq!(seen.len(), 3, "a near-uniform start reaches every feasible point");
+        assert_eq!(
+            seen.len(),
+            3,
+            "a near-uniform start reaches every feasible point"
+        );
         let entropy = heads.entropy().double_value(&[0]);
         assert!(entropy > 0.0 && entropy <= 3f64.ln() + 1e-6, "{entropy}");
         assert!(heads.spread_m() > 1.0);
@@ -1084,7 +1090,8 @@ mod tests {
             .grid_cross_entropy(&two, &weights, 0.0)
             .unwrap()
             .double_value(&[0]);
-        let want = -0.75 * log_probs.double_value(&[0, 19]) - 0.25 * log_probs.double_value(&[0, 3]);
+        let want =
+            -0.75 * log_probs.double_value(&[0, 19]) - 0.25 * log_probs.double_value(&[0, 3]);
         assert!((mixed - want).abs() < 1e-5, "{mixed} vs {want}");
     }
 }

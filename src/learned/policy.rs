@@ -109,9 +109,13 @@ impl LearnedRecommender {
     ) -> anyhow::Result<Self> {
         let cfg = LearnedConfig::load(config_file)?;
         tch::set_num_threads(cfg.torch_threads as i32);
-        let mut policy = Self::load(path, &cfg, config)?;
-        policy.name = name.to_string();
-        Ok(policy)
+        Ok(Self::load(path, &cfg, config)?.named(name))
+    }
+
+    /// The same policy as the planner `name` (of reports and seeds).
+    pub fn named(mut self, name: &str) -> Self {
+        self.name = name.to_string();
+        self
     }
 
     /// Loads a policy file: `.safetensors` weights for [`PolicyNet`] or a

@@ -16,6 +16,8 @@ pub mod names {
     pub const MCTS: &str = "mcts";
     pub const GREEDY: &str = "greedy";
     pub const LEARNED: &str = "learned";
+    /// The learned policy with the SPEC's Gaussian head (`learned` is the grid-head variant).
+    pub const LEARNED_SPEC: &str = "learned_spec";
     pub const RANDOM: &str = "random";
 }
 

@@ -548,45 +548,76 @@ fn bad_policy_files_are_refused_naming_the_file() {
 }
 
 #[test]
-fn the_shipped_recipe_chains_its_three_stages() {
+fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     let stage = |name: &str| TrainConfig::load(&Path::new("planners/learned").join(name)).unwrap();
+    let weights = |folder: &str| {
+        Some(PathBuf::from(format!(
+            "planners/learned/{folder}/policy.safetensors"
+        )))
+    };
+    // The SPEC's head (`learned_spec`): cloning, PPO, takeover.
     let (cloning, ppo, takeover) = (
         stage("train.toml"),
         stage("ppo.toml"),
         stage("takeover.toml"),
     );
     assert_eq!(cloning.initial_weights, None);
-    assert_eq!(
-        ppo.initial_weights.as_deref(),
-        Some(Path::new("planners/learned/cloned/policy.safetensors"))
-    );
-    assert_eq!(
-        takeover.initial_weights.as_deref(),
-        Some(Path::new("planners/learned/ppo/policy.safetensors"))
-    );
+    assert_eq!(ppo.initial_weights, weights("cloned"));
+    assert_eq!(takeover.initial_weights, weights("ppo"));
     assert!(takeover.cloning.takeover.is_some() && takeover.ppo.iterations == 0);
-    // One network through all three stages, the one `learned.toml` loads.
-    let shipped = LearnedConfig::load(Path::new("planners/learned.toml")).unwrap();
+    let spec = LearnedConfig::load(Path::new("planners/learned_spec.toml")).unwrap();
+    assert_eq!(
+        spec.weights,
+        Path::new("learned/takeover/policy.safetensors")
+    );
     for recipe in [&cloning, &ppo, &takeover] {
-        assert_eq!(recipe.network, shipped.network);
+        assert_eq!(recipe.network, spec.network);
+        assert!(recipe.network.action_grid.is_none());
     }
+    // The grid head (`learned`): cloning, takeover.
+    let (grid, grid_takeover) = (stage("grid.toml"), stage("grid_takeover.toml"));
+    assert_eq!(grid.initial_weights, None);
+    assert_eq!(grid_takeover.initial_weights, weights("grid"));
+    assert!(grid_takeover.cloning.takeover.is_some() && grid_takeover.ppo.iterations == 0);
+    let shipped = LearnedConfig::load(Path::new("planners/learned.toml")).unwrap();
+    assert_eq!(shipped.weights, Path::new("learned/policy.safetensors"));
+    for recipe in [&grid, &grid_takeover] {
+        assert_eq!(recipe.network, shipped.network);
+        assert!(recipe.network.action_grid.is_some());
+    }
+}
+
+/// Writes `scenario` and a recipe (`recipe`, which names the scenario as
+/// `SCENARIO`) into `dir` and trains from scratch; returns the options used
+/// and the scenario's path.
+fn train_short(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathBuf) {
+    let scenario_path = dir.join("scenario.toml");
+    std::fs::write(&scenario_path, scenario).unwrap();
+    let recipe_path = dir.join("train.toml");
+    std::fs::write(
+        &recipe_path,
+        recipe.replace("SCENARIO", &scenario_path.display().to_string()),
+    )
+    .unwrap();
+    let opts = TrainOptions {
+        config: recipe_path,
+        out: dir.join("out"),
+        checkpoints: dir.join("checkpoint"),
+        resume: false,
+        planners_dir: PathBuf::from("planners"),
+    };
+    train::run(&opts).unwrap();
+    (opts, scenario_path)
 }
 
 #[test]
 fn a_short_training_run_writes_a_loadable_policy_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     // Short episodes keep the run to a few hundred policy steps.
-    let scenario = dir.path().join("scenario.toml");
-    std::fs::write(
-        &scenario,
+    let (opts, scenario) = train_short(
+        dir.path(),
         "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1, 2]\n[episode]\nt_max_s = 12.0\n",
-    )
-    .unwrap();
-    let recipe = dir.path().join("train.toml");
-    std::fs::write(
-        &recipe,
-        format!(
-            r#"scenario = "{}"
+        r#"scenario = "SCENARIO"
 seed = 4
 train_maps_per_count = 3
 eval_maps_per_count = 1
@@ -606,20 +637,9 @@ minibatches = 2
 critic_warmup_iterations = 1
 eval_every_iterations = 2
 checkpoint_every_iterations = 1
-curriculum = [{{ from_iteration = 0, obstacles = [1] }}, {{ from_iteration = 2, obstacles = [1, 2] }}]
+curriculum = [{ from_iteration = 0, obstacles = [1] }, { from_iteration = 2, obstacles = [1, 2] }]
 "#,
-            scenario.display()
-        ),
-    )
-    .unwrap();
-    let opts = TrainOptions {
-        config: recipe.clone(),
-        out: dir.path().join("out"),
-        checkpoints: dir.path().join("checkpoint"),
-        resume: false,
-        planners_dir: PathBuf::from("planners"),
-    };
-    train::run(&opts).unwrap();
+    );
 
     let exp = Scenario::load(&scenario).unwrap().experiment;
     let cfg = LearnedConfig::default();
@@ -830,24 +850,17 @@ fn named_policy_files_are_rows_of_their_own() {
 #[test]
 fn a_grid_head_trains_through_cloning_and_ppo_and_recommends_only_feasible_viewpoints() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = dir.path().join("scenario.toml");
-    std::fs::write(
-        &scenario,
-        "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [2]\n[episode]\nt_max_s = 10.0\n",
-    )
-    .unwrap();
     let grid = "action_grid = { cells_per_side = 9, clearance_margin_m = 0.1 }";
-    let recipe = dir.path().join("grid.toml");
-    std::fs::write(
-        &recipe,
-        format!(
-            r#"scenario = "{}"
+    let (opts, scenario) = train_short(
+        dir.path(),
+        "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [2]\n[episode]\nt_max_s = 10.0\n",
+        &r#"scenario = "SCENARIO"
 seed = 5
 train_maps_per_count = 3
 eval_maps_per_count = 1
 obstacle_counts = [2]
 [network]
-{grid}
+GRID
 [cloning]
 action_loss = "cross_entropy"
 episodes_per_count = 2
@@ -864,20 +877,10 @@ minibatches = 2
 critic_warmup_iterations = 1
 eval_every_iterations = 2
 checkpoint_every_iterations = 1
-curriculum = [{{ from_iteration = 0, obstacles = [2] }}]
-"#,
-            scenario.display()
-        ),
-    )
-    .unwrap();
-    let opts = TrainOptions {
-        config: recipe.clone(),
-        out: dir.path().join("out"),
-        checkpoints: dir.path().join("checkpoint"),
-        resume: false,
-        planners_dir: PathBuf::from("planners"),
-    };
-    train::run(&opts).unwrap();
+curriculum = [{ from_iteration = 0, obstacles = [2] }]
+"#
+            .replace("GRID", grid),
+    );
     let csv = std::fs::read_to_string(opts.out.join("training.csv")).unwrap();
     assert!(csv.lines().last().unwrap().starts_with("ppo,2,"), "{csv}");
 
@@ -885,7 +888,11 @@ curriculum = [{{ from_iteration = 0, obstacles = [2] }}]
     // recommendation along an episode is the robot's position or a feasible viewpoint.
     let exp = Scenario::load(&scenario).unwrap().experiment;
     let weights = opts.out.join("policy.safetensors");
-    let e = error_of(LearnedRecommender::load(&weights, &LearnedConfig::default(), &exp));
+    let e = error_of(LearnedRecommender::load(
+        &weights,
+        &LearnedConfig::default(),
+        &exp,
+    ));
     assert!(e.contains("`actor.") && e.contains("action_grid"), "{e}");
     let toml = dir.path().join("learned.toml");
     std::fs::write(

@@ -246,3 +246,40 @@ fn greedy_disc_radius_and_angle_are_uniform_as_in_the_original() {
         assert!(d < critical, "angle KS distance {d} ≥ {critical}");
     });
 }
+
+#[test]
+fn mcts_alternatives_weigh_its_root_children_by_visits_and_hold_its_answer() {
+    for map in 0..4 {
+        with_context(2, map, |ctx| {
+            let mut mcts = MctsRecommender::new(MctsConfig::default());
+            mcts.reset(ctx.world, 11).unwrap();
+            let answer = mcts.recommend(ctx).unwrap();
+            let alternatives = mcts.alternatives();
+            let tree = mcts.tree();
+            assert_eq!(alternatives.len(), tree[0].children.len());
+            assert!((alternatives.iter().map(|(w, _)| w).sum::<f64>() - 1.0).abs() < 1e-9);
+            // Weights in the proportion of the children's visits.
+            for (&(w, _), &k) in alternatives.iter().zip(&tree[0].children) {
+                assert!(
+                    (w - tree[k].visits
+                        / tree[0]
+                            .children
+                            .iter()
+                            .map(|&j| tree[j].visits)
+                            .sum::<f64>())
+                    .abs()
+                        < 1e-12
+                );
+            }
+            // The answer is the alternative of the child the best plan starts with.
+            assert!(
+                alternatives.iter().any(|&(w, p)| w > 0.0 && p == answer),
+                "map {map}: {answer:?} not among {alternatives:?}"
+            );
+            // Greedy has none.
+            assert!(GreedyRecommender::new(GreedyConfig::default())
+                .alternatives()
+                .is_empty());
+        });
+    }
+}

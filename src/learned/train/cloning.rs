@@ -236,6 +236,7 @@ impl<'a> Trainer<'a> {
             .map(|&i| demos[i].labels.len())
             .max()
             .unwrap_or(0);
+        let scale = self.net.action_half_extent_m();
         let mut obs: Vec<&PolicyObservation> = Vec::with_capacity(steps * b);
         let mut labels = Vec::with_capacity(steps * b * 2);
         let mut targets = Vec::with_capacity(steps * b);
@@ -264,13 +265,15 @@ impl<'a> Trainer<'a> {
                 labels.extend_from_slice(&d.labels[s]);
                 let alternatives = d.alternatives.get(s).filter(|a| !a.is_empty());
                 let entries = alternatives.map_or(1, Vec::len);
+                // The grid's expert labels move to `label_length_m` along their direction.
+                let length = c.label_length_m.filter(|_| d.expert_labelled[s]);
                 for k in 0..width {
                     let (w, delta) = match alternatives {
                         Some(a) if k < entries => a[k],
                         None if k == 0 => (1.0, d.labels[s]),
                         _ => (0.0, d.labels[s]),
                     };
-                    mixture.extend_from_slice(&delta);
+                    mixture.extend_from_slice(&with_length(delta, length, scale as f32));
                     mixture_weights.push(w);
                 }
                 targets.push(returns[s]);
@@ -287,7 +290,6 @@ impl<'a> Trainer<'a> {
         let (heads, recon) = self.net.sequence(&batch_obs, steps, b, &init, &keep);
         let valid = Tensor::from_slice(&valid);
         let n = valid.sum(Kind::Float);
-        let scale = self.net.action_half_extent_m();
         let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([steps * b, 2]));
         let squared_error = |labels: &Tensor| {
             ((&heads.mean - labels) / scale)
@@ -361,6 +363,18 @@ impl<'a> Trainer<'a> {
     }
 }
 
+/// `delta` (m) moved along its direction to `length` m, each axis then
+/// clamped to ±`half_extent_m`; as it is without a length or a direction.
+fn with_length(delta: [f32; 2], length: Option<f64>, half_extent_m: f32) -> [f32; 2] {
+    let norm = delta[0].hypot(delta[1]);
+    match length {
+        Some(l) if norm > 1e-6 => {
+            delta.map(|v| (v / norm * l as f32).clamp(-half_extent_m, half_extent_m))
+        }
+        _ => delta,
+    }
+}
+
 /// The cloning expert: a registered planner, the greedy one possibly with more candidates.
 pub(super) fn make_expert(
     c: &CloningConfig,
@@ -403,6 +417,17 @@ pub(super) fn mean_reward(demos: &[Demonstration]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn labels_move_along_their_direction_to_the_length_inside_the_square() {
+        assert_eq!(with_length([0.6, 0.8], Some(4.0), 4.0), [2.4, 3.2]);
+        assert_eq!(with_length([3.0, 0.0], Some(4.0), 4.0), [4.0, 0.0]);
+        // A diagonal at 5 m would leave the square: clamped per axis.
+        assert_eq!(with_length([1.0, 1.0], Some(8.0), 4.0), [4.0, 4.0]);
+        // Staying has no direction; no length keeps the label.
+        assert_eq!(with_length([0.0, 0.0], Some(4.0), 4.0), [0.0, 0.0]);
+        assert_eq!(with_length([0.6, 0.8], None, 4.0), [0.6, 0.8]);
+    }
 
     #[test]
     fn episode_batches_hold_each_episode_once_with_neighbours_in_length() {

@@ -75,7 +75,10 @@ pub struct CloningConfig {
     /// How the mean action is fitted to the labels.
     pub action_loss: ActionLoss,
     /// With `action_loss = "direction_and_length"`: the length the mean
-    /// action is fitted to, m. Omitted: the label's own length.
+    /// action is fitted to, m. With `"cross_entropy"`: every expert label
+    /// (and alternative) is moved along its direction to this length (each
+    /// axis clamped to the action square) before it is spread over the
+    /// grid. Omitted: the label's own length.
     pub label_length_m: Option<f64>,
     /// With `action_loss = "cross_entropy"`: width of the Gaussian kernel
     /// that spreads a label over the grid's feasible points, m; 0: the

@@ -149,10 +149,10 @@ pub(super) fn lockstep<'s>(
                             shadow.plan_end
                         })
                         .flatten();
-                    let expert_label = l
-                        .labelling
-                        .label
-                        .delta(position, expert_reference, plan_end, scale);
+                    let expert_label =
+                        l.labelling
+                            .label
+                            .delta(position, expert_reference, plan_end, scale);
                     let alternatives =
                         l.labelling
                             .alternatives_of(expert.as_ref(), position, scale);

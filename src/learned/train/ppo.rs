@@ -128,8 +128,10 @@ impl<'a> Trainer<'a> {
         let pool = self.train_pool;
         let grid = self.shape.action_grid.as_ref();
         for _ in 0..s {
-            let observations: Vec<PolicyObservation> =
-                envs.par_iter_mut().map(|env| env.observation(grid)).collect();
+            let observations: Vec<PolicyObservation> = envs
+                .par_iter_mut()
+                .map(|env| env.observation(grid))
+                .collect();
             keeps.extend_from_slice(keep);
             let (obs, heads, next) = policy_step(
                 &self.net,
@@ -161,8 +163,10 @@ impl<'a> Trainer<'a> {
             });
         }
         // The value after the last step bootstraps the unfinished episodes.
-        let observations: Vec<PolicyObservation> =
-            envs.par_iter_mut().map(|env| env.observation(grid)).collect();
+        let observations: Vec<PolicyObservation> = envs
+            .par_iter_mut()
+            .map(|env| env.observation(grid))
+            .collect();
         let (_, heads, _) = policy_step(
             &self.net,
             &observations,
