@@ -70,7 +70,8 @@ pub const PLANNERS: &[Planner] = &[
     Planner {
         name: names::LEARNED_SPEC,
         config_file: Some(LEARNED_SPEC_TOML),
-        in_table: true,
+        // The paper's table has one learned row: the shipped variant.
+        in_table: false,
         build: |files, experiment| {
             learned_policy(names::LEARNED_SPEC, LEARNED_SPEC_TOML, files, experiment)
         },

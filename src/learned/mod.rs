@@ -35,8 +35,13 @@
 //!   violation is refused before any episode. [`policy::export_torchscript`]
 //!   writes our network in this form.
 //!
-//! The recommender is deterministic (the Gaussian's mean), keeps the LSTM
-//! state through an episode and zeroes it in `reset`.
+//!   The contract has no action-grid mask: for a `.pt` module
+//!   `[network.action_grid]` does not apply, and a grid-head network
+//!   cannot be exported.
+//!
+//! The recommender is deterministic (the Gaussian's mean, or the grid
+//! head's most likely feasible point), keeps the LSTM state through an
+//! episode and zeroes it in `reset`.
 
 mod env;
 pub mod network;

@@ -126,7 +126,7 @@ impl LearnedRecommender {
         cfg: &LearnedConfig,
         config: &ExperimentConfig,
     ) -> anyhow::Result<Self> {
-        let shape = ObservationShape::of(config, &cfg.network);
+        let mut shape = ObservationShape::of(config, &cfg.network);
         let action_half_extent_m = config.episode.action_half_extent_m;
         let (backend, lstm_hidden) = match path.extension().and_then(|e| e.to_str()) {
             Some("safetensors") => {
@@ -142,12 +142,8 @@ impl LearnedRecommender {
                 )
             }
             Some("pt") => {
-                if cfg.network.action_grid.is_some() {
-                    bail!(
-                        "policy module {}: a TorchScript module returns δ (the contract of src/learned/mod.rs) and cannot use the [network.action_grid] of the learned.toml; remove it there, or give .safetensors weights",
-                        path.display()
-                    );
-                }
+                // The module's contract returns δ and sees no action mask.
+                shape.action_grid = None;
                 if !path.is_file() {
                     bail!("policy module {}: no such file", path.display());
                 }

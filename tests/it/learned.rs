@@ -574,14 +574,25 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
         assert_eq!(recipe.network, spec.network);
         assert!(recipe.network.action_grid.is_none());
     }
-    // The grid head (`learned`): cloning, takeover.
-    let (grid, grid_takeover) = (stage("grid.toml"), stage("grid_takeover.toml"));
-    assert_eq!(grid.initial_weights, None);
-    assert_eq!(grid_takeover.initial_weights, weights("grid"));
-    assert!(grid_takeover.cloning.takeover.is_some() && grid_takeover.ppo.iterations == 0);
+    // The grid head (`learned`): one stage of cloning and DAgger; its
+    // variants (three rounds, alternatives as labels, a takeover stage after
+    // it) share its network.
     let shipped = LearnedConfig::load(Path::new("planners/learned.toml")).unwrap();
-    assert_eq!(shipped.weights, Path::new("learned/policy.safetensors"));
-    for recipe in [&grid, &grid_takeover] {
+    assert_eq!(
+        shipped.weights,
+        Path::new("learned/grid_dagger5/policy.safetensors")
+    );
+    let grid = stage("grid_dagger5.toml");
+    assert_eq!(grid.initial_weights, None);
+    assert_eq!(grid.cloning.dagger_rounds, 5);
+    let grid_takeover = stage("grid_takeover.toml");
+    assert_eq!(grid_takeover.initial_weights, weights("grid"));
+    for recipe in [
+        &grid,
+        &stage("grid.toml"),
+        &stage("grid_alternatives.toml"),
+        &grid_takeover,
+    ] {
         assert_eq!(recipe.network, shipped.network);
         assert!(recipe.network.action_grid.is_some());
     }
@@ -796,7 +807,7 @@ fn named_policy_files_are_rows_of_their_own() {
     export_torchscript(&vs, &net, &pt).unwrap();
     let out = dir.path().join("sweep");
     let planners = format!(
-        "learned,same=planners/learned/policy.safetensors,mine={}",
+        "learned,same=planners/learned/grid_dagger5/policy.safetensors,mine={}",
         pt.display()
     );
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
