@@ -574,21 +574,24 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
         assert_eq!(recipe.network, spec.network);
         assert!(recipe.network.action_grid.is_none());
     }
-    // The grid head (`learned`): one stage of cloning and DAgger; its
-    // variants (three rounds, alternatives as labels, a takeover stage after
-    // it) share its network.
+    // The grid head (`learned`): cloning and DAgger, then PPO; the variants
+    // (three rounds, alternatives as labels, a takeover stage) share its network.
     let shipped = LearnedConfig::load(Path::new("planners/learned.toml")).unwrap();
     assert_eq!(
         shipped.weights,
-        Path::new("learned/grid_dagger5/policy.safetensors")
+        Path::new("learned/grid_ppo/policy.safetensors")
     );
     let grid = stage("grid_dagger5.toml");
     assert_eq!(grid.initial_weights, None);
     assert_eq!(grid.cloning.dagger_rounds, 5);
+    let grid_ppo = stage("grid_ppo.toml");
+    assert_eq!(grid_ppo.initial_weights, weights("grid_dagger5"));
+    assert!(grid_ppo.cloning.epochs == 0 && grid_ppo.cloning.dagger_rounds == 0);
     let grid_takeover = stage("grid_takeover.toml");
     assert_eq!(grid_takeover.initial_weights, weights("grid"));
     for recipe in [
         &grid,
+        &grid_ppo,
         &stage("grid.toml"),
         &stage("grid_alternatives.toml"),
         &grid_takeover,
@@ -807,7 +810,7 @@ fn named_policy_files_are_rows_of_their_own() {
     export_torchscript(&vs, &net, &pt).unwrap();
     let out = dir.path().join("sweep");
     let planners = format!(
-        "learned,same=planners/learned/grid_dagger5/policy.safetensors,mine={}",
+        "learned,same=planners/learned/grid_ppo/policy.safetensors,mine={}",
         pt.display()
     );
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
