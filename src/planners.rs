@@ -109,6 +109,12 @@ fn learned_weights(config_file: &str, files: &PlannerFiles) -> anyhow::Result<Ve
     ])
 }
 
+/// Whether `name` is one of the shipped learned policies (registered only
+/// in builds with libtorch).
+fn is_learned(name: &str) -> bool {
+    [names::LEARNED, names::LEARNED_SPEC].contains(&name)
+}
+
 /// The shipped recommender called `name`.
 pub fn registered(name: &str) -> Option<&'static Planner> {
     PLANNERS.iter().find(|p| p.name == name)
@@ -169,7 +175,7 @@ impl PlannerFiles {
     /// Whether `name` runs a network on libtorch, whose kernels may round
     /// differently on another CPU.
     pub fn runs_libtorch(&self, name: &str) -> bool {
-        [names::LEARNED, names::LEARNED_SPEC].contains(&name) || self.policies.contains_key(name)
+        is_learned(name) || self.policies.contains_key(name)
     }
 }
 
@@ -216,7 +222,7 @@ pub fn recommender(
     }
     match registered(name) {
         Some(planner) => (planner.build)(files, experiment),
-        None if [names::LEARNED, names::LEARNED_SPEC].contains(&name) => bail!(
+        None if is_learned(name) => bail!(
             "planner `{name}` needs libtorch: rebuild with the `learned` feature (the default; see README)"
         ),
         None => bail!(

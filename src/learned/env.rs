@@ -299,6 +299,7 @@ pub fn demonstrate(
     expert.reset(&scene.world, planner_seed(scene, expert.name()))?;
     let mut episode = Episode::new(scene, config, false);
     let mut demo = Demonstration::default();
+    let half_extent = config.episode.action_half_extent_m;
     while episode.status() == Status::Running {
         let ctx = episode.context();
         let position = ctx.state.position;
@@ -308,7 +309,6 @@ pub fn demonstrate(
             .recommend(&ctx)
             .with_context(|| format!("expert `{}` on {}", expert.name(), scene.label))?;
         let reference = episode.clamp_reference(reference);
-        let half_extent = config.episode.action_half_extent_m;
         demo.alternatives
             .push(labelling.alternatives_of(expert, position, half_extent));
         controller.arm();
