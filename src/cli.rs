@@ -56,6 +56,10 @@ pub struct TrainArgs {
     /// Continue from the checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// End this sitting at the first checkpoint after this many seconds;
+    /// continue it later, bit for bit, with --resume.
+    #[arg(long, value_name = "SECONDS")]
+    pub sitting_s: Option<f64>,
     /// Folder of planner configuration files (the expert's and greedy's).
     #[arg(long, default_value = "planners")]
     pub planners_dir: PathBuf,
@@ -216,6 +220,7 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         out: args.out,
         checkpoints: args.checkpoints,
         resume: args.resume,
+        sitting_s: args.sitting_s,
         planners_dir: args.planners_dir,
     })
 }

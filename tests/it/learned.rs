@@ -604,7 +604,9 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
 /// Writes `scenario` and a recipe (`recipe`, which names the scenario as
 /// `SCENARIO`) into `dir` and trains from scratch; returns the options used
 /// and the scenario's path.
-fn train_short(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathBuf) {
+/// Writes the scenario and the recipe (its `SCENARIO` replaced by the
+/// scenario's path) to `dir`: the options of a run and the scenario's path.
+fn short_recipe(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathBuf) {
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario).unwrap();
     let recipe_path = dir.join("train.toml");
@@ -618,20 +620,23 @@ fn train_short(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathB
         out: dir.join("out"),
         checkpoints: dir.join("checkpoint"),
         resume: false,
+        sitting_s: None,
         planners_dir: PathBuf::from("planners"),
     };
+    (opts, scenario_path)
+}
+
+fn train_short(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathBuf) {
+    let (opts, scenario_path) = short_recipe(dir, scenario, recipe);
     train::run(&opts).unwrap();
     (opts, scenario_path)
 }
 
-#[test]
-fn a_short_training_run_writes_a_loadable_policy_and_resumes() {
-    let dir = tempfile::tempdir().unwrap();
-    // Short episodes keep the run to a few hundred policy steps.
-    let (opts, scenario) = train_short(
-        dir.path(),
-        "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1, 2]\n[episode]\nt_max_s = 12.0\n",
-        r#"scenario = "SCENARIO"
+/// Short episodes keep a run to a few hundred policy steps.
+const SHORT_SCENARIO: &str =
+    "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1, 2]\n[episode]\nt_max_s = 12.0\n";
+
+const SHORT_RECIPE: &str = r#"scenario = "SCENARIO"
 seed = 4
 train_maps_per_count = 3
 eval_maps_per_count = 1
@@ -652,8 +657,13 @@ critic_warmup_iterations = 1
 eval_every_iterations = 2
 checkpoint_every_iterations = 1
 curriculum = [{ from_iteration = 0, obstacles = [1] }, { from_iteration = 2, obstacles = [1, 2] }]
-"#,
-    );
+"#;
+
+#[test]
+fn a_short_training_run_writes_a_loadable_policy_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    // Short episodes keep the run to a few hundred policy steps.
+    let (opts, scenario) = train_short(dir.path(), SHORT_SCENARIO, SHORT_RECIPE);
 
     let exp = Scenario::load(&scenario).unwrap().experiment;
     let cfg = LearnedConfig::default();
@@ -741,6 +751,7 @@ curriculum = [{ from_iteration = 0, obstacles = [1] }, { from_iteration = 2, obs
             out: dir.path().join(name),
             checkpoints: dir.path().join(format!("{name}-checkpoint")),
             resume: false,
+            sitting_s: None,
             planners_dir: PathBuf::from("planners"),
         }
     };
@@ -790,6 +801,78 @@ curriculum = [{ from_iteration = 0, obstacles = [1] }, { from_iteration = 2, obs
         e.contains("takeover.toml") && e.contains("cloning.takeover.expert_weight"),
         "{e}"
     );
+}
+
+/// A run split into sittings (`--sitting-s 0`: each ends at the first
+/// checkpoint) and resumed each time ends with the same bits as the run
+/// made in one go: weights, optimiser state and curve (wall times aside).
+/// Through the binary: libtorch's random generator is global to a process,
+/// which the other tests share.
+#[test]
+fn a_run_resumed_across_sittings_is_the_uninterrupted_run_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = SHORT_RECIPE
+        .replace("iterations = 3\n", "iterations = 4\n")
+        .replace(
+            "checkpoint_every_iterations = 1",
+            "checkpoint_every_iterations = 2",
+        );
+    let (whole, _) = short_recipe(dir.path(), SHORT_SCENARIO, &recipe);
+    let split = TrainOptions {
+        out: dir.path().join("split"),
+        checkpoints: dir.path().join("split-checkpoint"),
+        ..whole.clone()
+    };
+    let train = |o: &TrainOptions, extra: &[&str]| {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
+            .arg("train")
+            .arg("--config")
+            .arg(&o.config)
+            .arg("--out")
+            .arg(&o.out)
+            .arg("--checkpoints")
+            .arg(&o.checkpoints)
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let log = String::from_utf8_lossy(&run.stderr).to_string();
+        assert!(run.status.success(), "{log}");
+        log
+    };
+    train(&whole, &[]);
+    let mut sittings = 0;
+    while !split.out.join("policy.safetensors").exists() {
+        let resume: &[&str] = if sittings > 0 { &["--resume"] } else { &[] };
+        let log = train(&split, &[&["--sitting-s", "0"], resume].concat());
+        sittings += 1;
+        assert!(sittings <= 5, "more sittings than checkpoints: {log}");
+    }
+    // One per cloning epoch (2 + 1 aggregation epoch), one per PPO checkpoint.
+    assert_eq!(sittings, 5);
+    let curve = |o: &TrainOptions| -> Vec<String> {
+        let text = std::fs::read_to_string(o.out.join("training.csv")).unwrap();
+        text.lines()
+            .map(|l| l[..l.rfind(',').unwrap()].to_string())
+            .collect()
+    };
+    assert_eq!(curve(&whole), curve(&split));
+    assert!(curve(&whole).last().unwrap().starts_with("ppo,4,"));
+    for (in_checkpoint, file) in [
+        (false, "policy.safetensors"),
+        (true, "weights.safetensors"),
+        (true, "optimizer.safetensors"),
+    ] {
+        let bytes = |o: &TrainOptions| {
+            let folder = if in_checkpoint {
+                &o.checkpoints
+            } else {
+                &o.out
+            };
+            std::fs::read(folder.join(file)).unwrap()
+        };
+        assert!(bytes(&whole) == bytes(&split), "{file} differs");
+    }
 }
 
 /// `table --planners NAME=FILE`: a policy file is a row of its own, runs

@@ -1,11 +1,12 @@
-//! The checkpoint folder: weights, the JSON state and the weights each
-//! aggregation round collected with.
+//! The checkpoint folder: weights, the optimiser's state, the JSON state
+//! and the weights each aggregation round collected with.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use tch::nn;
 
+use super::adam::Adam;
 use super::TrainState;
 use crate::learned::network::save_weights;
 use crate::util::write_atomic;
@@ -21,6 +22,9 @@ impl Checkpoint {
     pub(super) fn weights_path(&self) -> PathBuf {
         self.dir.join("weights.safetensors")
     }
+    pub(super) fn optimizer_path(&self) -> PathBuf {
+        self.dir.join("optimizer.safetensors")
+    }
     pub(super) fn best_path(&self) -> PathBuf {
         self.dir.join("best.safetensors")
     }
@@ -30,10 +34,20 @@ impl Checkpoint {
             .join(format!("aggregation{}.safetensors", round + 1))
     }
 
-    pub(super) fn save(&self, vs: &nn::VarStore, state: &TrainState) -> anyhow::Result<()> {
+    /// Writes the weights, the optimiser of the running phase (if any) and
+    /// then the state, which names what the others belong to.
+    pub(super) fn save(
+        &self,
+        vs: &nn::VarStore,
+        optimizer: Option<&Adam>,
+        state: &TrainState,
+    ) -> anyhow::Result<()> {
         std::fs::create_dir_all(&self.dir)
             .with_context(|| format!("cannot create {}", self.dir.display()))?;
         save_weights(vs, &self.weights_path())?;
+        if let Some(adam) = optimizer {
+            adam.save(&self.optimizer_path())?;
+        }
         write_atomic(&self.state_path(), &serde_json::to_vec_pretty(state)?)
     }
 

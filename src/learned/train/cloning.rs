@@ -7,9 +7,10 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use tch::nn::{self, OptimizerConfig};
+use tch::nn;
 use tch::{Device, Kind, Tensor};
 
+use super::adam::Adam;
 use super::config::{ActionLoss, CloningConfig};
 use super::curve::CurveRow;
 use super::lockstep::{lockstep, Labeller};
@@ -71,7 +72,10 @@ impl<'a> Trainer<'a> {
                 collected_reward = reward;
             }
         }
-        let mut opt = nn::Adam::default().build(&self.vs, c.learning_rate)?;
+        let mut opt = Adam::new(&self.vs, c.learning_rate);
+        if done > 0 && done < total {
+            opt.load(&self.checkpoint.optimizer_path())?;
+        }
         for epoch in done..total {
             if let Some(round) = (0..c.dagger_rounds).find(|&r| self.round_start(r) == epoch) {
                 std::fs::create_dir_all(&self.checkpoint.dir)?;
@@ -131,7 +135,9 @@ impl<'a> Trainer<'a> {
             if epoch + 1 == total {
                 self.state.phase = Phase::Ppo;
             }
-            self.save_checkpoint()?;
+            if self.save_checkpoint(Some(&opt))? {
+                return Ok(());
+            }
         }
         if self.state.cloning_epochs_done >= total {
             self.state.phase = Phase::Ppo;
@@ -224,7 +230,7 @@ impl<'a> Trainer<'a> {
     /// reconstruction) losses.
     pub(super) fn cloning_step(
         &self,
-        opt: &mut nn::Optimizer,
+        opt: &mut Adam,
         demos: &[Demonstration],
         batch: &[usize],
         symmetry: Symmetry,

@@ -39,12 +39,16 @@
 //! * **Selection.** The policy is evaluated (mean action) on held-out maps
 //!   after cloning and every `eval_every_iterations`; the best mean reward
 //!   is what `policy.safetensors` receives.
-//! * **Checkpoints.** Weights and a JSON state (phase, counters, curve,
-//!   best so far) are written to the checkpoint folder; `--resume`
-//!   continues from there. Adam's moments are not saved: they restart on
-//!   resume. Demonstrations are regenerated (they are a pure function of the
-//!   seeds); PPO environments restart on fresh episodes seeded by the
-//!   iteration.
+//! * **Checkpoints.** Weights, Adam's moments and a JSON state (phase,
+//!   counters, curve, best so far) are written to the checkpoint folder
+//!   after every cloning epoch and every `checkpoint_every_iterations` PPO
+//!   iterations; `--resume` continues from there bit for bit, so a run can
+//!   span several sittings (`--sitting-s` ends one at the first checkpoint
+//!   after that long). Nothing else needs saving: demonstrations are a pure
+//!   function of the seeds and are regenerated, every random draw is
+//!   seeded by its epoch or iteration, and the PPO environments start
+//!   fresh episodes (seeded by the iteration, LSTM state zero) at every
+//!   checkpoint, in an uninterrupted run as in a resumed one.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -63,6 +67,7 @@ use crate::util::{write_atomic, Progress};
 use checkpoint::Checkpoint;
 use curve::{plot_curve, write_curve};
 
+mod adam;
 mod checkpoint;
 mod cloning;
 mod config;
@@ -91,6 +96,9 @@ pub struct TrainOptions {
     pub checkpoints: PathBuf,
     /// Continue from the checkpoint instead of starting afresh.
     pub resume: bool,
+    /// End this sitting at the first checkpoint written after this many
+    /// seconds; `resume` continues it. None: run to the end.
+    pub sitting_s: Option<f64>,
     /// Planner configuration files (the expert's and greedy's for the baseline).
     pub planners_dir: PathBuf,
 }
@@ -154,10 +162,19 @@ struct Trainer<'a> {
     wall_before_s: f64,
     /// The bar of the running phase; its lines are the log.
     progress: Progress,
+    /// How long this sitting may run, s.
+    sitting_s: Option<f64>,
+    /// Set when the sitting ended at a checkpoint before the recipe did.
+    paused: bool,
 }
 
 /// `wtln train`: runs (or resumes) the whole recipe and writes the policy.
 pub fn run(opts: &TrainOptions) -> anyhow::Result<()> {
+    if let Some(s) = opts.sitting_s {
+        if !(s.is_finite() && s >= 0.0) {
+            bail!("--sitting-s takes a number of seconds, 0 or more, not {s}");
+        }
+    }
     let cfg = TrainConfig::load(&opts.config)?;
     let scenario = Scenario::load(&cfg.scenario)?;
     let threads = rayon::ThreadPoolBuilder::new()
@@ -260,12 +277,25 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         started,
         wall_before_s,
         progress: Progress::hidden(),
+        sitting_s: opts.sitting_s,
+        paused: false,
     };
     if trainer.state.phase == Phase::Cloning {
         trainer.clone_expert()?;
     }
-    if trainer.state.phase == Phase::Ppo {
+    if trainer.state.phase == Phase::Ppo && !trainer.paused {
         trainer.ppo()?;
+    }
+    if trainer.paused {
+        eprintln!(
+            "sitting over after {:.0} s: checkpoint in {} ({:?}, {} cloning epochs and {} PPO iterations done); continue with --resume",
+            started.elapsed().as_secs_f64(),
+            trainer.checkpoint.dir.display(),
+            trainer.state.phase,
+            trainer.state.cloning_epochs_done,
+            trainer.state.ppo_iterations_done
+        );
+        return Ok(());
     }
     trainer.finish(opts)
 }
@@ -275,9 +305,16 @@ impl<'a> Trainer<'a> {
         self.wall_before_s + self.started.elapsed().as_secs_f64()
     }
 
-    fn save_checkpoint(&mut self) -> anyhow::Result<()> {
+    /// Saves the checkpoint with the running phase's optimiser; returns
+    /// whether the sitting is over.
+    fn save_checkpoint(&mut self, optimizer: Option<&adam::Adam>) -> anyhow::Result<bool> {
         self.state.wall_s = self.wall_s();
-        self.checkpoint.save(&self.vs, &self.state)
+        self.checkpoint.save(&self.vs, optimizer, &self.state)?;
+        self.paused = self.state.phase != Phase::Done
+            && self
+                .sitting_s
+                .is_some_and(|s| self.started.elapsed().as_secs_f64() >= s);
+        Ok(self.paused)
     }
 
     /// Writes the best policy, the curve, the plot and the record.
@@ -312,7 +349,7 @@ impl<'a> Trainer<'a> {
             &serde_json::to_vec_pretty(&record)?,
         )?;
         self.state.phase = Phase::Done;
-        self.save_checkpoint()?;
+        self.checkpoint.save(&self.vs, None, &self.state)?;
         if let Some(b) = &self.state.best {
             eprintln!(
                 "wrote {} (from {:?} {}: held-out reward {:.2}, {:.1} % failures; greedy {:.2}, {:.1} %) after {:.0} s",

@@ -7,9 +7,9 @@ use anyhow::anyhow;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use tch::nn::{self, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
+use super::adam::Adam;
 use super::curve::CurveRow;
 use super::lockstep::{displacements, policy_step};
 use super::{Phase, Trainer};
@@ -24,15 +24,23 @@ impl<'a> Trainer<'a> {
     pub(super) fn ppo(&mut self) -> anyhow::Result<()> {
         let recipe = self.recipe;
         let p = &recipe.ppo;
-        let mut opt = nn::Adam::default().build(&self.vs, p.learning_rate)?;
-        let hidden = self.recipe.network.lstm_hidden;
         let first = self.state.ppo_iterations_done;
-        let mut envs = self.make_envs(first)?;
-        let mut lstm = LstmState::zeros(p.envs as i64, hidden);
-        let mut keep = vec![0.0f32; p.envs];
+        let mut opt = Adam::new(&self.vs, p.learning_rate);
+        if first > 0 {
+            opt.load(&self.checkpoint.optimizer_path())?;
+        }
+        let hidden = self.recipe.network.lstm_hidden;
+        let (mut envs, mut lstm, mut keep) = (Vec::new(), LstmState::zeros(0, hidden), Vec::new());
         self.progress = Progress::new(p.iterations as u64, first as u64, "PPO iterations");
         for iteration in first..p.iterations {
             let iteration_started = Instant::now();
+            // Fresh episodes wherever a resume could start, so that a resumed
+            // run is the uninterrupted one.
+            if iteration == first || iteration % p.checkpoint_every_iterations == 0 {
+                envs = self.make_envs(iteration)?;
+                lstm = LstmState::zeros(p.envs as i64, hidden);
+                keep = vec![0.0f32; p.envs];
+            }
             tch::manual_seed(mix_seed(&[self.recipe.seed, 0x990, iteration as u64]) as i64);
             let allowed = recipe.curriculum_at(iteration).to_vec();
             let rollout = self.rollout(&mut envs, &mut lstm, &mut keep, &allowed)?;
@@ -78,8 +86,10 @@ impl<'a> Trainer<'a> {
             if done == p.iterations {
                 self.state.phase = Phase::Done;
             }
-            if done % p.checkpoint_every_iterations == 0 || done == p.iterations {
-                self.save_checkpoint()?;
+            if (done % p.checkpoint_every_iterations == 0 || done == p.iterations)
+                && self.save_checkpoint(Some(&opt))?
+            {
+                break;
             }
         }
         if p.iterations == 0 || first >= p.iterations {
@@ -227,7 +237,7 @@ impl<'a> Trainer<'a> {
     /// the mean (surrogate, value, reconstruction, action spread in m) over the steps.
     pub(super) fn ppo_update(
         &self,
-        opt: &mut nn::Optimizer,
+        opt: &mut Adam,
         r: &Rollout,
         actor_on: bool,
     ) -> anyhow::Result<[f64; 4]> {
