@@ -101,14 +101,23 @@ fn mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, Robot
     out
 }
 
-/// The MPC formulations compared: the paper's one stage per step, and
+/// The MPC formulations compared: the paper's one stage per step, the
+/// default with the cost unscaled (as before `mpc.objective_scale`), and
 /// the shipped default.
 fn mpc_variants(cfg: &ExperimentConfig) -> Vec<(&'static str, MpcConfig)> {
     let paper = MpcConfig {
         stage_steps: vec![1; cfg.mpc.horizon_steps],
         ..cfg.mpc.clone()
     };
-    vec![("one_stage_per_step", paper), ("default", cfg.mpc.clone())]
+    let unscaled = MpcConfig {
+        objective_scale: 1.0,
+        ..cfg.mpc.clone()
+    };
+    vec![
+        ("one_stage_per_step", paper),
+        ("unscaled_cost", unscaled),
+        ("default", cfg.mpc.clone()),
+    ]
 }
 
 /// Replays the same recorded states in order (warm plans) through each MPC

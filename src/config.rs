@@ -555,6 +555,11 @@ pub struct MpcConfig {
     /// Extra QP iterations, each linearised around the plan just found,
     /// while the plan's first step ends inside the safety margin.
     pub margin_refinements: usize,
+    /// Factor on the whole cost as Clarabel sees it (the absolute gap
+    /// tolerance goes with it): the minimiser is the same, but with the
+    /// 1e4 slack weights scaled down the solver needs about a quarter fewer
+    /// interior-point iterations (README, "MPC speed"), dimensionless.
+    pub objective_scale: f64,
     /// Clarabel iteration cap per QP.
     pub max_solver_iterations: u32,
     /// Clarabel's duality-gap and feasibility tolerances (absolute and relative).
@@ -580,6 +585,7 @@ impl Default for MpcConfig {
             slack_weight_quadratic: 1e4,
             slack_tolerance_m: 1e-3,
             sqp_iterations: 1,
+            objective_scale: 1e-3,
             max_solver_iterations: 30,
             solver_tolerance: 1e-4,
             warm_start_pursuit: PursuitConfig::default(),
@@ -625,6 +631,7 @@ impl MpcConfig {
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
         check::non_negative("mpc.slack_tolerance_m", self.slack_tolerance_m)?;
         check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
+        check::positive("mpc.objective_scale", self.objective_scale)?;
         check::probability_open("mpc.solver_tolerance", self.solver_tolerance)?;
         check::at_least(
             "mpc.max_solver_iterations",

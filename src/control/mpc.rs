@@ -23,12 +23,18 @@
 //! (its sparsity pattern never changes) and only its values are updated
 //! before each solve.
 //!
-//! Measured (README, "MPC speed"): on the same replayed states the
-//! default is ≈ 2× faster than one stage per step, which itself is ≈ 1.7×
-//! faster than four rows per stage with iterative refinement; what is left
+//! Clarabel sees the cost scaled by `mpc.objective_scale` (same
+//! minimiser): with the 1e4 slack weights brought to order ten it needs
+//! ≈ 7.5 interior-point iterations per QP instead of ≈ 10.
+//!
+//! Measured (README, "MPC speed" and "MPC cost scaling"): on the same
+//! replayed states the default is ≈ 2× faster than one stage per step,
+//! which itself is ≈ 1.7× faster than four rows per stage with iterative
+//! refinement, and the cost scaling gives another 1.2–1.35×; what is left
 //! is Clarabel's LDL factorisation and triangular solves (half the samples
-//! in perf) over ≈ 10 interior-point iterations. Looser tolerances and
-//! fewer or no equilibration passes gained under 10 % and were not kept.
+//! in perf). Looser tolerances, fewer or no equilibration passes, fewer
+//! stages and a condensed QP (states eliminated) gained too little or cost
+//! safety and were not kept.
 
 use std::time::Instant;
 
@@ -277,13 +283,14 @@ impl MpcController {
         qp.a.scatter(&qp.triplets);
 
         let w = terminal_weight(&self.cfg, state.position, reference);
+        let scale = self.cfg.objective_scale;
         qp.p = objective_matrix(&self.cfg, n, w);
         qp.q.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..n {
-            qp.q[slack(k)] = self.cfg.slack_weight;
+            qp.q[slack(k)] = scale * self.cfg.slack_weight;
         }
-        qp.q[state_var(n - 1) + X] = -2.0 * w * reference.x;
-        qp.q[state_var(n - 1) + Y] = -2.0 * w * reference.y;
+        qp.q[state_var(n - 1) + X] = -2.0 * scale * w * reference.x;
+        qp.q[state_var(n - 1) + Y] = -2.0 * scale * w * reference.y;
 
         // The sparsity pattern and sizes are fixed when the problem is
         // built, so an update can only fail on a bug here.
@@ -431,7 +438,8 @@ fn settings(cfg: &MpcConfig) -> DefaultSettings<f64> {
         .presolve_enable(false)
         .input_sparse_dropzeros(false)
         .max_iter(cfg.max_solver_iterations)
-        .tol_gap_abs(cfg.solver_tolerance)
+        // The absolute gap in the units of the unscaled cost.
+        .tol_gap_abs(cfg.solver_tolerance * cfg.objective_scale)
         .tol_gap_rel(cfg.solver_tolerance)
         .tol_feas(cfg.solver_tolerance)
         // Refining each KKT solve cost 40 % of a step (half of Clarabel's
@@ -480,6 +488,7 @@ fn objective_matrix(cfg: &MpcConfig, n: usize, w: f64) -> CscMatrix<f64> {
     }
     diag[state_var(n - 1) + X] += 2.0 * w;
     diag[state_var(n - 1) + Y] += 2.0 * w;
+    diag.iter_mut().for_each(|d| *d *= cfg.objective_scale);
     // Keep every diagonal entry in the pattern, zero or not.
     let colptr = (0..=vars).collect();
     let rowval = (0..vars).collect();

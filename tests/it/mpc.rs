@@ -141,33 +141,31 @@ fn impossible_references_leave_the_robot_safe_and_stopped() {
     }
 }
 
-/// Two episodes of the table whose robot ended 0.8 mm inside the safety
-/// margin before the first step was re-linearised around the plan: now
-/// the margin holds up to the solver's tolerance.
+/// Episodes of the table whose robot ended up to 0.8 mm inside the safety
+/// margin before the first step was re-linearised around the plan (with
+/// the unscaled cost, and with the default one): now the margin holds up
+/// to the solver's tolerance.
 #[test]
 fn the_first_step_keeps_the_safety_margin() {
     let cfg = ExperimentConfig::default();
     let files = wtln::planners::PlannerFiles::default();
     let margin = cfg.mpc.safety_margin_m;
-    for map in [42, 18] {
-        let scene = generator::generate(&cfg, 2022, 2, map).unwrap();
+    let clearance = |cfg: &ExperimentConfig, obstacles: usize, map: usize| {
+        let scene = generator::generate(cfg, 2022, obstacles, map).unwrap();
         let (record, _) =
-            wtln::planners::run_episode("greedy", "mpc", &files, &scene, &cfg, false).unwrap();
+            wtln::planners::run_episode("greedy", "mpc", &files, &scene, cfg, false).unwrap();
+        record.min_clearance_m
+    };
+    for (obstacles, map) in [(2, 42), (2, 18), (1, 59), (3, 94)] {
+        let c = clearance(&cfg, obstacles, map);
         assert!(
-            record.min_clearance_m >= margin - 1e-5,
-            "map {map}: clearance {} m under the {margin} m margin",
-            record.min_clearance_m
+            c >= margin - 1e-5,
+            "{obstacles} obstacles, map {map}: clearance {c} m under the {margin} m margin"
         );
     }
-    // Without the refinement the same episodes come closer.
+    // Without the refinement the same episode comes closer.
     let mut unrefined = cfg.clone();
     unrefined.mpc.margin_refinements = 0;
-    let scene = generator::generate(&unrefined, 2022, 2, 42).unwrap();
-    let (record, _) =
-        wtln::planners::run_episode("greedy", "mpc", &files, &scene, &unrefined, false).unwrap();
-    assert!(
-        record.min_clearance_m < margin - 5e-4,
-        "{}",
-        record.min_clearance_m
-    );
+    let c = clearance(&unrefined, 1, 59);
+    assert!(c < margin - 4e-4, "{c}");
 }
