@@ -68,6 +68,7 @@ use checkpoint::Checkpoint;
 use curve::{plot_curve, write_curve};
 
 mod adam;
+mod bench;
 mod checkpoint;
 mod cloning;
 mod config;
@@ -77,6 +78,7 @@ mod lockstep;
 mod ppo;
 mod takeover;
 
+pub use bench::{with_ppo_bench, PpoBench};
 pub use config::{
     ActionLoss, CloningConfig, CurriculumStage, PpoConfig, RevisitConfig, TakeoverConfig,
     TrainConfig,
@@ -217,14 +219,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         cfg.eval_maps_per_count,
     )?;
 
-    let shape = ObservationShape::of(config, &cfg.network);
-    let vs = nn::VarStore::new(Device::Cpu);
-    let net = PolicyNet::new(
-        &vs.root(),
-        &cfg.network,
-        shape,
-        config.episode.action_half_extent_m,
-    );
+    let (shape, vs, net) = network(cfg, config);
     let state = if opts.resume {
         let state = checkpoint.load()?;
         if &state.config != cfg {
@@ -241,26 +236,13 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         );
         state
     } else {
-        if let Some(path) = &cfg.initial_weights {
-            crate::learned::network::load_weights(&vs, path)?;
-            eprintln!("starting from {}", path.display());
-        }
+        load_initial_weights(cfg, &vs)?;
         let greedy_eval = evaluate_planner(names::GREEDY, &files, config, &eval_pool)?;
         eprintln!(
             "greedy on the held-out maps: {:.2} reward, {:.1} % failures",
             greedy_eval.reward_mean, greedy_eval.failure_pct
         );
-        TrainState {
-            config: cfg.clone(),
-            phase: Phase::Cloning,
-            cloning_epochs_done: 0,
-            ppo_iterations_done: 0,
-            policy_steps: 0,
-            rows: Vec::new(),
-            greedy_eval,
-            best: None,
-            wall_s: 0.0,
-        }
+        TrainState::fresh(cfg, greedy_eval)
     };
     let wall_before_s = state.wall_s;
     let mut trainer = Trainer {
@@ -298,6 +280,48 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         return Ok(());
     }
     trainer.finish(opts)
+}
+
+impl TrainState {
+    /// The state of a run that has not started.
+    fn fresh(cfg: &TrainConfig, greedy_eval: EvalSummary) -> Self {
+        Self {
+            config: cfg.clone(),
+            phase: Phase::Cloning,
+            cloning_epochs_done: 0,
+            ppo_iterations_done: 0,
+            policy_steps: 0,
+            rows: Vec::new(),
+            greedy_eval,
+            best: None,
+            wall_s: 0.0,
+        }
+    }
+}
+
+/// The recipe's network, freshly initialised.
+fn network(
+    cfg: &TrainConfig,
+    config: &ExperimentConfig,
+) -> (ObservationShape, nn::VarStore, PolicyNet) {
+    let shape = ObservationShape::of(config, &cfg.network);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(
+        &vs.root(),
+        &cfg.network,
+        shape,
+        config.episode.action_half_extent_m,
+    );
+    (shape, vs, net)
+}
+
+/// The recipe's `initial_weights`, if it names any, into `vs`.
+fn load_initial_weights(cfg: &TrainConfig, vs: &nn::VarStore) -> anyhow::Result<()> {
+    if let Some(path) = &cfg.initial_weights {
+        crate::learned::network::load_weights(vs, path)?;
+        eprintln!("starting from {}", path.display());
+    }
+    Ok(())
 }
 
 impl<'a> Trainer<'a> {

@@ -13,7 +13,7 @@ use super::adam::Adam;
 use super::curve::CurveRow;
 use super::lockstep::{displacements, policy_step};
 use super::{Phase, Trainer};
-use crate::learned::env::TrainEnv;
+use crate::learned::env::{EnvStep, TrainEnv};
 use crate::learned::network::{LstmState, ObservationBatch};
 use crate::observation::PolicyObservation;
 use crate::util::mix_seed;
@@ -44,11 +44,12 @@ impl<'a> Trainer<'a> {
             tch::manual_seed(mix_seed(&[self.recipe.seed, 0x990, iteration as u64]) as i64);
             let allowed = recipe.curriculum_at(iteration).to_vec();
             let rollout = self.rollout(&mut envs, &mut lstm, &mut keep, &allowed)?;
+            let collection_s = iteration_started.elapsed().as_secs_f64();
             self.state.policy_steps += (p.envs * p.horizon_steps) as u64;
             let actor_on = iteration >= p.critic_warmup_iterations;
             let losses = self.ppo_update(&mut opt, &rollout, actor_on)?;
-            let steps_per_s =
-                (p.envs * p.horizon_steps) as f64 / iteration_started.elapsed().as_secs_f64();
+            let iteration_s = iteration_started.elapsed().as_secs_f64();
+            let steps_per_s = (p.envs * p.horizon_steps) as f64 / iteration_s;
             let done = iteration + 1;
             let evaluate = done % p.eval_every_iterations == 0 || done == p.iterations;
             let eval = if evaluate {
@@ -60,13 +61,14 @@ impl<'a> Trainer<'a> {
                 .then(|| rollout.ended.iter().sum::<f64>() / rollout.ended.len() as f64);
             self.progress.inc();
             self.progress.say(format!(
-                "ppo {done}/{}: obstacles {allowed:?}, {} episodes ended{}, policy {:.4}, value {:.4}, action spread {:.2} m, {steps_per_s:.0} policy steps/s, {:.0} s",
+                "ppo {done}/{}: obstacles {allowed:?}, {} episodes ended{}, policy {:.4}, value {:.4}, action spread {:.2} m, {steps_per_s:.0} policy steps/s (collection {collection_s:.1} s, update {:.1} s), {:.0} s",
                 p.iterations,
                 rollout.ended.len(),
                 mean_reward.map_or(String::new(), |r| format!(" (mean reward {r:.2})")),
                 losses[0],
                 losses[1],
                 losses[3],
+                iteration_s - collection_s,
                 self.wall_s()
             ));
             self.state.rows.push(CurveRow {
@@ -116,6 +118,49 @@ impl<'a> Trainer<'a> {
             .collect()
     }
 
+    /// One lockstep step: every environment's observation, one batched
+    /// forward pass, sampled actions, and every environment advanced by one
+    /// policy step with its MPC. Moves `lstm` on and sets `keep` to 0.0
+    /// where an episode ended.
+    pub(super) fn lockstep_step(
+        &self,
+        envs: &mut [TrainEnv<'a>],
+        lstm: &mut LstmState,
+        keep: &mut [f32],
+        allowed: &[usize],
+    ) -> anyhow::Result<(StepRecord, Vec<EnvStep>)> {
+        let grid = self.shape.action_grid.as_ref();
+        let observations: Vec<PolicyObservation> = envs
+            .par_iter_mut()
+            .map(|env| env.observation(grid))
+            .collect();
+        let (obs, heads, next) = policy_step(
+            &self.net,
+            &observations,
+            &lstm.masked(&Tensor::from_slice(keep)),
+        )?;
+        *lstm = next;
+        let action = heads.sample();
+        let log_prob = heads.log_prob(&action);
+        let deltas = displacements(&action, self.net.action_half_extent_m())?;
+        let pool = self.train_pool;
+        let outcomes: Vec<EnvStep> = envs
+            .par_iter_mut()
+            .zip(deltas)
+            .map(|(env, delta)| env.step(delta, pool, allowed))
+            .collect();
+        for (k, o) in keep.iter_mut().zip(&outcomes) {
+            *k = if o.done { 0.0 } else { 1.0 };
+        }
+        let record = StepRecord {
+            obs,
+            action,
+            log_prob,
+            value: heads.value,
+        };
+        Ok((record, outcomes))
+    }
+
     /// Steps every environment `horizon_steps` times with sampled actions.
     /// `lstm` and `keep` (0.0 where an episode starts at the next step)
     /// carry over between iterations.
@@ -134,45 +179,20 @@ impl<'a> Trainer<'a> {
         let mut keeps = Vec::with_capacity(s * e);
         let mut rewards = Vec::with_capacity(s * e);
         let mut dones = Vec::with_capacity(s * e);
-        let scale = self.net.action_half_extent_m();
-        let pool = self.train_pool;
-        let grid = self.shape.action_grid.as_ref();
         for _ in 0..s {
-            let observations: Vec<PolicyObservation> = envs
-                .par_iter_mut()
-                .map(|env| env.observation(grid))
-                .collect();
             keeps.extend_from_slice(keep);
-            let (obs, heads, next) = policy_step(
-                &self.net,
-                &observations,
-                &lstm.masked(&Tensor::from_slice(keep)),
-            )?;
-            *lstm = next;
-            let action = heads.sample();
-            let log_prob = heads.log_prob(&action);
-            let deltas = displacements(&action, scale)?;
-            let outcomes: Vec<_> = envs
-                .par_iter_mut()
-                .zip(deltas)
-                .map(|(env, delta)| env.step(delta, pool, allowed))
-                .collect();
-            for (i, o) in outcomes.iter().enumerate() {
+            let (record, outcomes) = self.lockstep_step(envs, lstm, keep, allowed)?;
+            for o in &outcomes {
                 rewards.push(o.reward as f32);
                 dones.push(if o.done { 1.0f32 } else { 0.0 });
-                keep[i] = if o.done { 0.0 } else { 1.0 };
-                if let Some(end) = o.ended {
+                if let Some(end) = &o.ended {
                     ended.push(end.reward);
                 }
             }
-            steps.push(StepRecord {
-                obs,
-                action,
-                log_prob,
-                value: heads.value,
-            });
+            steps.push(record);
         }
         // The value after the last step bootstraps the unfinished episodes.
+        let grid = self.shape.action_grid.as_ref();
         let observations: Vec<PolicyObservation> = envs
             .par_iter_mut()
             .map(|env| env.observation(grid))
@@ -242,61 +262,81 @@ impl<'a> Trainer<'a> {
         actor_on: bool,
     ) -> anyhow::Result<[f64; 4]> {
         let p = &self.recipe.ppo;
-        let (t, e) = (p.horizon_steps as i64, p.envs as i64);
+        let e = p.envs as i64;
         let per = e / p.minibatches as i64;
-        let (c, m, l) = (
-            self.shape.map_channels,
-            self.shape.map_side,
-            self.shape.local_side,
-        );
         let mut sums = [0.0f64; 4];
         let mut count = 0.0;
         for _ in 0..p.epochs {
             let order = Tensor::randperm(e, (Kind::Int64, Device::Cpu));
             for k in 0..p.minibatches as i64 {
                 let idx = order.narrow(0, k * per, per);
-                let n = t * per;
-                let obs = ObservationBatch {
-                    maps: r.maps.index_select(1, &idx).reshape([n, c, m, m]),
-                    local: r.local.index_select(1, &idx).reshape([n, 1, l, l]),
-                    state: r.state.index_select(1, &idx).reshape([n, -1]),
-                    feasible: r.feasible.as_ref().map(|f| {
-                        let side = f.size()[2];
-                        f.index_select(1, &idx).reshape([n, side, side])
-                    }),
-                };
-                let init = LstmState {
-                    h: r.initial.h.index_select(0, &idx),
-                    c: r.initial.c.index_select(0, &idx),
-                };
-                let keep = r.keep.index_select(1, &idx);
-                let (heads, recon) = self.net.sequence(&obs, t, per, &init, &keep);
-                let actions = r.actions.index_select(1, &idx).reshape([n, 2]);
-                let old_log_prob = r.log_probs.index_select(1, &idx).reshape([n]);
-                let adv = r.advantages.index_select(1, &idx).reshape([n]);
-                let adv = (&adv - adv.mean(Kind::Float)) / (adv.std(true) + 1e-8);
-                let returns = r.returns.index_select(1, &idx).reshape([n]);
-                let log_prob = heads.log_prob(&actions);
-                let ratio = (&log_prob - old_log_prob).exp();
-                let surrogate = -(&ratio * &adv)
-                    .min_other(&(ratio.clamp(1.0 - p.clip, 1.0 + p.clip) * &adv))
-                    .mean(Kind::Float);
-                let value = heads.value.huber_loss(&returns, tch::Reduction::Mean, 1.0);
-                let entropy = heads.entropy().mean(Kind::Float);
-                let recon = recon.mean(Kind::Float);
-                let mut loss = &value * p.value_weight + &recon * p.reconstruction_weight;
-                if actor_on {
-                    loss = loss + &surrogate - &entropy * p.entropy_weight;
+                let losses = self.minibatch_update(opt, r, &idx, actor_on);
+                for (sum, loss) in sums.iter_mut().zip(losses) {
+                    *sum += loss;
                 }
-                opt.backward_step_clip_norm(&loss, p.max_grad_norm);
-                for (s, v) in sums.iter_mut().zip([&surrogate, &value, &recon]) {
-                    *s += v.double_value(&[]);
-                }
-                sums[3] += heads.spread_m();
                 count += 1.0;
             }
         }
         Ok(sums.map(|s| s / count))
+    }
+
+    /// One clipped-surrogate step on the environment sequences `idx` of
+    /// `r`: (surrogate, value, reconstruction, action spread in m).
+    pub(super) fn minibatch_update(
+        &self,
+        opt: &mut Adam,
+        r: &Rollout,
+        idx: &Tensor,
+        actor_on: bool,
+    ) -> [f64; 4] {
+        let p = &self.recipe.ppo;
+        let t = p.horizon_steps as i64;
+        let per = idx.size()[0];
+        let (c, m, l) = (
+            self.shape.map_channels,
+            self.shape.map_side,
+            self.shape.local_side,
+        );
+        let n = t * per;
+        let obs = ObservationBatch {
+            maps: r.maps.index_select(1, idx).reshape([n, c, m, m]),
+            local: r.local.index_select(1, idx).reshape([n, 1, l, l]),
+            state: r.state.index_select(1, idx).reshape([n, -1]),
+            feasible: r.feasible.as_ref().map(|f| {
+                let side = f.size()[2];
+                f.index_select(1, idx).reshape([n, side, side])
+            }),
+        };
+        let init = LstmState {
+            h: r.initial.h.index_select(0, idx),
+            c: r.initial.c.index_select(0, idx),
+        };
+        let keep = r.keep.index_select(1, idx);
+        let (heads, recon) = self.net.sequence(&obs, t, per, &init, &keep);
+        let actions = r.actions.index_select(1, idx).reshape([n, 2]);
+        let old_log_prob = r.log_probs.index_select(1, idx).reshape([n]);
+        let adv = r.advantages.index_select(1, idx).reshape([n]);
+        let adv = (&adv - adv.mean(Kind::Float)) / (adv.std(true) + 1e-8);
+        let returns = r.returns.index_select(1, idx).reshape([n]);
+        let log_prob = heads.log_prob(&actions);
+        let ratio = (&log_prob - old_log_prob).exp();
+        let surrogate = -(&ratio * &adv)
+            .min_other(&(ratio.clamp(1.0 - p.clip, 1.0 + p.clip) * &adv))
+            .mean(Kind::Float);
+        let value = heads.value.huber_loss(&returns, tch::Reduction::Mean, 1.0);
+        let entropy = heads.entropy().mean(Kind::Float);
+        let recon = recon.mean(Kind::Float);
+        let mut loss = &value * p.value_weight + &recon * p.reconstruction_weight;
+        if actor_on {
+            loss = loss + &surrogate - &entropy * p.entropy_weight;
+        }
+        opt.backward_step_clip_norm(&loss, p.max_grad_norm);
+        [
+            surrogate.double_value(&[]),
+            value.double_value(&[]),
+            recon.double_value(&[]),
+            heads.spread_m(),
+        ]
     }
 }
 
