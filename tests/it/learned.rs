@@ -587,11 +587,16 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     let grid_ppo = stage("grid_ppo.toml");
     assert_eq!(grid_ppo.initial_weights, weights("grid_dagger5"));
     assert!(grid_ppo.cloning.epochs == 0 && grid_ppo.cloning.dagger_rounds == 0);
+    // The long PPO run over several sittings continues stage 2.
+    let grid_ppo_long = stage("grid_ppo_long.toml");
+    assert_eq!(grid_ppo_long.initial_weights, weights("grid_ppo"));
+    assert!(grid_ppo_long.cloning.epochs == 0 && grid_ppo_long.cloning.dagger_rounds == 0);
     let grid_takeover = stage("grid_takeover.toml");
     assert_eq!(grid_takeover.initial_weights, weights("grid"));
     for recipe in [
         &grid,
         &grid_ppo,
+        &grid_ppo_long,
         &stage("grid.toml"),
         &stage("grid_alternatives.toml"),
         &grid_takeover,
@@ -601,9 +606,6 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     }
 }
 
-/// Writes `scenario` and a recipe (`recipe`, which names the scenario as
-/// `SCENARIO`) into `dir` and trains from scratch; returns the options used
-/// and the scenario's path.
 /// Writes the scenario and the recipe (its `SCENARIO` replaced by the
 /// scenario's path) to `dir`: the options of a run and the scenario's path.
 fn short_recipe(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathBuf) {
@@ -626,6 +628,7 @@ fn short_recipe(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, Path
     (opts, scenario_path)
 }
 
+/// [`short_recipe`], trained from scratch.
 fn train_short(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathBuf) {
     let (opts, scenario_path) = short_recipe(dir, scenario, recipe);
     train::run(&opts).unwrap();
