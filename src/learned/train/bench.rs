@@ -10,7 +10,10 @@ use tch::{Device, Kind, Tensor};
 use super::adam::Adam;
 use super::checkpoint::Checkpoint;
 use super::ppo::Rollout;
-use super::{load_initial_weights, network, EvalSummary, Phase, TrainConfig, TrainState, Trainer};
+use super::{
+    load_initial_weights, network, training_maps, EvalSummary, Phase, TrainConfig, TrainState,
+    Trainer,
+};
 use crate::config::Scenario;
 use crate::learned::env::{MapPool, TrainEnv};
 use crate::learned::network::LstmState;
@@ -90,12 +93,7 @@ pub fn with_ppo_bench(recipe: &Path, f: impl FnOnce(&mut PpoBench<'_>)) -> anyho
         .build_global();
     tch::set_num_threads(cfg.threads as i32);
     tch::manual_seed(cfg.seed as i64);
-    let train_pool = MapPool::generate(
-        config,
-        cfg.train_map_seed,
-        &cfg.obstacle_counts,
-        cfg.train_maps_per_count,
-    )?;
+    let train_pool = training_maps(&cfg, config)?;
     let no_maps = MapPool::generate(config, cfg.eval_map_seed, &cfg.obstacle_counts, 0)?;
     let (shape, vs, net) = network(&cfg, config);
     load_initial_weights(&cfg, &vs)?;

@@ -206,12 +206,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         "drawing {} training and {} evaluation maps per count",
         cfg.train_maps_per_count, cfg.eval_maps_per_count
     );
-    let train_pool = MapPool::generate(
-        config,
-        cfg.train_map_seed,
-        &cfg.obstacle_counts,
-        cfg.train_maps_per_count,
-    )?;
+    let train_pool = training_maps(cfg, config)?;
     let eval_pool = MapPool::generate(
         config,
         cfg.eval_map_seed,
@@ -297,6 +292,16 @@ impl TrainState {
             wall_s: 0.0,
         }
     }
+}
+
+/// The recipe's training maps.
+fn training_maps(cfg: &TrainConfig, config: &ExperimentConfig) -> anyhow::Result<MapPool> {
+    MapPool::generate(
+        config,
+        cfg.train_map_seed,
+        &cfg.obstacle_counts,
+        cfg.train_maps_per_count,
+    )
 }
 
 /// The recipe's network, freshly initialised.

@@ -14,7 +14,7 @@ use super::curve::CurveRow;
 use super::lockstep::{displacements, policy_step};
 use super::{Phase, Trainer};
 use crate::learned::env::{EnvStep, TrainEnv};
-use crate::learned::network::{LstmState, ObservationBatch};
+use crate::learned::network::{Heads, LstmState, ObservationBatch};
 use crate::observation::PolicyObservation;
 use crate::util::mix_seed;
 use crate::util::Progress;
@@ -118,6 +118,24 @@ impl<'a> Trainer<'a> {
             .collect()
     }
 
+    /// Every environment's observation and one batched forward pass from
+    /// `lstm`, zeroed where `keep` is 0.0: the batch, the heads and the next state.
+    fn act(
+        &self,
+        envs: &[TrainEnv<'a>],
+        lstm: &LstmState,
+        keep: &[f32],
+    ) -> anyhow::Result<(ObservationBatch, Heads, LstmState)> {
+        let grid = self.shape.action_grid.as_ref();
+        let observations: Vec<PolicyObservation> =
+            envs.par_iter().map(|env| env.observation(grid)).collect();
+        policy_step(
+            &self.net,
+            &observations,
+            &lstm.masked(&Tensor::from_slice(keep)),
+        )
+    }
+
     /// One lockstep step: every environment's observation, one batched
     /// forward pass, sampled actions, and every environment advanced by one
     /// policy step with its MPC. Moves `lstm` on and sets `keep` to 0.0
@@ -129,16 +147,7 @@ impl<'a> Trainer<'a> {
         keep: &mut [f32],
         allowed: &[usize],
     ) -> anyhow::Result<(StepRecord, Vec<EnvStep>)> {
-        let grid = self.shape.action_grid.as_ref();
-        let observations: Vec<PolicyObservation> = envs
-            .par_iter_mut()
-            .map(|env| env.observation(grid))
-            .collect();
-        let (obs, heads, next) = policy_step(
-            &self.net,
-            &observations,
-            &lstm.masked(&Tensor::from_slice(keep)),
-        )?;
+        let (obs, heads, next) = self.act(envs, lstm, keep)?;
         *lstm = next;
         let action = heads.sample();
         let log_prob = heads.log_prob(&action);
@@ -192,16 +201,7 @@ impl<'a> Trainer<'a> {
             steps.push(record);
         }
         // The value after the last step bootstraps the unfinished episodes.
-        let grid = self.shape.action_grid.as_ref();
-        let observations: Vec<PolicyObservation> = envs
-            .par_iter_mut()
-            .map(|env| env.observation(grid))
-            .collect();
-        let (_, heads, _) = policy_step(
-            &self.net,
-            &observations,
-            &lstm.masked(&Tensor::from_slice(keep)),
-        )?;
+        let (_, heads, _) = self.act(envs, lstm, keep)?;
         let values: Vec<f32> = Vec::<f32>::try_from(
             Tensor::stack(
                 &steps
