@@ -272,6 +272,41 @@ pub struct ObservationBatch {
 }
 
 impl ObservationBatch {
+    /// The batches one after another, `[Σ N, …]`.
+    pub fn concat(batches: &[&ObservationBatch]) -> Self {
+        let cat = |field: &dyn Fn(&ObservationBatch) -> &Tensor| {
+            Tensor::cat(&batches.iter().map(|b| field(b)).collect::<Vec<_>>(), 0)
+        };
+        Self {
+            maps: cat(&|b| &b.maps),
+            local: cat(&|b| &b.local),
+            state: cat(&|b| &b.state),
+            feasible: batches
+                .iter()
+                .all(|b| b.feasible.is_some())
+                .then(|| cat(&|b| b.feasible.as_ref().expect("checked"))),
+        }
+    }
+
+    /// Of `steps` × `envs` observations, step by step, the whole sequences
+    /// of the environments `idx`, step by step: `[steps · |idx|, …]`.
+    pub fn sequences(&self, steps: i64, envs: i64, idx: &Tensor) -> Self {
+        let pick = |x: &Tensor| {
+            let item = x.size()[1..].to_vec();
+            let by_env: Vec<i64> = [steps, envs].iter().chain(&item).copied().collect();
+            let flat: Vec<i64> = std::iter::once(-1).chain(item.iter().copied()).collect();
+            x.view(by_env.as_slice())
+                .index_select(1, idx)
+                .reshape(flat.as_slice())
+        };
+        Self {
+            maps: pick(&self.maps),
+            local: pick(&self.local),
+            state: pick(&self.state),
+            feasible: self.feasible.as_ref().map(pick),
+        }
+    }
+
     /// One all-zero observation of `shape` (for probing and tracing a network).
     pub fn zeros(shape: ObservationShape) -> Self {
         let (c, m, l) = (shape.map_channels, shape.map_side, shape.local_side);

@@ -226,23 +226,13 @@ impl<'a> Trainer<'a> {
         );
         let t = s as i64;
         let en = e as i64;
-        let (c, m, l) = (
-            self.shape.map_channels,
-            self.shape.map_side,
-            self.shape.local_side,
-        );
         let stack = |f: &dyn Fn(&StepRecord) -> Tensor| {
             Tensor::stack(&steps.iter().map(f).collect::<Vec<_>>(), 0)
         };
         Ok(Rollout {
-            maps: stack(&|r| r.obs.maps.shallow_clone()).view([t, en, c, m, m]),
-            local: stack(&|r| r.obs.local.shallow_clone()).view([t, en, 1, l, l]),
-            state: stack(&|r| r.obs.state.shallow_clone()).view([t, en, -1]),
-            feasible: self.shape.action_grid.map(|g| {
-                let side = g.cells_per_side as i64;
-                stack(&|r| r.obs.feasible.as_ref().expect("checked").shallow_clone())
-                    .view([t, en, side, side])
-            }),
+            observations: ObservationBatch::concat(
+                &steps.iter().map(|r| &r.obs).collect::<Vec<_>>(),
+            ),
             actions: stack(&|r| r.action.shallow_clone()).view([t, en, 2]),
             log_probs: stack(&|r| r.log_prob.shallow_clone()).view([t, en]),
             keep: Tensor::from_slice(&keeps).view([t, en]),
@@ -292,21 +282,8 @@ impl<'a> Trainer<'a> {
         let p = &self.recipe.ppo;
         let t = p.horizon_steps as i64;
         let per = idx.size()[0];
-        let (c, m, l) = (
-            self.shape.map_channels,
-            self.shape.map_side,
-            self.shape.local_side,
-        );
         let n = t * per;
-        let obs = ObservationBatch {
-            maps: r.maps.index_select(1, idx).reshape([n, c, m, m]),
-            local: r.local.index_select(1, idx).reshape([n, 1, l, l]),
-            state: r.state.index_select(1, idx).reshape([n, -1]),
-            feasible: r.feasible.as_ref().map(|f| {
-                let side = f.size()[2];
-                f.index_select(1, idx).reshape([n, side, side])
-            }),
-        };
+        let obs = r.observations.sequences(t, p.envs as i64, idx);
         let init = LstmState {
             h: r.initial.h.index_select(0, idx),
             c: r.initial.c.index_select(0, idx),
@@ -351,11 +328,8 @@ pub(super) struct StepRecord {
 
 /// A rollout, time-major: `[S, E, …]`.
 pub(super) struct Rollout {
-    maps: Tensor,
-    local: Tensor,
-    state: Tensor,
-    /// The action-grid masks, `[S, E, G, G]`, for a grid head.
-    feasible: Option<Tensor>,
+    /// Every step's observations, `[S · E, …]` (step by step).
+    observations: ObservationBatch,
     actions: Tensor,
     log_probs: Tensor,
     /// 0.0 where an episode starts at that step.
