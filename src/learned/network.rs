@@ -1010,12 +1010,19 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
     })
 }
 
-/// Saves the variables of `vs` as safetensors, through a temporary file so
-/// that a crash never leaves a truncated file under `path`.
+/// Saves the variables of `vs` as safetensors (see [`write_safetensors_atomic`]).
 pub fn save_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
+    write_safetensors_atomic(path, |tmp| vs.save(tmp))
+}
+
+/// Writes a safetensors file with `write`, through a temporary file so
+/// that a crash never leaves a truncated file under `path`.
+pub fn write_safetensors_atomic(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), tch::TchError>,
+) -> anyhow::Result<()> {
     let tmp = path.with_extension("tmp.safetensors");
-    vs.save(&tmp)
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    write(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path)
         .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
 }

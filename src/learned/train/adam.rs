@@ -8,6 +8,8 @@ use std::path::Path;
 use anyhow::{bail, Context};
 use tch::{nn, Kind, Tensor};
 
+use crate::learned::network::write_safetensors_atomic;
+
 /// Decay rate of the first moment (the usual Adam value, libtorch's default).
 const BETA1: f64 = 0.9;
 /// Decay rate of the second moment (the usual Adam value, libtorch's default).
@@ -109,11 +111,7 @@ impl Adam {
             tensors.push((format!("second.{}", p.name), p.second.shallow_clone()));
         }
         tensors.push((STEPS.to_string(), Tensor::from_slice(&[self.steps])));
-        let tmp = path.with_extension("tmp.safetensors");
-        Tensor::write_safetensors(&tensors, &tmp)
-            .with_context(|| format!("cannot write {}", tmp.display()))?;
-        std::fs::rename(&tmp, path)
-            .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+        write_safetensors_atomic(path, |tmp| Tensor::write_safetensors(&tensors, tmp))
     }
 
     /// Reads what [`Adam::save`] wrote, refusing a file that does not

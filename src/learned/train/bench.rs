@@ -124,9 +124,7 @@ pub fn with_ppo_bench(recipe: &Path, f: impl FnOnce(&mut PpoBench<'_>)) -> anyho
         paused: false,
     };
     let p = &cfg.ppo;
-    let mut envs = trainer.make_envs(0)?;
-    let mut lstm = LstmState::zeros(p.envs as i64, cfg.network.lstm_hidden);
-    let mut keep = vec![0.0f32; p.envs];
+    let (mut envs, mut lstm, mut keep) = trainer.fresh_episodes(0)?;
     let allowed = cfg.curriculum_at(0).to_vec();
     let started = Instant::now();
     let rollout = trainer.rollout(&mut envs, &mut lstm, &mut keep, &allowed)?;

@@ -29,17 +29,14 @@ impl<'a> Trainer<'a> {
         if first > 0 {
             opt.load(&self.checkpoint.optimizer_path())?;
         }
-        let hidden = self.recipe.network.lstm_hidden;
-        let (mut envs, mut lstm, mut keep) = (Vec::new(), LstmState::zeros(0, hidden), Vec::new());
+        let (mut envs, mut lstm, mut keep) = self.fresh_episodes(first)?;
         self.progress = Progress::new(p.iterations as u64, first as u64, "PPO iterations");
         for iteration in first..p.iterations {
             let iteration_started = Instant::now();
             // Fresh episodes wherever a resume could start, so that a resumed
             // run is the uninterrupted one.
-            if iteration == first || iteration % p.checkpoint_every_iterations == 0 {
-                envs = self.make_envs(iteration)?;
-                lstm = LstmState::zeros(p.envs as i64, hidden);
-                keep = vec![0.0f32; p.envs];
+            if iteration != first && iteration % p.checkpoint_every_iterations == 0 {
+                (envs, lstm, keep) = self.fresh_episodes(iteration)?;
             }
             tch::manual_seed(mix_seed(&[self.recipe.seed, 0x990, iteration as u64]) as i64);
             let allowed = recipe.curriculum_at(iteration).to_vec();
@@ -101,10 +98,14 @@ impl<'a> Trainer<'a> {
         Ok(())
     }
 
-    /// Fresh environments for PPO starting at `iteration`.
-    pub(super) fn make_envs(&self, iteration: usize) -> anyhow::Result<Vec<TrainEnv<'a>>> {
+    /// Fresh environments for PPO starting at `iteration`, with their LSTM
+    /// state zero and every `keep` 0.0 (each episode starts at the next step).
+    pub(super) fn fresh_episodes(
+        &self,
+        iteration: usize,
+    ) -> anyhow::Result<(Vec<TrainEnv<'a>>, LstmState, Vec<f32>)> {
         let allowed = self.recipe.curriculum_at(iteration);
-        (0..self.recipe.ppo.envs)
+        let envs = (0..self.recipe.ppo.envs)
             .map(|e| {
                 let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[
                     self.recipe.seed,
@@ -115,7 +116,10 @@ impl<'a> Trainer<'a> {
                 let scene = self.train_pool.draw(allowed, &mut rng);
                 TrainEnv::new(self.experiment, scene, rng)
             })
-            .collect()
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let lstm = LstmState::zeros(envs.len() as i64, self.recipe.network.lstm_hidden);
+        let keep = vec![0.0f32; envs.len()];
+        Ok((envs, lstm, keep))
     }
 
     /// Every environment's observation and one batched forward pass from
