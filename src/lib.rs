@@ -30,3 +30,8 @@ pub mod sweep;
 pub mod util;
 pub mod verify;
 pub mod world;
+
+/// mimalloc for every allocation of the process, libtorch's included (its
+/// `override` feature exports `malloc` and friends, which take precedence over glibc's).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
