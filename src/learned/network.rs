@@ -592,7 +592,41 @@ fn conv_side(side: i64, kernel: i64, stride: i64) -> i64 {
 
 struct Encoder {
     convs: Vec<nn::Conv2D>,
+    stride: i64,
     fc: nn::Linear,
+}
+
+/// A convolution of one observation (`x` [1, C, H, W], square, padding k/2)
+/// as one matrix product over its k × k patches, gathered through a strided
+/// view. For these small maps libtorch's own batch-1 paths (im2col, or
+/// oneDNN with a weight reorder per call) take about twice as long; a
+/// recommender call is mostly its convolutions.
+fn conv_single(conv: &nn::Conv2D, x: &Tensor, stride: i64) -> Tensor {
+    let [out_ch, in_ch, k, _] = conv.ws.size()[..] else {
+        unreachable!("a 2-d convolution has a 4-d weight")
+    };
+    let pad = k / 2;
+    let side = x.size()[2];
+    let out = conv_side(side, k, stride);
+    let padded_side = side + 2 * pad;
+    let patches = x
+        .constant_pad_nd([pad, pad, pad, pad])
+        .as_strided(
+            [in_ch, k, k, out, out],
+            [
+                padded_side * padded_side,
+                padded_side,
+                1,
+                stride * padded_side,
+                stride,
+            ],
+            None,
+        )
+        .reshape([in_ch * k * k, out * out]);
+    let bias = conv.bs.as_ref().expect("nn::conv2d has a bias");
+    bias.view([out_ch, 1])
+        .addmm(&conv.ws.view([out_ch, -1]), &patches)
+        .view([1, out_ch, out, out])
 }
 
 impl Encoder {
@@ -617,13 +651,20 @@ impl Encoder {
         }
         let last = *sides.last().expect("non-empty");
         let fc = nn::linear(p / "fc", ch * last * last, cfg.latent, Default::default());
-        (Self { convs, fc }, sides)
+        let stride = cfg.conv_stride;
+        (Self { convs, stride, fc }, sides)
     }
 
     fn forward(&self, x: &Tensor) -> Tensor {
+        let single = x.size()[0] == 1;
         let mut h = x.shallow_clone();
         for c in &self.convs {
-            h = h.apply(c).relu();
+            h = if single {
+                conv_single(c, &h, self.stride)
+            } else {
+                h.apply(c)
+            }
+            .relu();
         }
         h.flatten(1, -1).apply(&self.fc).relu()
     }
@@ -1030,6 +1071,40 @@ pub fn write_safetensors_atomic(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_single_observation_convolves_as_libtorch_does() {
+        tch::manual_seed(3);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let cfg = nn::ConvConfig {
+            stride: 2,
+            padding: 2,
+            ..Default::default()
+        };
+        // The encoder's shapes: 5 × 5 on an even side, 3 × 3 on an odd one.
+        for (conv, x) in [
+            (
+                nn::conv2d(vs.root() / "a", 2, 64, 5, cfg),
+                Tensor::randn([1, 2, 20, 20], (Kind::Float, Device::Cpu)),
+            ),
+            (
+                nn::conv2d(
+                    vs.root() / "b",
+                    32,
+                    8,
+                    3,
+                    nn::ConvConfig { padding: 1, ..cfg },
+                ),
+                Tensor::randn([1, 32, 5, 5], (Kind::Float, Device::Cpu)),
+            ),
+        ] {
+            let ours = conv_single(&conv, &x, 2);
+            let theirs = x.apply(&conv);
+            assert_eq!(ours.size(), theirs.size());
+            let worst = (ours - theirs).abs().max().double_value(&[]);
+            assert!(worst < 1e-4, "largest difference {worst}");
+        }
+    }
 
     #[test]
     fn gaussian_log_density_and_entropy_match_the_formulas() {
