@@ -579,7 +579,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     let shipped = LearnedConfig::load(Path::new("planners/learned.toml")).unwrap();
     assert_eq!(
         shipped.weights,
-        Path::new("learned/grid_ppo_long/iteration950.safetensors")
+        Path::new("learned/grid_ppo_long/iteration1400.safetensors")
     );
     let grid = stage("grid_dagger5.toml");
     assert_eq!(grid.initial_weights, None);
@@ -896,7 +896,7 @@ fn named_policy_files_are_rows_of_their_own() {
     export_torchscript(&vs, &net, &pt).unwrap();
     let out = dir.path().join("sweep");
     let planners = format!(
-        "learned,same=planners/learned/grid_ppo_long/iteration950.safetensors,mine={}",
+        "learned,same=planners/learned/grid_ppo_long/iteration1400.safetensors,mine={}",
         pt.display()
     );
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
