@@ -586,6 +586,18 @@ pub fn gaussian_entropy(log_std: &Tensor) -> Tensor {
     )
 }
 
+/// An observation batch's action-grid mask, flattened to [N, G²].
+fn grid_mask(feasible: Option<&Tensor>) -> Tensor {
+    feasible
+        .expect("an observation batch of a grid-head network carries the mask (ObservationShape::check)")
+        .flatten(1, -1)
+}
+
+/// The grid actor's logits with the infeasible points pushed out of reach.
+fn masked_logits(logits: &Tensor, feasible: &Tensor) -> Tensor {
+    logits + (feasible.ones_like() - feasible) * INFEASIBLE_LOGIT
+}
+
 fn conv_side(side: i64, kernel: i64, stride: i64) -> i64 {
     (side + 2 * (kernel / 2) - kernel) / stride + 1
 }
@@ -596,37 +608,63 @@ struct Encoder {
     fc: nn::Linear,
 }
 
-/// A convolution of one observation (`x` [1, C, H, W], square, padding k/2)
-/// as one matrix product over its k × k patches, gathered through a strided
-/// view. For these small maps libtorch's own batch-1 paths (im2col, or
-/// oneDNN with a weight reorder per call) take about twice as long; a
-/// recommender call is mostly its convolutions.
+/// A convolution of one observation (`x` [1, C, H, W], square, padding
+/// k/2, not requiring a gradient) as one matrix product over its k × k
+/// patches, gathered in plain Rust. For these small maps libtorch's own
+/// batch-1 paths (im2col, or oneDNN with a weight reorder per call) take
+/// about twice as long, and a strided-view gather through its generic copy
+/// loop a quarter of a recommender call; a call is mostly its convolutions.
 fn conv_single(conv: &nn::Conv2D, x: &Tensor, stride: i64) -> Tensor {
     let [out_ch, in_ch, k, _] = conv.ws.size()[..] else {
         unreachable!("a 2-d convolution has a 4-d weight")
     };
-    let pad = k / 2;
     let side = x.size()[2];
     let out = conv_side(side, k, stride);
-    let padded_side = side + 2 * pad;
-    let patches = x
-        .constant_pad_nd([pad, pad, pad, pad])
-        .as_strided(
-            [in_ch, k, k, out, out],
-            [
-                padded_side * padded_side,
-                padded_side,
-                1,
-                stride * padded_side,
-                stride,
-            ],
-            None,
-        )
-        .reshape([in_ch * k * k, out * out]);
+    let input = Vec::<f32>::try_from(x.flatten(0, -1))
+        .expect("an encoder's input is a float tensor on the CPU");
+    let patches = Tensor::from_slice(&gather_patches(
+        &input,
+        [in_ch, side, k, stride, out].map(|v| v as usize),
+    ))
+    .view([in_ch * k * k, out * out]);
     let bias = conv.bs.as_ref().expect("nn::conv2d has a bias");
     bias.view([out_ch, 1])
         .addmm(&conv.ws.view([out_ch, -1]), &patches)
         .view([1, out_ch, out, out])
+}
+
+/// The patch matrix of a zero-padded (by k/2) convolution of a
+/// [C, side, side] row-major image: row (c, ki, kj), column (oy, ox) holds
+/// pixel (c, oy·stride + ki − k/2, ox·stride + kj − k/2), or 0 outside.
+fn gather_patches(image: &[f32], [channels, side, k, stride, out]: [usize; 5]) -> Vec<f32> {
+    let pad = k / 2;
+    // For each kernel offset, the output indices o whose input index
+    // o·stride + offset − pad lies in [0, side).
+    let inside: Vec<(usize, usize)> = (0..k)
+        .map(|offset| {
+            let first = pad.saturating_sub(offset).div_ceil(stride);
+            let end = (side + pad - offset).div_ceil(stride).min(out);
+            (first, end.max(first))
+        })
+        .collect();
+    let cols = out * out;
+    let mut patches = vec![0.0; channels * k * k * cols];
+    let mut rows = patches.chunks_exact_mut(cols);
+    for plane in image.chunks_exact(side * side).take(channels) {
+        for (ki, &(y0, y1)) in inside.iter().enumerate() {
+            for (kj, &(x0, x1)) in inside.iter().enumerate() {
+                let row = rows.next().expect("one row per channel and kernel offset");
+                for oy in y0..y1 {
+                    let start = (oy * stride + ki - pad) * side + x0 * stride + kj - pad;
+                    let src = plane[start..].iter().step_by(stride);
+                    for (d, &v) in row[oy * out + x0..oy * out + x1].iter_mut().zip(src) {
+                        *d = v;
+                    }
+                }
+            }
+        }
+    }
+    patches
 }
 
 impl Encoder {
@@ -656,9 +694,11 @@ impl Encoder {
     }
 
     fn forward(&self, x: &Tensor) -> Tensor {
-        let single = x.size()[0] == 1;
         let mut h = x.shallow_clone();
         for c in &self.convs {
+            // The gather is not differentiable; an input that needs a
+            // gradient (a later layer while training) goes through libtorch.
+            let single = h.size()[0] == 1 && !h.requires_grad();
             h = if single {
                 conv_single(c, &h, self.stride)
             } else {
@@ -888,7 +928,7 @@ impl PolicyNet {
         let value = h.apply(&self.critic).squeeze_dim(1);
         let (Some(grid), Some(points)) = (self.cfg.action_grid, &self.grid_points) else {
             return Heads {
-                mean: a.narrow(1, 0, 2).tanh() * self.action_half_extent_m,
+                mean: self.gaussian_mean(&a),
                 distribution: ActionDistribution::Gaussian {
                     log_std: a
                         .narrow(1, 2, 2)
@@ -897,11 +937,8 @@ impl PolicyNet {
                 value,
             };
         };
-        let feasible = feasible
-            .expect("an observation batch of a grid-head network carries the mask (ObservationShape::check)")
-            .flatten(1, -1);
-        let masked = a + (feasible.ones_like() - &feasible) * INFEASIBLE_LOGIT;
-        let log_probs = masked.log_softmax(1, Kind::Float);
+        let feasible = grid_mask(feasible);
+        let log_probs = masked_logits(&a, &feasible).log_softmax(1, Kind::Float);
         let best = log_probs.argmax(1, false);
         Heads {
             mean: points.index_select(0, &best),
@@ -916,11 +953,34 @@ impl PolicyNet {
         }
     }
 
+    /// The Gaussian actor's mean δ from its outputs `a` [N, 4], m.
+    fn gaussian_mean(&self, a: &Tensor) -> Tensor {
+        a.narrow(1, 0, 2).tanh() * self.action_half_extent_m
+    }
+
     /// One policy step for a batch of N independent episodes.
     pub fn step(&self, obs: &ObservationBatch, state: &LstmState) -> (Heads, LstmState) {
         let (x, _, _) = self.features(obs);
         let next = self.lstm_step(&x, state);
         (self.heads(&next.h, obs.feasible.as_ref()), next)
+    }
+
+    /// The action of one policy step, [N, 2] (m), and the next state: the
+    /// heads' `mean` without the critic and the distribution, which acting
+    /// needs neither of (a recommender call is mostly per-op overhead).
+    pub fn act(&self, obs: &ObservationBatch, state: &LstmState) -> (Tensor, LstmState) {
+        let (x, _, _) = self.features(obs);
+        let next = self.lstm_step(&x, state);
+        let a = next.h.apply(&self.actor);
+        let mean = match &self.grid_points {
+            None => self.gaussian_mean(&a),
+            // The most likely feasible point: log-softmax keeps the order.
+            Some(points) => {
+                let best = masked_logits(&a, &grid_mask(obs.feasible.as_ref())).argmax(1, false);
+                points.index_select(0, &best)
+            }
+        };
+        (mean, next)
     }
 
     /// Runs sequences: `obs` holds T·B observations, time-major (row t·B + b
@@ -1081,20 +1141,19 @@ mod tests {
             padding: 2,
             ..Default::default()
         };
-        // The encoder's shapes: 5 × 5 on an even side, 3 × 3 on an odd one.
+        // The encoder's shapes: 5 × 5 on an even side, 3 × 3 on an even and an odd one.
+        let k3 = nn::ConvConfig { padding: 1, ..cfg };
         for (conv, x) in [
             (
                 nn::conv2d(vs.root() / "a", 2, 64, 5, cfg),
                 Tensor::randn([1, 2, 20, 20], (Kind::Float, Device::Cpu)),
             ),
             (
-                nn::conv2d(
-                    vs.root() / "b",
-                    32,
-                    8,
-                    3,
-                    nn::ConvConfig { padding: 1, ..cfg },
-                ),
+                nn::conv2d(vs.root() / "c", 64, 32, 3, k3),
+                Tensor::randn([1, 64, 10, 10], (Kind::Float, Device::Cpu)),
+            ),
+            (
+                nn::conv2d(vs.root() / "b", 32, 8, 3, k3),
                 Tensor::randn([1, 32, 5, 5], (Kind::Float, Device::Cpu)),
             ),
         ] {
@@ -1127,6 +1186,43 @@ mod tests {
 
     /// A grid-head network's heads on one blank observation whose mask
     /// allows only the points in `feasible` of a 5 × 5 grid over ±4 m.
+    #[test]
+    fn acting_takes_the_heads_mean_and_the_same_next_state() {
+        tch::manual_seed(5);
+        let grid = NetworkConfig {
+            action_grid: Some(ActionGrid {
+                cells_per_side: 17,
+                clearance_margin_m: 0.1,
+            }),
+            ..NetworkConfig::default()
+        };
+        for cfg in [NetworkConfig::default(), grid] {
+            let shape = ObservationShape::of(&ExperimentConfig::default(), &cfg);
+            let vs = nn::VarStore::new(Device::Cpu);
+            let net = PolicyNet::new(&vs.root(), &cfg, shape, 4.0);
+            let opts = (Kind::Float, Device::Cpu);
+            let mut obs = ObservationBatch::zeros(shape);
+            obs.maps = obs.maps.rand_like();
+            obs.local = obs.local.rand_like();
+            obs.state = Tensor::randn([1, STATE_FEATURES as i64], opts);
+            if let Some(f) = &obs.feasible {
+                obs.feasible = Some(f.rand_like().gt(0.5).to_kind(Kind::Float));
+            }
+            let state = LstmState {
+                h: Tensor::randn([1, cfg.lstm_hidden], opts),
+                c: Tensor::randn([1, cfg.lstm_hidden], opts),
+            };
+            let (heads, stepped) = tch::no_grad(|| net.step(&obs, &state));
+            let (action, acted) = tch::no_grad(|| net.act(&obs, &state));
+            assert!(
+                action.equal(&heads.mean),
+                "{action:?} against {:?}",
+                heads.mean
+            );
+            assert!(acted.h.equal(&stepped.h) && acted.c.equal(&stepped.c));
+        }
+    }
+
     fn grid_heads(feasible: &[usize]) -> Heads {
         let cfg = NetworkConfig {
             action_grid: Some(ActionGrid {

@@ -187,10 +187,7 @@ impl LearnedRecommender {
         let shown = self.path.display();
         let (delta, next) = tch::no_grad(|| -> anyhow::Result<(Tensor, LstmState)> {
             match &self.backend {
-                Backend::Native { net, .. } => {
-                    let (heads, next) = net.step(obs, &self.state);
-                    Ok((heads.mean, next))
-                }
+                Backend::Native { net, .. } => Ok(net.act(obs, &self.state)),
                 Backend::Script { module } => {
                     let inputs = [
                         &obs.maps,
