@@ -608,8 +608,18 @@ struct Encoder {
     fc: nn::Linear,
 }
 
+/// How the encoders convolve.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Convolutions {
+    /// libtorch's kernels: differentiable, and recorded by a trace.
+    Libtorch,
+    /// [`conv_single`] for a batch of one observation, libtorch's otherwise.
+    GatheredForOne,
+}
+
 /// A convolution of one observation (`x` [1, C, H, W], square, padding
-/// k/2, not requiring a gradient) as one matrix product over its k × k
+/// k/2; the result has no gradient and a trace would record the patches as
+/// a constant) as one matrix product over its k × k
 /// patches, gathered in plain Rust. For these small maps libtorch's own
 /// batch-1 paths (im2col, or oneDNN with a weight reorder per call) take
 /// about twice as long, and a strided-view gather through its generic copy
@@ -693,12 +703,10 @@ impl Encoder {
         (Self { convs, stride, fc }, sides)
     }
 
-    fn forward(&self, x: &Tensor) -> Tensor {
+    fn forward(&self, x: &Tensor, convolutions: Convolutions) -> Tensor {
+        let single = convolutions == Convolutions::GatheredForOne && x.size()[0] == 1;
         let mut h = x.shallow_clone();
         for c in &self.convs {
-            // The gather is not differentiable; an input that needs a
-            // gradient (a later layer while training) goes through libtorch.
-            let single = h.size()[0] == 1 && !h.requires_grad();
             h = if single {
                 conv_single(c, &h, self.stride)
             } else {
@@ -892,17 +900,14 @@ impl PolicyNet {
         self.action_half_extent_m
     }
 
-    /// The two codes, [N, latent] each.
-    fn codes(&self, obs: &ObservationBatch) -> (Tensor, Tensor) {
-        (
-            self.map_encoder.forward(&obs.maps),
-            self.local_encoder.forward(&obs.local),
-        )
-    }
-
     /// The LSTM input of every observation, [N, hidden[1]], and the two codes.
-    fn features(&self, obs: &ObservationBatch) -> (Tensor, Tensor, Tensor) {
-        let (zm, zl) = self.codes(obs);
+    fn features(
+        &self,
+        obs: &ObservationBatch,
+        convolutions: Convolutions,
+    ) -> (Tensor, Tensor, Tensor) {
+        let zm = self.map_encoder.forward(&obs.maps, convolutions);
+        let zl = self.local_encoder.forward(&obs.local, convolutions);
         let x = Tensor::cat(&[&zm, &zl, &obs.state], 1)
             .apply(&self.fc1)
             .relu()
@@ -960,16 +965,18 @@ impl PolicyNet {
 
     /// One policy step for a batch of N independent episodes.
     pub fn step(&self, obs: &ObservationBatch, state: &LstmState) -> (Heads, LstmState) {
-        let (x, _, _) = self.features(obs);
+        let (x, _, _) = self.features(obs, Convolutions::Libtorch);
         let next = self.lstm_step(&x, state);
         (self.heads(&next.h, obs.feasible.as_ref()), next)
     }
 
     /// The action of one policy step, [N, 2] (m), and the next state: the
     /// heads' `mean` without the critic and the distribution, which acting
-    /// needs neither of (a recommender call is mostly per-op overhead).
+    /// needs neither of (a recommender call is mostly per-op overhead), and
+    /// one observation convolved by [`conv_single`]. Not differentiable
+    /// and not traceable: [`PolicyNet::step`] is both.
     pub fn act(&self, obs: &ObservationBatch, state: &LstmState) -> (Tensor, LstmState) {
-        let (x, _, _) = self.features(obs);
+        let (x, _, _) = self.features(obs, Convolutions::GatheredForOne);
         let next = self.lstm_step(&x, state);
         let a = next.h.apply(&self.actor);
         let mean = match &self.grid_points {
@@ -997,7 +1004,7 @@ impl PolicyNet {
         init: &LstmState,
         keep: &Tensor,
     ) -> (Heads, Tensor) {
-        let (x, zm, zl) = self.features(obs);
+        let (x, zm, zl) = self.features(obs, Convolutions::Libtorch);
         let x = x.view([t, b, -1]);
         let mut s = init.masked(&keep.get(0));
         let mut hs = Vec::with_capacity(t as usize);
@@ -1187,7 +1194,7 @@ mod tests {
     /// A grid-head network's heads on one blank observation whose mask
     /// allows only the points in `feasible` of a 5 × 5 grid over ±4 m.
     #[test]
-    fn acting_takes_the_heads_mean_and_the_same_next_state() {
+    fn acting_takes_the_heads_mean_and_the_next_state() {
         tch::manual_seed(5);
         let grid = NetworkConfig {
             action_grid: Some(ActionGrid {
@@ -1214,12 +1221,14 @@ mod tests {
             };
             let (heads, stepped) = tch::no_grad(|| net.step(&obs, &state));
             let (action, acted) = tch::no_grad(|| net.act(&obs, &state));
+            // The same up to the rounding of the two convolution paths.
+            let close = |a: &Tensor, b: &Tensor| a.allclose(b, 1e-5, 1e-5, false);
             assert!(
-                action.equal(&heads.mean),
+                close(&action, &heads.mean),
                 "{action:?} against {:?}",
                 heads.mean
             );
-            assert!(acted.h.equal(&stepped.h) && acted.c.equal(&stepped.c));
+            assert!(close(&acted.h, &stepped.h) && close(&acted.c, &stepped.c));
         }
     }
 

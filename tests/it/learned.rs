@@ -373,19 +373,16 @@ fn saved_weights_load_to_the_same_actions() {
         let obs = episode_observations(&exp, 12);
         assert!(obs.len() >= 10);
 
-        // The in-memory network, stepped with its LSTM state carried.
+        // The in-memory network, acting with its LSTM state carried.
         let shape = ObservationShape::of(&exp, &net_cfg);
         let mut state = wtln::learned::network::LstmState::zeros(1, net_cfg.lstm_hidden);
         let direct: Vec<Vec2> = obs
             .iter()
             .map(|o| {
                 let b = ObservationBatch::from_observations(shape, &[o]).unwrap();
-                let (heads, next) = tch::no_grad(|| net.step(&b, &state));
+                let (action, next) = tch::no_grad(|| net.act(&b, &state));
                 state = next;
-                Vec2::new(
-                    heads.mean.double_value(&[0, 0]),
-                    heads.mean.double_value(&[0, 1]),
-                )
+                Vec2::new(action.double_value(&[0, 0]), action.double_value(&[0, 1]))
             })
             .collect();
 
