@@ -293,16 +293,22 @@ fn the_shipped_scenarios_and_maps_load() {
     }
 }
 
-/// The structured maps are solvable: MCTS and greedy reach the coverage
-/// goal on each, with the MPC, without touching anything.
+/// The structured maps are solvable: MCTS, greedy and the shipped learned
+/// policy reach the coverage goal on each, with the MPC, without touching
+/// anything (none of them is a training map).
 #[test]
-fn mcts_and_greedy_cover_every_shipped_map() {
+fn every_planner_covers_every_shipped_map() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/maps");
     let cfg = ExperimentConfig::default();
     let files = wtln::planners::PlannerFiles::default();
+    let planners: &[&str] = if cfg!(feature = "learned") {
+        &["mcts", "greedy", "learned"]
+    } else {
+        &["mcts", "greedy"]
+    };
     for entry in std::fs::read_dir(root).unwrap() {
         let scene = mapfile::load(&entry.unwrap().path(), &cfg).unwrap();
-        for planner in ["mcts", "greedy"] {
+        for &planner in planners {
             let (r, _) =
                 wtln::planners::run_episode(planner, "mpc", &files, &scene, &cfg, false).unwrap();
             assert!(
