@@ -34,7 +34,7 @@ pub mod world;
 /// mimalloc for every allocation of the process, libtorch's included (its
 /// `override` feature exports `malloc` and friends, which take precedence over glibc's).
 /// Built with `no_thp`: asked for transparent huge pages, every purge of freed
-/// memory cost the kernel a fresh 2 MiB page to zero, a quarter of the time of
-/// a PPO iteration (README, "Training").
+/// memory cost the kernel a fresh 2 MiB page to zero, about a fifth of the time
+/// of a PPO iteration (README, "Training").
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;

@@ -618,13 +618,14 @@ enum Convolutions {
 }
 
 /// A convolution of one observation (`x` [1, C, H, W], square, padding
-/// k/2; the result has no gradient and a trace would record the patches as
-/// a constant) as one matrix product over its k × k
-/// patches, gathered in plain Rust. For these small maps libtorch's own
-/// batch-1 paths (im2col, or oneDNN with a weight reorder per call) take
-/// about twice as long, and a strided-view gather through its generic copy
-/// loop a quarter of a recommender call; a call is mostly its convolutions.
+/// k/2) as one matrix product over its k × k patches, gathered in plain
+/// Rust: no gradient reaches `x`, and a trace would record the patches as a
+/// constant. For these small maps libtorch's own batch-1 paths (im2col, or
+/// oneDNN with a weight reorder per call) take about twice as long, and a
+/// strided-view gather through its generic copy loop took a quarter of a
+/// recommender call; a call is mostly its convolutions.
 fn conv_single(conv: &nn::Conv2D, x: &Tensor, stride: i64) -> Tensor {
+    debug_assert!(!x.requires_grad(), "the patch gather is not differentiable");
     let [out_ch, in_ch, k, _] = conv.ws.size()[..] else {
         unreachable!("a 2-d convolution has a 4-d weight")
     };
@@ -1191,8 +1192,6 @@ mod tests {
         );
     }
 
-    /// A grid-head network's heads on one blank observation whose mask
-    /// allows only the points in `feasible` of a 5 × 5 grid over ±4 m.
     #[test]
     fn acting_takes_the_heads_mean_and_the_next_state() {
         tch::manual_seed(5);
@@ -1232,6 +1231,8 @@ mod tests {
         }
     }
 
+    /// A grid-head network's heads on one blank observation whose mask
+    /// allows only the points in `feasible` of a 5 × 5 grid over ±4 m.
     fn grid_heads(feasible: &[usize]) -> Heads {
         let cfg = NetworkConfig {
             action_grid: Some(ActionGrid {
