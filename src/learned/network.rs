@@ -653,8 +653,11 @@ fn gather_patches(image: &[f32], [channels, side, k, stride, out]: [usize; 5]) -
     // o·stride + offset − pad lies in [0, side).
     let inside: Vec<(usize, usize)> = (0..k)
         .map(|offset| {
-            let first = pad.saturating_sub(offset).div_ceil(stride);
-            let end = (side + pad - offset).div_ceil(stride).min(out);
+            let first = pad.saturating_sub(offset).div_ceil(stride).min(out);
+            let end = (side + pad)
+                .saturating_sub(offset)
+                .div_ceil(stride)
+                .min(out);
             (first, end.max(first))
         })
         .collect();
@@ -665,6 +668,9 @@ fn gather_patches(image: &[f32], [channels, side, k, stride, out]: [usize; 5]) -
         for (ki, &(y0, y1)) in inside.iter().enumerate() {
             for (kj, &(x0, x1)) in inside.iter().enumerate() {
                 let row = rows.next().expect("one row per channel and kernel offset");
+                if x0 == x1 {
+                    continue; // this offset sees only padding
+                }
                 for oy in y0..y1 {
                     let start = (oy * stride + ki - pad) * side + x0 * stride + kj - pad;
                     let src = plane[start..].iter().step_by(stride);
@@ -1163,6 +1169,17 @@ mod tests {
             (
                 nn::conv2d(vs.root() / "b", 32, 8, 3, k3),
                 Tensor::randn([1, 32, 5, 5], (Kind::Float, Device::Cpu)),
+            ),
+            // A kernel wider than the padded map reaches past it on both sides.
+            (
+                nn::conv2d(
+                    vs.root() / "d",
+                    1,
+                    4,
+                    7,
+                    nn::ConvConfig { padding: 3, ..cfg },
+                ),
+                Tensor::randn([1, 1, 2, 2], (Kind::Float, Device::Cpu)),
             ),
         ] {
             let ours = conv_single(&conv, &x, 2);
