@@ -443,6 +443,11 @@ pub struct EpisodeConfig {
     pub coverage_beta: f64,
     /// Recommended references lie in the robot position ± this square, m.
     pub action_half_extent_m: f64,
+    /// A viewpoint is admissible when the distance field there is at least
+    /// the robot radius plus this, m (the original code's greedy candidate
+    /// rule; MCTS's primitives, the grid head's mask and the Python
+    /// environment use the same rule: [`crate::world::World::admissible_viewpoint`]).
+    pub viewpoint_clearance_margin_m: f64,
     /// Cells per side of the egocentric obstacle grid handed to planners.
     pub local_grid_cells: usize,
     /// Cell side of the egocentric obstacle grid, m.
@@ -456,6 +461,7 @@ impl Default for EpisodeConfig {
             t_max_s: 128.0,
             coverage_beta: 0.9,
             action_half_extent_m: 4.0,
+            viewpoint_clearance_margin_m: 0.1,
             local_grid_cells: 40,
             local_grid_cell_m: 0.1,
         }
@@ -473,6 +479,10 @@ impl EpisodeConfig {
             ));
         }
         check::positive("episode.action_half_extent_m", self.action_half_extent_m)?;
+        check::non_negative(
+            "episode.viewpoint_clearance_margin_m",
+            self.viewpoint_clearance_margin_m,
+        )?;
         check::at_least("episode.local_grid_cells", self.local_grid_cells, 1)?;
         check::positive("episode.local_grid_cell_m", self.local_grid_cell_m)
     }
@@ -661,6 +671,12 @@ impl ExperimentConfig {
         self.robot.validate()?;
         self.episode.validate()?;
         self.mpc.validate()
+    }
+
+    /// The distance field an admissible viewpoint needs: robot radius plus
+    /// `episode.viewpoint_clearance_margin_m`, m.
+    pub fn viewpoint_min_edf_m(&self) -> f64 {
+        self.robot.radius_m + self.episode.viewpoint_clearance_margin_m
     }
 }
 

@@ -23,10 +23,10 @@ use crate::util::Fnv1a;
 use crate::world::Scene;
 
 /// How an episode ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Outcome {
-    /// The coverage goal was reached.
-    Succeeded,
+    /// The coverage goal was reached, after this much simulated time, s.
+    Succeeded { completion_time_s: f64 },
     /// No coverage by `t_max`.
     TimedOut,
     /// The robot touched an obstacle or a wall.
@@ -35,7 +35,15 @@ pub enum Outcome {
 
 impl Outcome {
     pub fn succeeded(self) -> bool {
-        self == Outcome::Succeeded
+        matches!(self, Outcome::Succeeded { .. })
+    }
+
+    /// Simulated time to the coverage goal, s; `None` on failure.
+    pub fn completion_time_s(self) -> Option<f64> {
+        match self {
+            Outcome::Succeeded { completion_time_s } => Some(completion_time_s),
+            Outcome::TimedOut | Outcome::Collided => None,
+        }
     }
 
     /// The `failure` column of `episodes.csv`.
@@ -52,12 +60,10 @@ pub struct EpisodeRecord {
     pub obstacles: usize,
     pub map: usize,
     pub map_hash: String,
-    /// Written as the `success` and `failure` columns.
+    /// Written as the `success`, `failure` and `completion_time_s` columns.
     pub outcome: Outcome,
     /// Sum of normalised step rewards.
     pub reward: f64,
-    /// Simulated time to success, s; `None` on failure.
-    pub completion_time_s: Option<f64>,
     /// Simulated time when the episode ended, s.
     pub sim_time_s: f64,
     pub policy_steps: usize,
@@ -81,10 +87,12 @@ impl EpisodeRecord {
     /// The outcome in words, with its time: "covered in 55.5 s",
     /// "collision at 12.3 s" or "timeout: not covered by 128.0 s".
     pub fn outcome_in_words(&self) -> String {
-        match (self.outcome, self.completion_time_s) {
-            (Outcome::Succeeded, Some(t)) => format!("covered in {t:.1} s"),
-            (Outcome::Collided, _) => format!("collision at {:.1} s", self.sim_time_s),
-            _ => format!("timeout: not covered by {:.1} s", self.sim_time_s),
+        match self.outcome {
+            Outcome::Succeeded { completion_time_s } => {
+                format!("covered in {completion_time_s:.1} s")
+            }
+            Outcome::Collided => format!("collision at {:.1} s", self.sim_time_s),
+            Outcome::TimedOut => format!("timeout: not covered by {:.1} s", self.sim_time_s),
         }
     }
 }
@@ -111,7 +119,7 @@ impl FailureColumn {
 impl From<Outcome> for FailureColumn {
     fn from(o: Outcome) -> Self {
         match o {
-            Outcome::Succeeded => FailureColumn::None,
+            Outcome::Succeeded { .. } => FailureColumn::None,
             Outcome::TimedOut => FailureColumn::Timeout,
             Outcome::Collided => FailureColumn::Collision,
         }
@@ -153,7 +161,7 @@ impl From<EpisodeRecord> for EpisodeRow {
             success: r.outcome.succeeded(),
             failure: r.outcome.into(),
             reward: r.reward,
-            completion_time_s: r.completion_time_s,
+            completion_time_s: r.outcome.completion_time_s(),
             sim_time_s: r.sim_time_s,
             policy_steps: r.policy_steps,
             runtime_mean_s: r.runtime_mean_s,
@@ -172,23 +180,24 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
     type Error = String;
 
     fn try_from(r: EpisodeRow) -> Result<Self, String> {
-        let outcome = match (r.success, r.failure) {
-            (true, FailureColumn::None) => Outcome::Succeeded,
-            (false, FailureColumn::Timeout) => Outcome::TimedOut,
-            (false, FailureColumn::Collision) => Outcome::Collided,
-            (success, failure) => {
+        let outcome = match (r.success, r.failure, r.completion_time_s) {
+            (true, FailureColumn::None, Some(completion_time_s)) => {
+                Outcome::Succeeded { completion_time_s }
+            }
+            (false, FailureColumn::Timeout, None) => Outcome::TimedOut,
+            (false, FailureColumn::Collision, None) => Outcome::Collided,
+            (success, failure, time) if success != (failure == FailureColumn::None) => {
                 return Err(format!(
-                    "success {success} disagrees with failure {}",
+                    "success {success} disagrees with failure {} (completion time {time:?})",
                     failure.as_str()
                 ))
             }
+            (success, _, _) => {
+                return Err(format!(
+                    "a completion time is given exactly for successful episodes (success {success})"
+                ))
+            }
         };
-        if outcome.succeeded() != r.completion_time_s.is_some() {
-            return Err(format!(
-                "a completion time is given exactly for successful episodes (success {})",
-                r.success
-            ));
-        }
         Ok(Self {
             planner: r.planner,
             obstacles: r.obstacles,
@@ -196,7 +205,6 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
             map_hash: r.map_hash,
             outcome,
             reward: r.reward,
-            completion_time_s: r.completion_time_s,
             sim_time_s: r.sim_time_s,
             policy_steps: r.policy_steps,
             runtime_mean_s: r.runtime_mean_s,
@@ -225,7 +233,7 @@ pub enum Status {
 impl Status {
     /// Whether the episode ended at the coverage goal.
     pub fn succeeded(self) -> bool {
-        self == Status::Ended(Outcome::Succeeded)
+        matches!(self, Status::Ended(o) if o.succeeded())
     }
 }
 
@@ -371,6 +379,19 @@ impl<'s> Episode<'s> {
         )
     }
 
+    /// Runs one policy step towards robot position + `delta` (m, world
+    /// frame): the form in which learned policies and [`crate::env`] act.
+    /// [`run_episode`] hands a recommender's reference over in this form
+    /// too, so that an environment driven by a recommender's advice
+    /// repeats its episode bit for bit.
+    pub fn advance_by(
+        &mut self,
+        delta: Vec2,
+        controller: &mut dyn Controller,
+    ) -> PolicyStepOutcome {
+        self.advance(self.state.position + delta, controller)
+    }
+
     /// Runs one policy step towards `reference`: N_a simulation steps (fewer
     /// on a collision or the timeout), then the measurement, the belief
     /// update, the reward and the termination check.
@@ -430,7 +451,9 @@ impl<'s> Episode<'s> {
         self.status = if collided {
             Status::Ended(Outcome::Collided)
         } else if self.belief.entropy_of(world.free_cells()) <= goal {
-            Status::Ended(Outcome::Succeeded)
+            Status::Ended(Outcome::Succeeded {
+                completion_time_s: time_s,
+            })
         } else if self.steps >= max_steps {
             Status::Ended(Outcome::TimedOut)
         } else {
@@ -472,7 +495,6 @@ impl<'s> Episode<'s> {
             Status::Ended(o) => o,
             Status::Running => Outcome::TimedOut,
         };
-        let success = outcome.succeeded();
         EpisodeRecord {
             planner: planner.to_string(),
             obstacles: self.scene.obstacle_count,
@@ -480,7 +502,6 @@ impl<'s> Episode<'s> {
             map_hash: self.scene.content_hash(),
             outcome,
             reward: self.reward,
-            completion_time_s: success.then(|| self.time_s()),
             sim_time_s: self.time_s(),
             policy_steps: self.policy_steps,
             runtime_mean_s: if runtimes_s.is_empty() {
@@ -532,7 +553,8 @@ pub fn run_episode(
         let started = Instant::now();
         let reference = recommender.recommend(&episode.context())?;
         runtimes.push(started.elapsed().as_secs_f64());
-        episode.advance(reference, controller);
+        let delta = reference - episode.state().position;
+        episode.advance_by(delta, controller);
     }
     let record = episode.record(&name, &runtimes, controller.stats());
     Ok((record, episode.into_trace()))

@@ -11,6 +11,7 @@ pub mod cells;
 pub mod cli;
 pub mod config;
 pub mod control;
+pub mod env;
 pub mod episode;
 pub mod generator;
 pub mod geometry;
@@ -31,10 +32,12 @@ pub mod util;
 pub mod verify;
 pub mod world;
 
-/// mimalloc for every allocation of the process, libtorch's included (its
+/// mimalloc for every allocation of the process (feature `mimalloc`, on by
+/// default; off for the Python extension, which must leave CPython's allocator alone), libtorch's included (its
 /// `override` feature exports `malloc` and friends, which take precedence over glibc's).
 /// Built with `no_thp`: asked for transparent huge pages, every purge of freed
 /// memory cost the kernel a fresh 2 MiB page to zero, about a fifth of the time
 /// of a PPO iteration (README, "Training").
+#[cfg(feature = "mimalloc")]
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use crate::belief::BeliefMap;
-use crate::config::{EpisodeConfig, RobotConfig};
+use crate::config::{EpisodeConfig, ExperimentConfig, RobotConfig};
 use crate::geometry::Vec2;
 use crate::robot::RobotState;
 use crate::world::World;
@@ -48,28 +48,26 @@ impl LocalGrid {
 }
 
 /// A lattice of displacements over the action square, for a policy that
-/// picks one of them: `cells_per_side`² points δ from −e to +e per axis (e
+/// picks one of them: `points_per_side`² points δ from −e to +e per axis (e
 /// the action half extent), row-major with row = δy and column = δx, as the
-/// belief maps. `cells_per_side` is odd, so the centre point is δ = 0.
+/// belief maps. `points_per_side` is odd, so the centre point is δ = 0.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActionGrid {
-    /// Points per axis (odd).
-    pub cells_per_side: usize,
-    /// A point is feasible when the distance field there is at least the
-    /// robot radius plus this, m (greedy's candidate rule).
-    pub clearance_margin_m: f64,
+    /// Points per axis (odd); `cells_per_side` in files written before the name said what it counts.
+    #[serde(alias = "cells_per_side")]
+    pub points_per_side: usize,
 }
 
 impl ActionGrid {
     /// Spacing of the points for an action square of half side `half_extent_m`, m.
     pub fn spacing_m(&self, half_extent_m: f64) -> f64 {
-        2.0 * half_extent_m / (self.cells_per_side - 1) as f64
+        2.0 * half_extent_m / (self.points_per_side - 1) as f64
     }
 
     /// The displacement of point `index`, m, world frame.
     pub fn delta(&self, index: usize, half_extent_m: f64) -> Vec2 {
-        let (row, col) = (index / self.cells_per_side, index % self.cells_per_side);
+        let (row, col) = (index / self.points_per_side, index % self.points_per_side);
         let h = self.spacing_m(half_extent_m);
         Vec2::new(
             col as f64 * h - half_extent_m,
@@ -77,18 +75,23 @@ impl ActionGrid {
         )
     }
 
-    /// 1.0 where robot position + δ is a feasible viewpoint (inside the
-    /// world, clear of obstacles by radius + margin, in line of sight), else
-    /// 0.0. Staying (the centre point) is always feasible, so a choice exists.
+    /// Points on the lattice.
+    pub fn points(&self) -> usize {
+        self.points_per_side * self.points_per_side
+    }
+
+    /// 1.0 where robot position + δ is an admissible viewpoint
+    /// ([`World::admissible_viewpoint`] with the experiment's clearance),
+    /// else 0.0. Staying (the centre point) is always feasible, so a choice exists.
     pub fn feasibility(
         &self,
         world: &World,
-        robot: &RobotConfig,
+        config: &ExperimentConfig,
         position: Vec2,
-        half_extent_m: f64,
     ) -> Vec<f32> {
-        let min_edf = robot.radius_m + self.clearance_margin_m;
-        let n = self.cells_per_side * self.cells_per_side;
+        let min_edf = config.viewpoint_min_edf_m();
+        let half_extent_m = config.episode.action_half_extent_m;
+        let n = self.points();
         (0..n)
             .map(|i| {
                 let stay = i == n / 2;
@@ -100,6 +103,101 @@ impl ActionGrid {
                 }
             })
             .collect()
+    }
+}
+
+/// The frame of the policy's belief-resolution maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapFrame {
+    /// The SPEC's maps: side × side over the world, with the robot's cell
+    /// marked in channel 1.
+    #[default]
+    World,
+    /// The same maps shifted so that the robot's cell is the centre of a
+    /// (2·side − 1)² grid, which covers the whole world from any cell;
+    /// channel 1 marks the cells inside the world instead of the robot's.
+    /// Convolutions are translation-equivariant, so "unexplored space to the
+    /// left" looks the same wherever the robot is, which the world frame
+    /// leaves for the fully connected layers to learn.
+    Robot,
+}
+
+/// How the belief-resolution maps of a [`PolicyObservation`] are laid out
+/// as the policy's `maps` input: C × s × s, row-major (row = y, column = x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MapLayout {
+    pub frame: MapFrame,
+    /// Whether the global obstacle map ([`PolicyObservation::blocked`]) is a third channel.
+    pub obstacle_channel: bool,
+}
+
+impl MapLayout {
+    /// 2, or 3 with the obstacle channel.
+    pub fn channels(&self) -> usize {
+        if self.obstacle_channel {
+            3
+        } else {
+            2
+        }
+    }
+
+    /// Cells per side of the maps for a belief lattice of `belief_side`:
+    /// the same in the world frame, 2·side − 1 in the robot frame.
+    pub fn side(&self, belief_side: usize) -> usize {
+        match self.frame {
+            MapFrame::World => belief_side,
+            MapFrame::Robot => 2 * belief_side - 1,
+        }
+    }
+
+    /// Floats of the maps input.
+    pub fn len(&self, belief_side: usize) -> usize {
+        let side = self.side(belief_side);
+        self.channels() * side * side
+    }
+
+    /// Writes the maps of `obs` (of a `belief_side`² lattice) into `out`
+    /// ([`len`](Self::len) floats). In the robot frame the robot must be on
+    /// the lattice (it always is inside the world); off it, the maps show
+    /// nothing of the world.
+    pub fn write(&self, obs: &PolicyObservation, belief_side: usize, out: &mut [f32]) {
+        let cells = belief_side * belief_side;
+        match self.frame {
+            MapFrame::World => {
+                out[..cells].copy_from_slice(&obs.entropy);
+                out[cells..2 * cells].copy_from_slice(&obs.position);
+                if self.obstacle_channel {
+                    out[2 * cells..3 * cells].copy_from_slice(&obs.blocked);
+                }
+            }
+            MapFrame::Robot => {
+                let side = belief_side;
+                let m = self.side(side);
+                // Map cell (a, b) of the (2·side − 1)² grid shows world cell
+                // (row + a − (side − 1), col + b − (side − 1)).
+                let shifted = |a: usize, b: usize| -> Option<usize> {
+                    let cell = obs.robot_cell?;
+                    let (col, row) = (cell % side, cell / side);
+                    let r = (row + a).checked_sub(side - 1)?;
+                    let c = (col + b).checked_sub(side - 1)?;
+                    (r < side && c < side).then_some(r * side + c)
+                };
+                let mut channel = |k: usize, inside: &dyn Fn(usize) -> f32, outside: f32| {
+                    for a in 0..m {
+                        for b in 0..m {
+                            out[k * m * m + a * m + b] = shifted(a, b).map_or(outside, inside);
+                        }
+                    }
+                };
+                channel(0, &|c| obs.entropy[c], 0.0);
+                channel(1, &|_| 1.0, 0.0);
+                if self.obstacle_channel {
+                    // Outside the world is as blocked as a wall.
+                    channel(2, &|c| obs.blocked[c], 1.0);
+                }
+            }
+        }
     }
 }
 
@@ -214,8 +312,7 @@ mod tests {
     fn action_grid_points_span_the_square_and_feasibility_follows_greedy_rules() {
         let cfg = ExperimentConfig::default();
         let grid = ActionGrid {
-            cells_per_side: 17,
-            clearance_margin_m: 0.1,
+            points_per_side: 17,
         };
         let e = cfg.episode.action_half_extent_m;
         assert_eq!(grid.delta(0, e), Vec2::new(-e, -e));
@@ -233,7 +330,7 @@ mod tests {
                 0.0,
             )],
         );
-        let feasible = grid.feasibility(&world, &cfg.robot, Vec2::zeros(), e);
+        let feasible = grid.feasibility(&world, &cfg, Vec2::zeros());
         for (i, &f) in feasible.iter().enumerate() {
             let d = grid.delta(i, e);
             if d.x >= 1.5 {
@@ -247,7 +344,7 @@ mod tests {
             &WorldConfig::default(),
             vec![ConvexPolygon::rectangle(Vec2::zeros(), 20.0, 20.0, 0.0)],
         );
-        let only_stay = grid.feasibility(&boxed, &cfg.robot, Vec2::zeros(), e);
+        let only_stay = grid.feasibility(&boxed, &cfg, Vec2::zeros());
         assert_eq!(only_stay.iter().sum::<f32>(), 1.0);
         assert_eq!(only_stay[17 * 17 / 2], 1.0);
     }

@@ -122,7 +122,10 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
             }
             let rewards: Vec<f64> = rows.iter().map(|r| r.reward).collect();
             let (mean, std, ci) = mean_std_ci(&rewards);
-            let times: Vec<f64> = rows.iter().filter_map(|r| r.completion_time_s).collect();
+            let times: Vec<f64> = rows
+                .iter()
+                .filter_map(|r| r.outcome.completion_time_s())
+                .collect();
             let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
             let runtime_total: f64 = rows
                 .iter()
@@ -406,9 +409,10 @@ mod tests {
             obstacles,
             map,
             map_hash: format!("{map:016x}"),
-            outcome: Outcome::Succeeded,
+            outcome: Outcome::Succeeded {
+                completion_time_s: 50.0,
+            },
             reward,
-            completion_time_s: Some(50.0),
             sim_time_s: 50.0,
             policy_steps: 100,
             runtime_mean_s: 0.0,

@@ -309,12 +309,20 @@ impl World {
             .any(|s| s.aabb().intersects(&bb) && s.intersects_segment(a, b))
     }
 
-    /// Whether a robot at `from` may be sent to look from `p`: inside the
-    /// world, at least `min_edf_m` from every obstacle and wall (grid
-    /// distance field), and in line of sight. Greedy's candidate rule, and
-    /// the feasibility mask of the learned policy's grid head.
+    /// Whether `p` is inside the world and at least `min_edf_m` from every
+    /// obstacle and wall (grid distance field): where a viewpoint, or a
+    /// moving step of an MCTS primitive, may lie. `min_edf_m` is
+    /// [`ExperimentConfig::viewpoint_min_edf_m`](crate::config::ExperimentConfig::viewpoint_min_edf_m).
+    pub fn clear_at(&self, p: Vec2, min_edf_m: f64) -> bool {
+        self.contains(p) && self.edf(p) >= min_edf_m
+    }
+
+    /// Whether a robot at `from` may be sent to look from `p`: [`clear_at`](Self::clear_at)
+    /// and in line of sight. Greedy's candidate rule, the feasibility mask
+    /// of the learned policy's grid head and of the Python environment's
+    /// grid actions.
     pub fn admissible_viewpoint(&self, from: Vec2, p: Vec2, min_edf_m: f64) -> bool {
-        self.contains(p) && self.edf(p) >= min_edf_m && self.line_of_sight(from, p)
+        self.clear_at(p, min_edf_m) && self.line_of_sight(from, p)
     }
 
     /// The `k` obstacles or walls nearest to `p` as (shape index, distance), nearest first.

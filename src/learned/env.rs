@@ -1,64 +1,21 @@
-//! The training environment: an [`Episode`] with its own MPC, stepped one
-//! policy step (0.5 s) at a time, and the expert episodes for cloning.
+//! Training's environments: the PPO batch's [`TrainEnv`] (the shared
+//! [`ExplorationEnv`] with automatic resets from a map pool), and the
+//! expert episodes for cloning.
+
+use std::sync::Arc;
 
 use anyhow::Context;
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::ExperimentConfig;
 use crate::control::{ControlStats, Controller, MpcController};
+use crate::env::{ExplorationEnv, MapPool};
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
 use crate::observation::{ActionGrid, PolicyObservation};
 use crate::recommender::ViewpointRecommender;
 use crate::robot::{Input, RobotState};
 use crate::world::{Scene, World};
-
-/// Maps to draw training episodes from, per obstacle count.
-pub struct MapPool {
-    /// `scenes[k]` holds the maps with `counts[k]` obstacles.
-    pub counts: Vec<usize>,
-    pub scenes: Vec<Vec<Scene>>,
-}
-
-impl MapPool {
-    /// Draws `per_count` maps of every count with the generator's `seed`, in parallel.
-    pub fn generate(
-        config: &ExperimentConfig,
-        seed: u64,
-        counts: &[usize],
-        per_count: usize,
-    ) -> anyhow::Result<Self> {
-        use rayon::prelude::*;
-        let scenes = counts
-            .iter()
-            .map(|&n| {
-                (0..per_count)
-                    .into_par_iter()
-                    .map(|i| {
-                        crate::generator::generate(config, seed, n, i).map_err(anyhow::Error::from)
-                    })
-                    .collect::<anyhow::Result<Vec<Scene>>>()
-            })
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        Ok(Self {
-            counts: counts.to_vec(),
-            scenes,
-        })
-    }
-
-    /// A uniformly drawn map with one of `allowed` obstacle counts.
-    pub fn draw(&self, allowed: &[usize], rng: &mut ChaCha8Rng) -> &Scene {
-        let n = allowed[rng.random_range(0..allowed.len())];
-        let k = self
-            .counts
-            .iter()
-            .position(|&c| c == n)
-            .expect("curriculum counts are in the pool");
-        let maps = &self.scenes[k];
-        &maps[rng.random_range(0..maps.len())]
-    }
-}
 
 /// Forwards to the MPC and remembers the last position of the first plan it
 /// makes after [`arm`](Self::arm): the behaviour-cloning label.
@@ -115,14 +72,11 @@ pub struct EpisodeEnd {
     pub succeeded: bool,
 }
 
-/// One environment of the PPO batch: it owns its MPC and runs episodes on
-/// maps drawn from the pool, starting a new one as soon as one ends.
-pub struct TrainEnv<'a> {
-    config: &'a ExperimentConfig,
-    episode: Episode<'a>,
-    controller: MpcController,
+/// One environment of the PPO batch: an [`ExplorationEnv`] on maps drawn
+/// from the pool, starting a new episode as soon as one ends.
+pub struct TrainEnv {
+    env: ExplorationEnv,
     rng: ChaCha8Rng,
-    reward: f64,
 }
 
 /// What one policy step of a [`TrainEnv`] gave.
@@ -134,50 +88,46 @@ pub struct EnvStep {
     pub ended: Option<EpisodeEnd>,
 }
 
-impl<'a> TrainEnv<'a> {
+impl TrainEnv {
     pub fn new(
-        config: &'a ExperimentConfig,
-        scene: &'a Scene,
+        config: Arc<ExperimentConfig>,
+        scene: Arc<Scene>,
         rng: ChaCha8Rng,
     ) -> anyhow::Result<Self> {
-        let mut controller = MpcController::for_experiment(config)?;
-        controller.reset(&scene.world, &scene.start);
         Ok(Self {
-            config,
-            episode: Episode::new(scene, config, false),
-            controller,
+            env: ExplorationEnv::new(config, scene)?,
             rng,
-            reward: 0.0,
         })
     }
 
     /// The policy input now (with the feasibility of `action_grid`'s points).
     pub fn observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
-        self.episode.context().policy_observation(action_grid)
+        self.env.observation(action_grid)
     }
 
     /// Moves towards robot position + `delta` (m, world frame) for one
     /// policy step; on the end of the episode starts a new one on a map with
     /// one of the `allowed` obstacle counts.
-    pub fn step(&mut self, delta: Vec2, pool: &'a MapPool, allowed: &[usize]) -> EnvStep {
-        let reference = self.episode.state().position + delta;
-        let out = self.episode.advance(reference, &mut self.controller);
-        self.reward += out.reward;
-        let ended = (out.status != Status::Running).then(|| EpisodeEnd {
-            reward: self.reward,
-            succeeded: out.status.succeeded(),
+    pub fn step(
+        &mut self,
+        delta: Vec2,
+        pool: &MapPool,
+        allowed: &[usize],
+    ) -> anyhow::Result<EnvStep> {
+        let step = self.env.step(delta);
+        let ended = step.ended.map(|outcome| EpisodeEnd {
+            reward: self.env.episode_return(),
+            succeeded: outcome.succeeded(),
         });
         if ended.is_some() {
-            let scene = pool.draw(allowed, &mut self.rng);
-            self.controller.reset(&scene.world, &scene.start);
-            self.episode = Episode::new(scene, self.config, false);
-            self.reward = 0.0;
+            let scene = pool.draw(allowed, &mut self.rng)?;
+            self.env.restart(scene);
         }
-        EnvStep {
-            reward: out.reward,
+        Ok(EnvStep {
+            reward: step.reward,
             done: ended.is_some(),
             ended,
-        }
+        })
     }
 }
 

@@ -34,7 +34,8 @@ use tch::nn;
 use tch::{Device, Kind, Tensor};
 
 use crate::config::{check, ExperimentConfig, Invalid};
-use crate::observation::{ActionGrid, PolicyObservation, STATE_FEATURES};
+pub use crate::observation::MapFrame;
+use crate::observation::{ActionGrid, MapLayout, PolicyObservation, STATE_FEATURES};
 
 /// Sizes of the network. The shipped weights use the defaults; a weights
 /// file is checked against these shapes before it is used.
@@ -70,23 +71,6 @@ pub struct NetworkConfig {
     /// A categorical actor over these feasible points instead of the SPEC's
     /// Gaussian; omitted: the Gaussian.
     pub action_grid: Option<ActionGrid>,
-}
-
-/// The frame of the policy's belief-resolution maps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MapFrame {
-    /// The SPEC's maps: side × side over the world, with the robot's cell
-    /// marked in channel 1.
-    #[default]
-    World,
-    /// The same maps shifted so that the robot's cell is the centre of a
-    /// (2·side − 1)² grid, which covers the whole world from any cell;
-    /// channel 1 marks the cells inside the world instead of the robot's.
-    /// Convolutions are translation-equivariant, so "unexplored space to the
-    /// left" looks the same wherever the robot is, which the world frame
-    /// leaves for the fully connected layers to learn.
-    Robot,
 }
 
 impl Default for NetworkConfig {
@@ -128,17 +112,13 @@ impl NetworkConfig {
         check::ordered("network.log_std_max", self.log_std_min, self.log_std_max)?;
         check::positive("network.initial_std_m", self.initial_std_m)?;
         if let Some(grid) = &self.action_grid {
-            let n = grid.cells_per_side;
+            let n = grid.points_per_side;
             if n < 3 || n % 2 == 0 {
                 return Err(Invalid::new(
-                    "network.action_grid.cells_per_side",
+                    "network.action_grid.points_per_side",
                     format!("is {n}; it must be odd and at least 3 (the centre point is δ = 0)"),
                 ));
             }
-            check::non_negative(
-                "network.action_grid.clearance_margin_m",
-                grid.clearance_margin_m,
-            )?;
         }
         Ok(())
     }
@@ -180,8 +160,7 @@ impl ObservationShape {
 
     /// Points of the action grid (0 without one).
     pub fn action_points(&self) -> usize {
-        self.action_grid
-            .map_or(0, |g| g.cells_per_side * g.cells_per_side)
+        self.action_grid.map_or(0, |g| g.points())
     }
 
     /// Refuses an observation whose maps do not have these sides.
@@ -216,42 +195,13 @@ impl ObservationShape {
 
     /// Appends the map channels of `obs` (checked) in this shape's frame.
     fn push_maps(&self, obs: &PolicyObservation, out: &mut Vec<f32>) {
-        let with_obstacles = self.map_channels == 3;
-        match self.map_frame {
-            MapFrame::World => {
-                out.extend_from_slice(&obs.entropy);
-                out.extend_from_slice(&obs.position);
-                if with_obstacles {
-                    out.extend_from_slice(&obs.blocked);
-                }
-            }
-            MapFrame::Robot => {
-                let side = self.belief_side as usize;
-                let cell = obs.robot_cell.expect("checked");
-                let (col, row) = (cell % side, cell / side);
-                // Map cell (a, b) of the (2·side − 1)² grid shows world cell
-                // (row + a − (side − 1), col + b − (side − 1)).
-                let shifted = |a: usize, b: usize| -> Option<usize> {
-                    let r = (row + a).checked_sub(side - 1)?;
-                    let c = (col + b).checked_sub(side - 1)?;
-                    (r < side && c < side).then_some(r * side + c)
-                };
-                let m = self.map_side as usize;
-                let channel = |out: &mut Vec<f32>, inside: &dyn Fn(usize) -> f32, outside: f32| {
-                    for a in 0..m {
-                        for b in 0..m {
-                            out.push(shifted(a, b).map_or(outside, inside));
-                        }
-                    }
-                };
-                channel(out, &|c| obs.entropy[c], 0.0);
-                channel(out, &|_| 1.0, 0.0);
-                if with_obstacles {
-                    // Outside the world is as blocked as a wall.
-                    channel(out, &|c| obs.blocked[c], 1.0);
-                }
-            }
-        }
+        let layout = MapLayout {
+            frame: self.map_frame,
+            obstacle_channel: self.map_channels == 3,
+        };
+        let start = out.len();
+        out.resize(start + layout.len(self.belief_side as usize), 0.0);
+        layout.write(obs, self.belief_side as usize, &mut out[start..]);
     }
 }
 
@@ -316,7 +266,7 @@ impl ObservationBatch {
             local: Tensor::zeros([1, 1, l, l], opts),
             state: Tensor::zeros([1, STATE_FEATURES as i64], opts),
             feasible: shape.action_grid.map(|g| {
-                let side = g.cells_per_side as i64;
+                let side = g.points_per_side as i64;
                 Tensor::ones([1, side, side], opts)
             }),
         }
@@ -364,7 +314,7 @@ impl ObservationBatch {
     ) -> Self {
         let n = n as i64;
         let feasible = shape.action_grid.map(|g| {
-            let side = g.cells_per_side as i64;
+            let side = g.points_per_side as i64;
             Tensor::from_slice(feasible).view([n, side, side])
         });
         Self {
@@ -491,8 +441,8 @@ impl Heads {
                 let cr = ((actions + *half_extent_m) / h)
                     .round()
                     .to_kind(Kind::Int64)
-                    .clamp(0, grid.cells_per_side as i64 - 1);
-                let index = cr.select(1, 1) * grid.cells_per_side as i64 + cr.select(1, 0);
+                    .clamp(0, grid.points_per_side as i64 - 1);
+                let index = cr.select(1, 1) * grid.points_per_side as i64 + cr.select(1, 0);
                 log_probs
                     .gather(1, &index.unsqueeze(1), false)
                     .squeeze_dim(1)
@@ -855,7 +805,7 @@ impl PolicyNet {
             Some(grid) => nn::linear(
                 root / "actor",
                 cfg.lstm_hidden,
-                (grid.cells_per_side * grid.cells_per_side) as i64,
+                grid.points() as i64,
                 nn::LinearConfig {
                     ws_init: nn::Init::Randn {
                         mean: 0.0,
@@ -867,7 +817,7 @@ impl PolicyNet {
             ),
         };
         let grid_points = cfg.action_grid.map(|grid| {
-            let n = grid.cells_per_side * grid.cells_per_side;
+            let n = grid.points();
             let flat: Vec<f32> = (0..n)
                 .flat_map(|i| {
                     let d = grid.delta(i, action_half_extent_m);
@@ -1214,8 +1164,7 @@ mod tests {
         tch::manual_seed(5);
         let grid = NetworkConfig {
             action_grid: Some(ActionGrid {
-                cells_per_side: 17,
-                clearance_margin_m: 0.1,
+                points_per_side: 17,
             }),
             ..NetworkConfig::default()
         };
@@ -1252,10 +1201,7 @@ mod tests {
     /// allows only the points in `feasible` of a 5 × 5 grid over ±4 m.
     fn grid_heads(feasible: &[usize]) -> Heads {
         let cfg = NetworkConfig {
-            action_grid: Some(ActionGrid {
-                cells_per_side: 5,
-                clearance_margin_m: 0.1,
-            }),
+            action_grid: Some(ActionGrid { points_per_side: 5 }),
             ..NetworkConfig::default()
         };
         let shape = ObservationShape::of(&ExperimentConfig::default(), &cfg);

@@ -236,7 +236,7 @@ impl Chart for CompletionChart<'_> {
                     .records
                     .iter()
                     .filter(|r| r.planner == *p && r.obstacles == n)
-                    .filter_map(|r| r.completion_time_s)
+                    .filter_map(|r| r.outcome.completion_time_s())
                     .collect();
                 if t.is_empty() {
                     continue;

@@ -31,9 +31,6 @@ pub struct GreedyConfig {
     pub sampling: Sampling,
     /// Radius of the disc when `sampling = "disc"`, m.
     pub disc_radius_m: f64,
-    /// A candidate scores nothing when the distance field there is below the
-    /// robot radius plus this, m.
-    pub clearance_margin_m: f64,
 }
 
 impl Default for GreedyConfig {
@@ -42,7 +39,6 @@ impl Default for GreedyConfig {
             samples: 30,
             sampling: Sampling::Square,
             disc_radius_m: 6.0,
-            clearance_margin_m: 0.1,
         }
     }
 }
@@ -57,8 +53,7 @@ impl GreedyConfig {
 impl Validate for GreedyConfig {
     fn validate(&self) -> Result<(), Invalid> {
         check::at_least("samples", self.samples, 1)?;
-        check::positive("disc_radius_m", self.disc_radius_m)?;
-        check::non_negative("clearance_margin_m", self.clearance_margin_m)
+        check::positive("disc_radius_m", self.disc_radius_m)
     }
 }
 
@@ -101,7 +96,7 @@ impl GreedyRecommender {
     /// The candidate's score: `None` when it is too close to an obstacle or
     /// out of the robot's sight, else the MI of the cells visible from it.
     pub fn score(&self, ctx: &PlanningContext<'_>, candidate: Vec2) -> Option<f64> {
-        let min_edf = ctx.config.robot.radius_m + self.cfg.clearance_margin_m;
+        let min_edf = ctx.config.viewpoint_min_edf_m();
         if !ctx
             .world
             .admissible_viewpoint(ctx.state.position, candidate, min_edf)

@@ -41,9 +41,6 @@ pub struct MctsConfig {
     pub primitive_duration_s: f64,
     /// Integration step inside a primitive, s.
     pub substep_s: f64,
-    /// A moving sub-step is infeasible when the distance field is at most
-    /// the robot radius plus this, m.
-    pub clearance_margin_m: f64,
     /// Discount γ of the backup.
     pub discount: f64,
     /// UCT exploration parameter c_p (the bonus is 2·c_p·√(2 ln n / n_j)).
@@ -63,7 +60,6 @@ impl Default for MctsConfig {
             yaw_rates_radps: vec![-PI / 4.0, -PI / 10.0, 0.0, PI / 10.0, PI / 4.0],
             primitive_duration_s: 1.2,
             substep_s: 0.1,
-            clearance_margin_m: 0.1,
             discount: 0.99,
             exploration: 1.0,
             distribution_size: 5,
@@ -94,7 +90,6 @@ impl Validate for MctsConfig {
         }
         check::positive("primitive_duration_s", self.primitive_duration_s)?;
         check::positive("substep_s", self.substep_s)?;
-        check::non_negative("clearance_margin_m", self.clearance_margin_m)?;
         if !(self.discount > 0.0 && self.discount <= 1.0) {
             return Err(Invalid::new(
                 "discount",
@@ -198,7 +193,7 @@ impl MctsRecommender {
         for _ in 0..steps {
             p.heading += w * dt;
             p.position += v * dt * Vec2::new(p.heading.cos(), p.heading.sin());
-            if v != 0.0 && (!world.contains(p.position) || world.edf(p.position) <= min_edf) {
+            if v != 0.0 && !world.clear_at(p.position, min_edf) {
                 return None;
             }
         }
@@ -208,7 +203,7 @@ impl MctsRecommender {
     fn grow(&mut self, ctx: &PlanningContext<'_>) {
         let world = ctx.world;
         let sensor = &ctx.config.sensor;
-        let min_edf = ctx.config.robot.radius_m + self.cfg.clearance_margin_m;
+        let min_edf = ctx.config.viewpoint_min_edf_m();
         let value = |seen: &CellSet| seen.sum_over(ctx.information);
         self.tree.clear();
         self.tree.push(Node {

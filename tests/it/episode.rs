@@ -55,7 +55,7 @@ fn driving_into_an_obstacle_is_a_collision() {
     assert_eq!(o.status, Status::Ended(Outcome::Collided));
     let r = e.record("pursuit-test", &[], c.stats());
     assert_eq!(r.outcome, Outcome::Collided);
-    assert!(r.completion_time_s.is_none() && r.min_clearance_m < 0.0);
+    assert!(r.outcome.completion_time_s().is_none() && r.min_clearance_m < 0.0);
     // The collision step carries the extra penalty.
     let expected = cfg.reward.step_reward(o.information_nats, true);
     assert!(
@@ -93,8 +93,15 @@ fn timeout_and_success() {
         false,
     )
     .unwrap();
-    assert!(r.outcome.succeeded() && r.completion_time_s.is_some());
-    assert_eq!((r.completion_time_s, r.policy_steps), (Some(0.5), 1));
+    assert_eq!(
+        (r.outcome, r.policy_steps),
+        (
+            Outcome::Succeeded {
+                completion_time_s: 0.5
+            },
+            1
+        )
+    );
     assert!(r.entropy_ratio < 1.0);
 }
 

@@ -274,12 +274,7 @@ fn observed(exp: &ExperimentConfig, net: &NetworkConfig, g: Symmetry) -> Observa
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let mut obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
     if let Some(actions) = &net.action_grid {
-        obs.feasible_actions = actions.feasibility(
-            &world,
-            &exp.robot,
-            state.position,
-            exp.episode.action_half_extent_m,
-        );
+        obs.feasible_actions = actions.feasibility(&world, exp, state.position);
     }
     ObservationBatch::from_observations(ObservationShape::of(exp, net), &[&obs]).unwrap()
 }
@@ -291,8 +286,7 @@ fn symmetries_transform_observations_like_the_world() {
     // symmetry carries to the transformed robot's cell.
     // With a grid head the action mask turns with the world too.
     let grid = ActionGrid {
-        cells_per_side: 17,
-        clearance_margin_m: 0.1,
+        points_per_side: 17,
     };
     for (map_frame, action_grid) in [
         (MapFrame::World, None),
@@ -947,7 +941,7 @@ fn named_policy_files_are_rows_of_their_own() {
 #[test]
 fn a_grid_head_trains_through_cloning_and_ppo_and_recommends_only_feasible_viewpoints() {
     let dir = tempfile::tempdir().unwrap();
-    let grid = "action_grid = { cells_per_side = 9, clearance_margin_m = 0.1 }";
+    let grid = "action_grid = { points_per_side = 9 }";
     let (opts, scenario) = train_short(
         dir.path(),
         "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [2]\n[episode]\nt_max_s = 10.0\n",

@@ -99,8 +99,7 @@ fn integrate(
         p.heading += w * m.substep_s;
         p.position += v * m.substep_s * Vec2::new(p.heading.cos(), p.heading.sin());
         if v != 0.0
-            && (!world.contains(p.position)
-                || world.edf(p.position) <= cfg.robot.radius_m + m.clearance_margin_m)
+            && (!world.contains(p.position) || world.edf(p.position) < cfg.viewpoint_min_edf_m())
         {
             return None;
         }
@@ -189,8 +188,7 @@ fn mcts_plans_contain_only_feasible_primitives_and_repeat_with_the_seed() {
         }
         for node in a.tree().iter().skip(1) {
             assert!(
-                ctx.world.edf(node.pose.position)
-                    > ctx.config.robot.radius_m + m.clearance_margin_m
+                ctx.world.edf(node.pose.position) >= ctx.config.viewpoint_min_edf_m()
                     || node.pose.position == node_parent_position(a.tree(), node)
             );
         }

@@ -15,7 +15,8 @@ use super::{
     Trainer,
 };
 use crate::config::Scenario;
-use crate::learned::env::{MapPool, TrainEnv};
+use crate::env::MapPool;
+use crate::learned::env::TrainEnv;
 use crate::learned::network::LstmState;
 use crate::planners::PlannerFiles;
 use crate::util::Progress;
@@ -23,7 +24,7 @@ use crate::util::Progress;
 /// PPO set up as a recipe starts it, with one collected rollout to update on.
 pub struct PpoBench<'t> {
     trainer: Trainer<'t>,
-    envs: Vec<TrainEnv<'t>>,
+    envs: Vec<TrainEnv>,
     lstm: LstmState,
     keep: Vec<f32>,
     allowed: Vec<usize>,

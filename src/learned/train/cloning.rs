@@ -170,6 +170,7 @@ impl<'a> Trainer<'a> {
             .scenes
             .iter()
             .flat_map(|maps| &maps[first..first + c.dagger_episodes_per_count])
+            .map(|s| &**s)
             .collect();
         let (files, config) = (&self.files, self.experiment);
         let make = || make_expert(c, files, config);

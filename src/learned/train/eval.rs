@@ -10,7 +10,7 @@ use super::lockstep::lockstep;
 use super::{Best, Phase, Trainer};
 use crate::config::ExperimentConfig;
 use crate::control;
-use crate::learned::env::MapPool;
+use crate::env::MapPool;
 use crate::learned::network::{save_weights, PolicyNet};
 use crate::planners::{self, PlannerFiles};
 use crate::world::Scene;
@@ -97,7 +97,7 @@ pub fn evaluate_network(
     config: &ExperimentConfig,
     pool: &MapPool,
 ) -> anyhow::Result<EvalSummary> {
-    let scenes: Vec<&Scene> = pool.scenes.iter().flatten().collect();
+    let scenes: Vec<&Scene> = pool.scenes.iter().flatten().map(|s| &**s).collect();
     let results: Vec<(usize, f64, bool)> = lockstep(net, config, &scenes, None)?
         .iter()
         .map(|r| {
@@ -118,7 +118,7 @@ pub fn evaluate_planner(
     config: &ExperimentConfig,
     pool: &MapPool,
 ) -> anyhow::Result<EvalSummary> {
-    let scenes: Vec<&crate::world::Scene> = pool.scenes.iter().flatten().collect();
+    let scenes: Vec<&crate::world::Scene> = pool.scenes.iter().flatten().map(|s| &**s).collect();
     let results = scenes
         .par_iter()
         .map(|scene| {

@@ -59,7 +59,7 @@ use tch::nn;
 use tch::Device;
 
 use crate::config::{ExperimentConfig, Scenario};
-use crate::learned::env::MapPool;
+use crate::env::MapPool;
 use crate::learned::network::{save_weights, ObservationShape, PolicyNet};
 use crate::planners::PlannerFiles;
 use crate::recommender::names;

@@ -1,6 +1,7 @@
 //! Recurrent PPO with the MPC in the loop: rollouts, GAE, the clipped
 //! surrogate update.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::anyhow;
@@ -103,8 +104,9 @@ impl<'a> Trainer<'a> {
     pub(super) fn fresh_episodes(
         &self,
         iteration: usize,
-    ) -> anyhow::Result<(Vec<TrainEnv<'a>>, LstmState, Vec<f32>)> {
+    ) -> anyhow::Result<(Vec<TrainEnv>, LstmState, Vec<f32>)> {
         let allowed = self.recipe.curriculum_at(iteration);
+        let config = Arc::new(self.experiment.clone());
         let envs = (0..self.recipe.ppo.envs)
             .map(|e| {
                 let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[
@@ -113,8 +115,8 @@ impl<'a> Trainer<'a> {
                     iteration as u64,
                     e as u64,
                 ]));
-                let scene = self.train_pool.draw(allowed, &mut rng);
-                TrainEnv::new(self.experiment, scene, rng)
+                let scene = self.train_pool.draw(allowed, &mut rng)?;
+                TrainEnv::new(Arc::clone(&config), scene, rng)
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
         let lstm = LstmState::zeros(envs.len() as i64, self.recipe.network.lstm_hidden);
@@ -126,7 +128,7 @@ impl<'a> Trainer<'a> {
     /// `lstm`, zeroed where `keep` is 0.0: the batch, the heads and the next state.
     fn act(
         &self,
-        envs: &[TrainEnv<'a>],
+        envs: &[TrainEnv],
         lstm: &LstmState,
         keep: &[f32],
     ) -> anyhow::Result<(ObservationBatch, Heads, LstmState)> {
@@ -146,7 +148,7 @@ impl<'a> Trainer<'a> {
     /// where an episode ended.
     pub(super) fn lockstep_step(
         &self,
-        envs: &mut [TrainEnv<'a>],
+        envs: &mut [TrainEnv],
         lstm: &mut LstmState,
         keep: &mut [f32],
         allowed: &[usize],
@@ -161,7 +163,7 @@ impl<'a> Trainer<'a> {
             .par_iter_mut()
             .zip(deltas)
             .map(|(env, delta)| env.step(delta, pool, allowed))
-            .collect();
+            .collect::<anyhow::Result<_>>()?;
         for (k, o) in keep.iter_mut().zip(&outcomes) {
             *k = if o.done { 0.0 } else { 1.0 };
         }
@@ -179,7 +181,7 @@ impl<'a> Trainer<'a> {
     /// carry over between iterations.
     pub(super) fn rollout(
         &self,
-        envs: &mut [TrainEnv<'a>],
+        envs: &mut [TrainEnv],
         lstm: &mut LstmState,
         keep: &mut [f32],
         allowed: &[usize],

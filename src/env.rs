@@ -1,0 +1,247 @@
+//! The exploration task as a reinforcement-learning environment: an
+//! [`Episode`] with its own MPC, stepped one policy step (0.5 s) at a time
+//! by a displacement δ. `wtln train` steps its PPO batch through
+//! [`ExplorationEnv`], and so does the Python binding (`python/`), which is
+//! why this module needs neither libtorch nor anything of the learned
+//! policy. Like every planner, an agent acting here sees the world only
+//! through the observation; the hidden targets stay inside the episode.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use anyhow::Context;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::ExperimentConfig;
+use crate::control::{Controller, MpcController};
+use crate::episode::{planner_seed, Episode, EpisodeRecord, Outcome, Status};
+use crate::geometry::Vec2;
+use crate::observation::{ActionGrid, PolicyObservation};
+use crate::recommender::{PlanningContext, ViewpointRecommender};
+use crate::world::Scene;
+
+/// Maps drawn up front, per obstacle count (training's fixed map sets).
+pub struct MapPool {
+    /// `scenes[k]` holds the maps with `counts[k]` obstacles.
+    pub counts: Vec<usize>,
+    pub scenes: Vec<Vec<Arc<Scene>>>,
+}
+
+impl MapPool {
+    /// Draws `per_count` maps of every count with the generator's `seed`, in parallel.
+    pub fn generate(
+        config: &ExperimentConfig,
+        seed: u64,
+        counts: &[usize],
+        per_count: usize,
+    ) -> anyhow::Result<Self> {
+        use rayon::prelude::*;
+        let scenes = counts
+            .iter()
+            .map(|&n| {
+                (0..per_count)
+                    .into_par_iter()
+                    .map(|i| Ok(Arc::new(crate::generator::generate(config, seed, n, i)?)))
+                    .collect::<anyhow::Result<Vec<_>>>()
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Self {
+            counts: counts.to_vec(),
+            scenes,
+        })
+    }
+
+    /// A uniformly drawn map with one of `allowed` obstacle counts, which
+    /// must be counts of the pool.
+    pub fn draw(&self, allowed: &[usize], rng: &mut ChaCha8Rng) -> anyhow::Result<Arc<Scene>> {
+        let n = allowed[rng.random_range(0..allowed.len())];
+        let k = self
+            .counts
+            .iter()
+            .position(|&c| c == n)
+            .with_context(|| format!("no maps with {n} obstacles in the pool"))?;
+        let maps = &self.scenes[k];
+        Ok(Arc::clone(&maps[rng.random_range(0..maps.len())]))
+    }
+}
+
+/// Maps made when first asked for and kept: map `index` with `obstacles`
+/// obstacles of the generator's `seed`, shared by every environment that
+/// draws it. For environments whose map set is too large to draw up front.
+pub struct MapCache {
+    config: Arc<ExperimentConfig>,
+    seed: u64,
+    scenes: Mutex<HashMap<(usize, usize), Arc<Scene>>>,
+}
+
+impl MapCache {
+    pub fn new(config: Arc<ExperimentConfig>, seed: u64) -> Self {
+        Self {
+            config,
+            seed,
+            scenes: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// The map, the same as `wtln episode --obstacles N --map K` draws under this seed.
+    pub fn get(&self, obstacles: usize, index: usize) -> anyhow::Result<Arc<Scene>> {
+        let key = (obstacles, index);
+        if let Some(s) = self.lock().get(&key) {
+            return Ok(Arc::clone(s));
+        }
+        // Generated outside the lock: two environments asking at once both
+        // make the same (deterministic) map, and one copy is kept.
+        let scene = Arc::new(crate::generator::generate(
+            &self.config,
+            self.seed,
+            obstacles,
+            index,
+        )?);
+        Ok(Arc::clone(self.lock().entry(key).or_insert(scene)))
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<(usize, usize), Arc<Scene>>> {
+        // A panic elsewhere cannot leave the map half-written: entries are inserted whole.
+        self.scenes.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// What an episode borrows, owned together so that an environment can keep its episode.
+struct EpisodeInputs {
+    scene: Arc<Scene>,
+    config: Arc<ExperimentConfig>,
+}
+
+self_cell::self_cell!(
+    /// An [`Episode`] together with the scene and configuration it borrows.
+    struct LiveEpisode {
+        owner: EpisodeInputs,
+        #[covariant]
+        dependent: Episode,
+    }
+);
+
+impl LiveEpisode {
+    fn start(scene: Arc<Scene>, config: Arc<ExperimentConfig>, record_trace: bool) -> Self {
+        LiveEpisode::new(EpisodeInputs { scene, config }, |i| {
+            Episode::new(&i.scene, &i.config, record_trace)
+        })
+    }
+}
+
+/// What one policy step gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// Normalised reward of the step.
+    pub reward: f64,
+    /// How the episode ended with this step; `None` while it runs. A
+    /// collision or the coverage goal terminates it, the timeout truncates it.
+    pub ended: Option<Outcome>,
+}
+
+/// One environment: an episode on a scene, its MPC and its return so far.
+/// [`step`](Self::step) it with displacements until the episode ends, then
+/// [`restart`](Self::restart) it on the next scene.
+pub struct ExplorationEnv {
+    episode: LiveEpisode,
+    controller: MpcController,
+    /// Sum of normalised step rewards of this episode.
+    episode_return: f64,
+}
+
+impl ExplorationEnv {
+    /// An environment at the start of an episode on `scene`.
+    pub fn new(config: Arc<ExperimentConfig>, scene: Arc<Scene>) -> anyhow::Result<Self> {
+        let mut controller = MpcController::for_experiment(&config)?;
+        controller.reset(&scene.world, &scene.start);
+        Ok(Self {
+            episode: LiveEpisode::start(scene, config, false),
+            controller,
+            episode_return: 0.0,
+        })
+    }
+
+    /// Starts a new episode on `scene` (the controller starts afresh too).
+    pub fn restart(&mut self, scene: Arc<Scene>) {
+        let config = Arc::clone(&self.episode.borrow_owner().config);
+        self.controller.reset(&scene.world, &scene.start);
+        self.episode = LiveEpisode::start(scene, config, false);
+        self.episode_return = 0.0;
+    }
+
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.episode.borrow_owner().scene
+    }
+
+    pub fn config(&self) -> &ExperimentConfig {
+        &self.episode.borrow_owner().config
+    }
+
+    pub fn episode(&self) -> &Episode<'_> {
+        self.episode.borrow_dependent()
+    }
+
+    pub fn status(&self) -> Status {
+        self.episode().status()
+    }
+
+    /// Sum of normalised step rewards of this episode so far.
+    pub fn episode_return(&self) -> f64 {
+        self.episode_return
+    }
+
+    /// What a recommender would see now.
+    pub fn with_context<R>(&self, f: impl FnOnce(&PlanningContext<'_>) -> R) -> R {
+        f(&self.episode().context())
+    }
+
+    /// The policy input now, with the feasibility of `action_grid`'s points.
+    pub fn observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
+        self.with_context(|ctx| ctx.policy_observation(action_grid))
+    }
+
+    /// Runs one policy step towards robot position + `delta` (m, world
+    /// frame; the episode clamps the reference into the action square).
+    /// The episode must be running.
+    pub fn step(&mut self, delta: Vec2) -> Transition {
+        let controller = &mut self.controller;
+        let out = self
+            .episode
+            .with_dependent_mut(|_, e| e.advance_by(delta, controller));
+        self.episode_return += out.reward;
+        Transition {
+            reward: out.reward,
+            ended: match out.status {
+                Status::Running => None,
+                Status::Ended(o) => Some(o),
+            },
+        }
+    }
+
+    /// The displacement `recommender` recommends now, m, world frame: what
+    /// [`step`](Self::step) takes. The recommender must have been reset for
+    /// this episode ([`reset_expert`](Self::reset_expert)).
+    pub fn recommend(&self, recommender: &mut dyn ViewpointRecommender) -> anyhow::Result<Vec2> {
+        self.with_context(|ctx| {
+            let reference = recommender
+                .recommend(ctx)
+                .with_context(|| format!("`{}` on {}", recommender.name(), self.scene().label))?;
+            Ok(reference - ctx.state.position)
+        })
+    }
+
+    /// Resets `recommender` for this episode with the seed `wtln` gives it
+    /// on this map, so that following its advice step by step repeats
+    /// `wtln episode --planner NAME` on the map.
+    pub fn reset_expert(&self, recommender: &mut dyn ViewpointRecommender) -> anyhow::Result<()> {
+        let scene = self.scene();
+        recommender.reset(&scene.world, planner_seed(scene, recommender.name()))
+    }
+
+    /// The `episodes.csv` row of this episode as it stands, under the name
+    /// `planner`; recommender runtimes are not measured here (0).
+    pub fn record(&self, planner: &str) -> EpisodeRecord {
+        self.episode().record(planner, &[], self.controller.stats())
+    }
+}
