@@ -33,7 +33,6 @@ pub struct Planner {
 
 const MCTS_TOML: &str = "mcts.toml";
 pub const GREEDY_TOML: &str = "greedy.toml";
-#[cfg(feature = "learned")]
 const LEARNED_TOML: &str = "learned.toml";
 #[cfg(feature = "learned")]
 const LEARNED_SPEC_TOML: &str = "learned_spec.toml";

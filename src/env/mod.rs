@@ -6,6 +6,12 @@
 //! policy. Like every planner, an agent acting here sees the world only
 //! through the observation; the hidden targets stay inside the episode.
 
+mod batch;
+
+pub use batch::{
+    ActionForm, Actions, BatchEnv, BatchOptions, ObservationBuffers, ObservationSizes, StepResult,
+};
+
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 

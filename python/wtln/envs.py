@@ -1,0 +1,267 @@
+"""The gymnasium classes of the exploration task; the stepping is Rust (`wtln._core`)."""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Iterable, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from wtln._core import VecCore
+
+#: Seed of the training maps (`train_map_seed` of the shipped recipes); the
+#: table's maps use the scenario seed (2022 for the paper's scenario).
+TRAINING_MAP_SEED = 7001
+#: Maps per obstacle count the training recipes draw from.
+TRAINING_MAPS_PER_COUNT = 200
+
+_OPTION_NAMES = (
+    "scenario",
+    "planners_dir",
+    "obstacles",
+    "map_seed",
+    "map_count",
+    "threads",
+    "action",
+    "grid_points_per_side",
+    "map_frame",
+    "obstacle_map",
+    "planner_name",
+)
+
+
+def _core(num_envs: int, threads: int | None, options: dict[str, Any]) -> VecCore:
+    unknown = sorted(set(options) - set(_OPTION_NAMES))
+    if unknown:
+        raise TypeError(
+            f"unknown option(s) {', '.join(unknown)}; known options: {', '.join(_OPTION_NAMES)}"
+        )
+    if not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+    if threads is None:
+        threads = max(1, min(num_envs, os.cpu_count() or 1))
+    obstacles = options.get("obstacles")
+    if isinstance(obstacles, int):
+        obstacles = [obstacles]
+    scenario = options.get("scenario")
+    planners_dir = options.get("planners_dir")
+    return VecCore(
+        num_envs,
+        threads,
+        None if scenario is None else os.fspath(scenario),
+        None if planners_dir is None else os.fspath(planners_dir),
+        None if obstacles is None else [int(n) for n in obstacles],
+        int(options.get("map_seed", TRAINING_MAP_SEED)),
+        int(options.get("map_count", TRAINING_MAPS_PER_COUNT)),
+        str(options.get("action", "delta")),
+        int(options.get("grid_points_per_side", 17)),
+        str(options.get("map_frame", "world")),
+        bool(options.get("obstacle_map", False)),
+        str(options.get("planner_name", "python")),
+    )
+
+
+class _Batch:
+    """The observation and step arrays of a core, allocated once."""
+
+    def __init__(self, core: VecCore, num_envs: int):
+        maps, local, state, feasible, half_extent = core.sizes()
+        self.half_extent = half_extent
+        self.grid_points = feasible
+        self.maps = np.zeros((num_envs, *maps), dtype=np.float32)
+        self.local = np.zeros((num_envs, 1, *local), dtype=np.float32)
+        self.state = np.zeros((num_envs, state), dtype=np.float32)
+        self.feasible = np.zeros((num_envs, feasible), dtype=np.float32)
+        self.rewards = np.zeros(num_envs, dtype=np.float64)
+        self.terminated = np.zeros(num_envs, dtype=np.bool_)
+        self.truncated = np.zeros(num_envs, dtype=np.bool_)
+
+    def buffers(self):
+        return (self.maps, self.local, self.state, self.feasible)
+
+    def observation(self, copy: bool, index: slice | int = slice(None)) -> dict[str, np.ndarray]:
+        obs = {"maps": self.maps[index], "local": self.local[index], "state": self.state[index]}
+        if self.grid_points:
+            obs["feasible"] = self.feasible[index]
+        return {k: v.copy() for k, v in obs.items()} if copy else obs
+
+    def single_spaces(self) -> tuple[spaces.Dict, spaces.Space]:
+        obs = {
+            "maps": spaces.Box(0.0, 1.0, self.maps.shape[1:], np.float32),
+            "local": spaces.Box(0.0, 1.0, self.local.shape[1:], np.float32),
+            "state": spaces.Box(-1.0, 1.0, self.state.shape[1:], np.float32),
+        }
+        if self.grid_points:
+            obs["feasible"] = spaces.Box(0.0, 1.0, (self.grid_points,), np.float32)
+            action: spaces.Space = spaces.Discrete(self.grid_points)
+        else:
+            e = self.half_extent
+            action = spaces.Box(-e, e, (2,), np.float32)
+        return spaces.Dict(obs), action
+
+
+def _actions(batch: _Batch, actions: Any, num_envs: int) -> np.ndarray:
+    if batch.grid_points:
+        return np.ascontiguousarray(np.asarray(actions, dtype=np.int64).reshape(num_envs))
+    return np.ascontiguousarray(np.asarray(actions, dtype=np.float64).reshape(num_envs, 2))
+
+
+def _record(row_json: str) -> dict[str, Any]:
+    return json.loads(row_json)
+
+
+class ExploreEnv(gym.Env):
+    """One robot exploring one random map at a time (Lodel et al., ICRA 2022).
+
+    Each step is one policy step (0.5 s): the action is a reference
+    displacement δ in metres (``action="delta"``, a Box over the ±4 m square)
+    or a point of the 17 × 17 lattice over that square (``action="grid"``);
+    the shared MPC drives the robot there for five 0.1 s steps, the robot
+    measures, and the reward is the normalised mutual information gained.
+    The episode terminates on the coverage goal or a collision and is
+    truncated at the timeout (128 s). At its end ``info["episode"]`` holds
+    the same fields as a row of ``episodes.csv``. See ``docs/python.md``.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, **options: Any):
+        super().__init__()
+        threads = options.pop("threads", 1)
+        self._core = _core(1, threads, options)
+        self._batch = _Batch(self._core, 1)
+        self.observation_space, self.action_space = self._batch.single_spaces()
+        self._needs_reset = True
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        self._core.reset(0, seed, options.pop("obstacles", None), options.pop("map", None))
+        if options:
+            raise ValueError(f"unknown reset option(s) {', '.join(sorted(options))}; known: obstacles, map")
+        self._core.observe(self._batch.buffers())
+        self._needs_reset = False
+        return self._batch.observation(copy=True, index=0), {}
+
+    def step(self, action: Any):
+        if self._needs_reset:
+            raise RuntimeError("the episode has ended (or never started): call reset() first")
+        b = self._batch
+        ended, _ = self._core.step(_actions(b, action, 1), b.rewards, b.terminated, b.truncated, b.buffers())
+        info: dict[str, Any] = {}
+        if ended:
+            info["episode"] = _record(ended[0][1])
+            self._needs_reset = True
+        return (
+            b.observation(copy=True, index=0),
+            float(b.rewards[0]),
+            bool(b.terminated[0]),
+            bool(b.truncated[0]),
+            info,
+        )
+
+    def expert(self, name: str) -> np.ndarray:
+        """The δ (m, world frame) that the built-in planner ``name`` (``mcts``,
+        ``greedy``, ``random``) recommends now."""
+        return self._core.expert(name)[0]
+
+
+class ExploreVectorEnv(VectorEnv):
+    """``num_envs`` exploration environments stepped together in Rust, in
+    parallel on ``threads`` threads with the GIL released.
+
+    Autoreset is gymnasium's ``NEXT_STEP``: the step after an episode ends
+    resets that environment (its action is ignored; reward 0). Observations
+    are written into arrays allocated once; with ``copy=True`` (the default)
+    each call returns copies, with ``copy=False`` the same arrays every step.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 1, copy: bool = True, **options: Any):
+        threads = options.pop("threads", None)
+        self._core = _core(num_envs, threads, options)
+        self._batch = _Batch(self._core, num_envs)
+        self.num_envs = num_envs
+        self.copy = copy
+        self.single_observation_space, self.single_action_space = self._batch.single_spaces()
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        seeds = self._seeds(seed)
+        if seed is not None:
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seeds[0])
+        maps = self._maps(dict(options or {}))
+        for i, (s, m) in enumerate(zip(seeds, maps)):
+            n, k = m if m is not None else (None, None)
+            self._core.reset(i, s, n, k)
+        self._core.observe(self._batch.buffers())
+        return self._batch.observation(self.copy), {}
+
+    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, (int, np.integer)):
+            return [int(seed) + i for i in range(self.num_envs)]
+        seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"seed: {len(seeds)} seeds for {self.num_envs} environments")
+        return seeds
+
+    def _maps(self, options: dict[str, Any]) -> list[tuple[int, int] | None]:
+        maps: Iterable[tuple[int, int] | None]
+        if "maps" in options:
+            maps = [None if m is None else (int(m[0]), int(m[1])) for m in options.pop("maps")]
+        elif "obstacles" in options or "map" in options:
+            if "obstacles" not in options or "map" not in options:
+                raise ValueError("options: give both `obstacles` and `map` to choose a map, or neither")
+            maps = [(int(options.pop("obstacles")), int(options.pop("map")))] * self.num_envs
+        else:
+            maps = [None] * self.num_envs
+        if options:
+            raise ValueError(f"unknown reset option(s) {', '.join(sorted(options))}; known: obstacles, map, maps")
+        maps = list(maps)
+        if len(maps) != self.num_envs:
+            raise ValueError(f"options: {len(maps)} maps for {self.num_envs} environments")
+        return maps
+
+    def step(self, actions: Any):
+        b = self._batch
+        ended, _ = self._core.step(
+            _actions(b, actions, self.num_envs), b.rewards, b.terminated, b.truncated, b.buffers()
+        )
+        infos: dict[str, Any] = {}
+        for i, row in ended:
+            infos = self._add_info(infos, {"episode": _record(row)}, i)
+        copy = self.copy
+        return (
+            b.observation(copy),
+            b.rewards.copy() if copy else b.rewards,
+            b.terminated.copy() if copy else b.terminated,
+            b.truncated.copy() if copy else b.truncated,
+            infos,
+        )
+
+    def expert(self, name: str) -> np.ndarray:
+        """For every environment, the δ (m, world frame) that the built-in
+        planner ``name`` (``mcts``, ``greedy``, ``random``) recommends in its
+        current state: a ``(num_envs, 2)`` float64 array, the labels for
+        behaviour cloning and DAgger. Each environment keeps its own expert,
+        reset with the seed ``wtln`` gives that planner on the map, so
+        following its advice at every step repeats ``wtln episode``."""
+        return self._core.expert(name)
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> Any:
+        """Calls method ``name`` (e.g. ``call("expert", "mcts")``), or reads an attribute."""
+        attr = getattr(self, name)
+        return attr(*args, **kwargs) if callable(attr) else attr
+
+    def rust_replay(self, actions: np.ndarray) -> float:
+        """Steps the batch through ``actions`` ((T, N) grid indices or (T, N, 2)
+        δ) entirely in Rust, observations included; returns the seconds it took."""
+        return self._core.replay(actions)

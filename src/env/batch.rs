@@ -1,0 +1,436 @@
+//! A batch of [`ExplorationEnv`]s stepped together on a thread pool, with
+//! gymnasium's semantics (automatic reset on the step after an episode
+//! ends, per-environment seeds), writing observations into caller-owned
+//! buffers: the core of the Python vector environment, and usable from Rust.
+
+use std::sync::Arc;
+
+use anyhow::{bail, ensure, Context};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::{ExplorationEnv, MapCache};
+use crate::config::ExperimentConfig;
+use crate::episode::{EpisodeRecord, Outcome};
+use crate::geometry::Vec2;
+use crate::observation::{ActionGrid, MapLayout, PolicyObservation, STATE_FEATURES};
+use crate::planners::{self, PlannerFiles};
+use crate::recommender::ViewpointRecommender;
+use crate::util::mix_seed;
+
+/// How agents act.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActionForm {
+    /// A displacement δ in the ±e action square, m, world frame (the paper's).
+    Delta,
+    /// The index of a point of this lattice over the action square.
+    Grid(ActionGrid),
+}
+
+/// What a batch is made of.
+#[derive(Debug, Clone)]
+pub struct BatchOptions {
+    /// Obstacle counts maps are drawn with (uniformly).
+    pub obstacle_counts: Vec<usize>,
+    /// Seed of the map generator; map k of count n is what `wtln episode
+    /// --obstacles n --map k` draws under a scenario with this seed.
+    pub map_seed: u64,
+    /// Maps per obstacle count to draw from: indices 0..map_count.
+    pub map_count: usize,
+    pub actions: ActionForm,
+    pub layout: MapLayout,
+    /// The `planner` column of the records of finished episodes.
+    pub planner_name: String,
+}
+
+/// Sizes of one environment's observation, in floats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ObservationSizes {
+    /// Channels, rows, columns of the belief-resolution maps.
+    pub maps: [usize; 3],
+    /// Rows, columns of the egocentric obstacle grid.
+    pub local: [usize; 2],
+    pub state: usize,
+    /// Points of the action grid whose feasibility is given (0 for δ actions).
+    pub feasible: usize,
+}
+
+/// Caller-owned observation buffers of a whole batch: environment `i`'s
+/// part is the `i`-th chunk of each.
+pub struct ObservationBuffers<'a> {
+    pub maps: &'a mut [f32],
+    pub local: &'a mut [f32],
+    pub state: &'a mut [f32],
+    /// Empty for δ actions.
+    pub feasible: &'a mut [f32],
+}
+
+/// Actions for a whole batch.
+pub enum Actions<'a> {
+    /// δ per environment, m, world frame.
+    Deltas(&'a [[f64; 2]]),
+    /// Grid point per environment.
+    Points(&'a [i64]),
+}
+
+/// What one batch step gave each environment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepResult {
+    pub reward: f64,
+    /// Ended by a collision or at the coverage goal.
+    pub terminated: bool,
+    /// Ended by the timeout.
+    pub truncated: bool,
+    /// The `episodes.csv` row of the episode that ended with this step.
+    pub record: Option<EpisodeRecord>,
+    /// This step was the automatic reset after an ended episode: the action
+    /// was ignored and the observation is the new episode's first.
+    pub reset: bool,
+}
+
+struct Expert {
+    recommender: Box<dyn ViewpointRecommender>,
+    /// The episode it was last reset for.
+    episode: u64,
+}
+
+struct Slot {
+    env: ExplorationEnv,
+    rng: ChaCha8Rng,
+    /// Counts episodes, so experts know when to reset.
+    episode: u64,
+    /// The last step ended the episode: the next is a reset step.
+    ended: bool,
+}
+
+/// `num_envs` environments over one map set, stepped in parallel.
+pub struct BatchEnv {
+    config: Arc<ExperimentConfig>,
+    files: PlannerFiles,
+    maps: Arc<MapCache>,
+    options: BatchOptions,
+    slots: Vec<Slot>,
+    /// Each environment's experts, built on first use (beside `slots`:
+    /// recommenders may be sent between threads but not shared).
+    experts: Vec<Vec<Expert>>,
+    pool: rayon::ThreadPool,
+}
+
+impl BatchEnv {
+    /// Environments at the start of episodes on maps drawn with their
+    /// default seeds (`mix_seed([map_seed, i])`); experts are built from `files`.
+    pub fn new(
+        config: Arc<ExperimentConfig>,
+        files: PlannerFiles,
+        options: BatchOptions,
+        num_envs: usize,
+        threads: usize,
+    ) -> anyhow::Result<Self> {
+        ensure!(num_envs >= 1, "num_envs must be at least 1, got {num_envs}");
+        ensure!(threads >= 1, "threads must be at least 1, got {threads}");
+        ensure!(
+            options.map_count >= 1,
+            "map_count must be at least 1, got {}",
+            options.map_count
+        );
+        ensure!(
+            !options.obstacle_counts.is_empty(),
+            "obstacle_counts must list at least one count"
+        );
+        if let Some(&n) = options.obstacle_counts.iter().find(|&&n| n > 16) {
+            bail!("obstacle_counts: {n} obstacles do not fit a random map (at most 16)");
+        }
+        if let ActionForm::Grid(g) = options.actions {
+            ensure!(
+                g.points_per_side >= 3 && g.points_per_side % 2 == 1,
+                "grid_points_per_side must be odd and at least 3 (the centre point is δ = 0), got {}",
+                g.points_per_side
+            );
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .context("cannot start the environment threads")?;
+        let maps = Arc::new(MapCache::new(Arc::clone(&config), options.map_seed));
+        let slots = pool.install(|| {
+            (0..num_envs as u64)
+                .into_par_iter()
+                .map(|i| {
+                    let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[options.map_seed, i]));
+                    let scene = draw_map(&maps, &options, &mut rng)?;
+                    Ok(Slot {
+                        env: ExplorationEnv::new(Arc::clone(&config), scene)?,
+                        rng,
+                        episode: 0,
+                        ended: false,
+                    })
+                })
+                .collect::<anyhow::Result<Vec<_>>>()
+        })?;
+        Ok(Self {
+            config,
+            files,
+            maps,
+            options,
+            experts: (0..num_envs).map(|_| Vec::new()).collect(),
+            slots,
+            pool,
+        })
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    pub fn options(&self) -> &BatchOptions {
+        &self.options
+    }
+
+    pub fn config(&self) -> &ExperimentConfig {
+        &self.config
+    }
+
+    pub fn sizes(&self) -> ObservationSizes {
+        let belief_side = self.config.world.belief_side();
+        let side = self.options.layout.side(belief_side);
+        let local = self.config.episode.local_grid_cells;
+        ObservationSizes {
+            maps: [self.options.layout.channels(), side, side],
+            local: [local, local],
+            state: STATE_FEATURES,
+            feasible: match self.options.actions {
+                ActionForm::Delta => 0,
+                ActionForm::Grid(g) => g.points(),
+            },
+        }
+    }
+
+    /// Starts a new episode in environment `env`: with `seed`, its random
+    /// stream starts over from it (else it continues); with `map` = (obstacles,
+    /// index), on that map (any index of the seed's maps), else on a drawn one.
+    pub fn reset(
+        &mut self,
+        env: usize,
+        seed: Option<u64>,
+        map: Option<(usize, usize)>,
+    ) -> anyhow::Result<()> {
+        ensure!(
+            env < self.slots.len(),
+            "environment {env} of {}",
+            self.slots.len()
+        );
+        if let Some(s) = seed {
+            self.slots[env].rng = ChaCha8Rng::seed_from_u64(s);
+        }
+        let scene = match map {
+            Some((n, k)) => {
+                if n > 16 {
+                    bail!("obstacles: {n} obstacles do not fit a random map (at most 16)");
+                }
+                self.maps.get(n, k)?
+            }
+            None => draw_map(&self.maps, &self.options, &mut self.slots[env].rng)?,
+        };
+        let slot = &mut self.slots[env];
+        slot.env.restart(scene);
+        slot.episode += 1;
+        slot.ended = false;
+        Ok(())
+    }
+
+    /// The environments, for reading their episodes.
+    pub fn envs(&self) -> impl Iterator<Item = &ExplorationEnv> {
+        self.slots.iter().map(|s| &s.env)
+    }
+
+    /// Writes every environment's observation into `out`.
+    pub fn write_observations(&mut self, out: ObservationBuffers<'_>) -> anyhow::Result<()> {
+        let sizes = self.sizes();
+        let n = self.slots.len();
+        let maps_len = sizes.maps.iter().product::<usize>();
+        let local_len = sizes.local.iter().product::<usize>();
+        for (name, len, want) in [
+            ("maps", out.maps.len(), maps_len),
+            ("local", out.local.len(), local_len),
+            ("state", out.state.len(), sizes.state),
+            ("feasible", out.feasible.len(), sizes.feasible),
+        ] {
+            ensure!(
+                len == n * want,
+                "observation buffer `{name}` holds {len} floats; {n} environments need {}",
+                n * want
+            );
+        }
+        let grid = self.action_grid();
+        let layout = self.options.layout;
+        let belief_side = self.config.world.belief_side();
+        let feasible: Vec<&mut [f32]> = if sizes.feasible > 0 {
+            out.feasible.chunks_mut(sizes.feasible).collect()
+        } else {
+            (0..n).map(|_| <&mut [f32]>::default()).collect()
+        };
+        let slots = &self.slots;
+        self.pool.install(|| {
+            slots
+                .par_iter()
+                .zip(out.maps.par_chunks_mut(maps_len))
+                .zip(out.local.par_chunks_mut(local_len))
+                .zip(out.state.par_chunks_mut(sizes.state))
+                .zip(feasible)
+                .for_each(|((((slot, maps), local), state), feasible)| {
+                    let obs: PolicyObservation = slot.env.observation(grid.as_ref());
+                    layout.write(&obs, belief_side, maps);
+                    local.copy_from_slice(&obs.local_grid);
+                    state.copy_from_slice(&obs.state);
+                    feasible.copy_from_slice(&obs.feasible_actions);
+                });
+        });
+        Ok(())
+    }
+
+    fn action_grid(&self) -> Option<ActionGrid> {
+        match self.options.actions {
+            ActionForm::Delta => None,
+            ActionForm::Grid(g) => Some(g),
+        }
+    }
+
+    /// The displacement of each environment's action, m, world frame.
+    fn deltas(&self, actions: Actions<'_>) -> anyhow::Result<Vec<Vec2>> {
+        let n = self.slots.len();
+        let e = self.config.episode.action_half_extent_m;
+        match (actions, self.options.actions) {
+            (Actions::Deltas(d), ActionForm::Delta) => {
+                ensure!(d.len() == n, "{} actions for {n} environments", d.len());
+                d.iter()
+                    .map(|&[x, y]| {
+                        ensure!(
+                            x.is_finite() && y.is_finite(),
+                            "action δ = ({x}, {y}) is not finite"
+                        );
+                        Ok(Vec2::new(x, y))
+                    })
+                    .collect()
+            }
+            (Actions::Points(p), ActionForm::Grid(g)) => {
+                ensure!(p.len() == n, "{} actions for {n} environments", p.len());
+                p.iter()
+                    .map(|&k| {
+                        ensure!(
+                            (0..g.points() as i64).contains(&k),
+                            "action {k} is not a point of the {0} × {0} grid (0..{1})",
+                            g.points_per_side,
+                            g.points()
+                        );
+                        Ok(g.delta(k as usize, e))
+                    })
+                    .collect()
+            }
+            (Actions::Deltas(_), ActionForm::Grid(_)) => {
+                bail!("this environment takes grid point indices (action = \"grid\"), not δ")
+            }
+            (Actions::Points(_), ActionForm::Delta) => {
+                bail!("this environment takes δ in metres (action = \"delta\"), not grid indices")
+            }
+        }
+    }
+
+    /// Steps every environment once: a policy step with its action, or,
+    /// after an ended episode, the reset to a new one (action ignored).
+    pub fn step(&mut self, actions: Actions<'_>) -> anyhow::Result<Vec<StepResult>> {
+        let deltas = self.deltas(actions)?;
+        let (maps, options) = (&self.maps, &self.options);
+        let planner = options.planner_name.as_str();
+        let slots = &mut self.slots;
+        self.pool.install(|| {
+            slots
+                .par_iter_mut()
+                .zip(deltas)
+                .map(|(slot, delta)| {
+                    if slot.ended {
+                        // From the slot's own stream, as [`reset`](Self::reset) draws.
+                        let scene = draw_map(maps, options, &mut slot.rng)?;
+                        slot.env.restart(scene);
+                        slot.episode += 1;
+                        slot.ended = false;
+                        return Ok(StepResult {
+                            reward: 0.0,
+                            terminated: false,
+                            truncated: false,
+                            record: None,
+                            reset: true,
+                        });
+                    }
+                    let t = slot.env.step(delta);
+                    slot.ended = t.ended.is_some();
+                    Ok(StepResult {
+                        reward: t.reward,
+                        terminated: matches!(
+                            t.ended,
+                            Some(Outcome::Collided | Outcome::Succeeded { .. })
+                        ),
+                        truncated: t.ended == Some(Outcome::TimedOut),
+                        record: t.ended.map(|_| slot.env.record(planner)),
+                        reset: false,
+                    })
+                })
+                .collect()
+        })
+    }
+
+    /// The δ the built-in planner `name` recommends in every environment's
+    /// current state, m, world frame (as [`step`](Self::step) takes it). An
+    /// expert is built once per environment and reset at each new episode
+    /// with the seed `wtln` gives it on that map, so following it at every
+    /// step repeats `wtln episode --planner NAME`.
+    pub fn expert(&mut self, name: &str) -> anyhow::Result<Vec<[f64; 2]>> {
+        // Refuse an unknown name before touching any environment.
+        let probe = planners::recommender(name, &self.files, &self.config)?;
+        let mut probe = Some(probe);
+        for experts in &mut self.experts {
+            if !experts.iter().any(|e| e.recommender.name() == name) {
+                let recommender = match probe.take() {
+                    Some(r) => r,
+                    None => planners::recommender(name, &self.files, &self.config)?,
+                };
+                experts.push(Expert {
+                    recommender,
+                    // Never this slot's episode: reset before the first call.
+                    episode: u64::MAX,
+                });
+            }
+        }
+        let (slots, experts) = (&self.slots, &mut self.experts);
+        self.pool.install(|| {
+            slots
+                .par_iter()
+                .zip(experts.par_iter_mut())
+                .map(|(slot, experts)| {
+                    let expert = experts
+                        .iter_mut()
+                        .find(|e| e.recommender.name() == name)
+                        .expect("added above");
+                    if expert.episode != slot.episode {
+                        slot.env.reset_expert(expert.recommender.as_mut())?;
+                        expert.episode = slot.episode;
+                    }
+                    let d = slot.env.recommend(expert.recommender.as_mut())?;
+                    Ok([d.x, d.y])
+                })
+                .collect()
+        })
+    }
+}
+
+/// A map with one of the batch's obstacle counts and indices, drawn uniformly from `rng`.
+fn draw_map(
+    maps: &MapCache,
+    options: &BatchOptions,
+    rng: &mut ChaCha8Rng,
+) -> anyhow::Result<Arc<crate::world::Scene>> {
+    let counts = &options.obstacle_counts;
+    let n = counts[rng.random_range(0..counts.len())];
+    let k = rng.random_range(0..options.map_count);
+    maps.get(n, k)
+}
