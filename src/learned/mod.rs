@@ -35,9 +35,13 @@
 //!   violation is refused before any episode. [`policy::export_torchscript`]
 //!   writes our network in this form.
 //!
-//!   The contract has no action-grid mask: for a `.pt` module
-//!   `[network.action_grid]` does not apply, and a grid-head network
-//!   cannot be exported.
+//!   | `feasible` (optional sixth input) | [1, P] | 1.0 where robot position + δ of point k of the P = G² lattice of `[network.action_grid]` (in the `learned.toml` the policy runs with) is an admissible viewpoint, else 0.0; row-major with row = δy, column = δx, as the Python environment's `feasible` observation |
+//!
+//!   When `learned.toml` has an `[network.action_grid]` and the module's
+//!   `forward` accepts the sixth input, it gets it (a grid policy trained
+//!   in Python keeps its mask); a module with five inputs is called with
+//!   five. Either way it returns δ. Our grid-head network cannot be
+//!   exported: the traced form would return its logits, not δ.
 //!
 //! The recommender is deterministic (the Gaussian's mean, or the grid
 //! head's most likely feasible point), keeps the LSTM state through an

@@ -74,8 +74,12 @@ enum Backend {
         net: Box<PolicyNet>,
         _vs: nn::VarStore,
     },
-    /// A TorchScript module: (maps, local, state, h, c) → (δ, h, c).
-    Script { module: CModule },
+    /// A TorchScript module: (maps, local, state, h, c[, feasible]) → (δ, h, c).
+    Script {
+        module: CModule,
+        /// Whether `forward` takes the action grid's feasibility as a sixth input.
+        takes_feasibility: bool,
+    },
 }
 
 /// The learned viewpoint policy as a recommender.
@@ -126,7 +130,7 @@ impl LearnedRecommender {
         cfg: &LearnedConfig,
         config: &ExperimentConfig,
     ) -> anyhow::Result<Self> {
-        let mut shape = ObservationShape::of(config, &cfg.network);
+        let shape = ObservationShape::of(config, &cfg.network);
         let action_half_extent_m = config.episode.action_half_extent_m;
         let (backend, lstm_hidden) = match path.extension().and_then(|e| e.to_str()) {
             Some("safetensors") => {
@@ -142,8 +146,6 @@ impl LearnedRecommender {
                 )
             }
             Some("pt") => {
-                // The module's contract returns δ and sees no action mask.
-                shape.action_grid = None;
                 if !path.is_file() {
                     bail!("policy module {}: no such file", path.display());
                 }
@@ -152,7 +154,16 @@ impl LearnedRecommender {
                 module
                     .f_set_eval()
                     .map_err(|e| anyhow!("policy module {}: {e}", path.display()))?;
-                (Backend::Script { module }, cfg.torchscript_lstm_hidden)
+                // A module takes the feasibility of `[network.action_grid]`'s
+                // points when the probe below finds that its forward accepts it.
+                let takes_feasibility = shape.action_grid.is_some();
+                (
+                    Backend::Script {
+                        module,
+                        takes_feasibility,
+                    },
+                    cfg.torchscript_lstm_hidden,
+                )
             }
             _ => bail!(
                 "policy file {}: unknown kind; expected a .safetensors weights file or a .pt TorchScript module",
@@ -170,7 +181,29 @@ impl LearnedRecommender {
         };
         // One call on a blank observation checks the module's contract now
         // rather than in the middle of an episode.
-        policy.probe()?;
+        let tried_mask = matches!(
+            policy.backend,
+            Backend::Script {
+                takes_feasibility: true,
+                ..
+            }
+        );
+        if let Err(with_mask) = policy.probe() {
+            if !tried_mask {
+                return Err(with_mask);
+            }
+            // A module of the five-input contract: it sees no mask.
+            if let Backend::Script {
+                takes_feasibility, ..
+            } = &mut policy.backend
+            {
+                *takes_feasibility = false;
+            }
+            policy.shape.action_grid = None;
+            policy.probe().map_err(|without| {
+                anyhow!("{without:#} (and with the feasibility as a sixth input: {with_mask:#})")
+            })?;
+        }
         Ok(policy)
     }
 
@@ -188,15 +221,26 @@ impl LearnedRecommender {
         let (delta, next) = tch::no_grad(|| -> anyhow::Result<(Tensor, LstmState)> {
             match &self.backend {
                 Backend::Native { net, .. } => Ok(net.act(obs, &self.state)),
-                Backend::Script { module } => {
-                    let inputs = [
+                Backend::Script {
+                    module,
+                    takes_feasibility,
+                } => {
+                    let mut inputs: Vec<IValue> = [
                         &obs.maps,
                         &obs.local,
                         &obs.state,
                         &self.state.h,
                         &self.state.c,
                     ]
-                    .map(|t| IValue::Tensor(t.shallow_clone()));
+                    .map(|t| IValue::Tensor(t.shallow_clone()))
+                    .into();
+                    if *takes_feasibility {
+                        let feasible = obs
+                            .feasible
+                            .as_ref()
+                            .context("the observation lacks the action grid's feasibility")?;
+                        inputs.push(IValue::Tensor(feasible.view([1, -1])));
+                    }
                     let out = module
                         .forward_is(&inputs)
                         .map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,{c},{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{h}]): {e}",
