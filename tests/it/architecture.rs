@@ -1,6 +1,9 @@
-//! The README's dependency table is true: every `crate::` reference in
-//! `src/` is an edge the table allows, every module is in the table, and
-//! the modules form no cycle.
+//! The dependency table of `docs/architecture.md` is exact: every
+//! `crate::` reference in the code of `src/` is an edge the table allows,
+//! every edge the table allows is one the code uses, every module is in
+//! the table and every module of the table exists, and the modules form
+//! no cycle. Comments do not count: a doc link to another module is a
+//! cross-reference for the reader, not a use.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -65,6 +68,35 @@ fn references(text: &str) -> BTreeSet<String> {
     out
 }
 
+/// The text with every `//` comment (doc comments included) cut off at
+/// its line's end; a `//` inside a string literal is kept.
+fn without_comments(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        let (mut in_string, mut escaped, mut cut) = (false, false, line.len());
+        let mut chars = line.char_indices();
+        while let Some((i, c)) = chars.next() {
+            match c {
+                _ if escaped => escaped = false,
+                '\\' => escaped = true,
+                // The character literal '"' opens no string.
+                '\'' if !in_string && line[i..].starts_with("'\"'") => {
+                    chars.nth(1);
+                }
+                '"' => in_string = !in_string,
+                '/' if !in_string && line[i..].starts_with("//") => {
+                    cut = i;
+                    break;
+                }
+                _ => {}
+            }
+        }
+        out.push_str(&line[..cut]);
+        out.push('\n');
+    }
+    out
+}
+
 /// The comma-separated items of a `{…}` group up to its closing brace,
 /// nested groups kept whole.
 fn top_level_items(group: &str) -> Vec<&str> {
@@ -96,67 +128,113 @@ fn code_graph() -> BTreeMap<String, BTreeSet<String>> {
     for file in files {
         let Some(node) = node_of(&file) else { continue };
         let text = std::fs::read_to_string(&file).unwrap();
-        let refs = references(&text);
+        let refs = references(&without_comments(&text));
         let entry = graph.entry(node.clone()).or_default();
         entry.extend(refs.into_iter().filter(|r| *r != node));
     }
     graph
 }
 
-/// The README's table: module → the modules it may use (`None`: any).
-fn readme_table() -> BTreeMap<String, Option<BTreeSet<String>>> {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let section = readme
-        .split("\n## Architecture")
+const TABLE_FILE: &str = "docs/architecture.md";
+const TABLE_SECTION: &str = "\n## Modules\n";
+
+/// The table of `docs/architecture.md`'s "Modules" section: module → the
+/// modules it may use, one module per row.
+fn documented_table() -> BTreeMap<String, BTreeSet<String>> {
+    let doc = std::fs::read_to_string(root().join(TABLE_FILE)).unwrap();
+    let section = doc
+        .split(TABLE_SECTION)
         .nth(1)
-        .expect("README has an Architecture section");
+        .unwrap_or_else(|| panic!("{TABLE_FILE} has no section{TABLE_SECTION}"));
     let mut table = BTreeMap::new();
     for line in section.lines().take_while(|l| !l.starts_with("## ")) {
         let cells: Vec<&str> = line.split('|').map(str::trim).collect();
         if cells.len() < 5 || !cells[1].starts_with('`') {
             continue;
         }
-        let names = |cell: &str| -> BTreeSet<String> {
-            cell.split(',')
-                .map(|n| n.trim().trim_matches('`').to_string())
-                .filter(|n| !n.is_empty() && n != "—")
-                .collect()
-        };
-        let may_use = match cells[3] {
-            "all" => None,
-            cell => Some(names(cell)),
-        };
-        for module in names(cells[1]) {
-            table.insert(module, may_use.clone());
-        }
+        let module = cells[1].trim_matches('`');
+        assert!(
+            !module.contains(','),
+            "{TABLE_FILE}: one module per row, not `{module}`"
+        );
+        let may_use: BTreeSet<String> = cells[3]
+            .split(',')
+            .map(|n| n.trim().trim_matches('`').to_string())
+            .filter(|n| !n.is_empty() && n != "—")
+            .collect();
+        let earlier = table.insert(module.to_string(), may_use);
+        assert!(earlier.is_none(), "{TABLE_FILE}: `{module}` has two rows");
     }
     assert!(
         table.len() > 10,
-        "the dependency table was not found: {table:?}"
+        "the dependency table of {TABLE_FILE} was not found: {table:?}"
     );
     table
 }
 
-#[test]
-fn every_dependency_is_in_the_readme_table() {
-    let table = readme_table();
+/// What is wrong between the table and the code's graph, one line each.
+fn table_errors(
+    table: &BTreeMap<String, BTreeSet<String>>,
+    code: &BTreeMap<String, BTreeSet<String>>,
+) -> Vec<String> {
     let mut wrong = Vec::new();
-    for (module, uses) in code_graph() {
-        let Some(allowed) = table.get(&module) else {
-            wrong.push(format!(
-                "`{module}` is not in the README's dependency table"
-            ));
+    for (module, uses) in code {
+        let Some(allowed) = table.get(module) else {
+            wrong.push(format!("`{module}` is not in the table"));
             continue;
         };
-        for used in uses {
-            if allowed.as_ref().is_some_and(|a| !a.contains(&used)) {
-                wrong.push(format!(
-                    "`{module}` uses `{used}`, which the table does not allow"
-                ));
-            }
+        for used in uses.difference(allowed) {
+            wrong.push(format!(
+                "`{module}` uses `{used}`, which the table does not allow"
+            ));
+        }
+        for unused in allowed.difference(uses) {
+            wrong.push(format!(
+                "`{module}` may use `{unused}` by the table but never does"
+            ));
         }
     }
-    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    for module in table.keys().filter(|m| !code.contains_key(*m)) {
+        wrong.push(format!("`{module}` is in the table but not in src/"));
+    }
+    wrong
+}
+
+#[test]
+fn the_dependency_table_is_exact() {
+    let wrong = table_errors(&documented_table(), &code_graph());
+    assert!(
+        wrong.is_empty(),
+        "{TABLE_FILE} disagrees with src/:\n{}",
+        wrong.join("\n")
+    );
+}
+
+#[test]
+fn the_table_check_flags_a_forbidden_use_an_unused_allowance_and_a_missing_module() {
+    let set =
+        |names: &[&str]| -> BTreeSet<String> { names.iter().map(|n| n.to_string()).collect() };
+    let table: BTreeMap<String, BTreeSet<String>> = [
+        ("a".to_string(), set(&["b", "c"])),
+        ("b".to_string(), set(&[])),
+        ("gone".to_string(), set(&[])),
+    ]
+    .into();
+    let code: BTreeMap<String, BTreeSet<String>> = [
+        ("a".to_string(), set(&["b", "d"])),
+        ("b".to_string(), set(&[])),
+        ("new".to_string(), set(&[])),
+    ]
+    .into();
+    assert_eq!(
+        table_errors(&table, &code),
+        [
+            "`a` uses `d`, which the table does not allow",
+            "`a` may use `c` by the table but never does",
+            "`new` is not in the table",
+            "`gone` is in the table but not in src/",
+        ]
+    );
 }
 
 #[test]
@@ -203,4 +281,11 @@ fn the_reference_scanner_sees_braces_and_inline_paths() {
         .map(String::from)
         .into();
     assert_eq!(refs, want);
+}
+
+#[test]
+fn comments_are_not_uses_but_strings_with_slashes_are_code() {
+    let text = "/// See [`crate::env`].\nuse crate::world; // not crate::sweep\nlet u = \"http://x\"; let q = '\"'; crate::util::f(); // crate::report\n//! crate::plots\n";
+    let want: BTreeSet<String> = ["util", "world"].map(String::from).into();
+    assert_eq!(references(&without_comments(text)), want);
 }
