@@ -3,6 +3,7 @@
 
 mod architecture;
 mod cli;
+mod docs;
 mod episode;
 #[cfg(feature = "learned")]
 mod learned;
