@@ -634,9 +634,81 @@ fn verify_reruns_stored_episodes_and_names_a_changed_field() {
     assert!(err(&["verify", d.path().to_str().unwrap()]).contains("not a results folder"));
 }
 
+/// The CPU model of this machine, as a results folder's `wall.json`
+/// records it.
+#[cfg(feature = "learned")]
+fn cpu_model_here() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
+}
+
+/// How the learned rows of a results folder were checked.
+#[cfg(feature = "learned")]
+#[derive(Debug, PartialEq)]
+enum LearnedCheck {
+    /// Rerun here; every field matched.
+    Verified,
+    /// Not rerun: "skipped: other CPU (here vs there)".
+    Skipped(String),
+}
+
+/// Reruns `episodes` learned rows of `dir` and requires every field to
+/// match, where this CPU is the one every run of the folder's `wall.json`
+/// was made on. Learned rows go through libtorch's CPU kernels, whose
+/// rounding depends on the processor, so on another CPU they are skipped,
+/// and the skip is printed.
+#[cfg(feature = "learned")]
+fn verify_learned_rows(dir: &Path, episodes: &str) -> LearnedCheck {
+    let here = cpu_model_here();
+    let made_on: std::collections::BTreeSet<String> = wtln::provenance::Provenance::read(dir)
+        .unwrap()
+        .runs
+        .into_iter()
+        .map(|r| r.cpu)
+        .collect();
+    assert!(
+        !made_on.is_empty(),
+        "{}: wall.json names no run",
+        dir.display()
+    );
+    if made_on.iter().any(|cpu| *cpu != here) {
+        let there: Vec<String> = made_on.into_iter().collect();
+        let note = format!("skipped: other CPU ({here} vs {})", there.join(", "));
+        // Straight to stderr, not `eprintln!`: the test harness swallows the
+        // macros' output of a passing test, and the skip must be seen.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "learned rows of {}: {note}; only mcts and greedy rows were checked",
+            dir.display()
+        );
+        return LearnedCheck::Skipped(note);
+    }
+    let learned = ok(&[
+        "verify",
+        dir.to_str().unwrap(),
+        "--episodes",
+        episodes,
+        "--planners",
+        "learned",
+        "--seed",
+        "1",
+    ]);
+    assert!(learned.contains("every field matches"), "{learned}");
+    LearnedCheck::Verified
+}
+
 /// The committed table reproduces here: a draw of its non-learned rows
-/// matches exactly; learned rows may round differently on another CPU
-/// (libtorch's kernels), which `verify` must then say.
+/// matches exactly on any machine; its learned rows are checked exactly
+/// where the CPU is the one that made `results/`, and skipped, saying so,
+/// elsewhere.
 #[cfg(feature = "learned")]
 #[test]
 fn the_committed_results_verify() {
@@ -649,23 +721,31 @@ fn the_committed_results_verify() {
         "mcts,greedy",
     ]);
     assert!(mcts_greedy.contains("every field matches"), "{mcts_greedy}");
-    let out = wtln(&[
-        "verify",
-        "results",
-        "--episodes",
-        "3",
-        "--planners",
-        "learned",
-        "--seed",
-        "1",
-    ]);
-    if !out.status.success() {
-        let stderr = String::from_utf8(out.stderr).unwrap();
-        assert!(
-            stderr.contains("Only learned-policy rows differ"),
-            "{stderr}"
-        );
-    }
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+    verify_learned_rows(&results, "3");
+}
+
+/// The learned check is real on the CPU that made the rows, and a skip,
+/// naming both CPUs, on any other.
+#[cfg(feature = "learned")]
+#[test]
+fn learned_rows_are_checked_on_their_own_cpu_and_skipped_on_another() {
+    let d = tmp();
+    let out = path(&d, "o");
+    ok(&table_args("1", "1", "learned", &out));
+    assert_eq!(verify_learned_rows(&out, "1"), LearnedCheck::Verified);
+    let wall = out.join("wall.json");
+    let mut runs: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&wall).unwrap()).unwrap();
+    runs["runs"][0]["cpu"] = "Another CPU".into();
+    std::fs::write(&wall, runs.to_string()).unwrap();
+    assert_eq!(
+        verify_learned_rows(&out, "1"),
+        LearnedCheck::Skipped(format!(
+            "skipped: other CPU ({} vs Another CPU)",
+            cpu_model_here()
+        ))
+    );
 }
 
 #[test]
