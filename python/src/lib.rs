@@ -20,7 +20,9 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 use wtln::config::Scenario;
-use wtln::env::{ActionForm, Actions, BatchEnv, BatchOptions, ObservationBuffers, StepResult};
+use wtln::env::{
+    ActionForm, Actions, BatchEnv, BatchOptions, ExpertFactory, ObservationBuffers, StepResult,
+};
 use wtln::observation::{ActionGrid, MapFrame, MapLayout};
 use wtln::planners::PlannerFiles;
 
@@ -143,8 +145,12 @@ impl VecCore {
             planner_name,
         };
         let config = Arc::new(scenario.experiment);
-        let batch =
-            py.detach(|| guarded(|| BatchEnv::new(config, files, options, num_envs, threads)))?;
+        let experts = Arc::clone(&config);
+        let make_expert: ExpertFactory =
+            Box::new(move |name| wtln::planners::recommender(name, &files, &experts));
+        let batch = py.detach(|| {
+            guarded(|| BatchEnv::new(config, make_expert, options, num_envs, threads))
+        })?;
         Ok(Self {
             batch: Mutex::new(batch),
         })

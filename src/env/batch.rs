@@ -15,7 +15,6 @@ use crate::config::ExperimentConfig;
 use crate::episode::{EpisodeRecord, Outcome};
 use crate::geometry::Vec2;
 use crate::observation::{ActionGrid, MapLayout, PolicyObservation, STATE_FEATURES};
-use crate::planners::{self, PlannerFiles};
 use crate::recommender::ViewpointRecommender;
 use crate::util::mix_seed;
 
@@ -89,6 +88,11 @@ pub struct StepResult {
     pub reset: bool,
 }
 
+/// Builds the recommender called `name` (in `wtln`, the planner registry:
+/// [`crate::planners::recommender`]), refusing names it does not know.
+pub type ExpertFactory =
+    Box<dyn Fn(&str) -> anyhow::Result<Box<dyn ViewpointRecommender>> + Send + Sync>;
+
 struct Expert {
     recommender: Box<dyn ViewpointRecommender>,
     /// The episode it was last reset for.
@@ -107,7 +111,7 @@ struct Slot {
 /// `num_envs` environments over one map set, stepped in parallel.
 pub struct BatchEnv {
     config: Arc<ExperimentConfig>,
-    files: PlannerFiles,
+    make_expert: ExpertFactory,
     maps: Arc<MapCache>,
     options: BatchOptions,
     slots: Vec<Slot>,
@@ -119,10 +123,10 @@ pub struct BatchEnv {
 
 impl BatchEnv {
     /// Environments at the start of episodes on maps drawn with their
-    /// default seeds (`mix_seed([map_seed, i])`); experts are built from `files`.
+    /// default seeds (`mix_seed([map_seed, i])`); experts are built by `make_expert`.
     pub fn new(
         config: Arc<ExperimentConfig>,
-        files: PlannerFiles,
+        make_expert: ExpertFactory,
         options: BatchOptions,
         num_envs: usize,
         threads: usize,
@@ -170,7 +174,7 @@ impl BatchEnv {
         })?;
         Ok(Self {
             config,
-            files,
+            make_expert,
             maps,
             options,
             experts: (0..num_envs).map(|_| Vec::new()).collect(),
@@ -386,13 +390,13 @@ impl BatchEnv {
     /// step repeats `wtln episode --planner NAME`.
     pub fn expert(&mut self, name: &str) -> anyhow::Result<Vec<[f64; 2]>> {
         // Refuse an unknown name before touching any environment.
-        let probe = planners::recommender(name, &self.files, &self.config)?;
+        let probe = (self.make_expert)(name)?;
         let mut probe = Some(probe);
         for experts in &mut self.experts {
             if !experts.iter().any(|e| e.recommender.name() == name) {
                 let recommender = match probe.take() {
                     Some(r) => r,
-                    None => planners::recommender(name, &self.files, &self.config)?,
+                    None => (self.make_expert)(name)?,
                 };
                 experts.push(Expert {
                     recommender,

@@ -9,7 +9,8 @@
 mod batch;
 
 pub use batch::{
-    ActionForm, Actions, BatchEnv, BatchOptions, ObservationBuffers, ObservationSizes, StepResult,
+    ActionForm, Actions, BatchEnv, BatchOptions, ExpertFactory, ObservationBuffers, ObservationSizes,
+    StepResult,
 };
 
 use std::collections::HashMap;
