@@ -11,7 +11,7 @@ use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::Provenance;
 use crate::publish::{self, Drawings};
-use crate::sweep::{self, RunOptions, Shard, SweepManifest};
+use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
 use crate::{generator, mapfile, verify};
 
@@ -256,6 +256,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         shard: args.shard,
         scenario,
     };
+    let writer = WriterLock::acquire(&args.out, &command_line())?;
     if args.rerun {
         clear_results(&args.out)?;
     }
@@ -264,7 +265,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         progress: true,
         command: command_line(),
     };
-    let outcome = sweep::run(&manifest, &files, &args.out, &options)?;
+    let outcome = sweep::run(&manifest, &files, &args.out, &writer, &options)?;
     let records = outcome.records;
     let table_path = args.out.join(publish::TABLE);
     if outcome.ran == 0 && manifest.shard.is_none() && table_path.exists() {
@@ -317,7 +318,8 @@ fn clear_results(dir: &Path) -> anyhow::Result<()> {
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {
-    let (manifest, records) = sweep::merge(&args.shards, &args.out)?;
+    let writer = WriterLock::acquire(&args.out, &command_line())?;
+    let (manifest, records) = sweep::merge(&args.shards, &args.out, &writer)?;
     let files = manifest.planner_files(&args.planners_dir);
     publish::write_report(&args.out, &manifest, &records, &files)?;
     println!(

@@ -109,11 +109,15 @@ pub mod check {
 
 /// Reads a TOML file into `T`, naming the file in every error.
 pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Io {
+    parse_toml(&read_text(path)?, path)
+}
+
+/// Reads a UTF-8 text file, naming it in the error.
+pub fn read_text(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|error| ConfigError::Io {
         path: path.to_path_buf(),
         error,
-    })?;
-    parse_toml(&text, path)
+    })
 }
 
 /// A configuration section that can check its own values.
@@ -716,7 +720,19 @@ impl Default for Scenario {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let file: ScenarioFile = read_toml(path)?;
+        let text = read_text(path)?;
+        Self::parse(&text, path)
+    }
+
+    /// The scenario shipped as `scenarios/paper.toml`, built into the binary
+    /// so that it runs from any working directory.
+    pub fn built_in() -> Result<Self, ConfigError> {
+        Self::parse(BUILT_IN_SCENARIO, Path::new(BUILT_IN_SCENARIO_NAME))
+    }
+
+    /// Parses and validates scenario text; `path` names its source in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let file: ScenarioFile = parse_toml(text, path)?;
         let scenario = Scenario {
             name: file.name,
             seed: file.seed,
@@ -756,4 +772,18 @@ impl Scenario {
 /// The default scenario file shipped with the project.
 pub fn default_scenario_path() -> PathBuf {
     PathBuf::from("scenarios/paper.toml")
+}
+
+/// How errors in the built-in scenario name it.
+pub const BUILT_IN_SCENARIO_NAME: &str = "scenarios/paper.toml (built in)";
+
+/// `scenarios/paper.toml` as it was when the binary was built.
+const BUILT_IN_SCENARIO: &str = include_str!("../scenarios/paper.toml");
+
+/// A scenario file given on the command line, or the built-in one.
+pub fn scenario_or_built_in(path: Option<&Path>) -> Result<Scenario, ConfigError> {
+    match path {
+        Some(path) => Scenario::load(path),
+        None => Scenario::built_in(),
+    }
 }

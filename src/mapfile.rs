@@ -26,7 +26,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::config::{read_toml, ConfigError, ExperimentConfig, Invalid};
+use crate::config::{parse_toml, read_text, ConfigError, ExperimentConfig, Invalid};
 use crate::geometry::{ConvexPolygon, Vec2};
 use crate::robot::RobotState;
 use crate::world::{Scene, World};
@@ -66,7 +66,12 @@ fn v([x, y]: [f64; 2]) -> Vec2 {
 
 /// Loads and checks a map file.
 pub fn load(path: &Path, config: &ExperimentConfig) -> Result<Scene, ConfigError> {
-    let file: MapFile = read_toml(path)?;
+    parse(&read_text(path)?, path, config)
+}
+
+/// Parses and checks map-file text; `path` names its source in errors.
+pub fn parse(text: &str, path: &Path, config: &ExperimentConfig) -> Result<Scene, ConfigError> {
+    let file: MapFile = parse_toml(text, path)?;
     build(file, config).map_err(|e| e.in_file(path))
 }
 
@@ -147,7 +152,6 @@ fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::parse_toml;
 
     fn scene(text: &str) -> Result<Scene, String> {
         let file: MapFile = parse_toml(text, Path::new("test.toml")).map_err(|e| e.to_string())?;

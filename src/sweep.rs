@@ -8,10 +8,12 @@
 //! - `episodes.csv`: one row per episode (see [`EpisodeRecord`]).
 //! - `wall.json`: who made the episodes: one [`Run`] per call that ran
 //!   some (commit, machine, threads, command, count, wall time).
+//! - `.writer.lock`: held (an advisory `flock`) by the one process that
+//!   writes the folder, and naming it, so that a second writer is refused.
 
-use std::collections::{BTreeMap, HashSet};
-use std::fs::{self, OpenOptions};
-use std::io::Write;
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::fs::{self, File, OpenOptions};
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -22,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Scenario;
 use crate::control;
-use crate::episode::EpisodeRecord;
+use crate::episode::{EpisodeRecord, WALL_TIME_FIELDS};
 use crate::generator;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{Provenance, Run};
@@ -77,26 +79,47 @@ pub struct SweepManifest {
 }
 
 impl SweepManifest {
-    /// The episodes of this sweep (this shard only), in canonical order.
-    pub fn jobs(&self) -> Vec<Job> {
-        let mut jobs = Vec::new();
-        let mut slot = 0;
-        for &obstacles in &self.obstacle_counts {
-            for map in 0..self.maps {
-                let mine = self.shard.is_none_or(|s| slot % s.count == s.index - 1);
-                slot += 1;
-                if mine {
-                    for planner in &self.planners {
-                        jobs.push(Job {
+    /// The episodes of this sweep (this shard only), in canonical order,
+    /// made one at a time as they are taken so that a sweep of any size
+    /// costs no memory up front.
+    pub fn jobs(&self) -> impl Iterator<Item = Job> + Send + '_ {
+        let shard = self.shard;
+        self.obstacle_counts
+            .iter()
+            .enumerate()
+            .flat_map(move |(count_index, &obstacles)| {
+                (0..self.maps)
+                    .filter(move |&map| {
+                        let slot = count_index * self.maps + map;
+                        shard.is_none_or(|s| slot % s.count == s.index - 1)
+                    })
+                    .flat_map(move |map| {
+                        self.planners.iter().map(move |planner| Job {
                             planner: planner.clone(),
                             obstacles,
                             map,
-                        });
-                    }
+                        })
+                    })
+            })
+    }
+
+    /// How many episodes [`SweepManifest::jobs`] makes; `None` when the
+    /// count does not fit in 64 bits.
+    pub fn job_count(&self) -> Option<u64> {
+        let slots = (self.obstacle_counts.len() as u64).checked_mul(self.maps as u64)?;
+        let mine = match self.shard {
+            None => slots,
+            // Slots s < `slots` with s mod N = K − 1.
+            Some(s) => {
+                let (k, n) = (s.index as u64 - 1, s.count as u64);
+                if slots > k {
+                    (slots - k).div_ceil(n)
+                } else {
+                    0
                 }
             }
-        }
-        jobs
+        };
+        mine.checked_mul(self.planners.len() as u64)
     }
 
     /// Where the sweep's planners are defined: `dir` and the named policy files.
@@ -121,6 +144,16 @@ pub struct Job {
     pub map: usize,
 }
 
+impl std::fmt::Display for Job {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "planner {}, {} obstacles, map {}",
+            self.planner, self.obstacles, self.map
+        )
+    }
+}
+
 impl Job {
     pub fn of(r: &EpisodeRecord) -> Job {
         Job {
@@ -142,37 +175,125 @@ pub fn read_manifest(dir: &Path) -> anyhow::Result<Option<SweepManifest>> {
     }
     let text =
         fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    let m = serde_json::from_str(&text).with_context(|| {
+    parse_manifest(&text, &path).map(Some)
+}
+
+/// Parses the text of a `sweep.json`; `path` names it in errors.
+pub fn parse_manifest(text: &str, path: &Path) -> anyhow::Result<SweepManifest> {
+    let m: SweepManifest = serde_json::from_str(text).with_context(|| {
         format!(
             "{} is not a sweep manifest; remove it or choose another --out",
             path.display()
         )
     })?;
-    Ok(Some(m))
+    // A manifest is written by `table` from a validated scenario; one that
+    // fails validation was edited by hand or is damaged.
+    m.scenario
+        .validate()
+        .map_err(|e| e.in_file(path))
+        .context("the manifest's scenario is not one `table` would run")?;
+    Ok(m)
 }
 
 /// Reads the rows of `episodes.csv`. A last row cut off by a crash (no
-/// final newline) is dropped and the file repaired.
+/// final newline) is left out; the folder's writer repairs the file
+/// ([`run`]). Two rows of one episode are refused, naming both.
 pub fn read_episodes(dir: &Path) -> anyhow::Result<Vec<EpisodeRecord>> {
     let path = dir.join(EPISODES);
     if !path.exists() {
         return Ok(Vec::new());
     }
-    let mut text =
+    let text =
         fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    if !text.is_empty() && !text.ends_with('\n') {
-        let keep = text.rfind('\n').map_or(0, |i| i + 1);
-        text.truncate(keep);
-        write_atomic(&path, text.as_bytes())?;
+    parse_episodes(&text, &path)
+}
+
+/// The text of `episodes.csv` up to its last complete row.
+fn complete_rows(text: &str) -> &str {
+    &text[..text.rfind('\n').map_or(0, |i| i + 1)]
+}
+
+/// Parses the text of an `episodes.csv`; `path` names it in errors. A
+/// last row without its newline (cut off by a crash) is left out.
+pub fn parse_episodes(text: &str, path: &Path) -> anyhow::Result<Vec<EpisodeRecord>> {
+    let mut reader = csv::Reader::from_reader(complete_rows(text).as_bytes());
+    let mut first_line: HashMap<Job, u64> = HashMap::new();
+    let mut records = Vec::new();
+    for (i, row) in reader.deserialize::<EpisodeRecord>().enumerate() {
+        // Line 1 is the header.
+        let line = i as u64 + 2;
+        let record = row.with_context(|| format!("{}: row {line} is malformed", path.display()))?;
+        if let Some(earlier) = first_line.insert(Job::of(&record), line) {
+            bail!(
+                "{}: rows {earlier} and {line} are the same episode ({}); \
+                 a folder holds each episode once (two processes wrote into it?): \
+                 delete one of the rows, or rerun the sweep with --rerun",
+                path.display(),
+                Job::of(&record)
+            );
+        }
+        records.push(record);
     }
-    let mut reader = csv::Reader::from_reader(text.as_bytes());
-    reader
-        .deserialize()
-        .enumerate()
-        .map(|(i, row)| {
-            row.with_context(|| format!("{}: row {} is malformed", path.display(), i + 2))
+    Ok(records)
+}
+
+/// Drops a last row cut off by a crash (no final newline) from the file,
+/// so that rows appended next start on a line of their own. Only the
+/// folder's writer calls it.
+fn repair_cut_row(path: &Path) -> anyhow::Result<()> {
+    let Ok(text) = fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let complete = complete_rows(&text);
+    if complete.len() != text.len() {
+        write_atomic(path, complete.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// The fields that differ between two rows of one episode, wall-time
+/// columns aside, compared as written in `episodes.csv`.
+pub fn differing_fields(
+    stored: &EpisodeRecord,
+    other: &EpisodeRecord,
+) -> anyhow::Result<Vec<FieldMismatch>> {
+    Ok(csv_fields(stored)?
+        .into_iter()
+        .zip(csv_fields(other)?)
+        .filter(|((field, _), _)| !WALL_TIME_FIELDS.contains(&field.as_str()))
+        .filter(|((_, a), (_, b))| a != b)
+        .map(|((field, stored), (_, rerun))| FieldMismatch {
+            field,
+            stored,
+            rerun,
         })
-        .collect()
+        .collect())
+}
+
+/// A field whose value differs between two rows of one episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldMismatch {
+    pub field: String,
+    pub stored: String,
+    pub rerun: String,
+}
+
+/// The fields of a record as `episodes.csv` writes them: (column, value) in column order.
+fn csv_fields(record: &EpisodeRecord) -> anyhow::Result<Vec<(String, String)>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.serialize(record)?;
+    let text = String::from_utf8(w.into_inner()?)?;
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let header = reader.headers()?.clone();
+    let row = reader
+        .records()
+        .next()
+        .context("a serialised record has a row")??;
+    Ok(header
+        .iter()
+        .zip(row.iter())
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect())
 }
 
 /// Rows as CSV text with the header.
@@ -224,41 +345,148 @@ pub struct RunOptions {
     pub command: String,
 }
 
-/// Runs the sweep's missing episodes into `dir`; returns all its rows in
-/// canonical order. A folder that holds them all is left untouched.
+/// The file of a results folder that its one writer holds locked.
+pub const LOCK: &str = ".writer.lock";
+
+/// The right to write a results folder: an advisory lock (`flock`) on its
+/// [`LOCK`] file, held until this is dropped. The OS drops it when the
+/// process ends, however it ends, so a killed writer never leaves the
+/// folder locked. The file names the holder (pid and command) for the
+/// message a second writer gets.
+#[derive(Debug)]
+pub struct WriterLock {
+    _file: File,
+}
+
+impl WriterLock {
+    /// Takes `dir` (created if missing) for writing, or refuses at once,
+    /// naming the process that holds it. `command` is what a refused
+    /// writer is told this process is doing.
+    pub fn acquire(dir: &Path, command: &str) -> anyhow::Result<Self> {
+        fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let path = dir.join(LOCK);
+        // Not truncated on opening: until locked, the text names the holder.
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        match fs4::FileExt::try_lock(&file) {
+            Ok(()) => {}
+            Err(fs4::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                // A holder that has not written its name yet reads as empty.
+                let _ = file.read_to_string(&mut holder);
+                let holder = match holder.trim() {
+                    "" => "another process".to_string(),
+                    named => named.to_string(),
+                };
+                bail!(
+                    "{} is being written by {holder}; one process writes a results folder at a time. \
+                     Wait for it to end, or choose another --out (reading the folder, e.g. `wtln verify`, works meanwhile)",
+                    dir.display()
+                );
+            }
+            Err(fs4::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("cannot lock {}", path.display()))
+            }
+        }
+        file.set_len(0)
+            .and_then(|()| {
+                writeln!(
+                    file,
+                    "process {} (`{}`)",
+                    std::process::id(),
+                    command.trim()
+                )
+            })
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(Self { _file: file })
+    }
+}
+
+/// A lower bound on the bytes of one row of `episodes.csv`: the map hash
+/// alone is 16 hex digits, with 17 commas and a newline, and at least one
+/// character in 16 of the other 17 columns (the completion time may be
+/// empty). Shortest row of the committed results: 178 bytes.
+const ROW_BYTES_AT_LEAST: u64 = 16 + 17 + 1 + 16;
+
+/// Refuses a sweep whose rows cannot fit: more episodes than 64 bits
+/// count, or more rows than the free space of `dir`'s filesystem holds.
+fn check_fits(manifest: &SweepManifest, dir: &Path, stored: usize) -> anyhow::Result<()> {
+    let Some(count) = manifest.job_count() else {
+        bail!(
+            "{} maps × {} obstacle counts × {} planners is more episodes than can be counted; \
+             give a smaller --maps",
+            manifest.maps,
+            manifest.obstacle_counts.len(),
+            manifest.planners.len()
+        );
+    };
+    let needed = count
+        .saturating_sub(stored as u64)
+        .saturating_mul(ROW_BYTES_AT_LEAST);
+    let free = fs4::available_space(dir)
+        .with_context(|| format!("cannot tell the free space of {}", dir.display()))?;
+    if needed > free {
+        let gb = |b: u64| b as f64 / 1e9;
+        bail!(
+            "{count} episodes ({} maps) need at least {:.1} GB for their rows in {}, \
+             but its filesystem has {:.1} GB free; give a smaller --maps",
+            manifest.maps,
+            gb(needed),
+            dir.join(EPISODES).display(),
+            gb(free)
+        );
+    }
+    Ok(())
+}
+
+/// Runs the sweep's missing episodes into `dir`, which the caller holds
+/// for writing; returns all its rows in canonical order. A folder that
+/// holds them all is left untouched. Jobs are made as the workers take
+/// them, so memory does not grow with the sweep's size until the end,
+/// when the rows are read back to be sorted.
 pub fn run(
     manifest: &SweepManifest,
     files: &PlannerFiles,
     dir: &Path,
+    _writer: &WriterLock,
     options: &RunOptions,
 ) -> anyhow::Result<SweepOutcome> {
     let threads = options.threads.max(1);
     fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join(EPISODES);
     match read_manifest(dir)? {
         Some(existing) if existing != *manifest => bail!(
             "{} holds results of a different sweep ({}); rerun with the same arguments to resume it, or choose another --out",
             dir.display(),
             describe_difference(&existing, manifest)
         ),
-        Some(_) => {}
+        Some(_) => repair_cut_row(&path)?,
         None => {
-            if dir.join(EPISODES).exists() {
+            if path.exists() {
                 bail!("{} has an episodes.csv but no sweep.json; choose another --out", dir.display());
             }
+            check_fits(manifest, dir, 0)?;
             write_atomic(&dir.join(MANIFEST), serde_json::to_string_pretty(manifest)?.as_bytes())?;
         }
     }
     let stored = read_episodes(dir)?;
+    check_fits(manifest, dir, stored.len())?;
     let done: HashSet<Job> = stored.iter().map(Job::of).collect();
-    let pending: Vec<Job> = manifest
-        .jobs()
-        .into_iter()
-        .filter(|j| !done.contains(j))
-        .collect();
-    if pending.is_empty() {
-        // Nothing to run: leave every file as it is.
+    let pending = || manifest.jobs().filter(|j| !done.contains(j));
+    if pending().next().is_none() {
+        // Nothing to run: leave every file as it is, unless a run that
+        // ended early (a full disk) could not put the rows in order.
         let mut records = stored;
+        let file_order: Vec<Job> = records.iter().map(Job::of).collect();
         sort_canonically(manifest, &mut records);
+        if !records.iter().map(Job::of).eq(file_order) {
+            write_atomic(&path, &episodes_csv(&records)?)?;
+        }
         return Ok(SweepOutcome { records, ran: 0 });
     }
 
@@ -266,49 +494,47 @@ pub fn run(
     for p in &manifest.planners {
         planners::recommender(p, files, &manifest.scenario.experiment)?;
     }
+    let total = manifest.job_count().unwrap_or(u64::MAX);
     let bar = if options.progress {
-        Progress::new(pending.len() as u64, 0, "episodes")
+        Progress::new(total, done.len() as u64, "episodes")
     } else {
         Progress::hidden()
     };
-    let path = dir.join(EPISODES);
     let needs_header = !path.exists() || fs::metadata(&path)?.len() == 0;
     let out = OpenOptions::new()
         .create(true)
         .append(true)
         .open(&path)
         .with_context(|| format!("cannot open {}", path.display()))?;
-    let writer = Mutex::new((out, needs_header));
+    let writer = Mutex::new(RowWriter {
+        file: out,
+        needs_header,
+    });
     let started = Instant::now();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
+    // par_bridge hands the jobs out in canonical order as workers free up;
+    // the rows do not depend on which worker runs which.
     let result: anyhow::Result<()> = pool.install(|| {
-        pending.par_iter().try_for_each(|job| {
-            let record = run_job(manifest, files, job)?;
-            let mut row = csv::WriterBuilder::new()
-                .has_headers(false)
-                .from_writer(Vec::new());
-            row.serialize(&record)?;
-            let row = row.into_inner()?;
-            let mut guard = writer.lock().expect("writer lock");
-            let (file, header) = &mut *guard;
-            if *header {
-                let mut h = csv::Writer::from_writer(Vec::new());
-                h.serialize(&record)?;
-                let text = String::from_utf8(h.into_inner()?)?;
-                let first = text.lines().next().unwrap_or_default();
-                writeln!(file, "{first}")?;
-                *header = false;
-            }
-            file.write_all(&row)?;
-            file.flush()?;
-            drop(guard);
+        pending().par_bridge().try_for_each(|job| {
+            let record = run_job(manifest, files, &job)?;
+            writer
+                .lock()
+                .expect("writer lock")
+                .append(&record)
+                .with_context(|| {
+                    format!(
+                        "cannot append to {}; every finished row is kept: make room and rerun the same command to resume",
+                        path.display()
+                    )
+                })?;
             bar.inc();
             Ok(())
         })
     });
     bar.finish();
+    drop(writer);
     let elapsed = started.elapsed().as_secs_f64();
     // Rows written before a failure count too: they are in the file.
     let mut records = read_episodes(dir)?;
@@ -317,11 +543,41 @@ pub fn run(
     provenance
         .runs
         .push(Run::here(options.command.clone(), threads, ran, elapsed));
-    provenance.write(dir)?;
+    let recorded = provenance.write(dir);
+    // The episodes' failure (a full disk, say) is the news; recording the
+    // run may fail for the same reason.
     result?;
+    recorded?;
     sort_canonically(manifest, &mut records);
     write_atomic(&path, &episodes_csv(&records)?)?;
     Ok(SweepOutcome { records, ran })
+}
+
+/// Appends rows to `episodes.csv`, whole or not at all.
+struct RowWriter {
+    file: File,
+    needs_header: bool,
+}
+
+impl RowWriter {
+    fn append(&mut self, record: &EpisodeRecord) -> anyhow::Result<()> {
+        let mut text = csv::WriterBuilder::new()
+            .has_headers(self.needs_header)
+            .from_writer(Vec::new());
+        text.serialize(record)?;
+        let text = text.into_inner()?;
+        let before = self.file.metadata()?.len();
+        let written = self.file.write_all(&text).and_then(|()| self.file.flush());
+        if let Err(e) = written {
+            // A full disk can take part of the row: cut it off again, so
+            // that the file ends at its last whole row (truncating needs
+            // no space).
+            self.file.set_len(before)?;
+            return Err(e.into());
+        }
+        self.needs_header = false;
+        Ok(())
+    }
 }
 
 fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
@@ -394,14 +650,17 @@ pub fn planner_configs(
     Ok(out)
 }
 
-/// Combines shard folders into `out`: their rows, checked to form the whole
-/// sweep exactly once.
+/// Combines shard folders into `out`, which the caller holds for writing:
+/// their rows, checked to form the whole sweep exactly once. Shards that
+/// overlap must agree on every row they share (wall-time columns aside).
 pub fn merge(
     shards: &[PathBuf],
     out: &Path,
+    _writer: &WriterLock,
 ) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>)> {
     let mut manifest: Option<SweepManifest> = None;
     let mut records = Vec::new();
+    let mut from: HashMap<Job, (usize, &Path)> = HashMap::new();
     let mut provenance = Provenance::default();
     for dir in shards {
         let m = read_manifest(dir)?
@@ -416,28 +675,42 @@ pub fn merge(
             Some(_) => {}
             None => manifest = Some(whole),
         }
-        records.extend(read_episodes(dir)?);
+        let manifest = manifest.as_ref().expect("set above");
+        for r in read_episodes(dir)? {
+            let job = Job::of(&r);
+            if !belongs(manifest, &job) {
+                bail!(
+                    "{}: episode {job} does not belong to the sweep",
+                    dir.join(EPISODES).display()
+                );
+            }
+            if let Some(&(i, other)) = from.get(&job) {
+                let differ = differing_fields(&records[i], &r)?;
+                if let Some(d) = differ.first() {
+                    bail!(
+                        "{} and {} both hold episode {job}, with different rows ({}: {} vs {}, {} fields in all); \
+                         overlapping shards must come from the same code and files: rerun one of them",
+                        other.display(),
+                        dir.display(),
+                        d.field,
+                        d.stored,
+                        d.rerun,
+                        differ.len()
+                    );
+                }
+                continue;
+            }
+            from.insert(job, (records.len(), dir.as_path()));
+            records.push(r);
+        }
         provenance.runs.extend(Provenance::read(dir)?.runs);
     }
     let manifest = manifest.context("merge needs at least one folder")?;
-    let expected: HashSet<Job> = manifest.jobs().into_iter().collect();
-    let mut seen = HashSet::new();
-    for r in &records {
-        let j = Job::of(r);
-        if !expected.contains(&j) || !seen.insert(j.clone()) {
-            bail!(
-                "episode {} / {} obstacles / map {} appears twice or does not belong to the sweep",
-                j.planner,
-                j.obstacles,
-                j.map
-            );
-        }
-    }
-    if seen.len() != expected.len() {
+    let expected = manifest.job_count().unwrap_or(u64::MAX);
+    if records.len() as u64 != expected {
         bail!(
-            "the shards hold {} of the sweep's {} episodes; finish every shard first",
-            seen.len(),
-            expected.len()
+            "the shards hold {} of the sweep's {expected} episodes; finish every shard first",
+            records.len(),
         );
     }
     sort_canonically(&manifest, &mut records);
@@ -449,4 +722,11 @@ pub fn merge(
     write_atomic(&out.join(EPISODES), &episodes_csv(&records)?)?;
     provenance.write(out)?;
     Ok((manifest, records))
+}
+
+/// Whether `job` is an episode of the (unsharded) sweep.
+fn belongs(manifest: &SweepManifest, job: &Job) -> bool {
+    manifest.planners.contains(&job.planner)
+        && manifest.obstacle_counts.contains(&job.obstacles)
+        && job.map < manifest.maps
 }

@@ -9,17 +9,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::episode::{EpisodeRecord, WALL_TIME_FIELDS};
 use crate::planners::PlannerFiles;
-use crate::sweep::{self, Job, SweepManifest};
-
-/// A field whose rerun value differs from the stored one.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FieldMismatch {
-    pub field: String,
-    pub stored: String,
-    pub rerun: String,
-}
+use crate::sweep::{self, FieldMismatch, Job, SweepManifest};
 
 /// One rerun episode and what differed.
 #[derive(Debug, Clone)]
@@ -117,7 +108,7 @@ pub fn verify(
                 let rerun = sweep::run_job(&manifest, &files, &job)?;
                 Ok(Checked {
                     libtorch: files.runs_libtorch(&job.planner),
-                    mismatches: compare(row, &rerun)?,
+                    mismatches: sweep::differing_fields(row, &rerun)?,
                     job,
                 })
             })
@@ -151,41 +142,4 @@ fn check_same_files(manifest: &SweepManifest, files: &PlannerFiles) -> anyhow::R
         );
     }
     Ok(())
-}
-
-/// The fields of a record as `episodes.csv` writes them: (column, value) in column order.
-fn fields(record: &EpisodeRecord) -> anyhow::Result<Vec<(String, String)>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.serialize(record)?;
-    let text = String::from_utf8(w.into_inner()?)?;
-    let mut reader = csv::Reader::from_reader(text.as_bytes());
-    let header = reader.headers()?.clone();
-    let row = reader
-        .records()
-        .next()
-        .context("a serialised record has a row")??;
-    Ok(header
-        .iter()
-        .zip(row.iter())
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect())
-}
-
-/// The fields that differ between a stored row and its rerun, wall-time
-/// columns aside, compared as written in `episodes.csv`.
-pub fn compare(
-    stored: &EpisodeRecord,
-    rerun: &EpisodeRecord,
-) -> anyhow::Result<Vec<FieldMismatch>> {
-    Ok(fields(stored)?
-        .into_iter()
-        .zip(fields(rerun)?)
-        .filter(|((field, _), _)| !WALL_TIME_FIELDS.contains(&field.as_str()))
-        .filter(|((_, a), (_, b))| a != b)
-        .map(|((field, stored), (_, rerun))| FieldMismatch {
-            field,
-            stored,
-            rerun,
-        })
-        .collect())
 }

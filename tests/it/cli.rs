@@ -483,7 +483,8 @@ fn episode_prints_a_human_summary() {
     );
 }
 
-/// Every file under `dir` with its bytes, in path order.
+/// Every file under `dir` with its bytes, in path order; the writer's lock
+/// file aside, which names its latest holder.
 fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -492,7 +493,7 @@ fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
             let p = entry.unwrap().path();
             if p.is_dir() {
                 stack.push(p);
-            } else {
+            } else if !p.ends_with(wtln::sweep::LOCK) {
                 out.push((p.clone(), std::fs::read(&p).unwrap()));
             }
         }

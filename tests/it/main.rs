@@ -8,3 +8,4 @@ mod episode;
 mod learned;
 mod mpc;
 mod planners;
+mod reliability;
