@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
-use crate::config::{default_scenario_path, Scenario};
+use crate::config::{scenario_or_built_in, Scenario};
 use crate::control;
 use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
@@ -67,9 +67,9 @@ pub struct TrainArgs {
 
 #[derive(Debug, Args)]
 pub struct TableArgs {
-    /// Scenario file.
-    #[arg(long, default_value_os_t = default_scenario_path())]
-    pub scenario: PathBuf,
+    /// Scenario file (default: scenarios/paper.toml, built into the binary).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
     /// Maps per obstacle count (default: the scenario's).
     #[arg(long)]
     pub maps: Option<usize>,
@@ -95,9 +95,10 @@ pub struct TableArgs {
     /// Run only the K-th of N disjoint slices of the maps; combine them with `merge`.
     #[arg(long)]
     pub shard: Option<Shard>,
-    /// Folder of planner configuration files.
-    #[arg(long, default_value = "planners")]
-    pub planners_dir: PathBuf,
+    /// Folder of planner configuration files (default: the repository's
+    /// planners/ as built into the binary).
+    #[arg(long)]
+    pub planners_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -108,9 +109,10 @@ pub struct MergeArgs {
     /// Output folder of the merged sweep.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
-    /// Folder of planner configuration files (for the trajectory figures).
-    #[arg(long, default_value = "planners")]
-    pub planners_dir: PathBuf,
+    /// Folder of planner configuration files (default: the repository's
+    /// planners/ as built into the binary).
+    #[arg(long)]
+    pub planners_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -125,8 +127,10 @@ pub struct RenderArgs {
     /// GIF to write: one frame per policy step.
     #[arg(long)]
     pub animate: Option<PathBuf>,
-    #[arg(long, default_value = "planners")]
-    pub planners_dir: PathBuf,
+    /// Folder of planner configuration files (default: the repository's
+    /// planners/ as built into the binary).
+    #[arg(long)]
+    pub planners_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -146,17 +150,19 @@ pub struct VerifyArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Folder of planner configuration files; they must be the sweep's.
-    #[arg(long, default_value = "planners")]
-    pub planners_dir: PathBuf,
+    /// Folder of planner configuration files; they must be the sweep's
+    /// (default: the repository's planners/ as built into the binary).
+    #[arg(long)]
+    pub planners_dir: Option<PathBuf>,
 }
 
 /// Which map to run: a random map of the scenario or a map file.
 #[derive(Debug, Args)]
 pub struct MapArgs {
-    /// Scenario file (seed and experiment settings).
-    #[arg(long, default_value_os_t = default_scenario_path())]
-    pub scenario: PathBuf,
+    /// Scenario file: seed and experiment settings (default:
+    /// scenarios/paper.toml, built into the binary).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
     /// Obstacle count of the random map.
     #[arg(long, default_value_t = 2)]
     pub obstacles: usize,
@@ -170,7 +176,7 @@ pub struct MapArgs {
 
 impl MapArgs {
     pub fn load(&self) -> anyhow::Result<(Scenario, Scene)> {
-        let scenario = Scenario::load(&self.scenario)?;
+        let scenario = scenario_or_built_in(self.scenario.as_deref())?;
         let scene = match &self.map_file {
             Some(path) => mapfile::load(path, &scenario.experiment)?,
             None => generator::generate(
@@ -194,9 +200,10 @@ pub struct EpisodeArgs {
     /// Local controller.
     #[arg(long, default_value = control::names::MPC)]
     pub controller: String,
-    /// Folder of planner configuration files.
-    #[arg(long, default_value = "planners")]
-    pub planners_dir: PathBuf,
+    /// Folder of planner configuration files (default: the repository's
+    /// planners/ as built into the binary).
+    #[arg(long)]
+    pub planners_dir: Option<PathBuf>,
     /// Print the record as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -236,12 +243,13 @@ fn command_line() -> String {
 }
 
 fn table(args: TableArgs) -> anyhow::Result<()> {
-    let mut scenario = Scenario::load(&args.scenario)?;
+    let mut scenario = scenario_or_built_in(args.scenario.as_deref())?;
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
     let (planner_names, policy_files) = planners::parse_entries(&args.planners)?;
-    let files = PlannerFiles::new(args.planners_dir).with_policies(policy_files.clone());
+    let files = PlannerFiles::dir_or_built_in(args.planners_dir.as_deref())?
+        .with_policies(policy_files.clone());
     let maps = args.maps.unwrap_or(scenario.maps_per_count);
     let obstacle_counts = args
         .obstacles
@@ -320,7 +328,7 @@ fn clear_results(dir: &Path) -> anyhow::Result<()> {
 fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let writer = WriterLock::acquire(&args.out, &command_line())?;
     let (manifest, records) = sweep::merge(&args.shards, &args.out, &writer)?;
-    let files = manifest.planner_files(&args.planners_dir);
+    let files = manifest.planner_files(args.planners_dir.as_deref())?;
     publish::write_report(&args.out, &manifest, &records, &files)?;
     println!(
         "{}",
@@ -331,7 +339,7 @@ fn merge(args: MergeArgs) -> anyhow::Result<()> {
 
 fn render(args: RenderArgs) -> anyhow::Result<()> {
     let (scenario, scene) = args.map.load()?;
-    let files = PlannerFiles::new(args.planners_dir);
+    let files = PlannerFiles::dir_or_built_in(args.planners_dir.as_deref())?;
     let drawings = Drawings {
         figure: args.out.as_deref(),
         animation: args.animate.as_deref(),
@@ -363,7 +371,7 @@ fn verify(args: VerifyArgs) -> anyhow::Result<()> {
         seed: args.seed,
         planners: args.planners,
     };
-    let found = verify::verify(&args.dir, &args.planners_dir, &draw, threads)?;
+    let found = verify::verify(&args.dir, args.planners_dir.as_deref(), &draw, threads)?;
     for c in &found.checked {
         let what = format!(
             "{}, {} obstacles, map {}",
@@ -405,7 +413,7 @@ fn verify(args: VerifyArgs) -> anyhow::Result<()> {
 
 fn episode(args: EpisodeArgs) -> anyhow::Result<()> {
     let (scenario, scene) = args.map.load()?;
-    let files = PlannerFiles::new(args.planners_dir);
+    let files = PlannerFiles::dir_or_built_in(args.planners_dir.as_deref())?;
     let (record, _) = planners::run_episode(
         &args.planner,
         &args.controller,

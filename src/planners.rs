@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::bail;
+use anyhow::{bail, Context};
 
 use crate::config::{ExperimentConfig, PursuitConfig};
 use crate::control::{self, Controller, MpcController, PursuitController};
@@ -16,6 +16,7 @@ use crate::recommender::{
     names, GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender,
     ViewpointRecommender,
 };
+use crate::util::Fnv1a;
 use crate::world::Scene;
 
 /// A recommender the harness ships.
@@ -134,11 +135,90 @@ pub fn table_planners() -> Vec<String> {
         .collect()
 }
 
+/// How sweeps fingerprint the built-in planner files, and how messages
+/// name them: as the repository folder they were built from.
+pub const BUILT_IN_NAME: &str = "planners";
+
+/// The files of `planners/` that the shipped planners read, built into the
+/// binary so that it runs from any working directory: (path in the
+/// planners folder, bytes). The learned configurations' `weights` files
+/// are among them (a unit test holds the two lists together).
+const BUILT_IN: &[(&str, &[u8])] = &[
+    (MCTS_TOML, include_bytes!("../planners/mcts.toml")),
+    (GREEDY_TOML, include_bytes!("../planners/greedy.toml")),
+    (LEARNED_TOML, include_bytes!("../planners/learned.toml")),
+    (
+        LEARNED_SPEC_TOML,
+        include_bytes!("../planners/learned_spec.toml"),
+    ),
+    #[cfg(feature = "learned")]
+    (
+        "learned/grid_ppo_long/iteration1400.safetensors",
+        include_bytes!("../planners/learned/grid_ppo_long/iteration1400.safetensors"),
+    ),
+    #[cfg(feature = "learned")]
+    (
+        "learned/takeover/policy.safetensors",
+        include_bytes!("../planners/learned/takeover/policy.safetensors"),
+    ),
+];
+
+/// The built-in files written out into a folder of the user's cache, once
+/// per content: the planners' loaders read files. Named by a hash of the
+/// contents, so that binaries of other commits never share one.
+fn built_in_dir() -> anyhow::Result<PathBuf> {
+    static DIR: std::sync::OnceLock<Result<PathBuf, String>> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| write_built_in().map_err(|e| format!("{e:#}")))
+        .clone()
+        .map_err(|e| anyhow::anyhow!(e))
+}
+
+fn write_built_in() -> anyhow::Result<PathBuf> {
+    let mut hash = Fnv1a::default();
+    for (name, bytes) in BUILT_IN {
+        hash.write(name.as_bytes());
+        hash.write(bytes);
+    }
+    let cache = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .filter(|p| p.is_absolute())
+        .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".cache")))
+        .unwrap_or_else(std::env::temp_dir);
+    let dir = cache
+        .join("where-to-look-next")
+        .join(format!("planners-{:016x}", hash.0));
+    for (name, bytes) in BUILT_IN {
+        let path = dir.join(name);
+        if std::fs::read(&path).is_ok_and(|on_disk| on_disk == *bytes) {
+            continue;
+        }
+        let parent = path.parent().expect("a file in the folder");
+        std::fs::create_dir_all(parent).with_context(|| {
+            format!(
+                "cannot create {} for the built-in planner files",
+                parent.display()
+            )
+        })?;
+        // A name of this process's own: processes starting together each
+        // write a whole copy and rename it into place.
+        let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+        std::fs::write(&tmp, bytes)
+            .and_then(|()| std::fs::rename(&tmp, &path))
+            .with_context(|| {
+                format!("cannot write the built-in planner file {}", path.display())
+            })?;
+    }
+    Ok(dir)
+}
+
 /// Where planners are defined: the folder of configuration files, and
 /// policy files that run as planners of their own name.
 #[derive(Debug, Clone)]
 pub struct PlannerFiles {
     pub dir: PathBuf,
+    /// How fingerprints and messages name `dir`: `dir` itself, or
+    /// [`BUILT_IN_NAME`] for the built-in files.
+    pub name: PathBuf,
     /// Named policy files (`.pt` or `.safetensors`), each run like `learned`
     /// with the sizes and settings of `learned.toml`.
     pub policies: BTreeMap<String, PathBuf>,
@@ -153,9 +233,37 @@ impl Default for PlannerFiles {
 impl PlannerFiles {
     /// The configuration files in `dir`, no named policies.
     pub fn new(dir: impl Into<PathBuf>) -> Self {
+        let dir = dir.into();
         Self {
-            dir: dir.into(),
+            name: dir.clone(),
+            dir,
             policies: BTreeMap::new(),
+        }
+    }
+
+    /// The shipped planner files, built into the binary.
+    pub fn built_in() -> anyhow::Result<Self> {
+        Ok(Self {
+            dir: built_in_dir()?,
+            name: PathBuf::from(BUILT_IN_NAME),
+            policies: BTreeMap::new(),
+        })
+    }
+
+    /// The files in `dir`, or the built-in ones when there is none.
+    pub fn dir_or_built_in(dir: Option<&Path>) -> anyhow::Result<Self> {
+        match dir {
+            Some(dir) => Ok(Self::new(dir)),
+            None => Self::built_in(),
+        }
+    }
+
+    /// How fingerprints name `path`: a file of the folder by the folder's
+    /// name, any other file as given.
+    pub fn shown(&self, path: &Path) -> PathBuf {
+        match path.strip_prefix(&self.dir) {
+            Ok(within) => self.name.join(within),
+            Err(_) => path.to_path_buf(),
         }
     }
 
@@ -336,4 +444,37 @@ pub fn run_episode(
         controller.as_mut(),
         record_trace,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every configuration file of a shipped planner, and every weights
+    /// file a learned one names, is built in, with the bytes of the
+    /// repository's file.
+    #[test]
+    fn the_built_in_files_are_those_the_shipped_planners_read() {
+        let repo = PlannerFiles::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("planners"));
+        let built_in = PlannerFiles::built_in().unwrap();
+        let names: Vec<&str> = BUILT_IN.iter().map(|(n, _)| *n).collect();
+        for p in PLANNERS {
+            for file in defining_files(p.name, &repo).unwrap() {
+                let within = file.strip_prefix(&repo.dir).unwrap();
+                let name = within.to_str().unwrap();
+                assert!(
+                    names.contains(&name),
+                    "{name} (planner {}) is not built in",
+                    p.name
+                );
+                assert_eq!(
+                    std::fs::read(built_in.dir.join(within)).unwrap(),
+                    std::fs::read(&file).unwrap(),
+                    "{name}"
+                );
+            }
+        }
+        let shown = built_in.shown(&built_in.path(MCTS_TOML));
+        assert_eq!(shown, Path::new("planners/mcts.toml"));
+    }
 }

@@ -122,9 +122,10 @@ impl SweepManifest {
         mine.checked_mul(self.planners.len() as u64)
     }
 
-    /// Where the sweep's planners are defined: `dir` and the named policy files.
-    pub fn planner_files(&self, dir: &Path) -> PlannerFiles {
-        PlannerFiles::new(dir).with_policies(self.policy_files.clone())
+    /// Where the sweep's planners are defined: `dir` (or the built-in
+    /// files) and the named policy files.
+    pub fn planner_files(&self, dir: Option<&Path>) -> anyhow::Result<PlannerFiles> {
+        Ok(PlannerFiles::dir_or_built_in(dir)?.with_policies(self.policy_files.clone()))
     }
 
     /// The same sweep without its shard, for merging.
@@ -471,6 +472,9 @@ pub fn run(
                 bail!("{} has an episodes.csv but no sweep.json; choose another --out", dir.display());
             }
             check_fits(manifest, dir, 0)?;
+            // A planner that cannot load must not leave a manifest behind:
+            // its fixed files would no longer match it.
+            check_planners_load(manifest, files)?;
             write_atomic(&dir.join(MANIFEST), serde_json::to_string_pretty(manifest)?.as_bytes())?;
         }
     }
@@ -490,10 +494,7 @@ pub fn run(
         return Ok(SweepOutcome { records, ran: 0 });
     }
 
-    // Check every planner loads before spending time on episodes.
-    for p in &manifest.planners {
-        planners::recommender(p, files, &manifest.scenario.experiment)?;
-    }
+    check_planners_load(manifest, files)?;
     let total = manifest.job_count().unwrap_or(u64::MAX);
     let bar = if options.progress {
         Progress::new(total, done.len() as u64, "episodes")
@@ -551,6 +552,15 @@ pub fn run(
     sort_canonically(manifest, &mut records);
     write_atomic(&path, &episodes_csv(&records)?)?;
     Ok(SweepOutcome { records, ran })
+}
+
+/// Checks that every planner of the sweep loads, before any time is spent
+/// on episodes.
+fn check_planners_load(manifest: &SweepManifest, files: &PlannerFiles) -> anyhow::Result<()> {
+    for p in &manifest.planners {
+        planners::recommender(p, files, &manifest.scenario.experiment)?;
+    }
+    Ok(())
 }
 
 /// Appends rows to `episodes.csv`, whole or not at all.
@@ -631,7 +641,9 @@ pub fn run_job(
     Ok(record)
 }
 
-/// Fingerprints (FNV-1a of the bytes) of the files that define `planners`, for the manifest.
+/// Fingerprints (FNV-1a of the bytes) of the files that define `planners`,
+/// for the manifest, named as [`PlannerFiles::shown`] names them: the
+/// built-in files as `planners/…`, like the repository's.
 pub fn planner_configs(
     planner_names: &[String],
     files: &PlannerFiles,
@@ -644,7 +656,10 @@ pub fn planner_configs(
             })?;
             let mut h = Fnv1a::default();
             h.write(&bytes);
-            out.insert(path.display().to_string(), format!("{:016x}", h.0));
+            out.insert(
+                files.shown(&path).display().to_string(),
+                format!("{:016x}", h.0),
+            );
         }
     }
     Ok(out)

@@ -48,11 +48,11 @@ pub struct Draw {
 
 /// Reruns episodes of the sweep in `dir` drawn as `draw` says, and
 /// compares each with its stored row. The planners are built from
-/// `planners_dir` and the sweep's named policy files, which must be the
+/// `planners_dir` (or the built-in files) and the sweep's named policy files, which must be the
 /// files the sweep ran with.
 pub fn verify(
     dir: &Path,
-    planners_dir: &Path,
+    planners_dir: Option<&Path>,
     draw: &Draw,
     threads: usize,
 ) -> anyhow::Result<Verification> {
@@ -63,7 +63,7 @@ pub fn verify(
             sweep::MANIFEST
         )
     })?;
-    let files = manifest.planner_files(planners_dir);
+    let files = manifest.planner_files(planners_dir)?;
     check_same_files(&manifest, &files)?;
     if draw.episodes == 0 {
         bail!("--episodes 0 would check nothing; give at least 1");

@@ -1078,6 +1078,7 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
         bail!("policy weights {shown}: no such file");
     }
     let tensors: HashMap<String, Tensor> = Tensor::read_safetensors(path)
+        .map_err(super::policy::torch_message)
         .map_err(|e| {
             anyhow::anyhow!("policy weights {shown}: not a readable safetensors file: {e}")
         })?

@@ -62,6 +62,18 @@ impl LearnedConfig {
     }
 }
 
+/// libtorch's message of a tch error, without the C++ stack frames that
+/// follow it (which name no file or value a user could act on).
+pub(crate) fn torch_message(e: tch::TchError) -> String {
+    let text = e.to_string();
+    let end = ["\nException raised from", "\nframe #"]
+        .iter()
+        .filter_map(|marker| text.find(marker))
+        .min()
+        .unwrap_or(text.len());
+    text[..end].trim_end().to_string()
+}
+
 /// The folder `weights` in a `learned.toml` is relative to: the file's own.
 pub fn weights_dir(config_file: &Path) -> &Path {
     config_file.parent().unwrap_or(Path::new(""))
@@ -148,10 +160,10 @@ impl LearnedRecommender {
                     bail!("policy module {}: no such file", path.display());
                 }
                 let mut module = CModule::load_on_device(path, Device::Cpu)
-                    .map_err(|e| anyhow!("policy module {}: not a loadable TorchScript module: {e}", path.display()))?;
+                    .map_err(torch_message).map_err(|e| anyhow!("policy module {}: not a loadable TorchScript module: {e}", path.display()))?;
                 module
                     .f_set_eval()
-                    .map_err(|e| anyhow!("policy module {}: {e}", path.display()))?;
+                    .map_err(torch_message).map_err(|e| anyhow!("policy module {}: {e}", path.display()))?;
                 (Backend::Script { module }, cfg.torchscript_lstm_hidden)
             }
             _ => bail!(
@@ -199,7 +211,7 @@ impl LearnedRecommender {
                     .map(|t| IValue::Tensor(t.shallow_clone()));
                     let out = module
                         .forward_is(&inputs)
-                        .map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,{c},{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{h}]): {e}",
+                        .map_err(torch_message).map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,{c},{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{h}]): {e}",
                             c = self.shape.map_channels, m = self.shape.map_side, l = self.shape.local_side, h = self.lstm_hidden))?;
                     let (delta, h, c) = script_outputs(out, self.lstm_hidden)
                         .with_context(|| format!("policy module {shown}"))?;
@@ -227,6 +239,7 @@ impl LearnedRecommender {
             );
         }
         let d: Vec<f64> = Vec::<f64>::try_from(delta.to_kind(Kind::Double).flatten(0, -1))
+            .map_err(torch_message)
             .map_err(|e| anyhow!("policy {shown}: reading the action: {e}"))?;
         if d.iter().any(|v| !v.is_finite()) {
             bail!("policy {shown}: the action is not finite ({d:?})");
@@ -303,6 +316,7 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
     );
     frozen_vs
         .copy(vs)
+        .map_err(torch_message)
         .map_err(|e| anyhow!("cannot copy the weights for {}: {e}", path.display()))?;
     frozen_vs.freeze();
     let net = &frozen;
@@ -333,9 +347,11 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
             },
         )
     })
+    .map_err(torch_message)
     .map_err(|e| anyhow!("cannot trace the policy for {}: {e}", path.display()))?;
     module
         .save(path)
+        .map_err(torch_message)
         .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
 }
 

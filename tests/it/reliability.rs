@@ -257,3 +257,101 @@ fn a_full_disk_stops_the_sweep_cleanly_and_the_resume_completes_it() {
     );
     assert!(out.join("table.md").exists());
 }
+
+/// A policy file that libtorch cannot read gets libtorch's message, not its
+/// C++ stack, and leaves no manifest behind.
+#[cfg(feature = "learned")]
+#[test]
+fn a_corrupt_policy_file_gets_a_short_error() {
+    let d = tempfile::tempdir().unwrap();
+    let bad = d.path().join("bad.pt");
+    // A zip header and no archive: what a cut-off download looks like.
+    std::fs::write(&bad, b"PK\x03\x04 not a TorchScript archive").unwrap();
+    let out = d.path().join("o");
+    let mine = format!("mine={}", s(&bad));
+    let e = err(&[
+        "table",
+        "--maps",
+        "1",
+        "--obstacles",
+        "1",
+        "--planners",
+        &mine,
+        "--out",
+        s(&out),
+    ]);
+    assert!(e.lines().count() <= 3, "{e}");
+    assert!(
+        e.contains(s(&bad)) && e.contains("not a loadable TorchScript module"),
+        "{e}"
+    );
+    assert!(!e.contains("frame #"), "{e}");
+    assert!(!out.join("sweep.json").exists());
+}
+
+/// The binary alone, copied elsewhere and run from another folder, finds
+/// its default scenario, planner files and weights (built in), while the
+/// user's relative paths stay relative to where it runs; its sweep's
+/// fingerprints of the built-in files are those of the repository's.
+#[test]
+fn the_binary_runs_from_anywhere() {
+    let d = tempfile::tempdir().unwrap();
+    let (bin_dir, cwd, cache) = (
+        d.path().join("bin"),
+        d.path().join("elsewhere"),
+        d.path().join("cache"),
+    );
+    for dir in [&bin_dir, &cwd, &cache] {
+        std::fs::create_dir_all(dir).unwrap();
+    }
+    let bin = bin_dir.join("wtln");
+    std::fs::copy(env!("CARGO_BIN_EXE_wtln"), &bin).unwrap();
+    let run = |args: &[&str]| -> String {
+        let out = Command::new(&bin)
+            .args(args)
+            .current_dir(&cwd)
+            .env("XDG_CACHE_HOME", &cache)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let mut episodes = vec!["greedy"];
+    if cfg!(feature = "learned") {
+        episodes.push("learned");
+    }
+    for planner in episodes {
+        let summary = run(&["episode", "--planner", planner, "--obstacles", "1"]);
+        assert!(summary.contains("outcome:"), "{summary}");
+    }
+    // The user's own scenario file, relative to the working directory.
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(repo.join("scenarios/paper.toml"), cwd.join("mine.toml")).unwrap();
+    run(&["episode", "--planner", "mcts", "--scenario", "mine.toml"]);
+    run(&[
+        "table",
+        "--maps",
+        "1",
+        "--obstacles",
+        "1",
+        "--planners",
+        "greedy,mcts",
+        "--out",
+        "out",
+    ]);
+    assert!(cwd.join("out/table.md").exists());
+    let fingerprints = |path: &Path| -> serde_json::Value {
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        m["planner_configs"].clone()
+    };
+    let ours = fingerprints(&cwd.join("out/sweep.json"));
+    let committed = fingerprints(&repo.join("results/sweep.json"));
+    for file in ["planners/greedy.toml", "planners/mcts.toml"] {
+        assert_eq!(ours[file], committed[file], "{file}");
+    }
+}
