@@ -112,7 +112,8 @@ impl VecCore {
             }
             None => Scenario::default(),
         };
-        let files = planners_dir.map_or_else(PlannerFiles::default, PlannerFiles::new);
+        let files = PlannerFiles::dir_or_built_in(planners_dir.as_deref())
+            .map_err(|e| value_error(format!("planners_dir: {e:#}")))?;
         let actions = match action {
             "delta" => ActionForm::Delta,
             "grid" => ActionForm::Grid(ActionGrid {

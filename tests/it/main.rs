@@ -9,3 +9,4 @@ mod episode;
 mod learned;
 mod mpc;
 mod planners;
+mod reliability;
