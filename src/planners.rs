@@ -35,7 +35,6 @@ pub struct Planner {
 const MCTS_TOML: &str = "mcts.toml";
 pub const GREEDY_TOML: &str = "greedy.toml";
 const LEARNED_TOML: &str = "learned.toml";
-#[cfg(feature = "learned")]
 const LEARNED_SPEC_TOML: &str = "learned_spec.toml";
 
 /// Every shipped recommender, in table order.
