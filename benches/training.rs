@@ -23,7 +23,7 @@ fn training(c: &mut Criterion) {
         });
         group.bench_function(
             format!("minibatch_update/{}_steps", bench.minibatch_steps()),
-            |b| b.iter(|| bench.minibatch_update()),
+            |b| b.iter(|| bench.minibatch_update().unwrap()),
         );
         group.finish();
     })

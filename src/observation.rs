@@ -48,28 +48,34 @@ impl LocalGrid {
 }
 
 /// A lattice of displacements over the action square, for a policy that
-/// picks one of them: `cells_per_side`² points δ from −e to +e per axis (e
+/// picks one of them: `points_per_side`² points δ from −e to +e per axis (e
 /// the action half extent), row-major with row = δy and column = δx, as the
-/// belief maps. `cells_per_side` is odd, so the centre point is δ = 0.
+/// belief maps. `points_per_side` is odd, so the centre point is δ = 0.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActionGrid {
-    /// Points per axis (odd).
-    pub cells_per_side: usize,
+    /// Points per axis (odd); older files call it `cells_per_side`.
+    #[serde(alias = "cells_per_side")]
+    pub points_per_side: usize,
     /// A point is feasible when the distance field there is at least the
     /// robot radius plus this, m (greedy's candidate rule).
     pub clearance_margin_m: f64,
 }
 
 impl ActionGrid {
+    /// Number of points, `points_per_side`².
+    pub fn points(&self) -> usize {
+        self.points_per_side * self.points_per_side
+    }
+
     /// Spacing of the points for an action square of half side `half_extent_m`, m.
     pub fn spacing_m(&self, half_extent_m: f64) -> f64 {
-        2.0 * half_extent_m / (self.cells_per_side - 1) as f64
+        2.0 * half_extent_m / (self.points_per_side - 1) as f64
     }
 
     /// The displacement of point `index`, m, world frame.
     pub fn delta(&self, index: usize, half_extent_m: f64) -> Vec2 {
-        let (row, col) = (index / self.cells_per_side, index % self.cells_per_side);
+        let (row, col) = (index / self.points_per_side, index % self.points_per_side);
         let h = self.spacing_m(half_extent_m);
         Vec2::new(
             col as f64 * h - half_extent_m,
@@ -88,7 +94,7 @@ impl ActionGrid {
         half_extent_m: f64,
     ) -> Vec<f32> {
         let min_edf = robot.radius_m + self.clearance_margin_m;
-        let n = self.cells_per_side * self.cells_per_side;
+        let n = self.points();
         (0..n)
             .map(|i| {
                 let stay = i == n / 2;
@@ -134,8 +140,8 @@ pub struct PolicyObservation {
     /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max, ω / ω_max].
     pub state: [f32; STATE_FEATURES],
     /// For a policy with an [`ActionGrid`]: the feasibility of each of its
-    /// points ([`ActionGrid::feasibility`]); empty otherwise.
-    pub feasible_actions: Vec<f32>,
+    /// points ([`ActionGrid::feasibility`]); `None` for a policy without one.
+    pub feasible_actions: Option<Vec<f32>>,
 }
 
 impl PolicyObservation {
@@ -177,7 +183,7 @@ impl PolicyObservation {
                 (state.speed / robot.speed_max_mps) as f32,
                 (state.yaw_rate / robot.yaw_rate_max_radps) as f32,
             ],
-            feasible_actions: Vec::new(),
+            feasible_actions: None,
         }
     }
 }
@@ -214,7 +220,7 @@ mod tests {
     fn action_grid_points_span_the_square_and_feasibility_follows_greedy_rules() {
         let cfg = ExperimentConfig::default();
         let grid = ActionGrid {
-            cells_per_side: 17,
+            points_per_side: 17,
             clearance_margin_m: 0.1,
         };
         let e = cfg.episode.action_half_extent_m;

@@ -36,7 +36,7 @@
 //!   writes our network in this form.
 //!
 //!   The contract has no action-grid mask: for a `.pt` module
-//!   `[network.action_grid]` does not apply, and a grid-head network
+//!   `[network] action_grid` does not apply, and a grid-head network
 //!   cannot be exported.
 //!
 //! The recommender is deterministic (the Gaussian's mean, or the grid

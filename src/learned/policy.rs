@@ -182,12 +182,12 @@ impl LearnedRecommender {
         Ok(())
     }
 
-    /// The mean action δ (m, world frame) for one observation; advances the LSTM state.
+    /// The deterministic action δ (m, world frame; the heads' mode) for one observation; advances the LSTM state.
     fn act(&mut self, obs: &ObservationBatch) -> anyhow::Result<Vec2> {
         let shown = self.path.display();
         let (delta, next) = tch::no_grad(|| -> anyhow::Result<(Tensor, LstmState)> {
             match &self.backend {
-                Backend::Native { net, .. } => Ok(net.act(obs, &self.state)),
+                Backend::Native { net, .. } => net.act(obs, &self.state),
                 Backend::Script { module } => {
                     let inputs = [
                         &obs.maps,
@@ -286,7 +286,7 @@ fn script_outputs(out: IValue, hidden: i64) -> anyhow::Result<(Tensor, Tensor, T
 /// Writes the network whose weights are in `vs` as a TorchScript module
 /// with the contract of [`super`], by tracing one step.
 pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> anyhow::Result<()> {
-    if net.config().action_grid.is_some() {
+    if net.config().action_grid().is_some() {
         bail!(
             "cannot write {}: the TorchScript contract has no action-grid mask, so only a Gaussian-head network can be exported",
             path.display()
@@ -311,6 +311,8 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
     let blank = ObservationBatch::zeros(shape);
     let start = LstmState::zeros(1, hidden);
     let inputs = [blank.maps, blank.local, blank.state, start.h, start.c];
+    // A step that fails inside the trace is kept here and reported after it.
+    let mut failed = None;
     let module = tch::no_grad(|| {
         CModule::create_by_tracing(
             "LearnedViewpointPolicy",
@@ -327,13 +329,22 @@ pub fn export_torchscript(vs: &nn::VarStore, net: &PolicyNet, path: &Path) -> an
                     h: t[3].shallow_clone(),
                     c: t[4].shallow_clone(),
                 };
-                let (heads, next) = net.step(&obs, &s);
-                // A saved TorchScript method returns one value: δ, h and c side by side.
-                vec![Tensor::cat(&[heads.mean, next.h, next.c], 1)]
+                match net.step(&obs, &s) {
+                    // A saved TorchScript method returns one value: δ, h and c side by side.
+                    Ok((heads, next)) => vec![Tensor::cat(&[heads.mode, next.h, next.c], 1)],
+                    Err(e) => {
+                        failed = Some(e);
+                        Vec::new()
+                    }
+                }
             },
         )
-    })
-    .map_err(|e| anyhow!("cannot trace the policy for {}: {e}", path.display()))?;
+    });
+    if let Some(e) = failed {
+        bail!("cannot trace the policy for {}: {e}", path.display());
+    }
+    let module =
+        module.map_err(|e| anyhow!("cannot trace the policy for {}: {e}", path.display()))?;
     module
         .save(path)
         .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
@@ -349,7 +360,7 @@ impl ViewpointRecommender for LearnedRecommender {
         Ok(())
     }
 
-    /// The robot position plus the mean action (deterministic at evaluation).
+    /// The robot position plus the heads' mode (deterministic at evaluation).
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
         let observation = ctx.policy_observation(self.shape.action_grid.as_ref());
         Ok(ctx.state.position + self.action(&observation)?)

@@ -63,12 +63,12 @@ impl PlanningContext<'_> {
             self.local_grid,
         );
         if let Some(grid) = action_grid {
-            obs.feasible_actions = grid.feasibility(
+            obs.feasible_actions = Some(grid.feasibility(
                 self.world,
                 &self.config.robot,
                 self.state.position,
                 self.config.episode.action_half_extent_m,
-            );
+            ));
         }
         obs
     }

@@ -11,7 +11,8 @@ use wtln::episode::{Episode, Status};
 use wtln::generator;
 use wtln::geometry::{ConvexPolygon, Vec2};
 use wtln::learned::network::{
-    save_weights, MapFrame, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
+    save_weights, ActionHead, MapFrame, NetworkConfig, ObservationBatch, ObservationShape,
+    PolicyNet,
 };
 use wtln::learned::policy::export_torchscript;
 use wtln::learned::symmetry::Symmetry;
@@ -273,13 +274,13 @@ fn observed(exp: &ExperimentConfig, net: &NetworkConfig, g: Symmetry) -> Observa
     belief.update(&world, &exp.sensor, &visible, &[&target]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let mut obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
-    if let Some(actions) = &net.action_grid {
-        obs.feasible_actions = actions.feasibility(
+    if let Some(actions) = net.action_grid() {
+        obs.feasible_actions = Some(actions.feasibility(
             &world,
             &exp.robot,
             state.position,
             exp.episode.action_half_extent_m,
-        );
+        ));
     }
     ObservationBatch::from_observations(ObservationShape::of(exp, net), &[&obs]).unwrap()
 }
@@ -290,18 +291,19 @@ fn symmetries_transform_observations_like_the_world() {
     // In the robot frame the maps turn about the robot's cell, which the
     // symmetry carries to the transformed robot's cell.
     // With a grid head the action mask turns with the world too.
-    let grid = ActionGrid {
-        cells_per_side: 17,
+    let grid = ActionHead::Grid(ActionGrid {
+        points_per_side: 17,
         clearance_margin_m: 0.1,
-    };
-    for (map_frame, action_grid) in [
-        (MapFrame::World, None),
-        (MapFrame::Robot, None),
-        (MapFrame::World, Some(grid)),
+    });
+    let gaussian = NetworkConfig::default().action_head;
+    for (map_frame, action_head) in [
+        (MapFrame::World, gaussian),
+        (MapFrame::Robot, gaussian),
+        (MapFrame::World, grid),
     ] {
         let net = NetworkConfig {
             map_frame,
-            action_grid,
+            action_head,
             ..NetworkConfig::default()
         };
         let plain = observed(&exp, &net, Symmetry::new(0));
@@ -380,7 +382,7 @@ fn saved_weights_load_to_the_same_actions() {
             .iter()
             .map(|o| {
                 let b = ObservationBatch::from_observations(shape, &[o]).unwrap();
-                let (action, next) = tch::no_grad(|| net.act(&b, &state));
+                let (action, next) = tch::no_grad(|| net.act(&b, &state)).unwrap();
                 state = next;
                 Vec2::new(action.double_value(&[0, 0]), action.double_value(&[0, 1]))
             })
@@ -569,7 +571,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     );
     for recipe in [&cloning, &ppo, &takeover] {
         assert_eq!(recipe.network, spec.network);
-        assert!(recipe.network.action_grid.is_none());
+        assert!(recipe.network.action_grid().is_none());
     }
     // The grid head (`learned`): cloning and DAgger, then PPO; the variants
     // (three rounds, alternatives as labels, a takeover stage) share its network.
@@ -599,7 +601,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
         &grid_takeover,
     ] {
         assert_eq!(recipe.network, shipped.network);
-        assert!(recipe.network.action_grid.is_some());
+        assert!(recipe.network.action_grid().is_some());
     }
 }
 
@@ -947,7 +949,7 @@ fn named_policy_files_are_rows_of_their_own() {
 #[test]
 fn a_grid_head_trains_through_cloning_and_ppo_and_recommends_only_feasible_viewpoints() {
     let dir = tempfile::tempdir().unwrap();
-    let grid = "action_grid = { cells_per_side = 9, clearance_margin_m = 0.1 }";
+    let grid = "action_grid = { points_per_side = 9, clearance_margin_m = 0.1 }";
     let (opts, scenario) = train_short(
         dir.path(),
         "name = \"short\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [2]\n[episode]\nt_max_s = 10.0\n",

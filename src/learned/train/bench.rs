@@ -70,11 +70,12 @@ impl PpoBench<'_> {
 
     /// One clipped-surrogate update (actor, critic and decoders) on the
     /// first minibatch of the collected rollout.
-    pub fn minibatch_update(&mut self) {
+    pub fn minibatch_update(&mut self) -> anyhow::Result<()> {
         let per = (self.envs.len() / self.trainer.recipe.ppo.minibatches) as i64;
         let idx = Tensor::arange(per, (Kind::Int64, Device::Cpu));
         self.trainer
-            .minibatch_update(&mut self.optimizer, &self.rollout, &idx, true);
+            .minibatch_update(&mut self.optimizer, &self.rollout, &idx, true)
+            .map(|_| ())
     }
 }
 

@@ -17,7 +17,7 @@ use super::lockstep::{lockstep, Labeller};
 use super::{Phase, Trainer};
 use crate::config::ExperimentConfig;
 use crate::learned::env::{demonstrate, Demonstration, Labelling};
-use crate::learned::network::{save_weights, LstmState, ObservationBatch, PolicyNet};
+use crate::learned::network::{save_weights, Heads, LstmState, ObservationBatch, PolicyNet};
 use crate::learned::symmetry::Symmetry;
 use crate::observation::PolicyObservation;
 use crate::planners::{self, PlannerFiles};
@@ -55,22 +55,8 @@ impl<'a> Trainer<'a> {
             self.state.policy_steps = steps as u64;
         }
         let done = self.state.cloning_epochs_done;
-        // After a resume, the rounds already collected are collected again
-        // from the weights they were collected with (rollouts are deterministic).
-        for round in 0..c.dagger_rounds {
-            if self.round_start(round) < done {
-                let vs = nn::VarStore::new(Device::Cpu);
-                let net = PolicyNet::new(
-                    &vs.root(),
-                    &recipe.network,
-                    self.shape,
-                    self.net.action_half_extent_m(),
-                );
-                crate::learned::network::load_weights(&vs, &self.checkpoint.round_path(round))?;
-                let (new, reward) = self.aggregate(round, &net)?;
-                data.extend(new);
-                collected_reward = reward;
-            }
+        if let Some(reward) = self.replay_rounds(done, &mut data)? {
+            collected_reward = reward;
         }
         let mut opt = Adam::new(&self.vs, c.learning_rate);
         if done > 0 && done < total {
@@ -85,24 +71,7 @@ impl<'a> Trainer<'a> {
                 data.extend(new);
                 collected_reward = reward;
             }
-            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[recipe.seed, 0xc10e, epoch as u64]));
-            let batches = episode_batches(&data, c.batch_episodes, &mut rng);
-            let (mut sums, mut weight) = ([0.0f64; 3], 0.0);
-            for batch in &batches {
-                // Each batch sees the world under one of its symmetries (or as drawn).
-                let symmetry = Symmetry::new(if c.symmetry_augmentation {
-                    rng.random_range(0..Symmetry::COUNT)
-                } else {
-                    0
-                });
-                let losses = self.cloning_step(&mut opt, &data, batch, symmetry)?;
-                let n = batch.iter().map(|&i| data[i].labels.len()).sum::<usize>() as f64;
-                for k in 0..3 {
-                    sums[k] += losses[k] * n;
-                }
-                weight += n;
-            }
-            let [actor, value, recon] = sums.map(|s| s / weight);
+            let [actor, value, recon] = self.cloning_epoch(&mut opt, &data, epoch)?;
             self.progress.inc();
             self.progress.say(format!(
                 "cloning epoch {}/{total}: {} episodes, action {actor:.4}, value {value:.4}, reconstruction {recon:.4}, {:.0} s",
@@ -144,6 +113,63 @@ impl<'a> Trainer<'a> {
         }
         self.progress.finish();
         Ok(())
+    }
+
+    /// After a resume, the aggregation rounds already collected before epoch
+    /// `done` collected again into `data` from the weights they were
+    /// collected with (rollouts are deterministic); the last one's reward.
+    fn replay_rounds(
+        &self,
+        done: usize,
+        data: &mut Vec<Demonstration>,
+    ) -> anyhow::Result<Option<f64>> {
+        let mut collected_reward = None;
+        for round in 0..self.recipe.cloning.dagger_rounds {
+            if self.round_start(round) < done {
+                let vs = nn::VarStore::new(Device::Cpu);
+                let net = PolicyNet::new(
+                    &vs.root(),
+                    &self.recipe.network,
+                    self.shape,
+                    self.net.action_half_extent_m(),
+                );
+                crate::learned::network::load_weights(&vs, &self.checkpoint.round_path(round))?;
+                let (new, reward) = self.aggregate(round, &net)?;
+                data.extend(new);
+                collected_reward = Some(reward);
+            }
+        }
+        Ok(collected_reward)
+    }
+
+    /// One pass over `data` in shuffled batches of whole episodes; the
+    /// step-weighted mean (action, value, reconstruction) losses.
+    fn cloning_epoch(
+        &self,
+        opt: &mut Adam,
+        data: &[Demonstration],
+        epoch: usize,
+    ) -> anyhow::Result<[f64; 3]> {
+        let c = &self.recipe.cloning;
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(mix_seed(&[self.recipe.seed, 0xc10e, epoch as u64]));
+        let batches = episode_batches(data, c.batch_episodes, &mut rng);
+        let (mut sums, mut weight) = ([0.0f64; 3], 0.0);
+        for batch in &batches {
+            // Each batch sees the world under one of its symmetries (or as drawn).
+            let symmetry = Symmetry::new(if c.symmetry_augmentation {
+                rng.random_range(0..Symmetry::COUNT)
+            } else {
+                0
+            });
+            let losses = self.cloning_step(opt, data, batch, symmetry)?;
+            let n = batch.iter().map(|&i| data[i].labels.len()).sum::<usize>() as f64;
+            for k in 0..3 {
+                sums[k] += losses[k] * n;
+            }
+            weight += n;
+        }
+        Ok(sums.map(|s| s / weight))
     }
 
     /// The cloning epoch before which aggregation round `round` collects its data.
@@ -236,6 +262,40 @@ impl<'a> Trainer<'a> {
         symmetry: Symmetry,
     ) -> anyhow::Result<[f64; 3]> {
         let c = &self.recipe.cloning;
+        let data = self.cloning_batch(demos, batch);
+        let raw = ObservationBatch::from_observations(self.shape, &data.obs)?;
+        let batch_obs = symmetry.observations(&raw);
+        let (steps, b) = (data.steps as i64, batch.len() as i64);
+        let keep = Tensor::ones([steps, b], (Kind::Float, Device::Cpu));
+        let _ = keep.get(0).fill_(0.0);
+        let init = LstmState::zeros(b, self.recipe.network.lstm_hidden);
+        let (heads, recon) = self.net.sequence(&batch_obs, steps, b, &init, &keep)?;
+        let valid = Tensor::from_slice(&data.valid);
+        let n = valid.sum(Kind::Float);
+        let labels = symmetry.vectors(&Tensor::from_slice(&data.labels).view([steps * b, 2]));
+        let per_step = self.action_loss(&heads, &data, &labels, symmetry)?;
+        let action = (per_step * &valid).sum(Kind::Float) / &n;
+        let value = (heads.value.huber_loss(
+            &Tensor::from_slice(&data.targets),
+            tch::Reduction::None,
+            1.0,
+        ) * &valid)
+            .sum(Kind::Float)
+            / &n;
+        let recon = (recon * &valid).sum(Kind::Float) / &n;
+        let loss = &action + &value * c.value_weight + &recon * c.reconstruction_weight;
+        opt.backward_step_clip_norm(&loss, c.max_grad_norm);
+        Ok([
+            action.double_value(&[]),
+            value.double_value(&[]),
+            recon.double_value(&[]),
+        ])
+    }
+
+    /// The episodes `batch` of `demos` step by step (time-major), padded to
+    /// the longest by repeating each one's last step, masked out.
+    fn cloning_batch<'d>(&self, demos: &'d [Demonstration], batch: &[usize]) -> CloningBatch<'d> {
+        let c = &self.recipe.cloning;
         let b = batch.len();
         let steps = batch
             .iter()
@@ -243,11 +303,6 @@ impl<'a> Trainer<'a> {
             .max()
             .unwrap_or(0);
         let scale = self.net.action_half_extent_m();
-        let mut obs: Vec<&PolicyObservation> = Vec::with_capacity(steps * b);
-        let mut labels = Vec::with_capacity(steps * b * 2);
-        let mut targets = Vec::with_capacity(steps * b);
-        let mut valid = Vec::with_capacity(steps * b);
-        let mut expert = Vec::with_capacity(steps * b);
         // Every step's labels as a mixture of `width` weighted δ: the
         // expert's alternatives where recorded, else the label alone.
         let width = batch
@@ -256,8 +311,17 @@ impl<'a> Trainer<'a> {
             .max()
             .unwrap_or(0)
             .max(1);
-        let mut mixture = Vec::with_capacity(steps * b * width * 2);
-        let mut mixture_weights = Vec::with_capacity(steps * b * width);
+        let mut out = CloningBatch {
+            steps,
+            width,
+            obs: Vec::with_capacity(steps * b),
+            labels: Vec::with_capacity(steps * b * 2),
+            targets: Vec::with_capacity(steps * b),
+            valid: Vec::with_capacity(steps * b),
+            expert: Vec::with_capacity(steps * b),
+            mixture: Vec::with_capacity(steps * b * width * 2),
+            mixture_weights: Vec::with_capacity(steps * b * width),
+        };
         let returns: Vec<Vec<f32>> = batch
             .iter()
             .map(|&i| demos[i].returns(self.recipe.ppo.gamma))
@@ -267,8 +331,8 @@ impl<'a> Trainer<'a> {
                 let d = &demos[i];
                 // Past its end an episode repeats its last step, masked out.
                 let s = step.min(d.labels.len() - 1);
-                obs.push(&d.observations[s]);
-                labels.extend_from_slice(&d.labels[s]);
+                out.obs.push(&d.observations[s]);
+                out.labels.extend_from_slice(&d.labels[s]);
                 let alternatives = d.alternatives.get(s).filter(|a| !a.is_empty());
                 let entries = alternatives.map_or(1, Vec::len);
                 // The grid's expert labels move to `label_length_m` along their direction.
@@ -279,94 +343,126 @@ impl<'a> Trainer<'a> {
                         None if k == 0 => (1.0, d.labels[s]),
                         _ => (0.0, d.labels[s]),
                     };
-                    mixture.extend_from_slice(&with_length(delta, length, scale as f32));
-                    mixture_weights.push(w);
+                    out.mixture
+                        .extend_from_slice(&with_length(delta, length, scale as f32));
+                    out.mixture_weights.push(w);
                 }
-                targets.push(returns[s]);
-                valid.push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
-                expert.push(if d.expert_labelled[s] { 1.0f32 } else { 0.0 });
+                out.targets.push(returns[s]);
+                out.valid
+                    .push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
+                out.expert
+                    .push(if d.expert_labelled[s] { 1.0f32 } else { 0.0 });
             }
         }
-        let raw = ObservationBatch::from_observations(self.shape, &obs)?;
-        let batch_obs = symmetry.observations(&raw);
-        let (steps, b) = (steps as i64, b as i64);
-        let keep = Tensor::ones([steps, b], (Kind::Float, Device::Cpu));
-        let _ = keep.get(0).fill_(0.0);
-        let init = LstmState::zeros(b, self.recipe.network.lstm_hidden);
-        let (heads, recon) = self.net.sequence(&batch_obs, steps, b, &init, &keep);
-        let valid = Tensor::from_slice(&valid);
-        let n = valid.sum(Kind::Float);
-        let labels = symmetry.vectors(&Tensor::from_slice(&labels).view([steps * b, 2]));
+        out
+    }
+
+    /// The action loss of every step, [T·B], against `labels` (the batch's
+    /// labels under `symmetry`): the recipe's expert loss where the expert
+    /// labelled, and with takeover the policy's own action kept elsewhere.
+    fn action_loss(
+        &self,
+        heads: &Heads,
+        data: &CloningBatch<'_>,
+        labels: &Tensor,
+        symmetry: Symmetry,
+    ) -> anyhow::Result<Tensor> {
+        let c = &self.recipe.cloning;
+        let scale = self.net.action_half_extent_m();
         let squared_error = |labels: &Tensor| {
-            ((&heads.mean - labels) / scale)
+            ((&heads.mode - labels) / scale)
                 .square()
                 .sum_dim_intlist(1, false, Kind::Float)
         };
         // The grid head's loss on every step: the label mixture (a policy-
         // labelled step's mixture is its own action alone).
-        let grid_loss = (c.action_loss == ActionLoss::CrossEntropy).then(|| {
-            let n = steps * b;
-            let mixture = symmetry
-                .vectors(&Tensor::from_slice(&mixture).view([n * width as i64, 2]))
-                .view([n, width as i64, 2]);
-            let weights = Tensor::from_slice(&mixture_weights).view([n, width as i64]);
-            heads
-                .grid_cross_entropy(&mixture, &weights, c.grid_label_spread_m)
-                .expect("validated: cross_entropy goes with a grid head")
-        });
-        let own_action_loss = |labels: &Tensor| match &grid_loss {
-            Some(loss) => loss.shallow_clone(),
-            None => squared_error(labels),
-        };
-        let expert_loss = match c.action_loss {
-            ActionLoss::SquaredError => squared_error(&labels),
-            ActionLoss::CrossEntropy => grid_loss.as_ref().expect("computed").shallow_clone(),
-            ActionLoss::DirectionAndLength => {
-                let length = |v: &Tensor| {
-                    v.square()
-                        .sum_dim_intlist(1, false, Kind::Float)
-                        .clamp_min(1e-12)
-                        .sqrt()
-                };
-                let (got, want) = (length(&heads.mean), length(&labels));
-                let cosine =
-                    (&heads.mean * &labels).sum_dim_intlist(1, false, Kind::Float) / (&got * &want);
-                // An expert that stays put (no valid candidate) gives no direction.
-                let directed = want.gt(1e-3).to_kind(Kind::Float);
-                let target = match c.label_length_m {
-                    Some(l) => want.ones_like() * l,
-                    None => want,
-                };
-                (cosine.neg() + 1.0) * directed + ((got - target) / scale).square()
+        let grid_loss = match c.action_loss {
+            ActionLoss::CrossEntropy => {
+                let n = labels.size()[0];
+                let width = data.width as i64;
+                let mixture = symmetry
+                    .vectors(&Tensor::from_slice(&data.mixture).view([n * width, 2]))
+                    .view([n, width, 2]);
+                let weights = Tensor::from_slice(&data.mixture_weights).view([n, width]);
+                Some(
+                    heads
+                        .grid_cross_entropy(&mixture, &weights, c.grid_label_spread_m)
+                        .ok_or_else(|| {
+                            anyhow::anyhow!(
+                                "cloning.action_loss = \"cross_entropy\" needs a grid head"
+                            )
+                        })?,
+                )
             }
+            _ => None,
+        };
+        let expert_loss = match (&grid_loss, c.action_loss) {
+            (Some(loss), _) => loss.shallow_clone(),
+            (None, ActionLoss::DirectionAndLength) => {
+                direction_and_length_loss(&heads.mode, labels, c.label_length_m, scale)
+            }
+            (None, _) => squared_error(labels),
         };
         // Where the policy drove, its own action is kept: by squared error
         // (whatever the Gaussian's expert loss) or by the grid's cross-entropy.
-        let per_step = match &c.takeover {
+        Ok(match &c.takeover {
             Some(steps) => {
-                let expert = Tensor::from_slice(&expert);
+                let own_action_loss = match &grid_loss {
+                    Some(loss) => loss.shallow_clone(),
+                    None => squared_error(labels),
+                };
+                let expert = Tensor::from_slice(&data.expert);
                 &expert * steps.expert_weight * expert_loss
-                    + (expert.ones_like() - &expert) * own_action_loss(&labels)
+                    + (expert.ones_like() - &expert) * own_action_loss
             }
             None => expert_loss,
-        };
-        let action = (per_step * &valid).sum(Kind::Float) / &n;
-        let value =
-            (heads
-                .value
-                .huber_loss(&Tensor::from_slice(&targets), tch::Reduction::None, 1.0)
-                * &valid)
-                .sum(Kind::Float)
-                / &n;
-        let recon = (recon * &valid).sum(Kind::Float) / &n;
-        let loss = &action + &value * c.value_weight + &recon * c.reconstruction_weight;
-        opt.backward_step_clip_norm(&loss, c.max_grad_norm);
-        Ok([
-            action.double_value(&[]),
-            value.double_value(&[]),
-            recon.double_value(&[]),
-        ])
+        })
     }
+}
+
+/// A cloning batch's steps, time-major, as flat buffers.
+struct CloningBatch<'d> {
+    /// Steps of the longest episode.
+    steps: usize,
+    /// Label-mixture entries per step.
+    width: usize,
+    obs: Vec<&'d PolicyObservation>,
+    /// δ labels, m, world frame.
+    labels: Vec<f32>,
+    /// Discounted returns, the critic's targets.
+    targets: Vec<f32>,
+    /// 1.0 for a real step, 0.0 for padding.
+    valid: Vec<f32>,
+    /// 1.0 where the expert labelled the step.
+    expert: Vec<f32>,
+    /// `width` δ per step and their weights.
+    mixture: Vec<f32>,
+    mixture_weights: Vec<f32>,
+}
+
+/// Direction (cosine) and length fitted separately, [N]: `mode` the
+/// network's actions, `labels` the expert's, both [N, 2] m.
+fn direction_and_length_loss(
+    mode: &Tensor,
+    labels: &Tensor,
+    label_length_m: Option<f64>,
+    scale: f64,
+) -> Tensor {
+    let length = |v: &Tensor| {
+        v.square()
+            .sum_dim_intlist(1, false, Kind::Float)
+            .clamp_min(1e-12)
+            .sqrt()
+    };
+    let (got, want) = (length(mode), length(labels));
+    let cosine = (mode * labels).sum_dim_intlist(1, false, Kind::Float) / (&got * &want);
+    // An expert that stays put (no valid candidate) gives no direction.
+    let directed = want.gt(1e-3).to_kind(Kind::Float);
+    let target = match label_length_m {
+        Some(l) => want.ones_like() * l,
+        None => want,
+    };
+    (cosine.neg() + 1.0) * directed + ((got - target) / scale).square()
 }
 
 /// `delta` (m) moved along its direction to `length` m, each axis then

@@ -309,6 +309,16 @@ impl TrainConfig {
             ));
         }
         self.network.validate()?;
+        self.validate_cloning()?;
+        if let Some(t) = &self.cloning.takeover {
+            validate_takeover(t)?;
+        }
+        self.validate_ppo()?;
+        self.validate_curriculum()
+    }
+
+    /// The `[cloning]` settings, against the network's head and the map pool.
+    fn validate_cloning(&self) -> Result<(), Invalid> {
         let c = &self.cloning;
         let experts = [names::GREEDY, names::MCTS];
         if !experts.contains(&c.expert.as_str()) {
@@ -329,14 +339,14 @@ impl TrainConfig {
                 "needs action_loss = \"cross_entropy\" (a grid head) and label = \"reference\"",
             ));
         }
-        let grid_head = self.network.action_grid.is_some();
+        let grid_head = self.network.action_grid().is_some();
         if grid_head != (c.action_loss == ActionLoss::CrossEntropy) {
             return Err(Invalid::new(
                 "cloning.action_loss",
                 if grid_head {
-                    "must be \"cross_entropy\" for a network with [network.action_grid]"
+                    "must be \"cross_entropy\" for a network with a grid head ([network] action_grid)"
                 } else {
-                    "\"cross_entropy\" needs a categorical head: add [network.action_grid]"
+                    "\"cross_entropy\" needs a categorical head: add [network] action_grid"
                 },
             ));
         }
@@ -366,25 +376,11 @@ impl TrainConfig {
             )?;
             check::at_least("cloning.dagger_epochs", c.dagger_epochs, 1)?;
         }
-        if let Some(t) = &c.takeover {
-            check::at_least(
-                "cloning.takeover.stall_window_steps",
-                t.stall_window_steps,
-                1,
-            )?;
-            check::positive("cloning.takeover.stall_distance_m", t.stall_distance_m)?;
-            check::at_least("cloning.takeover.expert_steps", t.expert_steps, 1)?;
-            check::positive("cloning.takeover.expert_weight", t.expert_weight)?;
-            if let Some(r) = &t.revisit {
-                check::at_least("cloning.takeover.revisit.after_steps", r.after_steps, 1)?;
-                check::at_least(
-                    "cloning.takeover.revisit.within_steps",
-                    r.within_steps,
-                    r.after_steps,
-                )?;
-                check::positive("cloning.takeover.revisit.distance_m", r.distance_m)?;
-            }
-        }
+        Ok(())
+    }
+
+    /// The `[ppo]` settings but its curriculum.
+    fn validate_ppo(&self) -> Result<(), Invalid> {
         let p = &self.ppo;
         check::at_least("ppo.envs", p.envs, 1)?;
         check::at_least("ppo.horizon_steps", p.horizon_steps, 1)?;
@@ -414,6 +410,12 @@ impl TrainConfig {
             p.checkpoint_every_iterations,
             1,
         )?;
+        Ok(())
+    }
+
+    /// `ppo.curriculum`: stages in order from iteration 0, over the recipe's counts.
+    fn validate_curriculum(&self) -> Result<(), Invalid> {
+        let p = &self.ppo;
         if p.curriculum.first().map(|s| s.from_iteration) != Some(0) {
             return Err(Invalid::new(
                 "ppo.curriculum",
@@ -454,4 +456,26 @@ impl TrainConfig {
             .find(|s| s.from_iteration <= iteration);
         &stage.expect("validated: a stage starts at 0").obstacles
     }
+}
+
+/// `[cloning.takeover]`.
+fn validate_takeover(t: &TakeoverConfig) -> Result<(), Invalid> {
+    check::at_least(
+        "cloning.takeover.stall_window_steps",
+        t.stall_window_steps,
+        1,
+    )?;
+    check::positive("cloning.takeover.stall_distance_m", t.stall_distance_m)?;
+    check::at_least("cloning.takeover.expert_steps", t.expert_steps, 1)?;
+    check::positive("cloning.takeover.expert_weight", t.expert_weight)?;
+    if let Some(r) = &t.revisit {
+        check::at_least("cloning.takeover.revisit.after_steps", r.after_steps, 1)?;
+        check::at_least(
+            "cloning.takeover.revisit.within_steps",
+            r.within_steps,
+            r.after_steps,
+        )?;
+        check::positive("cloning.takeover.revisit.distance_m", r.distance_m)?;
+    }
+    Ok(())
 }

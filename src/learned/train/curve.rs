@@ -57,119 +57,141 @@ pub(super) fn plot_curve(
         let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
         root.fill(&WHITE)?;
         let cloning: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == Phase::Cloning).collect();
-        let ppo: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == Phase::Ppo).collect();
         // A stage without cloning epochs (PPO alone) gets the reward panel only.
         let right = if cloning.is_empty() {
             root.clone()
         } else {
             let (left, right) = root.split_horizontally(480);
-            let max_loss = cloning
-                .iter()
-                .map(|r| r.actor_loss.max(r.value_loss))
-                .fold(1e-3, f64::max);
-            let mut chart = ChartBuilder::on(&left)
-                .caption("behaviour cloning", ("sans-serif", 20))
-                .margin(10)
-                .x_label_area_size(35)
-                .y_label_area_size(55)
-                .build_cartesian_2d(
-                    0f64..(cloning.len().max(1) as f64 + 0.5),
-                    0f64..max_loss * 1.05,
-                )?;
-            chart
-                .configure_mesh()
-                .x_desc("epoch")
-                .y_desc("loss")
-                .draw()?;
-            for (name, color, f) in [
-                (
-                    "action",
-                    BLUE,
-                    (|r: &CurveRow| r.actor_loss) as fn(&CurveRow) -> f64,
-                ),
-                ("value (Huber)", RED, |r: &CurveRow| r.value_loss),
-                ("reconstruction (BCE)", GREEN, |r: &CurveRow| {
-                    r.reconstruction_loss
-                }),
-            ] {
-                chart
-                    .draw_series(LineSeries::new(
-                        cloning.iter().map(|r| (r.iteration as f64, f(r))),
-                        color.stroke_width(2),
-                    ))?
-                    .label(name)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                    });
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
-
+            draw_cloning_losses(&left, &cloning)?;
             right
         };
-
-        let end = rows.last().map_or(1, |r| r.policy_steps) as f64;
-        let rewards: Vec<f64> = rows
-            .iter()
-            .flat_map(|r| [r.mean_episode_reward, r.eval_reward])
-            .flatten()
-            .chain([greedy.reward_mean])
-            .collect();
-        let lo = rewards
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min)
-            .min(0.0);
-        let hi = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 1.0;
-        let mut chart = ChartBuilder::on(&right)
-            .caption("episode reward", ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..end.max(1.0), lo..hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("policy steps (expert demonstrations included)")
-            .y_desc("episode reward")
-            .draw()?;
-        chart
-            .draw_series(LineSeries::new(
-                ppo.iter()
-                    .filter_map(|r| r.mean_episode_reward.map(|v| (r.policy_steps as f64, v))),
-                BLUE.mix(0.6).stroke_width(1),
-            ))?
-            .label("training episodes (sampled actions)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE.stroke_width(2)));
-        let evals: Vec<(f64, f64)> = rows
-            .iter()
-            .filter_map(|r| r.eval_reward.map(|v| (r.policy_steps as f64, v)))
-            .collect();
-        chart
-            .draw_series(LineSeries::new(evals.clone(), RED.stroke_width(2)))?
-            .label("held-out maps (mean action)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(2)));
-        chart.draw_series(evals.iter().map(|&p| Circle::new(p, 4, RED.filled())))?;
-        chart
-            .draw_series(LineSeries::new(
-                [
-                    (0.0, greedy.reward_mean),
-                    (end.max(1.0), greedy.reward_mean),
-                ],
-                BLACK.stroke_width(1),
-            ))?
-            .label("greedy on the held-out maps")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(1)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
+        draw_rewards(&right, rows, greedy)?;
         root.present()?;
         Ok(())
     };
     draw().map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))
+}
+
+type Panel<'a> =
+    plotters::drawing::DrawingArea<plotters::backend::BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// The cloning epochs' losses.
+fn draw_cloning_losses(
+    area: &Panel<'_>,
+    cloning: &[&CurveRow],
+) -> Result<(), Box<dyn std::error::Error>> {
+    use plotters::prelude::*;
+    let max_loss = cloning
+        .iter()
+        .map(|r| r.actor_loss.max(r.value_loss))
+        .fold(1e-3, f64::max);
+    let mut chart = ChartBuilder::on(area)
+        .caption("behaviour cloning", ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(
+            0f64..(cloning.len().max(1) as f64 + 0.5),
+            0f64..max_loss * 1.05,
+        )?;
+    chart
+        .configure_mesh()
+        .x_desc("epoch")
+        .y_desc("loss")
+        .draw()?;
+    for (name, color, f) in [
+        (
+            "action",
+            BLUE,
+            (|r: &CurveRow| r.actor_loss) as fn(&CurveRow) -> f64,
+        ),
+        ("value (Huber)", RED, |r: &CurveRow| r.value_loss),
+        ("reconstruction (BCE)", GREEN, |r: &CurveRow| {
+            r.reconstruction_loss
+        }),
+    ] {
+        chart
+            .draw_series(LineSeries::new(
+                cloning.iter().map(|r| (r.iteration as f64, f(r))),
+                color.stroke_width(2),
+            ))?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+/// Training and held-out episode rewards over the policy steps, with greedy's.
+fn draw_rewards(
+    area: &Panel<'_>,
+    rows: &[CurveRow],
+    greedy: &EvalSummary,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use plotters::prelude::*;
+    let ppo: Vec<&CurveRow> = rows.iter().filter(|r| r.phase == Phase::Ppo).collect();
+    let end = rows.last().map_or(1, |r| r.policy_steps) as f64;
+    let rewards: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| [r.mean_episode_reward, r.eval_reward])
+        .flatten()
+        .chain([greedy.reward_mean])
+        .collect();
+    let lo = rewards
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .min(0.0);
+    let hi = rewards.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 1.0;
+    let mut chart = ChartBuilder::on(area)
+        .caption("episode reward", ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..end.max(1.0), lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("policy steps (expert demonstrations included)")
+        .y_desc("episode reward")
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(
+            ppo.iter()
+                .filter_map(|r| r.mean_episode_reward.map(|v| (r.policy_steps as f64, v))),
+            BLUE.mix(0.6).stroke_width(1),
+        ))?
+        .label("training episodes (sampled actions)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE.stroke_width(2)));
+    let evals: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| r.eval_reward.map(|v| (r.policy_steps as f64, v)))
+        .collect();
+    chart
+        .draw_series(LineSeries::new(evals.clone(), RED.stroke_width(2)))?
+        .label("held-out maps (deterministic actions)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(2)));
+    chart.draw_series(evals.iter().map(|&p| Circle::new(p, 4, RED.filled())))?;
+    chart
+        .draw_series(LineSeries::new(
+            [
+                (0.0, greedy.reward_mean),
+                (end.max(1.0), greedy.reward_mean),
+            ],
+            BLACK.stroke_width(1),
+        ))?
+        .label("greedy on the held-out maps")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(1)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
 }

@@ -40,6 +40,88 @@ pub(super) struct Run<'s> {
     pub(super) expert_labels: Vec<([f32; 2], Alternatives)>,
 }
 
+impl Run<'_> {
+    /// Labels the step the policy is about to take (observation `o`, its
+    /// own action `own`, m) by the expert, records it, and returns the
+    /// reference to drive to: the policy's, or the expert's where it took over.
+    fn labelled_reference(
+        &mut self,
+        l: &Labeller<'_>,
+        o: PolicyObservation,
+        own: Vec2,
+        driver: Driver,
+        scale: f64,
+    ) -> anyhow::Result<Vec2> {
+        let position = self.episode.state().position;
+        let mut reference = position + own;
+        let (Some((expert, shadow)), Some(demo)) = (&mut self.expert, &mut self.demonstration)
+        else {
+            return Ok(reference);
+        };
+        let takeover = l.takeover;
+        let ctx = self.episode.context();
+        let expert_reference = self
+            .episode
+            .clamp_reference(expert.recommend(&ctx).with_context(|| {
+                format!(
+                    "expert `{}` on {}",
+                    expert.name(),
+                    self.episode.scene().label
+                )
+            })?);
+        // Only the plan-end label needs the shadow MPC's plan.
+        let plan_end = (l.labelling.label == CloningLabel::MpcPlanEnd)
+            .then(|| {
+                shadow.arm();
+                shadow.control(ctx.world, ctx.state, expert_reference);
+                shadow.plan_end
+            })
+            .flatten();
+        let expert_label = l
+            .labelling
+            .label
+            .delta(position, expert_reference, plan_end, scale);
+        let alternatives = l
+            .labelling
+            .alternatives_of(expert.as_ref(), position, scale);
+        self.expert_labels
+            .push((expert_label, alternatives.clone()));
+        demo.observations.push(o);
+        match (takeover, driver) {
+            (None, _) => {
+                demo.labels.push(expert_label);
+                demo.alternatives.push(alternatives);
+                demo.expert_labelled.push(true);
+            }
+            (Some(_), Driver::Policy) => {
+                demo.labels.push([own.x as f32, own.y as f32]);
+                demo.alternatives.push(Vec::new());
+                demo.expert_labelled.push(false);
+            }
+            (Some(takeover), Driver::Expert { stall_start }) => {
+                reference = expert_reference;
+                demo.labels.push(expert_label);
+                demo.alternatives.push(alternatives);
+                demo.expert_labelled.push(true);
+                // The steps that drove into the stall are the
+                // expert's to label too.
+                if stall_start {
+                    let n = demo.labels.len();
+                    let first = n.saturating_sub(takeover.stall_window_steps + 1);
+                    for (k, (label, alternatives)) in
+                        self.expert_labels[first..n].iter().enumerate()
+                    {
+                        demo.labels[first + k] = *label;
+                        demo.alternatives[first + k] = alternatives.clone();
+                    }
+                    demo.expert_labelled[first..n].fill(true);
+                }
+            }
+        }
+        Ok(reference)
+    }
+}
+
 /// One batched forward pass of the policy on one observation per
 /// environment (without gradients): the batch, the heads and the next LSTM state.
 pub(super) fn policy_step(
@@ -49,7 +131,7 @@ pub(super) fn policy_step(
 ) -> anyhow::Result<(ObservationBatch, Heads, LstmState)> {
     let refs: Vec<&PolicyObservation> = observations.iter().collect();
     let obs = ObservationBatch::from_observations(net.shape(), &refs)?;
-    let (heads, next) = tch::no_grad(|| net.step(&obs, lstm));
+    let (heads, next) = tch::no_grad(|| net.step(&obs, lstm))?;
     Ok((obs, heads, next))
 }
 
@@ -117,7 +199,7 @@ pub(super) fn lockstep<'s>(
             .collect();
         let (_, heads, next) = policy_step(net, &observations, &lstm)?;
         lstm = next;
-        let deltas = displacements(&heads.mean, scale)?;
+        let deltas = displacements(&heads.mode, scale)?;
         runs.par_iter_mut()
             .zip(observations)
             .enumerate()
@@ -127,69 +209,14 @@ pub(super) fn lockstep<'s>(
                 }
                 let position = r.episode.state().position;
                 let own = deltas[i];
-                let mut reference = position + own;
                 let driver = match takeover {
                     Some(takeover) => r.stall.driver(takeover, position),
                     None => Driver::Policy,
                 };
-                if let (Some((expert, shadow)), Some(demo), Some(l)) =
-                    (&mut r.expert, &mut r.demonstration, labeller)
-                {
-                    let ctx = r.episode.context();
-                    let expert_reference =
-                        r.episode
-                            .clamp_reference(expert.recommend(&ctx).with_context(|| {
-                                format!("expert `{}` on {}", expert.name(), r.episode.scene().label)
-                            })?);
-                    // Only the plan-end label needs the shadow MPC's plan.
-                    let plan_end = (l.labelling.label == CloningLabel::MpcPlanEnd)
-                        .then(|| {
-                            shadow.arm();
-                            shadow.control(ctx.world, ctx.state, expert_reference);
-                            shadow.plan_end
-                        })
-                        .flatten();
-                    let expert_label =
-                        l.labelling
-                            .label
-                            .delta(position, expert_reference, plan_end, scale);
-                    let alternatives =
-                        l.labelling
-                            .alternatives_of(expert.as_ref(), position, scale);
-                    r.expert_labels.push((expert_label, alternatives.clone()));
-                    demo.observations.push(o);
-                    match (takeover, driver) {
-                        (None, _) => {
-                            demo.labels.push(expert_label);
-                            demo.alternatives.push(alternatives);
-                            demo.expert_labelled.push(true);
-                        }
-                        (Some(_), Driver::Policy) => {
-                            demo.labels.push([own.x as f32, own.y as f32]);
-                            demo.alternatives.push(Vec::new());
-                            demo.expert_labelled.push(false);
-                        }
-                        (Some(takeover), Driver::Expert { stall_start }) => {
-                            reference = expert_reference;
-                            demo.labels.push(expert_label);
-                            demo.alternatives.push(alternatives);
-                            demo.expert_labelled.push(true);
-                            // The steps that drove into the stall are the
-                            // expert's to label too.
-                            if stall_start {
-                                let n = demo.labels.len();
-                                let first = n.saturating_sub(takeover.stall_window_steps + 1);
-                                for (k, (label, alternatives)) in
-                                    r.expert_labels[first..n].iter().enumerate()
-                                {
-                                    demo.labels[first + k] = *label;
-                                    demo.alternatives[first + k] = alternatives.clone();
-                                }
-                                demo.expert_labelled[first..n].fill(true);
-                            }
-                        }
-                    }
-                }
+                let reference = match labeller {
+                    Some(l) => r.labelled_reference(l, o, own, driver, scale)?,
+                    None => position + own,
+                };
                 let out = r.episode.advance(reference, &mut r.mpc);
                 r.reward += out.reward;
                 if let Some(demo) = &mut r.demonstration {

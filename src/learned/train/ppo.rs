@@ -264,7 +264,7 @@ impl<'a> Trainer<'a> {
             let order = Tensor::randperm(e, (Kind::Int64, Device::Cpu));
             for k in 0..p.minibatches as i64 {
                 let idx = order.narrow(0, k * per, per);
-                let losses = self.minibatch_update(opt, r, &idx, actor_on);
+                let losses = self.minibatch_update(opt, r, &idx, actor_on)?;
                 for (sum, loss) in sums.iter_mut().zip(losses) {
                     *sum += loss;
                 }
@@ -282,7 +282,7 @@ impl<'a> Trainer<'a> {
         r: &Rollout,
         idx: &Tensor,
         actor_on: bool,
-    ) -> [f64; 4] {
+    ) -> anyhow::Result<[f64; 4]> {
         let p = &self.recipe.ppo;
         let t = p.horizon_steps as i64;
         let per = idx.size()[0];
@@ -293,7 +293,7 @@ impl<'a> Trainer<'a> {
             c: r.initial.c.index_select(0, idx),
         };
         let keep = r.keep.index_select(1, idx);
-        let (heads, recon) = self.net.sequence(&obs, t, per, &init, &keep);
+        let (heads, recon) = self.net.sequence(&obs, t, per, &init, &keep)?;
         let actions = r.actions.index_select(1, idx).reshape([n, 2]);
         let old_log_prob = r.log_probs.index_select(1, idx).reshape([n]);
         let adv = r.advantages.index_select(1, idx).reshape([n]);
@@ -312,12 +312,12 @@ impl<'a> Trainer<'a> {
             loss = loss + &surrogate - &entropy * p.entropy_weight;
         }
         opt.backward_step_clip_norm(&loss, p.max_grad_norm);
-        [
+        Ok([
             surrogate.double_value(&[]),
             value.double_value(&[]),
             recon.double_value(&[]),
             heads.spread_m(),
-        ]
+        ])
     }
 }
 

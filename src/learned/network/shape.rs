@@ -1,0 +1,131 @@
+//! The observation a network is built for, and the packing of one
+//! [`PolicyObservation`] into the network's map channels.
+
+use anyhow::bail;
+
+use super::config::{MapFrame, NetworkConfig};
+use crate::config::ExperimentConfig;
+use crate::observation::{ActionGrid, PolicyObservation};
+
+/// Sizes of the observation the network is built for: map sides from the
+/// experiment, map channels and frame from the network.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservationShape {
+    /// Cells per side of the maps the network sees: the belief lattice's
+    /// side in the world frame, 2·side − 1 in the robot frame.
+    pub map_side: i64,
+    /// 2 (entropy, robot cell or world mask) or 3 (and the obstacle map).
+    pub map_channels: i64,
+    /// Cells per side of the egocentric obstacle grid.
+    pub local_side: i64,
+    /// Cells per side of the belief lattice the observation's maps cover.
+    pub belief_side: i64,
+    pub map_frame: MapFrame,
+    /// The points of a categorical actor, whose feasibility the observation carries.
+    pub action_grid: Option<ActionGrid>,
+}
+
+impl ObservationShape {
+    pub fn of(config: &ExperimentConfig, network: &NetworkConfig) -> Self {
+        let belief_side = config.world.belief_side() as i64;
+        Self {
+            map_side: match network.map_frame {
+                MapFrame::World => belief_side,
+                MapFrame::Robot => 2 * belief_side - 1,
+            },
+            map_channels: if network.obstacle_map { 3 } else { 2 },
+            local_side: config.episode.local_grid_cells as i64,
+            belief_side,
+            map_frame: network.map_frame,
+            action_grid: network.action_grid(),
+        }
+    }
+
+    /// Points of the action grid (0 without one).
+    pub fn action_points(&self) -> usize {
+        self.action_grid.map_or(0, |g| g.points())
+    }
+
+    /// Refuses an observation whose maps do not have these sides.
+    pub fn check(&self, obs: &PolicyObservation) -> anyhow::Result<()> {
+        let m = (self.belief_side * self.belief_side) as usize;
+        let l = (self.local_side * self.local_side) as usize;
+        if [obs.entropy.len(), obs.position.len(), obs.blocked.len()]
+            .iter()
+            .any(|&cells| cells != m)
+            || obs.local_grid.len() != l
+        {
+            bail!(
+                "observation has maps of {}, {}, {} and {} cells; the network expects {m}, {m}, {m} and {l}",
+                obs.entropy.len(),
+                obs.position.len(),
+                obs.blocked.len(),
+                obs.local_grid.len()
+            );
+        }
+        match (&obs.feasible_actions, self.action_grid) {
+            (None, None) => {}
+            (Some(f), Some(_)) if f.len() == self.action_points() => {}
+            (Some(f), _) => bail!(
+                "observation has the feasibility of {} action points; the network's action grid has {}",
+                f.len(),
+                self.action_points()
+            ),
+            (None, Some(_)) => bail!(
+                "observation has no action-grid feasibility; the network's grid head has {} points",
+                self.action_points()
+            ),
+        }
+        if self.map_frame == MapFrame::Robot && obs.robot_cell.is_none() {
+            bail!("observation has the robot outside the belief lattice; robot-frame maps need its cell");
+        }
+        Ok(())
+    }
+
+    /// Appends the map channels of `obs` in this shape's frame (after [`Self::check`]).
+    pub(super) fn push_maps(
+        &self,
+        obs: &PolicyObservation,
+        out: &mut Vec<f32>,
+    ) -> anyhow::Result<()> {
+        let with_obstacles = self.map_channels == 3;
+        match (self.map_frame, obs.robot_cell) {
+            (MapFrame::Robot, None) => {
+                bail!("observation has the robot outside the belief lattice; robot-frame maps need its cell")
+            }
+            (MapFrame::World, _) => {
+                out.extend_from_slice(&obs.entropy);
+                out.extend_from_slice(&obs.position);
+                if with_obstacles {
+                    out.extend_from_slice(&obs.blocked);
+                }
+            }
+            (MapFrame::Robot, Some(cell)) => {
+                let side = self.belief_side as usize;
+                let (col, row) = (cell % side, cell / side);
+                // Map cell (a, b) of the (2·side − 1)² grid shows world cell
+                // (row + a − (side − 1), col + b − (side − 1)).
+                let shifted = |a: usize, b: usize| -> Option<usize> {
+                    let r = (row + a).checked_sub(side - 1)?;
+                    let c = (col + b).checked_sub(side - 1)?;
+                    (r < side && c < side).then_some(r * side + c)
+                };
+                let m = self.map_side as usize;
+                let channel = |out: &mut Vec<f32>, inside: &dyn Fn(usize) -> f32, outside: f32| {
+                    for a in 0..m {
+                        for b in 0..m {
+                            out.push(shifted(a, b).map_or(outside, inside));
+                        }
+                    }
+                };
+                channel(out, &|c| obs.entropy[c], 0.0);
+                channel(out, &|_| 1.0, 0.0);
+                if with_obstacles {
+                    // Outside the world is as blocked as a wall.
+                    channel(out, &|c| obs.blocked[c], 1.0);
+                }
+            }
+        }
+        Ok(())
+    }
+}
