@@ -60,6 +60,11 @@ pub struct ActionGrid {
 }
 
 impl ActionGrid {
+    /// Number of points, `points_per_side`².
+    pub fn points(&self) -> usize {
+        self.points_per_side * self.points_per_side
+    }
+
     /// Spacing of the points for an action square of half side `half_extent_m`, m.
     pub fn spacing_m(&self, half_extent_m: f64) -> f64 {
         2.0 * half_extent_m / (self.points_per_side - 1) as f64
@@ -73,11 +78,6 @@ impl ActionGrid {
             col as f64 * h - half_extent_m,
             row as f64 * h - half_extent_m,
         )
-    }
-
-    /// Points on the lattice.
-    pub fn points(&self) -> usize {
-        self.points_per_side * self.points_per_side
     }
 
     /// 1.0 where robot position + δ is an admissible viewpoint
@@ -232,8 +232,8 @@ pub struct PolicyObservation {
     /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max, ω / ω_max].
     pub state: [f32; STATE_FEATURES],
     /// For a policy with an [`ActionGrid`]: the feasibility of each of its
-    /// points ([`ActionGrid::feasibility`]); empty otherwise.
-    pub feasible_actions: Vec<f32>,
+    /// points ([`ActionGrid::feasibility`]); `None` for a policy without one.
+    pub feasible_actions: Option<Vec<f32>>,
 }
 
 impl PolicyObservation {
@@ -275,7 +275,7 @@ impl PolicyObservation {
                 (state.speed / robot.speed_max_mps) as f32,
                 (state.yaw_rate / robot.yaw_rate_max_radps) as f32,
             ],
-            feasible_actions: Vec::new(),
+            feasible_actions: None,
         }
     }
 }

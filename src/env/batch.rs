@@ -287,7 +287,9 @@ impl BatchEnv {
                     layout.write(&obs, belief_side, maps);
                     local.copy_from_slice(&obs.local_grid);
                     state.copy_from_slice(&obs.state);
-                    feasible.copy_from_slice(&obs.feasible_actions);
+                    if let Some(f) = &obs.feasible_actions {
+                        feasible.copy_from_slice(f);
+                    }
                 });
         });
         Ok(())

@@ -21,6 +21,7 @@
 //!   | `local` | [1, 1, 40, 40] | egocentric obstacle grid, 0.1 m cells, 1.0 occupied (outside the world too); row = forward axis, column = left axis, both from −2 m to +2 m |
 //!   | `state` | [1, 6] | x/10 m, y/10 m, cos ψ, sin ψ, v / v_max, ω / ω_max |
 //!   | `h`, `c` | [1, H] | recurrent state, zeros at the start of an episode; H = `torchscript_lstm_hidden` |
+//!   | `feasible` (optional sixth input) | [1, P] | 1.0 where robot position + δ of point k of the P = G² lattice of `[network.action_grid]` (in the `learned.toml` the policy runs with) is an admissible viewpoint, else 0.0; row-major with row = δy, column = δx, as the Python environment's `feasible` observation |
 //!
 //!   It returns a tuple `(delta, h, c)`, or the three side by side in one
 //!   [1, 2 + 2H] tensor (what [`policy::export_torchscript`] writes, since a
@@ -34,8 +35,6 @@
 //!   called once on a blank observation at load time, so a contract
 //!   violation is refused before any episode. [`policy::export_torchscript`]
 //!   writes our network in this form.
-//!
-//!   | `feasible` (optional sixth input) | [1, P] | 1.0 where robot position + δ of point k of the P = G² lattice of `[network.action_grid]` (in the `learned.toml` the policy runs with) is an admissible viewpoint, else 0.0; row-major with row = δy, column = δx, as the Python environment's `feasible` observation |
 //!
 //!   When `learned.toml` has an `[network.action_grid]` and the module's
 //!   `forward` accepts the sixth input, it gets it (a grid policy trained

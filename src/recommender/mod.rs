@@ -63,7 +63,8 @@ impl PlanningContext<'_> {
             self.local_grid,
         );
         if let Some(grid) = action_grid {
-            obs.feasible_actions = grid.feasibility(self.world, self.config, self.state.position);
+            obs.feasible_actions =
+                Some(grid.feasibility(self.world, self.config, self.state.position));
         }
         obs
     }

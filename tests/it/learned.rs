@@ -11,7 +11,8 @@ use wtln::episode::{Episode, Status};
 use wtln::generator;
 use wtln::geometry::{ConvexPolygon, Vec2};
 use wtln::learned::network::{
-    save_weights, MapFrame, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
+    save_weights, ActionHead, MapFrame, NetworkConfig, ObservationBatch, ObservationShape,
+    PolicyNet,
 };
 use wtln::learned::policy::export_torchscript;
 use wtln::learned::symmetry::Symmetry;
@@ -273,8 +274,8 @@ fn observed(exp: &ExperimentConfig, net: &NetworkConfig, g: Symmetry) -> Observa
     belief.update(&world, &exp.sensor, &visible, &[&target]);
     let grid = LocalGrid::around(&world, &state, &exp.episode);
     let mut obs = PolicyObservation::new(&world, &exp.robot, &state, &belief, &grid);
-    if let Some(actions) = &net.action_grid {
-        obs.feasible_actions = actions.feasibility(&world, exp, state.position);
+    if let Some(actions) = net.action_grid() {
+        obs.feasible_actions = Some(actions.feasibility(&world, exp, state.position));
     }
     ObservationBatch::from_observations(ObservationShape::of(exp, net), &[&obs]).unwrap()
 }
@@ -285,17 +286,18 @@ fn symmetries_transform_observations_like_the_world() {
     // In the robot frame the maps turn about the robot's cell, which the
     // symmetry carries to the transformed robot's cell.
     // With a grid head the action mask turns with the world too.
-    let grid = ActionGrid {
+    let grid = ActionHead::Grid(ActionGrid {
         points_per_side: 17,
-    };
-    for (map_frame, action_grid) in [
-        (MapFrame::World, None),
-        (MapFrame::Robot, None),
-        (MapFrame::World, Some(grid)),
+    });
+    let gaussian = NetworkConfig::default().action_head;
+    for (map_frame, action_head) in [
+        (MapFrame::World, gaussian),
+        (MapFrame::Robot, gaussian),
+        (MapFrame::World, grid),
     ] {
         let net = NetworkConfig {
             map_frame,
-            action_grid,
+            action_head,
             ..NetworkConfig::default()
         };
         let plain = observed(&exp, &net, Symmetry::new(0));
@@ -374,7 +376,7 @@ fn saved_weights_load_to_the_same_actions() {
             .iter()
             .map(|o| {
                 let b = ObservationBatch::from_observations(shape, &[o]).unwrap();
-                let (action, next) = tch::no_grad(|| net.act(&b, &state));
+                let (action, next) = tch::no_grad(|| net.act(&b, &state)).unwrap();
                 state = next;
                 Vec2::new(action.double_value(&[0, 0]), action.double_value(&[0, 1]))
             })
@@ -563,7 +565,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     );
     for recipe in [&cloning, &ppo, &takeover] {
         assert_eq!(recipe.network, spec.network);
-        assert!(recipe.network.action_grid.is_none());
+        assert!(recipe.network.action_grid().is_none());
     }
     // The grid head (`learned`): cloning and DAgger, then PPO; the variants
     // (three rounds, alternatives as labels, a takeover stage) share its network.
@@ -593,7 +595,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
         &grid_takeover,
     ] {
         assert_eq!(recipe.network, shipped.network);
-        assert!(recipe.network.action_grid.is_some());
+        assert!(recipe.network.action_grid().is_some());
     }
 }
 
