@@ -4,6 +4,7 @@
 mod architecture;
 mod cli;
 mod docs;
+mod env;
 mod episode;
 #[cfg(feature = "learned")]
 mod learned;

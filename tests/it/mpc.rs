@@ -163,9 +163,12 @@ fn the_first_step_keeps_the_safety_margin() {
             "{obstacles} obstacles, map {map}: clearance {c} m under the {margin} m margin"
         );
     }
-    // Without the refinement the same episode comes closer.
+    // Without the refinement one of them breaks the margin by a third of a
+    // millimetre, far beyond the solver's tolerance (the robot's references
+    // reach the MPC as displacements since the environment core, which
+    // moved the closest approach from map 59 of one obstacle to this one).
     let mut unrefined = cfg.clone();
     unrefined.mpc.margin_refinements = 0;
-    let c = clearance(&unrefined, 1, 59);
-    assert!(c < margin - 4e-4, "{c}");
+    let c = clearance(&unrefined, 3, 94);
+    assert!(c < margin - 3e-4, "{c}");
 }
