@@ -21,7 +21,7 @@ pub fn entropy_bits(logodds: f64) -> f64 {
 }
 
 /// Expected information gain of one measurement of a cell with log-odds
-/// `logodds` under the sensor's error model, nats (SPEC formula; 0 at the clip).
+/// `logodds` under the sensor's error model, nats (the original code's formula, docs/experiment.md; 0 at the clip).
 pub fn mutual_information(logodds: f64, sensor: &SensorConfig) -> f64 {
     if logodds.abs() >= sensor.logodds_clip {
         return 0.0;

@@ -3,7 +3,7 @@
 //! recommender is asked for a new reference; a controller drives towards it.
 //! As in the original environment's reset, the robot also measures once at
 //! its start pose, before the first recommender call, and that measurement
-//! earns no reward (SPEC correction of Dec 2026).
+//! earns no reward (a correction to the original code's reward, docs/experiment.md).
 
 use std::time::Instant;
 

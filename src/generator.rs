@@ -1,4 +1,4 @@
-//! Random maps by the SPEC's rules. Map `i` of obstacle count `n` is a pure
+//! Random maps by the paper's rules (docs/experiment.md). Map `i` of obstacle count `n` is a pure
 //! function of (scenario seed, n, i): the same map for every planner, run,
 //! thread count and machine.
 

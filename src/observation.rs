@@ -110,7 +110,7 @@ impl ActionGrid {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MapFrame {
-    /// The SPEC's maps: side × side over the world, with the robot's cell
+    /// The paper's maps: side × side over the world, with the robot's cell
     /// marked in channel 1.
     #[default]
     World,

@@ -55,7 +55,7 @@ impl Input {
 
 /// One Euler step of `robot.dt_s`: inputs are clipped to their bounds, speed
 /// and yaw rate are updated and clipped first, then heading, then position
-/// with the new speed and heading (the SPEC's order).
+/// with the new speed and heading (the original code's order).
 pub fn step(robot: &RobotConfig, state: &RobotState, input: Input) -> RobotState {
     let u = input.clipped(robot);
     let dt = robot.dt_s;

@@ -207,7 +207,7 @@ impl World {
         };
         assert!(lattice.cells() <= MAX_CELLS, "validated by WorldConfig");
         // One rule with visibility (exact segments to cell centres): a cell
-        // is free when the grid cell at its centre is free (the SPEC's EDF
+        // is free when the grid cell at its centre is free (the experiment's EDF
         // test) and its centre lies strictly outside every shape, so no free
         // cell has its centre on an edge, where no segment could reach it.
         let mut free_cells = CellSet::EMPTY;
@@ -369,7 +369,7 @@ impl World {
     }
 
     /// The first free belief cell that no reachable pose can see, if any.
-    /// A map is usable only when this is `None` (SPEC decision on map rejection).
+    /// A map is usable only when this is `None` (our decision on map rejection, docs/experiment.md).
     pub fn first_unobservable_cell(
         &self,
         start: Vec2,
