@@ -1,0 +1,389 @@
+//! The shared model-predictive controller (paper Sec. III-B), solved with
+//! Clarabel as a convex QP around the shifted previous plan (real-time
+//! iteration; more QP iterations per step are a config value).
+//!
+//! The horizon of N = 15 steps of 0.1 s is split into QP stages
+//! (`mpc.stage_steps`, default 1, 2, 3, 4, 5 steps): a stage holds its input
+//! u_k = [u_a, u_α] over its steps (move blocking) and has its end state
+//! [x, y, ψ, v, ω] and a collision slack s_k ≥ 0 as variables. Speed, yaw
+//! rate and heading are linear in the inputs; the positions of every step,
+//! p_{t+1} = p_t + T v_{t+1}[cos ψ_{t+1}, sin ψ_{t+1}], are linearised at
+//! the nominal (v̄, ψ̄) of the shifted plan. At every one of the N steps
+//! (not only at stage ends) the robot disc stays on the free side of the
+//! half-plane through the closest point of each nearby obstacle (paper
+//! eq. 3), softened by the stage's slack. One stage per step
+//! (`stage_steps = [1, 1, …]`) is the paper's formulation exactly.
+//!
+//! When the true first step of a plan ends inside the safety margin, the
+//! QP is solved again linearised around that plan (`margin_refinements`).
+//!
+//! Rows go only to the shapes the robot can reach before the horizon ends
+//! (top speed × horizon + clearance + `constraint_reach_margin_m`), at most
+//! `constrained_obstacles` of them; one QP per row count is built once
+//! (its sparsity pattern never changes) and only its values are updated
+//! before each solve.
+//!
+//! Clarabel sees the cost scaled by `mpc.objective_scale` (same
+//! minimiser): with the 1e4 slack weights brought to order ten it needs
+//! ≈ 7.5 interior-point iterations per QP instead of ≈ 10.
+//!
+//! Measured (README, "MPC speed" and "MPC cost scaling"): on the same
+//! replayed states the default is ≈ 2× faster than one stage per step,
+//! which itself is ≈ 1.7× faster than four rows per stage with iterative
+//! refinement, and the cost scaling gives another 1.2–1.35×; what is left
+//! is Clarabel's LDL factorisation and triangular solves (half the samples
+//! in perf). Looser tolerances, fewer or no equilibration passes, fewer
+//! stages and a condensed QP (states eliminated) gained too little or cost
+//! safety and were not kept.
+//!
+//! This file is the controller (guesses, solves, fallbacks); `qp.rs` holds
+//! the variable layout, the cost and the Clarabel problem of each row
+//! count, `constraints.rs` the rows.
+
+use std::time::Instant;
+
+use clarabel::solver::SolverStatus;
+
+use super::{ControlStats, Controller, PursuitController};
+use crate::config::{ExperimentConfig, MpcConfig, RobotConfig};
+use crate::geometry::Vec2;
+use crate::robot::{self, braking_input, Input, RobotState};
+use crate::world::World;
+
+mod constraints;
+mod qp;
+
+use qp::{input_var, slack, StepQp, ACCEL, YAW_ACCEL};
+
+/// The MPC controller. Build it once; [`Controller::reset`] prepares it for an episode.
+pub struct MpcController {
+    cfg: MpcConfig,
+    robot: RobotConfig,
+    /// `qps[m]` constrains m shapes per stage, m = 0..=`constrained_obstacles`:
+    /// shapes the robot cannot reach within the horizon get no rows, since
+    /// every row costs interior-point work whether it binds or not.
+    qps: Vec<StepQp>,
+    /// Inputs of the latest plan, u_0..u_{N−1}.
+    inputs: Vec<Input>,
+    /// Positions of the latest plan, p_1..p_N.
+    plan: Vec<Vec2>,
+    stats: ControlStats,
+}
+
+impl MpcController {
+    /// The MPC with the experiment's settings and robot.
+    pub fn for_experiment(config: &ExperimentConfig) -> anyhow::Result<Self> {
+        Self::new(config.mpc.clone(), config.robot.clone())
+    }
+
+    pub fn new(cfg: MpcConfig, robot: RobotConfig) -> anyhow::Result<Self> {
+        let qps = (0..=cfg.constrained_obstacles)
+            .map(|m| StepQp::new(&cfg, &robot, m))
+            .collect::<anyhow::Result<_>>()?;
+        Ok(Self {
+            cfg,
+            robot,
+            qps,
+            inputs: Vec::new(),
+            plan: Vec::new(),
+            stats: ControlStats::default(),
+        })
+    }
+
+    /// The shapes that can matter within the horizon, nearest first: at
+    /// most `constrained_obstacles`, and only those closer to the robot than
+    /// it can travel in the horizon plus its clearance and a margin.
+    fn relevant_shapes(&self, world: &World, state: &RobotState) -> Vec<usize> {
+        let horizon_s = self.cfg.horizon_steps as f64 * self.robot.dt_s;
+        let reach = self.robot.speed_max_mps * horizon_s
+            + self.robot.radius_m
+            + self.cfg.safety_margin_m
+            + self.cfg.constraint_reach_margin_m;
+        world
+            .nearest_shapes(state.position, self.cfg.constrained_obstacles)
+            .into_iter()
+            .filter(|&(_, d)| d <= reach)
+            .map(|(k, _)| k)
+            .collect()
+    }
+
+    /// One QP around `nominal` with rows for the `shapes`; returns the
+    /// inputs and the total collision slack (m), or `None` if Clarabel did
+    /// not solve it.
+    fn solve_once(
+        &mut self,
+        world: &World,
+        state: &RobotState,
+        nominal: &[RobotState],
+        shapes: &[usize],
+        reference: Vec2,
+    ) -> Option<(Vec<Input>, f64)> {
+        let n = self.cfg.stage_steps.len();
+        let m = shapes.len();
+        let mut half_planes = Vec::with_capacity(nominal.len() * m);
+        // Per shape, the last nominal point outside it (the robot to start with).
+        let mut last_outside = vec![state.position; m];
+        for s in nominal {
+            for (j, &k) in shapes.iter().enumerate() {
+                let shape = &world.shapes()[k];
+                // A nominal point inside an obstacle says little about
+                // which side to pass it on: take the face where the
+                // nominal path went in.
+                let anchor = if shape.contains(s.position) {
+                    last_outside[j]
+                } else {
+                    last_outside[j] = s.position;
+                    s.position
+                };
+                let h = shape.separating_half_plane(anchor);
+                half_planes.push((h.normal, h.normal.dot(&h.point)));
+            }
+        }
+        let (sol, iterations) = self.qps[m].solve(
+            &self.cfg,
+            &self.robot,
+            state,
+            nominal,
+            &half_planes,
+            reference,
+        );
+        self.stats.qp_solves += 1;
+        self.stats.solver_iterations += iterations as usize;
+        if !matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
+            return None;
+        }
+        let z = &sol.x;
+        // A stage's input is held over each of its steps.
+        let inputs: Vec<Input> = self
+            .cfg
+            .stage_steps
+            .iter()
+            .enumerate()
+            .flat_map(|(k, &steps)| {
+                let u = Input {
+                    accel: z[input_var(k) + ACCEL],
+                    yaw_accel: z[input_var(k) + YAW_ACCEL],
+                };
+                std::iter::repeat_n(u, steps)
+            })
+            .collect();
+        let slack_total: f64 = (0..n).map(|k| z[slack(k)].max(0.0)).sum();
+        inputs
+            .iter()
+            .all(|u| u.accel.is_finite() && u.yaw_accel.is_finite())
+            .then_some((inputs, slack_total))
+    }
+
+    /// The nominal trajectory: the true dynamics rolled out from `state` under `inputs`.
+    fn rollout(&self, state: &RobotState, inputs: &[Input]) -> Vec<RobotState> {
+        let mut s = *state;
+        inputs
+            .iter()
+            .map(|&u| {
+                s = robot::step(&self.robot, &s, u);
+                s
+            })
+            .collect()
+    }
+
+    /// Inputs to linearise around, in order of preference: a pursuit
+    /// rollout towards the reference when it ends closer than the shifted
+    /// previous plan and stays clear of obstacles, then the shifted plan.
+    /// At rest the linearised model cannot see that turning helps (position
+    /// does not depend on heading at zero speed), so without the pursuit
+    /// guess a reference behind the robot would never be reached.
+    fn initial_guesses(
+        &self,
+        world: &World,
+        state: &RobotState,
+        reference: Vec2,
+    ) -> Vec<Vec<Input>> {
+        let shifted = self.shifted_inputs();
+        let pursuit =
+            PursuitController::new(self.cfg.warm_start_pursuit.clone(), self.robot.clone());
+        let mut s = *state;
+        let chase: Vec<Input> = (0..self.cfg.horizon_steps)
+            .map(|_| {
+                let u = pursuit.control_towards(&s, reference);
+                s = robot::step(&self.robot, &s, u);
+                u
+            })
+            .collect();
+        let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
+        let chased = self.rollout(state, &chase);
+        let chase_clear = chased
+            .iter()
+            .all(|s| world.distance_to_obstacles(s.position) >= clearance);
+        let end_distance = |states: &[RobotState]| {
+            states
+                .last()
+                .map_or(f64::INFINITY, |e| (e.position - reference).norm())
+        };
+        if chase_clear && end_distance(&chased) < end_distance(&self.rollout(state, &shifted)) {
+            vec![chase, shifted]
+        } else {
+            vec![shifted, chase]
+        }
+    }
+
+    /// The previous plan shifted by one step, its last input repeated.
+    /// The linearised model is exact only along its nominal trajectory, so
+    /// the first step of a plan that turns away from it can end a little
+    /// inside the safety margin. Re-linearising around the plan itself (an
+    /// SQP iteration) shrinks that error; it is done, up to
+    /// `margin_refinements` times, only while the first step's true
+    /// clearance is short of the margin.
+    fn refine_first_step(
+        &mut self,
+        world: &World,
+        state: &RobotState,
+        shapes: &[usize],
+        reference: Vec2,
+        mut inputs: Vec<Input>,
+    ) -> Vec<Input> {
+        let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
+        for _ in 0..self.cfg.margin_refinements {
+            let before = self.first_step_distance(world, state, &inputs);
+            if before >= clearance {
+                break;
+            }
+            let nominal = self.rollout(state, &inputs);
+            match self.solve_once(world, state, &nominal, shapes, reference) {
+                Some((refined, _)) if self.first_step_distance(world, state, &refined) > before => {
+                    inputs = refined
+                }
+                _ => break,
+            }
+        }
+        inputs
+    }
+
+    /// Distance from the obstacles of the robot's centre after the plan's first step, m.
+    fn first_step_distance(&self, world: &World, state: &RobotState, inputs: &[Input]) -> f64 {
+        world.distance_to_obstacles(robot::step(&self.robot, state, inputs[0]).position)
+    }
+
+    fn shifted_inputs(&self) -> Vec<Input> {
+        let n = self.cfg.horizon_steps;
+        let mut u: Vec<Input> = self.inputs.iter().skip(1).copied().collect();
+        let last = u.last().copied().unwrap_or_default();
+        u.resize(n, last);
+        u
+    }
+}
+
+impl Controller for MpcController {
+    fn reset(&mut self, _world: &World, _state: &RobotState) {
+        self.inputs.clear();
+        self.plan.clear();
+        self.stats = ControlStats::default();
+    }
+
+    fn control(&mut self, world: &World, state: &RobotState, reference: Vec2) -> Input {
+        let started = Instant::now();
+        // Solve around the preferred guess; if the plan needs slack (the
+        // linearisation thinks contact is unavoidable), try the other guess
+        // and keep the plan with less violation.
+        let shapes = self.relevant_shapes(world, state);
+        let mut solved: Option<(Vec<Input>, f64)> = None;
+        for mut guess in self.initial_guesses(world, state, reference) {
+            let mut attempt = None;
+            for _ in 0..self.cfg.sqp_iterations {
+                let nominal = self.rollout(state, &guess);
+                match self.solve_once(world, state, &nominal, &shapes, reference) {
+                    Some((inputs, slack)) => {
+                        guess = inputs.clone();
+                        attempt = Some((inputs, slack));
+                    }
+                    None => break,
+                }
+            }
+            if let Some(a) = attempt {
+                if solved.as_ref().is_none_or(|b| a.1 < b.1) {
+                    solved = Some(a);
+                }
+            }
+            if solved
+                .as_ref()
+                .is_some_and(|b| b.1 <= self.cfg.slack_tolerance_m)
+            {
+                break;
+            }
+        }
+        let solved = solved
+            .map(|(inputs, _)| self.refine_first_step(world, state, &shapes, reference, inputs));
+        self.stats.solves += 1;
+        let input = match solved {
+            Some(inputs) => {
+                self.plan = self
+                    .rollout(state, &inputs)
+                    .iter()
+                    .map(|s| s.position)
+                    .collect();
+                self.inputs = inputs;
+                self.inputs[0]
+            }
+            None => {
+                self.stats.fallbacks += 1;
+                if self.inputs.len() > 1 {
+                    // The rest of the previous plan, one step further on.
+                    self.inputs.remove(0);
+                    self.plan = self
+                        .rollout(state, &self.inputs)
+                        .iter()
+                        .map(|s| s.position)
+                        .collect();
+                    self.inputs[0]
+                } else {
+                    self.inputs.clear();
+                    self.plan.clear();
+                    braking_input(&self.robot, state)
+                }
+            }
+        };
+        self.stats.solve_time_s += started.elapsed().as_secs_f64();
+        input.clipped(&self.robot)
+    }
+
+    fn plan(&self) -> &[Vec2] {
+        &self.plan
+    }
+
+    fn stats(&self) -> ControlStats {
+        self.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::WorldConfig;
+    use crate::geometry::ConvexPolygon;
+
+    #[test]
+    fn only_shapes_within_reach_of_the_horizon_get_rows() {
+        let mpc = MpcController::new(MpcConfig::default(), RobotConfig::default()).unwrap();
+        // Reach: 2 m/s × 1.5 s + 0.5 m radius + 0.05 m margin + 1 m = 4.55 m.
+        let near = ConvexPolygon::rectangle(Vec2::new(4.0, 0.0), 1.0, 1.0, 0.0);
+        let far = ConvexPolygon::rectangle(Vec2::new(0.0, 5.5), 1.0, 1.0, 0.0);
+        let world = World::new(&WorldConfig::default(), vec![near, far]);
+        let at = |x: f64, y: f64| RobotState::at_rest(Vec2::new(x, y), 0.0);
+        // In the middle: the near block (3.5 m away) only; the far one is
+        // 5 m away and every wall 9.8 m.
+        assert_eq!(mpc.relevant_shapes(&world, &at(0.0, 0.0)), vec![0]);
+        // Just inside the reach of the far block's face, 4.5 m away.
+        assert_eq!(mpc.relevant_shapes(&world, &at(0.0, 0.5)), vec![0, 1]);
+        // In a corner: two walls, nearest first, and no more than four shapes.
+        let corner = mpc.relevant_shapes(&world, &at(-9.0, -8.5));
+        assert_eq!(corner.len(), 2);
+        assert_eq!(world.shapes().len(), 6);
+        let crowded: Vec<ConvexPolygon> = (0..6)
+            .map(|i| ConvexPolygon::rectangle(Vec2::new(-3.0 + i as f64, 2.0), 0.5, 0.5, 0.0))
+            .collect();
+        let world = World::new(&WorldConfig::default(), crowded);
+        assert_eq!(mpc.relevant_shapes(&world, &at(0.0, 0.0)).len(), 4);
+    }
+}
