@@ -12,6 +12,12 @@ use std::path::{Path, PathBuf};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+// The controllers' sections live in their own file; they are part of this
+// module's interface like every other section.
+mod control;
+
+pub use control::{MpcConfig, PursuitConfig};
+
 /// A configuration or input file that could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -56,56 +62,7 @@ impl Invalid {
     }
 }
 
-/// Checks on individual values, used by every `validate`.
-pub mod check {
-    use super::Invalid;
-
-    pub fn positive(key: &str, v: f64) -> Result<(), Invalid> {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(Invalid::new(
-                key,
-                format!("must be a positive number, got {v}"),
-            ))
-        }
-    }
-
-    pub fn non_negative(key: &str, v: f64) -> Result<(), Invalid> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(())
-        } else {
-            Err(Invalid::new(key, format!("must be ≥ 0, got {v}")))
-        }
-    }
-
-    pub fn probability_open(key: &str, v: f64) -> Result<(), Invalid> {
-        if v.is_finite() && v > 0.0 && v < 1.0 {
-            Ok(())
-        } else {
-            Err(Invalid::new(key, format!("must be in (0, 1), got {v}")))
-        }
-    }
-
-    pub fn at_least(key: &str, v: usize, min: usize) -> Result<(), Invalid> {
-        if v >= min {
-            Ok(())
-        } else {
-            Err(Invalid::new(key, format!("must be ≥ {min}, got {v}")))
-        }
-    }
-
-    pub fn ordered(key: &str, lo: f64, hi: f64) -> Result<(), Invalid> {
-        if lo <= hi {
-            Ok(())
-        } else {
-            Err(Invalid::new(
-                key,
-                format!("minimum {lo} is larger than maximum {hi}"),
-            ))
-        }
-    }
-}
+pub mod check;
 
 /// Reads a TOML file into `T`, naming the file in every error.
 pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
@@ -494,164 +451,6 @@ impl EpisodeConfig {
     /// Number of simulation steps before a timeout.
     pub fn max_steps(&self, dt_s: f64) -> usize {
         (self.t_max_s / dt_s).round() as usize
-    }
-}
-
-/// Gains of the pursuit controller.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PursuitConfig {
-    /// Desired yaw rate per radian of heading error, 1/s.
-    pub heading_gain_per_s: f64,
-    /// Desired speed per metre of distance to the reference, 1/s.
-    pub speed_gain_per_s: f64,
-}
-
-impl Default for PursuitConfig {
-    fn default() -> Self {
-        Self {
-            heading_gain_per_s: 3.0,
-            speed_gain_per_s: 1.0,
-        }
-    }
-}
-
-impl PursuitConfig {
-    pub fn validate(&self, key: &str) -> Result<(), Invalid> {
-        check::positive(
-            &format!("{key}.heading_gain_per_s"),
-            self.heading_gain_per_s,
-        )?;
-        check::positive(&format!("{key}.speed_gain_per_s"), self.speed_gain_per_s)
-    }
-}
-
-/// The shared model-predictive controller.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MpcConfig {
-    /// Prediction horizon, steps of `robot.dt_s`.
-    pub horizon_steps: usize,
-    /// Steps each QP stage spans, adding up to `horizon_steps`: the stage's
-    /// input is held over its steps (move blocking); the collision
-    /// constraints still apply at every step. One step per stage is the
-    /// paper's formulation; fewer, longer stages make each solve cheaper.
-    pub stage_steps: Vec<usize>,
-    /// Terminal position weight per axis, divided by max(‖p_t − p_ref‖, normalisation floor).
-    pub terminal_weight: f64,
-    /// Floor of the terminal-cost normalisation distance, m.
-    pub terminal_normalisation_floor_m: f64,
-    /// Weight of u_a², (m/s²)⁻².
-    pub accel_weight: f64,
-    /// Weight of u_α², (rad/s²)⁻².
-    pub yaw_accel_weight: f64,
-    /// Weight of ω², (rad/s)⁻².
-    pub yaw_rate_weight: f64,
-    /// Obstacles (walls included) constrained at each step, nearest first.
-    pub constrained_obstacles: usize,
-    /// Shapes farther from the robot than it can travel in the horizon
-    /// (top speed × horizon) plus its clearance plus this get no
-    /// constraint rows: they cannot bind before the next solve, m.
-    pub constraint_reach_margin_m: f64,
-    /// Added to the robot radius in the collision constraints, m. Not in the
-    /// paper: it absorbs the linearisation error of one step, so that a
-    /// plan that grazes an obstacle never becomes contact.
-    pub safety_margin_m: f64,
-    /// Linear weight of the collision slack, per metre of violation.
-    pub slack_weight: f64,
-    /// Quadratic weight of the collision slack, per m².
-    pub slack_weight_quadratic: f64,
-    /// A plan whose collision slacks add up to more than this is re-solved
-    /// around the other initial guess, m.
-    pub slack_tolerance_m: f64,
-    /// QP iterations per control step (1 = real-time iteration).
-    pub sqp_iterations: usize,
-    /// Extra QP iterations, each linearised around the plan just found,
-    /// while the plan's first step ends inside the safety margin.
-    pub margin_refinements: usize,
-    /// Factor on the whole cost as Clarabel sees it (the absolute gap
-    /// tolerance goes with it): the minimiser is the same, but with the
-    /// 1e4 slack weights scaled down the solver needs about a quarter fewer
-    /// interior-point iterations (README, "MPC speed"), dimensionless.
-    pub objective_scale: f64,
-    /// Clarabel iteration cap per QP.
-    pub max_solver_iterations: u32,
-    /// Clarabel's duality-gap and feasibility tolerances (absolute and relative).
-    pub solver_tolerance: f64,
-    /// The pursuit rollout that is one of the two initial guesses of every solve.
-    pub warm_start_pursuit: PursuitConfig,
-}
-
-impl Default for MpcConfig {
-    fn default() -> Self {
-        Self {
-            horizon_steps: 15,
-            stage_steps: vec![1, 2, 3, 4, 5],
-            terminal_weight: 5.0,
-            terminal_normalisation_floor_m: 0.2,
-            accel_weight: 0.003,
-            yaw_accel_weight: 0.003,
-            yaw_rate_weight: 0.001,
-            constrained_obstacles: 4,
-            constraint_reach_margin_m: 1.0,
-            safety_margin_m: 0.05,
-            slack_weight: 1e4,
-            slack_weight_quadratic: 1e4,
-            slack_tolerance_m: 1e-3,
-            sqp_iterations: 1,
-            objective_scale: 1e-3,
-            max_solver_iterations: 30,
-            solver_tolerance: 1e-4,
-            warm_start_pursuit: PursuitConfig::default(),
-            margin_refinements: 2,
-        }
-    }
-}
-
-impl MpcConfig {
-    pub fn validate(&self) -> Result<(), Invalid> {
-        check::at_least("mpc.horizon_steps", self.horizon_steps, 1)?;
-        self.warm_start_pursuit.validate("mpc.warm_start_pursuit")?;
-        if self.stage_steps.is_empty() || self.stage_steps.contains(&0) {
-            return Err(Invalid::new(
-                "mpc.stage_steps",
-                "needs at least one stage, each of at least one step",
-            ));
-        }
-        let total: usize = self.stage_steps.iter().sum();
-        if total != self.horizon_steps {
-            return Err(Invalid::new(
-                "mpc.stage_steps",
-                format!(
-                    "the stages span {total} steps but mpc.horizon_steps is {}; make them add up",
-                    self.horizon_steps
-                ),
-            ));
-        }
-        check::positive("mpc.terminal_weight", self.terminal_weight)?;
-        check::positive(
-            "mpc.terminal_normalisation_floor_m",
-            self.terminal_normalisation_floor_m,
-        )?;
-        check::non_negative("mpc.accel_weight", self.accel_weight)?;
-        check::non_negative("mpc.yaw_accel_weight", self.yaw_accel_weight)?;
-        check::non_negative("mpc.yaw_rate_weight", self.yaw_rate_weight)?;
-        check::non_negative("mpc.safety_margin_m", self.safety_margin_m)?;
-        check::non_negative(
-            "mpc.constraint_reach_margin_m",
-            self.constraint_reach_margin_m,
-        )?;
-        check::positive("mpc.slack_weight", self.slack_weight)?;
-        check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
-        check::non_negative("mpc.slack_tolerance_m", self.slack_tolerance_m)?;
-        check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
-        check::positive("mpc.objective_scale", self.objective_scale)?;
-        check::probability_open("mpc.solver_tolerance", self.solver_tolerance)?;
-        check::at_least(
-            "mpc.max_solver_iterations",
-            self.max_solver_iterations as usize,
-            1,
-        )
     }
 }
 

@@ -1,0 +1,49 @@
+//! Checks on individual values, used by every `validate`.
+
+use super::Invalid;
+
+pub fn positive(key: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            key,
+            format!("must be a positive number, got {v}"),
+        ))
+    }
+}
+
+pub fn non_negative(key: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(key, format!("must be ≥ 0, got {v}")))
+    }
+}
+
+pub fn probability_open(key: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() && v > 0.0 && v < 1.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(key, format!("must be in (0, 1), got {v}")))
+    }
+}
+
+pub fn at_least(key: &str, v: usize, min: usize) -> Result<(), Invalid> {
+    if v >= min {
+        Ok(())
+    } else {
+        Err(Invalid::new(key, format!("must be ≥ {min}, got {v}")))
+    }
+}
+
+pub fn ordered(key: &str, lo: f64, hi: f64) -> Result<(), Invalid> {
+    if lo <= hi {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            key,
+            format!("minimum {lo} is larger than maximum {hi}"),
+        ))
+    }
+}
