@@ -135,6 +135,23 @@ pub struct Node {
     pub best: Option<(f64, Vec<Pose>)>,
 }
 
+impl Node {
+    /// A node not yet visited or expanded.
+    fn new(pose: Pose, depth: usize, parent: Option<usize>, seen: CellSet) -> Self {
+        Self {
+            pose,
+            depth,
+            parent,
+            children: Vec::new(),
+            expanded: false,
+            seen,
+            visits: 0.0,
+            mean: 0.0,
+            best: None,
+        }
+    }
+}
+
 /// The discounted UCT score of a child (∞ when unvisited, so those come first).
 pub fn uct(mean: f64, visits: f64, parent_visits: f64, exploration: f64) -> f64 {
     if visits <= 0.0 {
@@ -200,116 +217,126 @@ impl MctsRecommender {
         Some(p)
     }
 
+    /// Rebuilds the tree from the robot's pose: every iteration selects a
+    /// node, expands it, rolls out from the new leaf and backs the result up.
     fn grow(&mut self, ctx: &PlanningContext<'_>) {
-        let world = ctx.world;
-        let sensor = &ctx.config.sensor;
-        let min_edf = ctx.config.viewpoint_min_edf_m();
-        let value = |seen: &CellSet| seen.sum_over(ctx.information);
         self.tree.clear();
-        self.tree.push(Node {
-            pose: Pose {
-                position: ctx.state.position,
-                heading: ctx.state.heading,
-            },
-            depth: 0,
-            parent: None,
-            children: Vec::new(),
-            expanded: false,
-            seen: CellSet::EMPTY,
-            visits: 0.0,
-            mean: 0.0,
-            best: None,
-        });
+        let root = Pose {
+            position: ctx.state.position,
+            heading: ctx.state.heading,
+        };
+        self.tree.push(Node::new(root, 0, None, CellSet::EMPTY));
         for _ in 0..self.cfg.iterations {
-            // Selection.
-            let mut at = 0;
-            while self.tree[at].expanded && !self.tree[at].children.is_empty() {
-                let parent_visits = self.tree[at].visits;
-                at = *self.tree[at]
-                    .children
-                    .iter()
-                    .max_by(|&&a, &&b| {
-                        let score = |k: usize| {
-                            uct(
-                                self.tree[k].mean,
-                                self.tree[k].visits,
-                                parent_visits,
-                                self.cfg.exploration,
-                            )
-                        };
-                        score(a).total_cmp(&score(b)).then(b.cmp(&a))
-                    })
-                    .expect("non-empty");
-            }
-            // Expansion of every feasible child.
-            if !self.tree[at].expanded && self.tree[at].depth < self.cfg.horizon {
-                self.tree[at].expanded = true;
-                for k in 0..self.primitives.len() {
-                    let Some(pose) =
-                        self.apply(world, min_edf, self.tree[at].pose, self.primitives[k])
-                    else {
-                        continue;
+            let selected = self.select();
+            let leaf = self.expand(ctx, selected);
+            let (mean_reward, best) = self.simulate(ctx, leaf);
+            self.back_up(leaf, mean_reward, best);
+        }
+    }
+
+    /// Selection: from the root down through expanded nodes by discounted
+    /// UCT (ties to the lower index) to a node that is not expanded or has
+    /// no feasible child.
+    fn select(&self) -> usize {
+        let mut at = 0;
+        while self.tree[at].expanded && !self.tree[at].children.is_empty() {
+            let parent_visits = self.tree[at].visits;
+            at = *self.tree[at]
+                .children
+                .iter()
+                .max_by(|&&a, &&b| {
+                    let score = |k: usize| {
+                        uct(
+                            self.tree[k].mean,
+                            self.tree[k].visits,
+                            parent_visits,
+                            self.cfg.exploration,
+                        )
                     };
-                    let seen =
-                        self.tree[at]
-                            .seen
-                            .union(self.cache.get(world, sensor, pose.position));
-                    let child = Node {
-                        pose,
-                        depth: self.tree[at].depth + 1,
-                        parent: Some(at),
-                        children: Vec::new(),
-                        expanded: false,
-                        seen,
-                        visits: 0.0,
-                        mean: 0.0,
-                        best: None,
-                    };
-                    self.tree.push(child);
-                    let id = self.tree.len() - 1;
-                    self.tree[at].children.push(id);
+                    score(a).total_cmp(&score(b)).then(b.cmp(&a))
+                })
+                .expect("non-empty");
+        }
+        at
+    }
+
+    /// Expansion of every feasible child of `at` above the horizon; returns
+    /// the node to roll out from: the first new child, or `at` itself when
+    /// it gets none.
+    fn expand(&mut self, ctx: &PlanningContext<'_>, at: usize) -> usize {
+        if self.tree[at].expanded || self.tree[at].depth >= self.cfg.horizon {
+            return at;
+        }
+        let min_edf = ctx.config.viewpoint_min_edf_m();
+        self.tree[at].expanded = true;
+        for k in 0..self.primitives.len() {
+            let Some(pose) = self.apply(ctx.world, min_edf, self.tree[at].pose, self.primitives[k])
+            else {
+                continue;
+            };
+            let seen = self.tree[at].seen.union(self.cache.get(
+                ctx.world,
+                &ctx.config.sensor,
+                pose.position,
+            ));
+            let child = Node::new(pose, self.tree[at].depth + 1, Some(at), seen);
+            self.tree.push(child);
+            let id = self.tree.len() - 1;
+            self.tree[at].children.push(id);
+        }
+        self.tree[at].children.first().copied().unwrap_or(at)
+    }
+
+    /// Simulation: `rollouts` random rollouts from node `from` to the horizon.
+    /// Returns their mean reward and the best of them with its poses from
+    /// the root.
+    fn simulate(
+        &mut self,
+        ctx: &PlanningContext<'_>,
+        from: usize,
+    ) -> (f64, Option<(f64, Vec<Pose>)>) {
+        let (world, sensor) = (ctx.world, &ctx.config.sensor);
+        let min_edf = ctx.config.viewpoint_min_edf_m();
+        let leaf = &self.tree[from];
+        let mut total = 0.0;
+        let mut best: Option<(f64, Vec<Pose>)> = None;
+        let path_to_leaf = self.path(from);
+        for _ in 0..self.cfg.rollouts {
+            let mut pose = leaf.pose;
+            let mut seen = leaf.seen;
+            let mut path = path_to_leaf.clone();
+            for _ in leaf.depth..self.cfg.horizon {
+                let k = self.rng.random_range(0..self.primitives.len());
+                // An infeasible random primitive means "stay".
+                if let Some(next) = self.apply(world, min_edf, pose, self.primitives[k]) {
+                    pose = next;
+                    seen.union_with(self.cache.get(world, sensor, pose.position));
                 }
-                if let Some(&first) = self.tree[at].children.first() {
-                    at = first;
+                path.push(pose);
+            }
+            let r = seen.sum_over(ctx.information);
+            total += r;
+            if best.as_ref().is_none_or(|b| r > b.0) {
+                best = Some((r, path));
+            }
+        }
+        (total / self.cfg.rollouts as f64, best)
+    }
+
+    /// Backup from `leaf` to the root: the discounted mean of every node
+    /// on the way takes `mean_reward`, and each keeps the better of its
+    /// best rollout and `best`.
+    fn back_up(&mut self, leaf: usize, mean_reward: f64, best: Option<(f64, Vec<Pose>)>) {
+        let mut node = Some(leaf);
+        while let Some(k) = node {
+            let n = &mut self.tree[k];
+            (n.mean, n.visits) = backup(n.mean, n.visits, mean_reward, self.cfg.discount);
+            if let Some(b) = &best {
+                if n.best.as_ref().is_none_or(|nb| b.0 > nb.0) {
+                    n.best = Some(b.clone());
                 }
             }
-            // Simulation: random rollouts to the horizon.
-            let leaf = &self.tree[at];
-            let mut total = 0.0;
-            let mut best: Option<(f64, Vec<Pose>)> = None;
-            let path_to_leaf = self.path(at);
-            for _ in 0..self.cfg.rollouts {
-                let mut pose = leaf.pose;
-                let mut seen = leaf.seen;
-                let mut path = path_to_leaf.clone();
-                for _ in leaf.depth..self.cfg.horizon {
-                    let k = self.rng.random_range(0..self.primitives.len());
-                    // An infeasible random primitive means "stay".
-                    if let Some(next) = self.apply(world, min_edf, pose, self.primitives[k]) {
-                        pose = next;
-                        seen.union_with(self.cache.get(world, sensor, pose.position));
-                    }
-                    path.push(pose);
-                }
-                let r = value(&seen);
-                total += r;
-                if best.as_ref().is_none_or(|b| r > b.0) {
-                    best = Some((r, path));
-                }
-            }
-            let mean_reward = total / self.cfg.rollouts as f64;
-            // Backup to the root, carrying the best rollout upwards.
-            let mut node = Some(at);
-            while let Some(k) = node {
-                let n = &mut self.tree[k];
-                (n.mean, n.visits) = backup(n.mean, n.visits, mean_reward, self.cfg.discount);
-                if let Some(b) = &best {
-                    if n.best.as_ref().is_none_or(|nb| b.0 > nb.0) {
-                        n.best = Some(b.clone());
-                    }
-                }
-                node = n.parent;
-            }
+            node = n.parent;
         }
     }
 
