@@ -140,6 +140,11 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, Con
     })
 }
 
+/// Most cells a side of the obstacle grid and of the egocentric grid: ten
+/// times the paper's 200, so that a mistyped cell size is refused instead
+/// of allocating gigabytes (a 2000² grid of f64 is 32 MB).
+pub const MAX_GRID_SIDE: usize = 2000;
+
 /// The world and its random maps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -248,6 +253,14 @@ impl WorldConfig {
             ));
         }
         let grid_cells = self.size_m / self.grid_cell_m;
+        if grid_cells > MAX_GRID_SIDE as f64 {
+            return Err(Invalid::new(
+                "world.grid_cell_m",
+                format!(
+                    "gives {grid_cells:.0} grid cells a side; at most {MAX_GRID_SIDE} are supported"
+                ),
+            ));
+        }
         for (key, n) in [
             ("world.belief_cell_m", belief_cells),
             ("world.grid_cell_m", grid_cells),
@@ -478,6 +491,15 @@ impl EpisodeConfig {
         }
         check::positive("episode.action_half_extent_m", self.action_half_extent_m)?;
         check::at_least("episode.local_grid_cells", self.local_grid_cells, 1)?;
+        if self.local_grid_cells > MAX_GRID_SIDE {
+            return Err(Invalid::new(
+                "episode.local_grid_cells",
+                format!(
+                    "at most {MAX_GRID_SIDE} are supported, got {}",
+                    self.local_grid_cells
+                ),
+            ));
+        }
         check::positive("episode.local_grid_cell_m", self.local_grid_cell_m)
     }
 

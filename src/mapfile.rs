@@ -75,10 +75,34 @@ pub fn parse(text: &str, path: &Path, config: &ExperimentConfig) -> Result<Scene
     build(file, config).map_err(|e| e.in_file(path))
 }
 
+/// Refuses a NaN or infinite number under `key`: TOML writes them
+/// (`nan`, `inf`), and no geometry is made of them.
+fn finite(key: &str, values: impl IntoIterator<Item = f64>) -> Result<(), Invalid> {
+    match values.into_iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(Invalid::new(
+            key,
+            format!("must be a finite number, got {v}"),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
+    finite("start.position", file.start.position)?;
+    finite("start.heading_deg", [file.start.heading_deg])?;
+    for (i, t) in file.targets.iter().enumerate() {
+        finite(&format!("targets[{i}]"), *t)?;
+    }
     let mut shapes = Vec::with_capacity(file.obstacles.len());
     for (i, o) in file.obstacles.iter().enumerate() {
         let key = format!("obstacles[{i}]");
+        finite(&format!("{key}.center"), o.center.into_iter().flatten())?;
+        finite(&format!("{key}.size"), o.size.into_iter().flatten())?;
+        finite(&format!("{key}.angle_deg"), o.angle_deg)?;
+        finite(
+            &format!("{key}.vertices"),
+            o.vertices.iter().flatten().flatten().copied(),
+        )?;
         let shape = match (o.center, o.size, &o.vertices) {
             (Some(center), Some(size), None) => {
                 if !(size[0] > 0.0 && size[1] > 0.0) {
@@ -196,6 +220,35 @@ mod tests {
             "{sealed}"
         );
         assert!(sealed.contains("cannot be seen"), "{sealed}");
+        // TOML's nan and inf make no geometry (a NaN centre once reached
+        // a panic in the rectangle's construction).
+        for (bad, key) in [
+            (
+                "[[obstacles]]\ncenter=[nan,0.0]\nsize=[4.0,1.0]\n",
+                "obstacles[0].center",
+            ),
+            (
+                "[[obstacles]]\ncenter=[0.0,0.0]\nsize=[inf,1.0]\n",
+                "obstacles[0].size",
+            ),
+            (
+                "[[obstacles]]\ncenter=[0.0,0.0]\nsize=[4.0,1.0]\nangle_deg=inf\n",
+                "obstacles[0].angle_deg",
+            ),
+            (
+                "[[obstacles]]\nvertices=[[1.0,1.0],[3.0,nan],[2.0,3.0]]\n",
+                "obstacles[0].vertices",
+            ),
+        ] {
+            let e = scene(&format!("{BASE}{bad}")).unwrap_err();
+            assert!(e.starts_with(key) && e.contains("finite"), "{e}");
+        }
+        let e = scene("targets = [[nan, 4.0]]\n[start]\nposition = [-6.0, -6.0]\n").unwrap_err();
+        assert!(e.starts_with("targets[0]"), "{e}");
+        let e =
+            scene("targets = [[3.0, 4.0]]\n[start]\nposition = [-6.0, -6.0]\nheading_deg = -inf\n")
+                .unwrap_err();
+        assert!(e.starts_with("start.heading_deg"), "{e}");
         let typo = scene(&format!(
             "{BASE}[[obstacles]]\ncentre=[0.0,0.0]\nsize=[4.0,1.0]\n"
         ))

@@ -7,11 +7,18 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 use wtln::config::Scenario;
 
+/// Map draws allowed to one input: a scenario may ask for up to its
+/// `world.max_map_draws` (10 000 by default) draws of a map that can never
+/// be made, which is slow by design, not a hang.
+const MAX_DRAWS: usize = 20;
+
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    if let Ok(s) = Scenario::parse(text, Path::new("fuzz.toml")) {
+    if let Ok(mut s) = Scenario::parse(text, Path::new("fuzz.toml")) {
+        let world = &mut s.experiment.world;
+        world.max_map_draws = world.max_map_draws.min(MAX_DRAWS);
         if let Some(&n) = s.obstacle_counts.first() {
             let _ = wtln::generator::generate(&s.experiment, s.seed, n, 0);
         }
