@@ -60,6 +60,12 @@ struct ObstacleSpec {
     vertices: Option<Vec<[f64; 2]>>,
 }
 
+/// Shortest side of a rectangular obstacle, m: a hundredth of the 0.1 m
+/// obstacle grid's cell. Thinner ones, or ones centred far outside the
+/// world, round to a degenerate rectangle (a side of 1e-300 m, or of 0.4 m
+/// at 6e38 m, once reached a panic in the rectangle's construction).
+const MIN_SIDE_M: f64 = 1e-3;
+
 fn v([x, y]: [f64; 2]) -> Vec2 {
     Vec2::new(x, y)
 }
@@ -105,8 +111,17 @@ fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
         )?;
         let shape = match (o.center, o.size, &o.vertices) {
             (Some(center), Some(size), None) => {
-                if !(size[0] > 0.0 && size[1] > 0.0) {
-                    return Err(Invalid::new(format!("{key}.size"), "both sides must be positive"));
+                if !(size[0] >= MIN_SIDE_M && size[1] >= MIN_SIDE_M) {
+                    return Err(Invalid::new(
+                        format!("{key}.size"),
+                        format!("both sides must be at least {MIN_SIDE_M} m"),
+                    ));
+                }
+                if center.iter().any(|c| c.abs() > config.world.size_m / 2.0) {
+                    return Err(Invalid::new(
+                        format!("{key}.center"),
+                        format!("{center:?} lies outside the world"),
+                    ));
                 }
                 ConvexPolygon::rectangle(v(center), size[0], size[1], o.angle_deg.unwrap_or(0.0).to_radians())
             }
@@ -249,6 +264,17 @@ mod tests {
             scene("targets = [[3.0, 4.0]]\n[start]\nposition = [-6.0, -6.0]\nheading_deg = -inf\n")
                 .unwrap_err();
         assert!(e.starts_with("start.heading_deg"), "{e}");
+        // Found by the mapfile fuzz target: corners that round together.
+        for (bad, key) in [
+            (
+                "[[obstacles]]\ncenter=[588888888888888888888888888888888888888.4,0.0]\nsize=[0.4,8.0]\n",
+                "obstacles[0].center",
+            ),
+            ("[[obstacles]]\ncenter=[0.0,0.0]\nsize=[1e-300,1.0]\n", "obstacles[0].size"),
+        ] {
+            let e = scene(&format!("{BASE}{bad}")).unwrap_err();
+            assert!(e.starts_with(key), "{e}");
+        }
         let typo = scene(&format!(
             "{BASE}[[obstacles]]\ncentre=[0.0,0.0]\nsize=[4.0,1.0]\n"
         ))

@@ -12,6 +12,11 @@ use wtln::config::Scenario;
 /// be made, which is slow by design, not a hang.
 const MAX_DRAWS: usize = 20;
 
+/// Largest obstacle grid drawn, cells a side: twice the paper's 200. A
+/// scenario may ask for up to 2000 (`config::MAX_GRID_SIDE`), whose
+/// distance field takes seconds per draw by design.
+const MAX_DRAWN_GRID_SIDE: usize = 400;
+
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
@@ -19,6 +24,9 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(mut s) = Scenario::parse(text, Path::new("fuzz.toml")) {
         let world = &mut s.experiment.world;
         world.max_map_draws = world.max_map_draws.min(MAX_DRAWS);
+        if world.grid_side() > MAX_DRAWN_GRID_SIDE {
+            return;
+        }
         if let Some(&n) = s.obstacle_counts.first() {
             let _ = wtln::generator::generate(&s.experiment, s.seed, n, 0);
         }
