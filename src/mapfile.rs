@@ -60,6 +60,12 @@ struct ObstacleSpec {
     vertices: Option<Vec<[f64; 2]>>,
 }
 
+/// Shortest side of a rectangular obstacle, m: a hundredth of the 0.1 m
+/// obstacle grid's cell. Thinner ones, or ones centred far outside the
+/// world, round to a degenerate rectangle (a side of 1e-300 m, or of 0.4 m
+/// at 6e38 m, once reached a panic in the rectangle's construction).
+const MIN_SIDE_M: f64 = 1e-3;
+
 fn v([x, y]: [f64; 2]) -> Vec2 {
     Vec2::new(x, y)
 }
@@ -75,14 +81,47 @@ pub fn parse(text: &str, path: &Path, config: &ExperimentConfig) -> Result<Scene
     build(file, config).map_err(|e| e.in_file(path))
 }
 
+/// Refuses a NaN or infinite number under `key`: TOML writes them
+/// (`nan`, `inf`), and no geometry is made of them.
+fn finite(key: &str, values: impl IntoIterator<Item = f64>) -> Result<(), Invalid> {
+    match values.into_iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(Invalid::new(
+            key,
+            format!("must be a finite number, got {v}"),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
+    finite("start.position", file.start.position)?;
+    finite("start.heading_deg", [file.start.heading_deg])?;
+    for (i, t) in file.targets.iter().enumerate() {
+        finite(&format!("targets[{i}]"), *t)?;
+    }
     let mut shapes = Vec::with_capacity(file.obstacles.len());
     for (i, o) in file.obstacles.iter().enumerate() {
         let key = format!("obstacles[{i}]");
+        finite(&format!("{key}.center"), o.center.into_iter().flatten())?;
+        finite(&format!("{key}.size"), o.size.into_iter().flatten())?;
+        finite(&format!("{key}.angle_deg"), o.angle_deg)?;
+        finite(
+            &format!("{key}.vertices"),
+            o.vertices.iter().flatten().flatten().copied(),
+        )?;
         let shape = match (o.center, o.size, &o.vertices) {
             (Some(center), Some(size), None) => {
-                if !(size[0] > 0.0 && size[1] > 0.0) {
-                    return Err(Invalid::new(format!("{key}.size"), "both sides must be positive"));
+                if !(size[0] >= MIN_SIDE_M && size[1] >= MIN_SIDE_M) {
+                    return Err(Invalid::new(
+                        format!("{key}.size"),
+                        format!("both sides must be at least {MIN_SIDE_M} m"),
+                    ));
+                }
+                if center.iter().any(|c| c.abs() > config.world.size_m / 2.0) {
+                    return Err(Invalid::new(
+                        format!("{key}.center"),
+                        format!("{center:?} lies outside the world"),
+                    ));
                 }
                 ConvexPolygon::rectangle(v(center), size[0], size[1], o.angle_deg.unwrap_or(0.0).to_radians())
             }
@@ -196,6 +235,46 @@ mod tests {
             "{sealed}"
         );
         assert!(sealed.contains("cannot be seen"), "{sealed}");
+        // TOML's nan and inf make no geometry (a NaN centre once reached
+        // a panic in the rectangle's construction).
+        for (bad, key) in [
+            (
+                "[[obstacles]]\ncenter=[nan,0.0]\nsize=[4.0,1.0]\n",
+                "obstacles[0].center",
+            ),
+            (
+                "[[obstacles]]\ncenter=[0.0,0.0]\nsize=[inf,1.0]\n",
+                "obstacles[0].size",
+            ),
+            (
+                "[[obstacles]]\ncenter=[0.0,0.0]\nsize=[4.0,1.0]\nangle_deg=inf\n",
+                "obstacles[0].angle_deg",
+            ),
+            (
+                "[[obstacles]]\nvertices=[[1.0,1.0],[3.0,nan],[2.0,3.0]]\n",
+                "obstacles[0].vertices",
+            ),
+        ] {
+            let e = scene(&format!("{BASE}{bad}")).unwrap_err();
+            assert!(e.starts_with(key) && e.contains("finite"), "{e}");
+        }
+        let e = scene("targets = [[nan, 4.0]]\n[start]\nposition = [-6.0, -6.0]\n").unwrap_err();
+        assert!(e.starts_with("targets[0]"), "{e}");
+        let e =
+            scene("targets = [[3.0, 4.0]]\n[start]\nposition = [-6.0, -6.0]\nheading_deg = -inf\n")
+                .unwrap_err();
+        assert!(e.starts_with("start.heading_deg"), "{e}");
+        // Found by the mapfile fuzz target: corners that round together.
+        for (bad, key) in [
+            (
+                "[[obstacles]]\ncenter=[588888888888888888888888888888888888888.4,0.0]\nsize=[0.4,8.0]\n",
+                "obstacles[0].center",
+            ),
+            ("[[obstacles]]\ncenter=[0.0,0.0]\nsize=[1e-300,1.0]\n", "obstacles[0].size"),
+        ] {
+            let e = scene(&format!("{BASE}{bad}")).unwrap_err();
+            assert!(e.starts_with(key), "{e}");
+        }
         let typo = scene(&format!(
             "{BASE}[[obstacles]]\ncentre=[0.0,0.0]\nsize=[4.0,1.0]\n"
         ))
