@@ -165,6 +165,64 @@ impl PolicyNet {
         LstmState { h, c }
     }
 
+    /// The LSTM over `x` [T, B, hidden[1]] from `init`, its state zeroed
+    /// before step t of sequence b where `keep[t, b]` is 0.0: the outputs h,
+    /// [T, B, lstm_hidden]. Each stretch of steps without a reset is one call
+    /// of libtorch's fused LSTM (oneDNN's on the CPU), forward and backward
+    /// in C++: a loop over steps in Rust was a dozen small libtorch ops per
+    /// step each way and bound the PPO update. Its cell is
+    /// [`Self::lstm_step`]'s (gates i, f, g, o; both biases), to rounding.
+    fn lstm_sequence(&self, x: &Tensor, init: &LstmState, keep: &Tensor) -> anyhow::Result<Tensor> {
+        let t = x.size()[0];
+        let keep_host = Vec::<f32>::try_from(keep.flatten(0, -1))
+            .map_err(|e| anyhow::anyhow!("reading the LSTM reset mask: {e}"))?;
+        let b = keep.size()[1] as usize;
+        // The steps at which some sequence starts afresh end a stretch.
+        let resets = (1..t as usize).filter(|&k| keep_host[k * b..(k + 1) * b].contains(&0.0));
+        let biases = [&self.lstm_ih.bs, &self.lstm_hh.bs].map(|bias| {
+            bias.as_ref()
+                .map(Tensor::shallow_clone)
+                .ok_or_else(|| anyhow::anyhow!("the LSTM layers are built with biases"))
+        });
+        let [b_ih, b_hh] = biases;
+        let params = [
+            self.lstm_ih.ws.shallow_clone(),
+            self.lstm_hh.ws.shallow_clone(),
+            b_ih?,
+            b_hh?,
+        ];
+        let mut s = init.masked(&keep.get(0));
+        let mut outputs = Vec::new();
+        let mut from = 0;
+        for to in resets.chain([t as usize]) {
+            if to > from {
+                let (out, h, c) = x
+                    .narrow(0, from as i64, (to - from) as i64)
+                    .f_lstm(
+                        &[s.h.unsqueeze(0), s.c.unsqueeze(0)],
+                        &params,
+                        true,
+                        1,
+                        0.0,
+                        true,
+                        false,
+                        false,
+                    )
+                    .map_err(|e| anyhow::anyhow!("the fused LSTM: {e}"))?;
+                outputs.push(out);
+                s = LstmState {
+                    h: h.squeeze_dim(0),
+                    c: c.squeeze_dim(0),
+                };
+            }
+            if to < t as usize {
+                s = s.masked(&keep.get(to as i64));
+            }
+            from = to;
+        }
+        Ok(Tensor::cat(&outputs, 0))
+    }
+
     /// The heads on LSTM outputs `h` [N, lstm_hidden]; `feasible` [N, G, G]
     /// is the observations' action-grid mask (for a grid head).
     fn heads(&self, h: &Tensor, feasible: Option<&Tensor>) -> anyhow::Result<Heads> {
@@ -254,17 +312,9 @@ impl PolicyNet {
         keep: &Tensor,
     ) -> anyhow::Result<(Heads, Tensor)> {
         let (x, zm, zl) = self.features(obs, Convolutions::Libtorch);
-        let x = x.view([t, b, -1]);
-        let mut s = init.masked(&keep.get(0));
-        let mut hs = Vec::with_capacity(t as usize);
-        for k in 0..t {
-            if k > 0 {
-                s = s.masked(&keep.get(k));
-            }
-            s = self.lstm_step(&x.get(k), &s);
-            hs.push(s.h.shallow_clone());
-        }
-        let h = Tensor::stack(&hs, 0).view([t * b, -1]);
+        let h = self
+            .lstm_sequence(&x.view([t, b, -1]), init, keep)?
+            .view([t * b, -1]);
         let recon = self.reconstruction_loss(obs, &zm, &zl);
         Ok((self.heads(&h, obs.feasible.as_ref())?, recon))
     }
@@ -353,6 +403,58 @@ mod tests {
             );
             assert!(close(&acted.h, &stepped.h) && close(&acted.c, &stepped.c));
         }
+    }
+
+    #[test]
+    fn the_fused_lstm_is_the_cell_stepped_with_its_resets() {
+        tch::manual_seed(7);
+        let cfg = NetworkConfig::default();
+        let shape = ObservationShape::of(&ExperimentConfig::default(), &cfg);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = PolicyNet::new(&vs.root(), &cfg, shape, 4.0);
+        let opts = (Kind::Float, Device::Cpu);
+        let (t, b) = (9, 3);
+        let x = Tensor::randn([t, b, cfg.hidden[1]], opts);
+        let init = LstmState {
+            h: Tensor::randn([b, cfg.lstm_hidden], opts),
+            c: Tensor::randn([b, cfg.lstm_hidden], opts),
+        };
+        // Sequence 0 starts afresh at step 0, sequence 1 at steps 3 and 4,
+        // sequence 2 at step 8 (the last).
+        let mut keep = vec![1.0f32; (t * b) as usize];
+        for (step, seq) in [(0, 0), (3, 1), (4, 1), (8, 2)] {
+            keep[step * b as usize + seq] = 0.0;
+        }
+        let keep = Tensor::from_slice(&keep).view([t, b]);
+        let fused = net.lstm_sequence(&x, &init, &keep).unwrap();
+        let mut s = init.masked(&keep.get(0));
+        let mut stepped = Vec::new();
+        for k in 0..t {
+            if k > 0 {
+                s = s.masked(&keep.get(k));
+            }
+            s = net.lstm_step(&x.get(k), &s);
+            stepped.push(s.h.shallow_clone());
+        }
+        let stepped = Tensor::stack(&stepped, 0);
+        assert_eq!(fused.size(), stepped.size());
+        let worst = (&fused - &stepped).abs().max().double_value(&[]);
+        assert!(worst < 1e-5, "largest difference {worst}");
+        // The gradients reach the LSTM weights alike.
+        let grads = |out: &Tensor| {
+            let g = Tensor::run_backward(
+                &[out.square().sum(Kind::Float)],
+                &[&net.lstm_hh.ws],
+                true,
+                false,
+            );
+            g[0].shallow_clone()
+        };
+        let worst = (grads(&fused) - grads(&stepped))
+            .abs()
+            .max()
+            .double_value(&[]);
+        assert!(worst < 1e-4, "largest gradient difference {worst}");
     }
 
     /// A grid-head network's heads on one blank observation whose mask
