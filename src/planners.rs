@@ -34,7 +34,7 @@ pub struct Planner {
 const MCTS_TOML: &str = "mcts.toml";
 pub const GREEDY_TOML: &str = "greedy.toml";
 const LEARNED_TOML: &str = "learned.toml";
-const LEARNED_SPEC_TOML: &str = "learned_spec.toml";
+const LEARNED_PAPER_TOML: &str = "learned_paper.toml";
 
 /// Every shipped recommender, in table order.
 pub const PLANNERS: &[Planner] = &[
@@ -68,14 +68,14 @@ pub const PLANNERS: &[Planner] = &[
     },
     #[cfg(feature = "learned")]
     Planner {
-        name: names::LEARNED_SPEC,
-        config_file: Some(LEARNED_SPEC_TOML),
-        // The paper's table has one learned row: the shipped variant.
-        in_table: false,
+        name: names::LEARNED_PAPER,
+        config_file: Some(LEARNED_PAPER_TOML),
+        // The paper's method, a row beside our grid-head variant.
+        in_table: true,
         build: |files, experiment| {
-            learned_policy(names::LEARNED_SPEC, LEARNED_SPEC_TOML, files, experiment)
+            learned_policy(names::LEARNED_PAPER, LEARNED_PAPER_TOML, files, experiment)
         },
-        named_files: |files| learned_weights(LEARNED_SPEC_TOML, files),
+        named_files: |files| learned_weights(LEARNED_PAPER_TOML, files),
     },
     Planner {
         name: names::RANDOM,
@@ -112,7 +112,7 @@ fn learned_weights(config_file: &str, files: &PlannerFiles) -> anyhow::Result<Ve
 /// Whether `name` is one of the shipped learned policies (registered only
 /// in builds with libtorch).
 fn is_learned(name: &str) -> bool {
-    [names::LEARNED, names::LEARNED_SPEC].contains(&name)
+    [names::LEARNED, names::LEARNED_PAPER].contains(&name)
 }
 
 /// The shipped recommender called `name`.

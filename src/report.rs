@@ -53,7 +53,7 @@ pub const PUBLISHED: [PublishedRow; 3] = [
 /// The published row `planner` reproduces; both learned variants stand for
 /// the paper's viewpoint policy.
 pub fn published(planner: &str) -> Option<&'static PublishedRow> {
-    let planner = if planner == names::LEARNED_SPEC {
+    let planner = if planner == names::LEARNED_PAPER {
         names::LEARNED
     } else {
         planner

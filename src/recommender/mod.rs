@@ -16,8 +16,8 @@ pub mod names {
     pub const MCTS: &str = "mcts";
     pub const GREEDY: &str = "greedy";
     pub const LEARNED: &str = "learned";
-    /// The learned policy with the SPEC's Gaussian head (`learned` is the grid-head variant).
-    pub const LEARNED_SPEC: &str = "learned_spec";
+    /// The paper's learned policy, its Gaussian head (`learned` is our grid-head variant).
+    pub const LEARNED_PAPER: &str = "learned_paper";
     pub const RANDOM: &str = "random";
 }
 

@@ -554,7 +554,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
             "planners/learned/{folder}/policy.safetensors"
         )))
     };
-    // The SPEC's head (`learned_spec`): cloning, PPO, takeover.
+    // The paper's Gaussian head (`learned_paper`): cloning, PPO, takeover.
     let (cloning, ppo, takeover) = (
         stage("train.toml"),
         stage("ppo.toml"),
@@ -564,7 +564,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     assert_eq!(ppo.initial_weights, weights("cloned"));
     assert_eq!(takeover.initial_weights, weights("ppo"));
     assert!(takeover.cloning.takeover.is_some() && takeover.ppo.iterations == 0);
-    let spec = LearnedConfig::load(Path::new("planners/learned_spec.toml")).unwrap();
+    let spec = LearnedConfig::load(Path::new("planners/learned_paper.toml")).unwrap();
     assert_eq!(
         spec.weights,
         Path::new("learned/takeover/policy.safetensors")

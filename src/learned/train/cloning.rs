@@ -14,9 +14,10 @@ use super::adam::Adam;
 use super::config::{ActionLoss, CloningConfig};
 use super::curve::CurveRow;
 use super::lockstep::{lockstep, Labeller};
+use super::store::StoredEpisode;
 use super::{Phase, Trainer};
 use crate::config::ExperimentConfig;
-use crate::learned::env::{demonstrate, Demonstration, Labelling};
+use crate::learned::env::{demonstrate, Labelling};
 use crate::learned::network::{save_weights, Heads, LstmState, ObservationBatch, PolicyNet};
 use crate::learned::symmetry::Symmetry;
 use crate::observation::PolicyObservation;
@@ -44,7 +45,7 @@ impl<'a> Trainer<'a> {
         );
         self.progress.doing("expert demonstrations");
         let mut data = self.demonstrations()?;
-        let steps: usize = data.iter().map(|d| d.labels.len()).sum();
+        let steps: usize = data.iter().map(|d| d.record.labels.len()).sum();
         let mut collected_reward = mean_reward(&data);
         self.progress.say(format!(
             "cloning: {} expert episodes, {steps} policy steps, mean reward {collected_reward:.2}, {:.0} s",
@@ -67,16 +68,21 @@ impl<'a> Trainer<'a> {
                 std::fs::create_dir_all(&self.checkpoint.dir)?;
                 save_weights(&self.vs, &self.checkpoint.round_path(round))?;
                 let (new, reward) = self.aggregate(round, &self.net)?;
-                self.state.policy_steps += new.iter().map(|d| d.labels.len() as u64).sum::<u64>();
+                self.state.policy_steps += new
+                    .iter()
+                    .map(|d| d.record.labels.len() as u64)
+                    .sum::<u64>();
                 data.extend(new);
                 collected_reward = reward;
             }
             let [actor, value, recon] = self.cloning_epoch(&mut opt, &data, epoch)?;
             self.progress.inc();
+            let stored_mb = data.iter().map(StoredEpisode::heap_bytes).sum::<usize>() as f64 / 1e6;
             self.progress.say(format!(
-                "cloning epoch {}/{total}: {} episodes, action {actor:.4}, value {value:.4}, reconstruction {recon:.4}, {:.0} s",
+                "cloning epoch {}/{total}: {} episodes ({} labelled steps, {stored_mb:.0} MB stored), action {actor:.4}, value {value:.4}, reconstruction {recon:.4}, {:.0} s",
                 epoch + 1,
                 data.len(),
+                data.iter().map(|d| d.record.labels.len()).sum::<usize>(),
                 self.wall_s()
             ));
             // Evaluate where a stage of the schedule ends: after plain
@@ -121,7 +127,7 @@ impl<'a> Trainer<'a> {
     fn replay_rounds(
         &self,
         done: usize,
-        data: &mut Vec<Demonstration>,
+        data: &mut Vec<StoredEpisode>,
     ) -> anyhow::Result<Option<f64>> {
         let mut collected_reward = None;
         for round in 0..self.recipe.cloning.dagger_rounds {
@@ -147,7 +153,7 @@ impl<'a> Trainer<'a> {
     fn cloning_epoch(
         &self,
         opt: &mut Adam,
-        data: &[Demonstration],
+        data: &[StoredEpisode],
         epoch: usize,
     ) -> anyhow::Result<[f64; 3]> {
         let c = &self.recipe.cloning;
@@ -163,7 +169,10 @@ impl<'a> Trainer<'a> {
                 0
             });
             let losses = self.cloning_step(opt, data, batch, symmetry)?;
-            let n = batch.iter().map(|&i| data[i].labels.len()).sum::<usize>() as f64;
+            let n = batch
+                .iter()
+                .map(|&i| data[i].record.labels.len())
+                .sum::<usize>() as f64;
             for k in 0..3 {
                 sums[k] += losses[k] * n;
             }
@@ -185,7 +194,7 @@ impl<'a> Trainer<'a> {
         &self,
         round: usize,
         net: &PolicyNet,
-    ) -> anyhow::Result<(Vec<Demonstration>, f64)> {
+    ) -> anyhow::Result<(Vec<StoredEpisode>, f64)> {
         let c = &self.recipe.cloning;
         let started = Instant::now();
         self.progress
@@ -205,19 +214,19 @@ impl<'a> Trainer<'a> {
             takeover: c.takeover.as_ref(),
         };
         let runs = lockstep(net, self.experiment, &scenes, Some(&labeller))?;
-        let demos: Vec<Demonstration> = runs.into_iter().filter_map(|r| r.demonstration).collect();
+        let demos: Vec<StoredEpisode> = runs.into_iter().filter_map(|r| r.demonstration).collect();
         let reward = mean_reward(&demos);
         let expert_steps: usize = demos
             .iter()
-            .map(|d| d.expert_labelled.iter().filter(|&&e| e).count())
+            .map(|d| d.record.expert_labelled.iter().filter(|&&e| e).count())
             .sum();
         self.progress.doing("");
         self.progress.say(format!(
             "aggregation round {}: {} policy episodes (mean reward {reward:.2}, {:.0} % succeeded), {} labelled steps ({expert_steps} by the expert), {:.0} s",
             round + 1,
             demos.len(),
-            demos.iter().filter(|d| d.succeeded).count() as f64 / demos.len().max(1) as f64 * 100.0,
-            demos.iter().map(|d| d.labels.len()).sum::<usize>(),
+            demos.iter().filter(|d| d.record.succeeded).count() as f64 / demos.len().max(1) as f64 * 100.0,
+            demos.iter().map(|d| d.record.labels.len()).sum::<usize>(),
             started.elapsed().as_secs_f64()
         ));
         Ok((demos, reward))
@@ -233,7 +242,7 @@ impl<'a> Trainer<'a> {
     }
 
     /// Expert episodes on the first `episodes_per_count` training maps of every count.
-    pub(super) fn demonstrations(&self) -> anyhow::Result<Vec<Demonstration>> {
+    pub(super) fn demonstrations(&self) -> anyhow::Result<Vec<StoredEpisode>> {
         let (c, files, config, pool) = (
             &self.recipe.cloning,
             &self.files,
@@ -248,6 +257,7 @@ impl<'a> Trainer<'a> {
             .map(|&(k, i)| {
                 let mut expert = make_expert(c, files, config)?;
                 demonstrate(&pool.scenes[k][i], config, expert.as_mut(), labelling)
+                    .map(StoredEpisode::new)
             })
             .collect()
     }
@@ -257,13 +267,14 @@ impl<'a> Trainer<'a> {
     pub(super) fn cloning_step(
         &self,
         opt: &mut Adam,
-        demos: &[Demonstration],
+        demos: &[StoredEpisode],
         batch: &[usize],
         symmetry: Symmetry,
     ) -> anyhow::Result<[f64; 3]> {
         let c = &self.recipe.cloning;
         let data = self.cloning_batch(demos, batch);
-        let raw = ObservationBatch::from_observations(self.shape, &data.obs)?;
+        let refs: Vec<&PolicyObservation> = data.obs.iter().collect();
+        let raw = ObservationBatch::from_observations(self.shape, &refs)?;
         let batch_obs = symmetry.observations(&raw);
         let (steps, b) = (data.steps as i64, batch.len() as i64);
         let keep = Tensor::ones([steps, b], (Kind::Float, Device::Cpu));
@@ -294,12 +305,12 @@ impl<'a> Trainer<'a> {
 
     /// The episodes `batch` of `demos` step by step (time-major), padded to
     /// the longest by repeating each one's last step, masked out.
-    fn cloning_batch<'d>(&self, demos: &'d [Demonstration], batch: &[usize]) -> CloningBatch<'d> {
+    fn cloning_batch(&self, demos: &[StoredEpisode], batch: &[usize]) -> CloningBatch {
         let c = &self.recipe.cloning;
         let b = batch.len();
         let steps = batch
             .iter()
-            .map(|&i| demos[i].labels.len())
+            .map(|&i| demos[i].record.labels.len())
             .max()
             .unwrap_or(0);
         let scale = self.net.action_half_extent_m();
@@ -307,7 +318,7 @@ impl<'a> Trainer<'a> {
         // expert's alternatives where recorded, else the label alone.
         let width = batch
             .iter()
-            .flat_map(|&i| demos[i].alternatives.iter().map(Vec::len))
+            .flat_map(|&i| demos[i].record.alternatives.iter().map(Vec::len))
             .max()
             .unwrap_or(0)
             .max(1);
@@ -324,34 +335,40 @@ impl<'a> Trainer<'a> {
         };
         let returns: Vec<Vec<f32>> = batch
             .iter()
-            .map(|&i| demos[i].returns(self.recipe.ppo.gamma))
+            .map(|&i| demos[i].record.returns(self.recipe.ppo.gamma))
             .collect();
         for step in 0..steps {
             for (&i, returns) in batch.iter().zip(&returns) {
                 let d = &demos[i];
                 // Past its end an episode repeats its last step, masked out.
-                let s = step.min(d.labels.len() - 1);
-                out.obs.push(&d.observations[s]);
-                out.labels.extend_from_slice(&d.labels[s]);
-                let alternatives = d.alternatives.get(s).filter(|a| !a.is_empty());
+                let s = step.min(d.record.labels.len() - 1);
+                out.obs.push(d.observations[s].unpack());
+                out.labels.extend_from_slice(&d.record.labels[s]);
+                let alternatives = d.record.alternatives.get(s).filter(|a| !a.is_empty());
                 let entries = alternatives.map_or(1, Vec::len);
                 // The grid's expert labels move to `label_length_m` along their direction.
-                let length = c.label_length_m.filter(|_| d.expert_labelled[s]);
+                let length = c.label_length_m.filter(|_| d.record.expert_labelled[s]);
                 for k in 0..width {
                     let (w, delta) = match alternatives {
                         Some(a) if k < entries => a[k],
-                        None if k == 0 => (1.0, d.labels[s]),
-                        _ => (0.0, d.labels[s]),
+                        None if k == 0 => (1.0, d.record.labels[s]),
+                        _ => (0.0, d.record.labels[s]),
                     };
                     out.mixture
                         .extend_from_slice(&with_length(delta, length, scale as f32));
                     out.mixture_weights.push(w);
                 }
                 out.targets.push(returns[s]);
-                out.valid
-                    .push(if step < d.labels.len() { 1.0f32 } else { 0.0 });
-                out.expert
-                    .push(if d.expert_labelled[s] { 1.0f32 } else { 0.0 });
+                out.valid.push(if step < d.record.labels.len() {
+                    1.0f32
+                } else {
+                    0.0
+                });
+                out.expert.push(if d.record.expert_labelled[s] {
+                    1.0f32
+                } else {
+                    0.0
+                });
             }
         }
         out
@@ -363,7 +380,7 @@ impl<'a> Trainer<'a> {
     fn action_loss(
         &self,
         heads: &Heads,
-        data: &CloningBatch<'_>,
+        data: &CloningBatch,
         labels: &Tensor,
         symmetry: Symmetry,
     ) -> anyhow::Result<Tensor> {
@@ -421,12 +438,12 @@ impl<'a> Trainer<'a> {
 }
 
 /// A cloning batch's steps, time-major, as flat buffers.
-struct CloningBatch<'d> {
+struct CloningBatch {
     /// Steps of the longest episode.
     steps: usize,
     /// Label-mixture entries per step.
     width: usize,
-    obs: Vec<&'d PolicyObservation>,
+    obs: Vec<PolicyObservation>,
     /// δ labels, m, world frame.
     labels: Vec<f32>,
     /// Discounted returns, the critic's targets.
@@ -496,7 +513,7 @@ pub(super) fn make_expert(
 /// Episodes in batches of about equal length: shuffled, then sorted by
 /// length within groups of four batches, so little of a batch is padding.
 pub(super) fn episode_batches(
-    demos: &[Demonstration],
+    demos: &[StoredEpisode],
     per_batch: usize,
     rng: &mut ChaCha8Rng,
 ) -> Vec<Vec<usize>> {
@@ -505,20 +522,21 @@ pub(super) fn episode_batches(
     let mut batches = Vec::new();
     for group in order.chunks(4 * per_batch) {
         let mut group = group.to_vec();
-        group.sort_by_key(|&i| demos[i].labels.len());
+        group.sort_by_key(|&i| demos[i].record.labels.len());
         batches.extend(group.chunks(per_batch).map(<[usize]>::to_vec));
     }
     batches.shuffle(rng);
     batches
 }
 
-pub(super) fn mean_reward(demos: &[Demonstration]) -> f64 {
-    demos.iter().map(Demonstration::reward).sum::<f64>() / demos.len().max(1) as f64
+pub(super) fn mean_reward(demos: &[StoredEpisode]) -> f64 {
+    demos.iter().map(|d| d.record.reward()).sum::<f64>() / demos.len().max(1) as f64
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::learned::env::Demonstration;
 
     #[test]
     fn labels_move_along_their_direction_to_the_length_inside_the_square() {
@@ -535,11 +553,14 @@ mod tests {
     fn episode_batches_hold_each_episode_once_with_neighbours_in_length() {
         // Lengths 8, 7, …, 1: one group of 4 batches of 2; within it the
         // batches are neighbours in length whatever the shuffle.
-        let demos: Vec<Demonstration> = (1..=8)
+        let demos: Vec<StoredEpisode> = (1..=8)
             .rev()
-            .map(|len| Demonstration {
-                labels: vec![[0.0, 0.0]; len],
-                ..Demonstration::default()
+            .map(|len| StoredEpisode {
+                record: Demonstration {
+                    labels: vec![[0.0, 0.0]; len],
+                    ..Demonstration::default()
+                },
+                ..StoredEpisode::default()
             })
             .collect();
         for seed in 0..5 {
@@ -548,7 +569,8 @@ mod tests {
             let mut lengths: Vec<Vec<usize>> = batches
                 .iter()
                 .map(|b| {
-                    let mut l: Vec<usize> = b.iter().map(|&i| demos[i].labels.len()).collect();
+                    let mut l: Vec<usize> =
+                        b.iter().map(|&i| demos[i].record.labels.len()).collect();
                     l.sort_unstable();
                     l
                 })
@@ -557,10 +579,13 @@ mod tests {
             assert_eq!(lengths, [[1, 2], [3, 4], [5, 6], [7, 8]]);
         }
         // More episodes than a group: every one exactly once.
-        let many: Vec<Demonstration> = (0..21)
-            .map(|i| Demonstration {
-                labels: vec![[0.0, 0.0]; 1 + i % 5],
-                ..Demonstration::default()
+        let many: Vec<StoredEpisode> = (0..21)
+            .map(|i| StoredEpisode {
+                record: Demonstration {
+                    labels: vec![[0.0, 0.0]; 1 + i % 5],
+                    ..Demonstration::default()
+                },
+                ..StoredEpisode::default()
             })
             .collect();
         let mut seen: Vec<usize> = episode_batches(&many, 3, &mut ChaCha8Rng::seed_from_u64(1))

@@ -6,12 +6,13 @@ use rayon::prelude::*;
 use tch::{Kind, Tensor};
 
 use super::config::TakeoverConfig;
+use super::store::{PackedObservation, StoredEpisode};
 use super::takeover::{Driver, StallWatch};
 use crate::config::ExperimentConfig;
 use crate::control::{Controller, MpcController};
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
-use crate::learned::env::{Alternatives, CloningLabel, Demonstration, Labelling, PlanEndRecorder};
+use crate::learned::env::{Alternatives, CloningLabel, Labelling, PlanEndRecorder};
 use crate::learned::network::{Heads, LstmState, ObservationBatch, PolicyNet};
 use crate::observation::PolicyObservation;
 use crate::recommender::ViewpointRecommender;
@@ -33,7 +34,9 @@ pub(super) struct Run<'s> {
     /// The expert and a shadow MPC that plans for the expert's reference
     /// (for the plan-end label), when the run is labelled.
     pub(super) expert: Option<(Box<dyn ViewpointRecommender>, PlanEndRecorder)>,
-    pub(super) demonstration: Option<Demonstration>,
+    /// The labelled episode so far, observations packed as they come (a
+    /// round drives hundreds of episodes at once).
+    pub(super) demonstration: Option<StoredEpisode>,
     pub(super) stall: StallWatch,
     /// The expert's label and alternatives of every step so far, for
     /// relabelling the steps that led into a stall.
@@ -86,35 +89,35 @@ impl Run<'_> {
             .alternatives_of(expert.as_ref(), position, scale);
         self.expert_labels
             .push((expert_label, alternatives.clone()));
-        demo.observations.push(o);
+        demo.observations.push(PackedObservation::new(&o));
         match (takeover, driver) {
             (None, _) => {
-                demo.labels.push(expert_label);
-                demo.alternatives.push(alternatives);
-                demo.expert_labelled.push(true);
+                demo.record.labels.push(expert_label);
+                demo.record.alternatives.push(alternatives);
+                demo.record.expert_labelled.push(true);
             }
             (Some(_), Driver::Policy) => {
-                demo.labels.push([own.x as f32, own.y as f32]);
-                demo.alternatives.push(Vec::new());
-                demo.expert_labelled.push(false);
+                demo.record.labels.push([own.x as f32, own.y as f32]);
+                demo.record.alternatives.push(Vec::new());
+                demo.record.expert_labelled.push(false);
             }
             (Some(takeover), Driver::Expert { stall_start }) => {
                 reference = expert_reference;
-                demo.labels.push(expert_label);
-                demo.alternatives.push(alternatives);
-                demo.expert_labelled.push(true);
+                demo.record.labels.push(expert_label);
+                demo.record.alternatives.push(alternatives);
+                demo.record.expert_labelled.push(true);
                 // The steps that drove into the stall are the
                 // expert's to label too.
                 if stall_start {
-                    let n = demo.labels.len();
+                    let n = demo.record.labels.len();
                     let first = n.saturating_sub(takeover.stall_window_steps + 1);
                     for (k, (label, alternatives)) in
                         self.expert_labels[first..n].iter().enumerate()
                     {
-                        demo.labels[first + k] = *label;
-                        demo.alternatives[first + k] = alternatives.clone();
+                        demo.record.labels[first + k] = *label;
+                        demo.record.alternatives[first + k] = alternatives.clone();
                     }
-                    demo.expert_labelled[first..n].fill(true);
+                    demo.record.expert_labelled[first..n].fill(true);
                 }
             }
         }
@@ -180,7 +183,7 @@ pub(super) fn lockstep<'s>(
                 episode: Episode::new(s, config, false),
                 mpc,
                 reward: 0.0,
-                demonstration: expert.as_ref().map(|_| Demonstration::default()),
+                demonstration: expert.as_ref().map(|_| StoredEpisode::default()),
                 expert,
                 stall: StallWatch::default(),
                 expert_labels: Vec::new(),
@@ -220,8 +223,8 @@ pub(super) fn lockstep<'s>(
                 let out = r.episode.advance(reference, &mut r.mpc);
                 r.reward += out.reward;
                 if let Some(demo) = &mut r.demonstration {
-                    demo.rewards.push(out.reward as f32);
-                    demo.succeeded = out.status.succeeded();
+                    demo.record.rewards.push(out.reward as f32);
+                    demo.record.succeeded = out.status.succeeded();
                 }
                 Ok(())
             })?;

@@ -76,6 +76,7 @@ mod curve;
 mod eval;
 mod lockstep;
 mod ppo;
+mod store;
 mod takeover;
 
 pub use bench::{with_ppo_bench, PpoBench};
