@@ -11,7 +11,7 @@ use crate::recommender::names;
 use crate::sweep::SweepManifest;
 use crate::util::write_atomic;
 
-/// One row of the published Table II (SPEC), per obstacle count 1, 2, 3.
+/// One row of the paper's Table II, per obstacle count 1, 2, 3.
 pub struct PublishedRow {
     pub planner: &'static str,
     pub reward_mean: [f64; 3],
@@ -53,7 +53,7 @@ pub const PUBLISHED: [PublishedRow; 3] = [
 /// The published row `planner` reproduces; both learned variants stand for
 /// the paper's viewpoint policy.
 pub fn published(planner: &str) -> Option<&'static PublishedRow> {
-    let planner = if planner == names::LEARNED_SPEC {
+    let planner = if planner == names::LEARNED_PAPER {
         names::LEARNED
     } else {
         planner
