@@ -1,5 +1,6 @@
-//! One recommender call at paper settings, and one MPC step, on typical
-//! states: the robot part-way through a greedy episode on the scenario's maps.
+//! One recommender call at paper settings (frontier exploration at its
+//! shipped defaults), and one MPC step, on typical states: the robot
+//! part-way through a greedy episode on the scenario's maps.
 
 mod common;
 
@@ -11,7 +12,8 @@ use wtln::episode::Episode;
 use wtln::generator;
 use wtln::geometry::Vec2;
 use wtln::recommender::{
-    GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, ViewpointRecommender,
+    FrontierConfig, FrontierRecommender, GreedyConfig, GreedyRecommender, MctsConfig,
+    MctsRecommender, ViewpointRecommender,
 };
 use wtln::robot::RobotState;
 use wtln::world::Scene;
@@ -54,6 +56,26 @@ fn recommenders(c: &mut Criterion) {
                 k += 1;
                 let i = k % episodes.len();
                 black_box(trees[i].recommend(&episodes[i].context()).unwrap())
+            })
+        });
+        // One planner per map too: its grid, sight lines and goal cells
+        // belong to that map (built at its first call, here before timing).
+        let mut explorers: Vec<FrontierRecommender> = scenes
+            .iter()
+            .zip(&episodes)
+            .map(|(s, e)| {
+                let mut f = FrontierRecommender::new(FrontierConfig::default());
+                f.reset(&s.world, 1).unwrap();
+                f.recommend(&e.context()).unwrap();
+                f
+            })
+            .collect();
+        c.bench_function(&format!("frontier/{n}_obstacles"), |b| {
+            let mut k = 0;
+            b.iter(|| {
+                k += 1;
+                let i = k % episodes.len();
+                black_box(explorers[i].recommend(&episodes[i].context()).unwrap())
             })
         });
     }

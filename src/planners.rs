@@ -13,8 +13,8 @@ use crate::config::{ExperimentConfig, PursuitConfig};
 use crate::control::{self, Controller, MpcController, PursuitController};
 use crate::episode::{self, EpisodeRecord, Trace};
 use crate::recommender::{
-    names, GreedyConfig, GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender,
-    ViewpointRecommender,
+    names, FrontierConfig, FrontierRecommender, GreedyConfig, GreedyRecommender, MctsConfig,
+    MctsRecommender, RandomRecommender, ViewpointRecommender,
 };
 use crate::world::Scene;
 
@@ -24,7 +24,8 @@ pub struct Planner {
     pub name: &'static str,
     /// Its configuration file in the planners folder, if it has one.
     pub config_file: Option<&'static str>,
-    /// Whether it is a row of the paper's table.
+    /// Whether it is a row of the table (the paper's three, and frontier
+    /// exploration beside them, which has no published value).
     pub in_table: bool,
     build: fn(&PlannerFiles, &ExperimentConfig) -> anyhow::Result<Box<dyn ViewpointRecommender>>,
     /// Files its configuration names (the learned policy's weights).
@@ -35,6 +36,7 @@ const MCTS_TOML: &str = "mcts.toml";
 pub const GREEDY_TOML: &str = "greedy.toml";
 const LEARNED_TOML: &str = "learned.toml";
 const LEARNED_SPEC_TOML: &str = "learned_spec.toml";
+const FRONTIER_TOML: &str = "frontier.toml";
 
 /// Every shipped recommender, in table order.
 pub const PLANNERS: &[Planner] = &[
@@ -76,6 +78,17 @@ pub const PLANNERS: &[Planner] = &[
             learned_policy(names::LEARNED_SPEC, LEARNED_SPEC_TOML, files, experiment)
         },
         named_files: |files| learned_weights(LEARNED_SPEC_TOML, files),
+    },
+    Planner {
+        name: names::FRONTIER,
+        config_file: Some(FRONTIER_TOML),
+        // Beyond the paper's table: the classical baseline it lacks.
+        in_table: true,
+        build: |files, _| {
+            let cfg = FrontierConfig::load(&files.path(FRONTIER_TOML))?;
+            Ok(Box::new(FrontierRecommender::new(cfg)))
+        },
+        named_files: |_| Ok(Vec::new()),
     },
     Planner {
         name: names::RANDOM,

@@ -1,10 +1,12 @@
 //! Viewpoint recommenders: every policy step they propose where the robot
 //! should go next; the shared controller takes it from there.
 
+pub mod frontier;
 pub mod greedy;
 pub mod mcts;
 mod random;
 
+pub use frontier::{FrontierConfig, FrontierRecommender};
 pub use greedy::{GreedyConfig, GreedyRecommender};
 pub use mcts::{MctsConfig, MctsRecommender};
 pub use random::RandomRecommender;
@@ -19,6 +21,8 @@ pub mod names {
     /// The learned policy with the SPEC's Gaussian head (`learned` is the grid-head variant).
     pub const LEARNED_SPEC: &str = "learned_spec";
     pub const RANDOM: &str = "random";
+    /// Frontier-based exploration (Yamauchi 1997): beyond the paper's table.
+    pub const FRONTIER: &str = "frontier";
 }
 
 use crate::belief::BeliefMap;
