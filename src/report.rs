@@ -61,6 +61,9 @@ pub fn published(planner: &str) -> Option<&'static PublishedRow> {
     PUBLISHED.iter().find(|r| r.planner == planner)
 }
 
+/// Marks a table row with no published value (frontier exploration, random).
+const BEYOND_THE_PAPER: &str = "†";
+
 /// Normal quantile of a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
 
@@ -217,7 +220,10 @@ pub fn table_markdown(
     let _ = writeln!(t, "{header}\n{rule}");
     for p in &manifest.planners {
         let pubrow = published(p);
-        let mut line = format!("| {p} |");
+        let mut line = match pubrow {
+            Some(_) => format!("| {p} |"),
+            None => format!("| {p} {BEYOND_THE_PAPER} |"),
+        };
         for &n in counts {
             let ours = get(p, n).map_or("–".into(), |s| {
                 format!("{:.2} ± {:.2}", s.reward_mean, s.reward_std)
@@ -257,6 +263,9 @@ pub fn table_markdown(
         let theirs = pubrow.map_or(String::new(), |r| format!(" ({})", r.runtime_s));
         let _ = writeln!(line, " {runtime:.2e}{theirs} |");
         t.push_str(&line);
+    }
+    if manifest.planners.iter().any(|p| published(p).is_none()) {
+        let _ = writeln!(t, "\n{BEYOND_THE_PAPER} Beyond the paper's table: no published value.");
     }
     let _ = writeln!(t, "\n## What the paper does not report\n");
     let _ = writeln!(

@@ -78,6 +78,15 @@ impl SweepData<'_> {
     }
 }
 
+/// A planner's name in legends and on axes; a planner without a published
+/// row (frontier exploration, random) is marked as beyond the paper.
+fn label(planner: &str) -> String {
+    match published(planner) {
+        Some(_) => planner.to_string(),
+        None => format!("{planner} (not in paper)"),
+    }
+}
+
 fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Axes<'a, DB>) -> DrawResult<DB> {
     chart
         .configure_series_labels()
@@ -191,7 +200,7 @@ impl Chart for PerCountChart<'_> {
                     Rectangle::new([(x - half_width, lo), (x + half_width, hi)], color.filled())
                 }))?,
             };
-            series.label(p.as_str()).legend(legend_box(color));
+            series.label(label(p)).legend(legend_box(color));
             if let Some(row) = published(p) {
                 let cross = self.cross.unwrap_or(color);
                 chart.draw_series(
@@ -248,7 +257,7 @@ impl Chart for CompletionChart<'_> {
                 .draw_series(boxes.iter().map(|&(x, q1, _, q3, _, _)| {
                     Rectangle::new([(x - w, q1), (x + w, q3)], color.mix(0.5).filled())
                 }))?
-                .label(p.as_str())
+                .label(label(p))
                 .legend(legend_box(color));
             chart.draw_series(boxes.iter().map(|&(x, _, q2, _, _, _)| {
                 PathElement::new(vec![(x - w, q2), (x + w, q2)], BLACK.stroke_width(2))
@@ -292,7 +301,7 @@ impl Chart for RuntimeChart<'_> {
             .x_label_formatter(&|x: &f64| {
                 let i = x.round() as i64 - 1;
                 if (x - x.round()).abs() < 1e-6 && i >= 0 && (i as usize) < planners.len() {
-                    planners[i as usize].clone()
+                    label(&planners[i as usize])
                 } else {
                     String::new()
                 }

@@ -293,22 +293,34 @@ fn the_shipped_scenarios_and_maps_load() {
     }
 }
 
-/// The structured maps are solvable: MCTS, greedy and the shipped learned
-/// policy reach the coverage goal on each, with the MPC, without touching
-/// anything (none of them is a training map).
+/// The structured maps are solvable: MCTS, greedy, the shipped learned
+/// policy and frontier exploration reach the coverage goal on each, with
+/// the MPC, without touching anything (none of them is a training map).
+/// One exception, on purpose: `pocket.toml` is made to defeat the paper's
+/// planners (they time out in it), so there only frontier exploration is
+/// checked here; `frontier::only_frontier_exploration_leaves_the_pocket`
+/// checks both sides.
 #[test]
 fn every_planner_covers_every_shipped_map() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/maps");
     let cfg = ExperimentConfig::default();
     let files = wtln::planners::PlannerFiles::default();
     let planners: &[&str] = if cfg!(feature = "learned") {
-        &["mcts", "greedy", "learned"]
+        &["mcts", "greedy", "learned", "frontier"]
     } else {
-        &["mcts", "greedy"]
+        &["mcts", "greedy", "frontier"]
     };
+    const BEYOND_THE_PAPERS_PLANNERS: &str = "pocket.toml";
     for entry in std::fs::read_dir(root).unwrap() {
-        let scene = mapfile::load(&entry.unwrap().path(), &cfg).unwrap();
+        let path = entry.unwrap().path();
+        let scene = mapfile::load(&path, &cfg).unwrap();
+        let only_frontier = path
+            .file_name()
+            .is_some_and(|f| f == BEYOND_THE_PAPERS_PLANNERS);
         for &planner in planners {
+            if only_frontier && planner != "frontier" {
+                continue;
+            }
             let (r, _) =
                 wtln::planners::run_episode(planner, "mpc", &files, &scene, &cfg, false).unwrap();
             assert!(

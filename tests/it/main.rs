@@ -4,6 +4,7 @@
 mod architecture;
 mod cli;
 mod episode;
+mod frontier;
 #[cfg(feature = "learned")]
 mod learned;
 mod mpc;

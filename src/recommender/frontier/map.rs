@@ -83,7 +83,10 @@ impl FrontierMap {
     /// cell counts as explored at its `explored_entropy_bits` or less (in
     /// (0, 1)).
     pub fn new(world: &World, clearance_m: f64, explored_entropy_bits: &[f64]) -> Self {
-        assert!(!explored_entropy_bits.is_empty(), "validated by FrontierConfig");
+        assert!(
+            !explored_entropy_bits.is_empty(),
+            "validated by FrontierConfig"
+        );
         let belief = *world.lattice();
         let grid = world.grid().lattice;
         let free = *world.free_cells();
@@ -245,7 +248,10 @@ impl FrontierMap {
     /// The free neighbours of belief cell `c` that it sees.
     fn neighbours_of(&self, c: usize) -> impl Iterator<Item = usize> + '_ {
         let side = self.belief.side as isize;
-        let (i, j) = ((c % self.belief.side) as isize, (c / self.belief.side) as isize);
+        let (i, j) = (
+            (c % self.belief.side) as isize,
+            (c / self.belief.side) as isize,
+        );
         let mask = self.neighbours[c];
         NEIGHBOURS
             .iter()

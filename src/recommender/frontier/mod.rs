@@ -91,7 +91,10 @@ impl FrontierConfig {
 impl Validate for FrontierConfig {
     fn validate(&self) -> Result<(), Invalid> {
         if self.explored_entropy_bits.is_empty() {
-            return Err(Invalid::new("explored_entropy_bits", "give at least one pass"));
+            return Err(Invalid::new(
+                "explored_entropy_bits",
+                "give at least one pass",
+            ));
         }
         for (k, &bits) in self.explored_entropy_bits.iter().enumerate() {
             // A binary cell holds at most 1 bit; 0 would never be reached.
@@ -206,7 +209,8 @@ impl FrontierRecommender {
             for &c in cluster {
                 for &g in map.goal_cells(ctx.world, view_m, c) {
                     let g = g as usize;
-                    if self.goal_marked[g] != call || gains[k] > gains[self.goal_cluster[g] as usize]
+                    if self.goal_marked[g] != call
+                        || gains[k] > gains[self.goal_cluster[g] as usize]
                     {
                         self.goal_marked[g] = call;
                         self.goal_cluster[g] = k as u32;

@@ -122,7 +122,10 @@ impl Search {
 
     /// The cells from the start to `goal`, a cell settled by the latest run.
     pub fn path_to(&self, goal: usize) -> Vec<usize> {
-        debug_assert_eq!(self.settled[goal], self.call, "goal not settled by the latest run");
+        debug_assert_eq!(
+            self.settled[goal], self.call,
+            "goal not settled by the latest run"
+        );
         let mut path = vec![goal];
         let mut k = goal;
         while self.parent[k] as usize != k {
@@ -142,7 +145,10 @@ fn climb_out(map: &FrontierMap, u: usize) -> u8 {
     let mut mask = 0u8;
     for (k, (di, dj)) in GRID_STEPS.iter().enumerate() {
         let (a, b) = (i + di, j + dj);
-        if (0..side).contains(&a) && (0..side).contains(&b) && map.edf((b * side + a) as usize) > map.edf(u) {
+        if (0..side).contains(&a)
+            && (0..side).contains(&b)
+            && map.edf((b * side + a) as usize) > map.edf(u)
+        {
             mask |= 1 << k;
         }
     }
