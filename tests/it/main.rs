@@ -6,6 +6,7 @@ mod cli;
 mod docs;
 mod env;
 mod episode;
+mod frontier;
 #[cfg(feature = "learned")]
 mod learned;
 mod mpc;
