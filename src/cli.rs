@@ -400,7 +400,7 @@ fn verify(args: VerifyArgs) -> anyhow::Result<()> {
     }
     let why = if differing.iter().all(|c| c.libtorch) {
         " Only learned-policy rows differ: libtorch chooses its kernels by CPU instruction set, \
-         so a policy's floats can round differently on another machine (README, \"Verifying results\")."
+         so a policy's floats can round differently on another machine (docs/usage.md, \"verify: checking results\")."
     } else {
         ""
     };

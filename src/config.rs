@@ -1,7 +1,7 @@
 //! Typed configuration of the experiment.
 //!
 //! Every number of the study is a field here, named with its unit, and
-//! defaults to the value in `SPEC.md` (the paper's, or the marked decision
+//! defaults to the value in docs/experiment.md (the paper's, or the marked decision
 //! where paper and original code disagree). Files are TOML; unknown keys,
 //! wrong types and impossible values are refused with an error that names
 //! the file, the key and the reason.
@@ -134,7 +134,7 @@ pub struct WorldConfig {
     /// Radius of a target, m.
     pub target_radius_m: f64,
     /// Maps are redrawn until every free belief cell is observable from a
-    /// reachable pose (SPEC decision); at most this many draws per map.
+    /// reachable pose (our decision, docs/experiment.md); at most this many draws per map.
     pub max_map_draws: usize,
 }
 
@@ -260,7 +260,7 @@ pub enum SensorWindow {
 pub struct SensorConfig {
     /// Cells whose centre is strictly closer than this are in range, m (360° field of view).
     pub range_m: f64,
-    /// The cell window the range test runs over (SPEC note on the original's window).
+    /// The cell window the range test runs over (docs/experiment.md: the original code's window).
     pub window: SensorWindow,
     /// Probability of missing a target in a visible cell.
     pub p_false_negative: f64,
@@ -411,7 +411,7 @@ impl RobotConfig {
 pub struct EpisodeConfig {
     /// Simulation steps per policy step (N_a).
     pub policy_period_steps: usize,
-    /// Timeout in simulated time, s (SPEC decision: 128 s, the original code's).
+    /// Timeout in simulated time, s (our decision, docs/experiment.md: 128 s, the original code's).
     pub t_max_s: f64,
     /// Coverage goal: success when H(free) ≤ (1 − β)·H0(free).
     pub coverage_beta: f64,
@@ -516,7 +516,7 @@ pub struct Scenario {
     pub maps_per_count: usize,
     /// Obstacle counts to sweep.
     pub obstacle_counts: Vec<usize>,
-    /// Experiment settings; omitted sections and keys take the SPEC defaults.
+    /// Experiment settings; omitted sections and keys take the paper's defaults.
     pub experiment: ExperimentConfig,
 }
 

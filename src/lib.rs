@@ -37,7 +37,7 @@ pub mod world;
 /// `override` feature exports `malloc` and friends, which take precedence over glibc's).
 /// Built with `no_thp`: asked for transparent huge pages, every purge of freed
 /// memory cost the kernel a fresh 2 MiB page to zero, about a fifth of the time
-/// of a PPO iteration (README, "Training").
+/// of a PPO iteration (docs/performance.md, "Training throughput").
 #[cfg(feature = "mimalloc")]
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;

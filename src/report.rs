@@ -189,6 +189,39 @@ fn fmt_opt(x: Option<f64>, digits: usize) -> String {
     x.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
 
+/// One per-count column group of the main table: its label, our value
+/// from a summary, and the published value for count index 0..3.
+struct ColumnGroup {
+    label: &'static str,
+    ours: fn(&Summary) -> String,
+    theirs: fn(&PublishedRow, usize) -> String,
+}
+
+const COLUMN_GROUPS: [ColumnGroup; 3] = [
+    ColumnGroup {
+        label: "reward",
+        ours: |s| format!("{:.2} ± {:.2}", s.reward_mean, s.reward_std),
+        theirs: |r, i| format!("{:.2} ± {:.2}", r.reward_mean[i], r.reward_std[i]),
+    },
+    ColumnGroup {
+        label: "fail %",
+        ours: |s| format!("{:.0}", s.failure_pct),
+        theirs: |r, i| format!("{:.0}", r.failure_pct[i]),
+    },
+    ColumnGroup {
+        label: "completion s",
+        ours: |s| fmt_opt(s.completion_time_mean_s, 1),
+        theirs: |r, i| format!("{:.1}", r.completion_time_s[i]),
+    },
+];
+
+/// The summary of planner `p` at obstacle count `n`.
+fn summary_of<'s>(summaries: &'s [Summary], p: &str, n: usize) -> Option<&'s Summary> {
+    summaries
+        .iter()
+        .find(|s| s.planner == p && s.obstacles == n)
+}
+
 /// Renders `table.md`.
 pub fn table_markdown(
     manifest: &SweepManifest,
@@ -196,13 +229,6 @@ pub fn table_markdown(
     summaries: &[Summary],
     provenance: &Provenance,
 ) -> String {
-    let counts = &manifest.obstacle_counts;
-    let get = |p: &str, n: usize| {
-        summaries
-            .iter()
-            .find(|s| s.planner == p && s.obstacles == n)
-    };
-    let published_index = |n: usize| (1..=3).contains(&n).then(|| n - 1);
     let mut t = String::new();
     let _ = writeln!(
         t,
@@ -210,11 +236,31 @@ pub fn table_markdown(
         manifest.maps
     );
     let _ = writeln!(t, "Ours first, the paper's published value in parentheses. Reward: sum of normalised step rewards, mean ± std. Failure: collision or no coverage by t_max. Completion: simulated seconds to the coverage goal, mean over successes. Runtime: wall time of one recommender call (MPC excluded), mean.\n");
+    main_table(&mut t, manifest, summaries);
+    let _ = writeln!(t, "\n## What the paper does not report\n");
+    confidence_intervals(&mut t, manifest, summaries);
+    paired_differences_to_baseline(&mut t, manifest, records);
+    safety_line(&mut t, records);
+    run_section(&mut t, manifest, provenance);
+    t
+}
+
+/// Header and rule of a table with one column per obstacle count.
+fn per_count_header(t: &mut String, counts: &[usize]) {
+    let cells: String = counts.iter().map(|n| format!(" n={n} |")).collect();
+    let _ = writeln!(t, "| method |{cells}");
+    let _ = writeln!(t, "|---|{}", "---|".repeat(counts.len()));
+}
+
+/// The paper's Table II layout: ours beside the published value.
+fn main_table(t: &mut String, manifest: &SweepManifest, summaries: &[Summary]) {
+    let counts = &manifest.obstacle_counts;
+    let published_index = |n: usize| (1..=3).contains(&n).then(|| n - 1);
     let mut header = String::from("| method |");
     let mut rule = String::from("|---|");
-    for (label, _) in [("reward", ()), ("fail %", ()), ("completion s", ())] {
+    for group in &COLUMN_GROUPS {
         for n in counts {
-            let _ = write!(header, " {label} n={n} |");
+            let _ = write!(header, " {} n={n} |", group.label);
             rule.push_str("---|");
         }
     }
@@ -227,34 +273,16 @@ pub fn table_markdown(
             Some(_) => format!("| {p} |"),
             None => format!("| {p} {BEYOND_THE_PAPER} |"),
         };
-        for &n in counts {
-            let ours = get(p, n).map_or("–".into(), |s| {
-                format!("{:.2} ± {:.2}", s.reward_mean, s.reward_std)
-            });
-            let theirs = pubrow
-                .zip(published_index(n))
-                .map_or(String::new(), |(r, i)| {
-                    format!(" ({:.2} ± {:.2})", r.reward_mean[i], r.reward_std[i])
-                });
-            let _ = write!(line, " {ours}{theirs} |");
-        }
-        for &n in counts {
-            let ours = get(p, n).map_or("–".into(), |s| format!("{:.0}", s.failure_pct));
-            let theirs = pubrow
-                .zip(published_index(n))
-                .map_or(String::new(), |(r, i)| {
-                    format!(" ({:.0})", r.failure_pct[i])
-                });
-            let _ = write!(line, " {ours}{theirs} |");
-        }
-        for &n in counts {
-            let ours = fmt_opt(get(p, n).and_then(|s| s.completion_time_mean_s), 1);
-            let theirs = pubrow
-                .zip(published_index(n))
-                .map_or(String::new(), |(r, i)| {
-                    format!(" ({:.1})", r.completion_time_s[i])
-                });
-            let _ = write!(line, " {ours}{theirs} |");
+        for group in &COLUMN_GROUPS {
+            for &n in counts {
+                let ours = summary_of(summaries, p, n).map_or("–".into(), group.ours);
+                let theirs = pubrow
+                    .zip(published_index(n))
+                    .map_or(String::new(), |(r, i)| {
+                        format!(" ({})", (group.theirs)(r, i))
+                    });
+                let _ = write!(line, " {ours}{theirs} |");
+            }
         }
         let rows: Vec<&Summary> = summaries.iter().filter(|s| &s.planner == p).collect();
         let calls: f64 = rows.iter().map(|s| s.episodes as f64).sum();
@@ -268,65 +296,68 @@ pub fn table_markdown(
         t.push_str(&line);
     }
     if manifest.planners.iter().any(|p| published(p).is_none()) {
-        let _ = writeln!(t, "\n{BEYOND_THE_PAPER} Beyond the paper's table: no published value.");
+        let _ = writeln!(
+            t,
+            "\n{BEYOND_THE_PAPER} Beyond the paper's table: no published value."
+        );
     }
-    let _ = writeln!(t, "\n## What the paper does not report\n");
+}
+
+fn confidence_intervals(t: &mut String, manifest: &SweepManifest, summaries: &[Summary]) {
+    let counts = &manifest.obstacle_counts;
     let _ = writeln!(
         t,
         "95 % confidence interval of the mean reward (normal approximation):\n"
     );
-    let _ = writeln!(
-        t,
-        "| method |{}",
-        counts
-            .iter()
-            .map(|n| format!(" n={n} |"))
-            .collect::<String>()
-    );
-    let _ = writeln!(t, "|---|{}", "---|".repeat(counts.len()));
+    per_count_header(t, counts);
     for p in &manifest.planners {
         let cells: String = counts
             .iter()
             .map(|&n| {
-                get(p, n).map_or(" – |".into(), |s| {
+                summary_of(summaries, p, n).map_or(" – |".into(), |s| {
                     format!(" {:.2} ± {:.2} |", s.reward_mean, s.reward_ci95)
                 })
             })
             .collect();
         let _ = writeln!(t, "| {p} |{cells}");
     }
-    if let Some(base) = manifest
+}
+
+/// Paired reward differences to MCTS (or the first planner) on shared maps.
+fn paired_differences_to_baseline(
+    t: &mut String,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+) {
+    let Some(base) = manifest
         .planners
         .iter()
         .find(|p| *p == names::MCTS)
         .or(manifest.planners.first())
-    {
-        let _ = writeln!(t, "\nPaired reward difference to `{base}` on the same maps (mean ± 95 % CI; positive: better than `{base}`):\n");
-        let _ = writeln!(
-            t,
-            "| method |{}",
-            counts
-                .iter()
-                .map(|n| format!(" n={n} |"))
-                .collect::<String>()
-        );
-        let _ = writeln!(t, "|---|{}", "---|".repeat(counts.len()));
-        for p in manifest.planners.iter().filter(|p| *p != base) {
-            let cells: String = counts
-                .iter()
-                .map(|&n| {
-                    let d = paired_differences(records, p, base, n);
-                    if d.is_empty() {
-                        " – |".to_string()
-                    } else {
-                        let (m, _, ci) = mean_std_ci(&d);
-                        format!(" {m:+.2} ± {ci:.2} |")
-                    }
-                })
-                .collect();
-            let _ = writeln!(t, "| {p} |{cells}");
-        }
+    else {
+        return;
+    };
+    let counts = &manifest.obstacle_counts;
+    let _ = writeln!(t, "\nPaired reward difference to `{base}` on the same maps (mean ± 95 % CI; positive: better than `{base}`):\n");
+    per_count_header(t, counts);
+    for p in manifest.planners.iter().filter(|p| *p != base) {
+        let cells: String = counts
+            .iter()
+            .map(|&n| {
+                let d = paired_differences(records, p, base, n);
+                if d.is_empty() {
+                    " – |".to_string()
+                } else {
+                    let (m, _, ci) = mean_std_ci(&d);
+                    format!(" {m:+.2} ± {ci:.2} |")
+                }
+            })
+            .collect();
+        let _ = writeln!(t, "| {p} |{cells}");
     }
+}
+
+fn safety_line(t: &mut String, records: &[EpisodeRecord]) {
     let collisions = records
         .iter()
         .filter(|r| r.outcome == Outcome::Collided)
@@ -340,6 +371,10 @@ pub fn table_markdown(
     let mpc_iterations =
         records.iter().map(|r| r.mpc_iterations_mean).sum::<f64>() / records.len().max(1) as f64;
     let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms ({mpc_iterations:.1} interior-point iterations per QP).", records.len(), mpc_mean * 1e3);
+}
+
+/// The scenario and every run that made the episodes.
+fn run_section(t: &mut String, manifest: &SweepManifest, provenance: &Provenance) {
     let s = &manifest.scenario;
     let _ = writeln!(t, "\n## Run\n");
     let _ = writeln!(
@@ -367,7 +402,6 @@ pub fn table_markdown(
             r.commit, r.cpu, r.threads, r.episodes, r.wall_s, r.command
         );
     }
-    t
 }
 
 #[cfg(test)]

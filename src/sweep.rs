@@ -458,26 +458,8 @@ pub fn run(
     options: &RunOptions,
 ) -> anyhow::Result<SweepOutcome> {
     let threads = options.threads.max(1);
-    fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let path = dir.join(EPISODES);
-    match read_manifest(dir)? {
-        Some(existing) if existing != *manifest => bail!(
-            "{} holds results of a different sweep ({}); rerun with the same arguments to resume it, or choose another --out",
-            dir.display(),
-            describe_difference(&existing, manifest)
-        ),
-        Some(_) => repair_cut_row(&path)?,
-        None => {
-            if path.exists() {
-                bail!("{} has an episodes.csv but no sweep.json; choose another --out", dir.display());
-            }
-            check_fits(manifest, dir, 0)?;
-            // A planner that cannot load must not leave a manifest behind:
-            // its fixed files would no longer match it.
-            check_planners_load(manifest, files)?;
-            write_atomic(&dir.join(MANIFEST), serde_json::to_string_pretty(manifest)?.as_bytes())?;
-        }
-    }
+    open_folder(manifest, files, dir)?;
     let stored = read_episodes(dir)?;
     check_fits(manifest, dir, stored.len())?;
     let done: HashSet<Job> = stored.iter().map(Job::of).collect();
@@ -493,49 +475,9 @@ pub fn run(
         }
         return Ok(SweepOutcome { records, ran: 0 });
     }
-
     check_planners_load(manifest, files)?;
-    let total = manifest.job_count().unwrap_or(u64::MAX);
-    let bar = if options.progress {
-        Progress::new(total, done.len() as u64, "episodes")
-    } else {
-        Progress::hidden()
-    };
-    let needs_header = !path.exists() || fs::metadata(&path)?.len() == 0;
-    let out = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&path)
-        .with_context(|| format!("cannot open {}", path.display()))?;
-    let writer = Mutex::new(RowWriter {
-        file: out,
-        needs_header,
-    });
     let started = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
-    // par_bridge hands the jobs out in canonical order as workers free up;
-    // the rows do not depend on which worker runs which.
-    let result: anyhow::Result<()> = pool.install(|| {
-        pending().par_bridge().try_for_each(|job| {
-            let record = run_job(manifest, files, &job)?;
-            writer
-                .lock()
-                .expect("writer lock")
-                .append(&record)
-                .with_context(|| {
-                    format!(
-                        "cannot append to {}; every finished row is kept: make room and rerun the same command to resume",
-                        path.display()
-                    )
-                })?;
-            bar.inc();
-            Ok(())
-        })
-    });
-    bar.finish();
-    drop(writer);
+    let result = run_jobs(manifest, files, &path, pending(), done.len(), options);
     let elapsed = started.elapsed().as_secs_f64();
     // Rows written before a failure count too: they are in the file.
     let mut records = read_episodes(dir)?;
@@ -552,6 +494,83 @@ pub fn run(
     sort_canonically(manifest, &mut records);
     write_atomic(&path, &episodes_csv(&records)?)?;
     Ok(SweepOutcome { records, ran })
+}
+
+/// Creates `dir` with the sweep's manifest, or checks that the manifest it
+/// holds is this sweep's and repairs a row cut off by an interruption.
+fn open_folder(manifest: &SweepManifest, files: &PlannerFiles, dir: &Path) -> anyhow::Result<()> {
+    fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join(EPISODES);
+    match read_manifest(dir)? {
+        Some(existing) if existing != *manifest => bail!(
+            "{} holds results of a different sweep ({}); rerun with the same arguments to resume it, or choose another --out",
+            dir.display(),
+            describe_difference(&existing, manifest)
+        ),
+        Some(_) => repair_cut_row(&path),
+        None => {
+            if path.exists() {
+                bail!("{} has an episodes.csv but no sweep.json; choose another --out", dir.display());
+            }
+            check_fits(manifest, dir, 0)?;
+            // A planner that cannot load must not leave a manifest behind:
+            // its fixed files would no longer match it.
+            check_planners_load(manifest, files)?;
+            write_atomic(&dir.join(MANIFEST), serde_json::to_string_pretty(manifest)?.as_bytes())
+        }
+    }
+}
+
+/// Runs `jobs` on `options.threads` workers, appending each row to
+/// `path` (`episodes.csv`, holding `stored` rows) as its episode ends.
+fn run_jobs(
+    manifest: &SweepManifest,
+    files: &PlannerFiles,
+    path: &Path,
+    jobs: impl Iterator<Item = Job> + Send,
+    stored: usize,
+    options: &RunOptions,
+) -> anyhow::Result<()> {
+    let total = manifest.job_count().unwrap_or(u64::MAX);
+    let bar = if options.progress {
+        Progress::new(total, stored as u64, "episodes")
+    } else {
+        Progress::hidden()
+    };
+    let needs_header = !path.exists() || fs::metadata(path)?.len() == 0;
+    let out = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("cannot open {}", path.display()))?;
+    let writer = Mutex::new(RowWriter {
+        file: out,
+        needs_header,
+    });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads.max(1))
+        .build()?;
+    // par_bridge hands the jobs out in canonical order as workers free up;
+    // the rows do not depend on which worker runs which.
+    let result = pool.install(|| {
+        jobs.par_bridge().try_for_each(|job| {
+            let record = run_job(manifest, files, &job)?;
+            writer
+                .lock()
+                .expect("writer lock")
+                .append(&record)
+                .with_context(|| {
+                    format!(
+                        "cannot append to {}; every finished row is kept: make room and rerun the same command to resume",
+                        path.display()
+                    )
+                })?;
+            bar.inc();
+            Ok(())
+        })
+    });
+    bar.finish();
+    result
 }
 
 /// Checks that every planner of the sweep loads, before any time is spent

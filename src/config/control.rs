@@ -80,7 +80,7 @@ pub struct MpcConfig {
     /// Factor on the whole cost as Clarabel sees it (the absolute gap
     /// tolerance goes with it): the minimiser is the same, but with the
     /// 1e4 slack weights scaled down the solver needs about a quarter fewer
-    /// interior-point iterations (README, "MPC speed"), dimensionless.
+    /// interior-point iterations (docs/performance.md, "MPC"), dimensionless.
     pub objective_scale: f64,
     /// Clarabel iteration cap per QP.
     pub max_solver_iterations: u32,

@@ -136,7 +136,7 @@ impl TrainEnv {
 #[serde(rename_all = "snake_case")]
 pub enum CloningLabel {
     /// The last position of the MPC plan made for the expert's reference,
-    /// minus the robot position (the SPEC).
+    /// minus the robot position (the paper).
     MpcPlanEnd,
     /// The expert's reference (clamped to the action square) minus the robot position.
     Reference,

@@ -1,4 +1,4 @@
-//! The learned viewpoint policy (SPEC "Learned policy"): the network, the
+//! The learned viewpoint policy (the paper's, docs/experiment.md): the network, the
 //! recommender that runs it and its training (behaviour cloning, then
 //! recurrent PPO with the MPC in the loop).
 //!

@@ -7,6 +7,7 @@ use std::sync::Once;
 use anyhow::anyhow;
 use plotters::prelude::*;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 
 mod gif;
@@ -44,6 +45,8 @@ const PALETTE: [RGBColor; 5] = [
     RGBColor(140, 86, 75),
 ];
 
+/// A chart in metres of the world frame (or any two f64 axes).
+type Axes<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 /// A picture drawable on any plotters backend, so that one drawing serves
@@ -141,11 +144,6 @@ fn draw_episode<DB: DrawingBackend>(
     view: &EpisodeView<'_>,
 ) -> DrawResult<DB> {
     let h = scene.world.half_size();
-    let lattice = *scene.world.lattice();
-    let cell_rect = |c: usize| {
-        let lo = lattice.center(c) - Vec2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
-        [(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)]
-    };
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(root)
         .caption(view.title, ("sans-serif", 20))
@@ -154,6 +152,31 @@ fn draw_episode<DB: DrawingBackend>(
         .y_label_area_size(40)
         .build_cartesian_2d(-h..h, -h..h)?;
     chart.configure_mesh().disable_mesh().draw()?;
+    draw_cells(&mut chart, scene, view)?;
+    draw_trajectory(&mut chart, scene, view)?;
+    if let Some(frame) = view.now {
+        draw_robot(&mut chart, frame, radius_m)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+/// The belief's cells, and in a frame the cells seen at that step.
+fn draw_cells<DB: DrawingBackend>(
+    chart: &mut Axes<'_, DB>,
+    scene: &Scene,
+    view: &EpisodeView<'_>,
+) -> DrawResult<DB> {
+    let lattice = *scene.world.lattice();
+    let cell_rect = |c: usize| {
+        let lo = lattice.center(c) - Vec2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
+        [(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)]
+    };
     if let Some(belief) = view.belief {
         chart.draw_series((0..lattice.cells()).map(|c| {
             let l = belief.logodds()[c];
@@ -174,6 +197,16 @@ fn draw_episode<DB: DrawingBackend>(
                 .map(|c| Rectangle::new(cell_rect(c), SEEN_COLOR.stroke_width(2))),
         )?;
     }
+    Ok(())
+}
+
+/// Obstacles, the path, the recommended viewpoints, the start and the targets.
+fn draw_trajectory<DB: DrawingBackend>(
+    chart: &mut Axes<'_, DB>,
+    scene: &Scene,
+    view: &EpisodeView<'_>,
+) -> DrawResult<DB> {
+    let h = scene.world.half_size();
     let clip = |v: &Vec2| (v.x.clamp(-h, h), v.y.clamp(-h, h));
     chart.draw_series(scene.world.shapes().iter().map(|s| {
         Polygon::new(
@@ -210,45 +243,46 @@ fn draw_episode<DB: DrawingBackend>(
         )?
         .label("targets")
         .legend(|(x, y)| Cross::new((x + 7, y), 5, RED.stroke_width(2)));
-    if let Some(frame) = view.now {
-        chart
-            .draw_series(
-                frame
-                    .plan
-                    .iter()
-                    .map(|p| Circle::new((p.x, p.y), 2, PLAN_COLOR.filled())),
-            )?
-            .label("MPC plan")
-            .legend(|(x, y)| Circle::new((x + 7, y), 2, PLAN_COLOR.filled()));
-        let r = frame.reference;
-        chart.draw_series(std::iter::once(Circle::new(
-            (r.x, r.y),
-            7,
-            REFERENCE_COLOR.stroke_width(3),
-        )))?;
-        let p = frame.state.position;
-        let disc: Vec<(f64, f64)> = (0..DISC_POINTS)
-            .map(|i| {
-                let a = std::f64::consts::TAU * i as f64 / DISC_POINTS as f64;
-                (p.x + radius_m * a.cos(), p.y + radius_m * a.sin())
-            })
-            .collect();
-        chart.draw_series(std::iter::once(Polygon::new(
-            disc,
-            PATH_COLOR.mix(0.6).filled(),
-        )))?;
-        let ahead = p + radius_m * Vec2::new(frame.state.heading.cos(), frame.state.heading.sin());
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![(p.x, p.y), (ahead.x, ahead.y)],
-            BLACK.stroke_width(2),
-        )))?;
-    }
+    Ok(())
+}
+
+/// An animation frame's MPC plan, reference, robot disc and heading.
+fn draw_robot<DB: DrawingBackend>(
+    chart: &mut Axes<'_, DB>,
+    frame: &Frame,
+    radius_m: f64,
+) -> DrawResult<DB> {
     chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+        .draw_series(
+            frame
+                .plan
+                .iter()
+                .map(|p| Circle::new((p.x, p.y), 2, PLAN_COLOR.filled())),
+        )?
+        .label("MPC plan")
+        .legend(|(x, y)| Circle::new((x + 7, y), 2, PLAN_COLOR.filled()));
+    let r = frame.reference;
+    chart.draw_series(std::iter::once(Circle::new(
+        (r.x, r.y),
+        7,
+        REFERENCE_COLOR.stroke_width(3),
+    )))?;
+    let p = frame.state.position;
+    let disc: Vec<(f64, f64)> = (0..DISC_POINTS)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / DISC_POINTS as f64;
+            (p.x + radius_m * a.cos(), p.y + radius_m * a.sin())
+        })
+        .collect();
+    chart.draw_series(std::iter::once(Polygon::new(
+        disc,
+        PATH_COLOR.mix(0.6).filled(),
+    )))?;
+    let ahead = p + radius_m * Vec2::new(frame.state.heading.cos(), frame.state.heading.sin());
+    chart.draw_series(std::iter::once(PathElement::new(
+        vec![(p.x, p.y), (ahead.x, ahead.y)],
+        BLACK.stroke_width(2),
+    )))?;
     Ok(())
 }
 

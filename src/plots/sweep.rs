@@ -3,11 +3,10 @@
 
 use std::ops::Range;
 
-use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{Chart, DrawResult, PALETTE};
+use super::{Axes, Chart, DrawResult, PALETTE};
 use crate::episode::EpisodeRecord;
 use crate::report::{published, quantile, PublishedRow, Summary};
 use crate::sweep::SweepManifest;
@@ -18,8 +17,6 @@ pub(super) struct SweepData<'a> {
     pub records: &'a [EpisodeRecord],
     pub summaries: &'a [Summary],
 }
-
-type Axes<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 impl SweepData<'_> {
     fn planners(&self) -> &[String] {

@@ -161,7 +161,7 @@ pub fn uct(mean: f64, visits: f64, parent_visits: f64, exploration: f64) -> f64 
 }
 
 /// The discounted backup of one reward into (μ, N):
-/// μ ← (γ μ N + r̄)/(N + 1), N ← γ N + 1 (SPEC).
+/// μ ← (γ μ N + r̄)/(N + 1), N ← γ N + 1 (docs/experiment.md).
 pub fn backup(mean: f64, visits: f64, reward: f64, discount: f64) -> (f64, f64) {
     (
         (discount * mean * visits + reward) / (visits + 1.0),

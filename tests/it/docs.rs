@@ -200,10 +200,53 @@ fn outside_citations(page: &Path, text: &str) -> Vec<String> {
     wrong
 }
 
+/// Every text file of the repository's code, configurations and records
+/// (this test's own file aside, whose samples cite on purpose).
+fn text_files() -> Vec<PathBuf> {
+    const FOLDERS: [&str; 8] = [
+        "src",
+        "tests",
+        "benches",
+        "planners",
+        "scenarios",
+        "python",
+        "fuzz",
+        "scripts",
+    ];
+    const EXTENSIONS: [&str; 6] = ["rs", "toml", "md", "py", "sh", "txt"];
+    let mut files = pages();
+    let mut stack: Vec<PathBuf> = FOLDERS.iter().map(|f| root().join(f)).collect();
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for path in entries.map(|e| e.unwrap().path()) {
+            let name = path.file_name().unwrap().to_string_lossy();
+            if path.is_dir() && !["target", "corpus", "artifacts"].contains(&name.as_ref()) {
+                stack.push(path);
+            } else if path
+                .extension()
+                .is_some_and(|e| EXTENSIONS.iter().any(|x| e == *x))
+            {
+                files.push(path.strip_prefix(root()).unwrap().to_path_buf());
+            }
+        }
+    }
+    files.retain(|f| f != Path::new("tests/it/docs.rs"));
+    files.sort();
+    files
+}
+
 #[test]
-fn no_page_cites_a_document_outside_the_repository() {
+fn no_file_cites_a_document_outside_the_repository() {
     let mut wrong = Vec::new();
-    for page in pages() {
+    let files = text_files();
+    assert!(
+        files.iter().any(|f| f.starts_with("src")) && files.len() > 50,
+        "only {} files found",
+        files.len()
+    );
+    for page in files {
         let text = std::fs::read_to_string(root().join(&page)).unwrap();
         wrong.extend(outside_citations(&page, &text));
     }

@@ -347,7 +347,7 @@ fn symmetries_transform_observations_like_the_world() {
 fn saved_weights_load_to_the_same_actions() {
     let dir = tempfile::tempdir().unwrap();
     let exp = config();
-    // With the SPEC's two map channels, with the obstacle map, and in the robot frame.
+    // With the paper's two map channels, with the obstacle map, and in the robot frame.
     for (obstacle_map, map_frame) in [
         (false, MapFrame::World),
         (true, MapFrame::World),
@@ -451,7 +451,7 @@ fn bad_policy_files_are_refused_naming_the_file() {
         "{e}"
     );
 
-    // Weights for the SPEC's map channels in the world frame, loaded as a
+    // Weights for the paper's map channels in the world frame, loaded as a
     // network that also sees the obstacle map, or one with robot-frame maps:
     // the error names the option.
     let other_maps = [

@@ -27,7 +27,7 @@
 //! minimiser): with the 1e4 slack weights brought to order ten it needs
 //! ≈ 7.5 interior-point iterations per QP instead of ≈ 10.
 //!
-//! Measured (README, "MPC speed" and "MPC cost scaling"): on the same
+//! Measured (docs/performance.md, "MPC"): on the same
 //! replayed states the default is ≈ 2× faster than one stage per step,
 //! which itself is ≈ 1.7× faster than four rows per stage with iterative
 //! refinement, and the cost scaling gives another 1.2–1.35×; what is left

@@ -32,15 +32,15 @@ pub struct NetworkConfig {
     pub lstm_hidden: i64,
     /// Whether the map encoder also sees the global obstacle map
     /// ([`crate::observation::PolicyObservation::blocked`]) as a third
-    /// channel beside the SPEC's entropy and robot-cell maps.
+    /// channel beside the paper's entropy and robot-cell maps.
     pub obstacle_map: bool,
-    /// Where the maps are centred: the world (the SPEC) or the robot's cell.
+    /// Where the maps are centred: the world (the paper) or the robot's cell.
     pub map_frame: MapFrame,
     /// What the actor outputs.
     pub action_head: ActionHead,
 }
 
-/// The actor's head: the SPEC's Gaussian over δ, or a categorical over the
+/// The actor's head: the paper's Gaussian over δ, or a categorical over the
 /// feasible points of a grid (a variant, RECORD.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ActionHead {

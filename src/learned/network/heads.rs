@@ -54,7 +54,7 @@ pub struct Heads {
 /// The actor's distribution over δ.
 #[derive(Debug)]
 pub enum ActionDistribution {
-    /// Diagonal Gaussian around [`Heads::mode`] (the SPEC's head).
+    /// Diagonal Gaussian around [`Heads::mode`] (the paper's head).
     Gaussian {
         /// Log standard deviation of δ, [N, 2], ln m.
         log_std: Tensor,

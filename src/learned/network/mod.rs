@@ -1,4 +1,4 @@
-//! The policy network of the SPEC in `tch`: two CNN encoders with
+//! The policy network of the paper in `tch`: two CNN encoders with
 //! reconstruction decoders, two fully connected layers, an LSTM cell and the
 //! Gaussian actor and critic heads.
 //!
@@ -11,7 +11,7 @@
 //! ```
 //!
 //! With `[network] action_grid = { … }` ([`ActionHead::Grid`]) the actor is a categorical head instead
-//! (a variant of the SPEC's, RECORD.md): one logit per point of an
+//! (a variant of the paper's, RECORD.md): one logit per point of an
 //! [`crate::observation::ActionGrid`] over the action square, infeasible points masked out
 //! (outside the world, too close to an obstacle, out of sight), so every
 //! action is a viewpoint the robot can reach and see, and the head can

@@ -336,7 +336,7 @@ impl PolicyNet {
     }
 }
 
-/// The SPEC's actor: mean and log-std of δ (2 + 2 outputs). It starts near
+/// The paper's actor: mean and log-std of δ (2 + 2 outputs). It starts near
 /// δ = 0 with the configured spread: small mean weights, and log-std rows
 /// that ignore the input at first.
 fn gaussian_actor(p: &nn::Path, lstm_hidden: i64, head: &GaussianHead) -> nn::Linear {

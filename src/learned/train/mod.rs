@@ -4,7 +4,7 @@
 //! * **Cloning.** The expert (greedy NBV by default, MCTS possible) runs
 //!   whole episodes on the training maps. Each policy step is labelled with
 //!   the last position of the MPC plan made for the expert's reference,
-//!   minus the robot position (the SPEC), or with the expert's reference
+//!   minus the robot position (the paper), or with the expert's reference
 //!   itself (`label = "reference"`). The network is fitted on whole
 //!   episodes (LSTM from a zero state at the episode start,
 //!   back-propagation through the whole episode), each batch turned by one
@@ -30,7 +30,7 @@
 //! * **PPO.** `envs` environments, each with its own MPC and episode, are
 //!   stepped in parallel (rayon) for `horizon_steps` policy steps; the LSTM
 //!   state is carried across steps and iterations and zeroed where an
-//!   episode starts. GAE(λ) on the SPEC reward, clipped surrogate, several
+//!   episode starts. GAE(λ) on the paper's reward, clipped surrogate, several
 //!   epochs over minibatches of whole environment sequences replayed from
 //!   the stored LSTM state with the same reset masks. The obstacle counts
 //!   follow the curriculum. The first `critic_warmup_iterations` fit only
