@@ -390,18 +390,20 @@ impl Default for RobotConfig {
 
 impl RobotConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
-        check::positive("robot.radius_m", self.radius_m)?;
-        check::positive("robot.dt_s", self.dt_s)?;
         check::non_negative("robot.speed_min_mps", self.speed_min_mps)?;
         check::ordered(
             "robot.speed_max_mps",
             self.speed_min_mps,
             self.speed_max_mps,
         )?;
-        check::positive("robot.speed_max_mps", self.speed_max_mps)?;
-        check::positive("robot.yaw_rate_max_radps", self.yaw_rate_max_radps)?;
-        check::positive("robot.accel_max_mps2", self.accel_max_mps2)?;
-        check::positive("robot.yaw_accel_max_radps2", self.yaw_accel_max_radps2)
+        check::all_positive(&[
+            ("robot.radius_m", self.radius_m),
+            ("robot.dt_s", self.dt_s),
+            ("robot.speed_max_mps", self.speed_max_mps),
+            ("robot.yaw_rate_max_radps", self.yaw_rate_max_radps),
+            ("robot.accel_max_mps2", self.accel_max_mps2),
+            ("robot.yaw_accel_max_radps2", self.yaw_accel_max_radps2),
+        ])
     }
 }
 

@@ -21,6 +21,26 @@ pub fn non_negative(key: &str, v: f64) -> Result<(), Invalid> {
     }
 }
 
+/// [`positive`] for each (key, value), in order.
+pub fn all_positive(values: &[(&str, f64)]) -> Result<(), Invalid> {
+    values.iter().try_for_each(|&(key, v)| positive(key, v))
+}
+
+/// What [`each`] checks a value for.
+#[derive(Debug, Clone, Copy)]
+pub enum Rule {
+    Positive,
+    NonNegative,
+}
+
+/// Each (key, value) by its rule, in order.
+pub fn each(values: &[(&str, f64, Rule)]) -> Result<(), Invalid> {
+    values.iter().try_for_each(|&(key, v, rule)| match rule {
+        Rule::Positive => positive(key, v),
+        Rule::NonNegative => non_negative(key, v),
+    })
+}
+
 pub fn probability_open(key: &str, v: f64) -> Result<(), Invalid> {
     if v.is_finite() && v > 0.0 && v < 1.0 {
         Ok(())

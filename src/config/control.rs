@@ -136,24 +136,29 @@ impl MpcConfig {
                 ),
             ));
         }
-        check::positive("mpc.terminal_weight", self.terminal_weight)?;
-        check::positive(
-            "mpc.terminal_normalisation_floor_m",
-            self.terminal_normalisation_floor_m,
-        )?;
-        check::non_negative("mpc.accel_weight", self.accel_weight)?;
-        check::non_negative("mpc.yaw_accel_weight", self.yaw_accel_weight)?;
-        check::non_negative("mpc.yaw_rate_weight", self.yaw_rate_weight)?;
-        check::non_negative("mpc.safety_margin_m", self.safety_margin_m)?;
-        check::non_negative(
-            "mpc.constraint_reach_margin_m",
-            self.constraint_reach_margin_m,
-        )?;
-        check::positive("mpc.slack_weight", self.slack_weight)?;
+        use check::Rule::{NonNegative, Positive};
+        check::each(&[
+            (
+                "mpc.terminal_normalisation_floor_m",
+                self.terminal_normalisation_floor_m,
+                Positive,
+            ),
+            ("mpc.terminal_weight", self.terminal_weight, Positive),
+            ("mpc.accel_weight", self.accel_weight, NonNegative),
+            ("mpc.yaw_accel_weight", self.yaw_accel_weight, NonNegative),
+            ("mpc.yaw_rate_weight", self.yaw_rate_weight, NonNegative),
+            ("mpc.safety_margin_m", self.safety_margin_m, NonNegative),
+            ("mpc.slack_weight", self.slack_weight, Positive),
+            ("mpc.slack_tolerance_m", self.slack_tolerance_m, NonNegative),
+            ("mpc.objective_scale", self.objective_scale, Positive),
+            (
+                "mpc.constraint_reach_margin_m",
+                self.constraint_reach_margin_m,
+                NonNegative,
+            ),
+        ])?;
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
-        check::non_negative("mpc.slack_tolerance_m", self.slack_tolerance_m)?;
         check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
-        check::positive("mpc.objective_scale", self.objective_scale)?;
         check::probability_open("mpc.solver_tolerance", self.solver_tolerance)?;
         check::at_least(
             "mpc.max_solver_iterations",

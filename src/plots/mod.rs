@@ -126,124 +126,114 @@ struct EpisodeChart<'a> {
     view: EpisodeView<'a>,
 }
 
-impl Chart for EpisodeChart<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        draw_episode(root, self.scene, self.radius_m, &self.view)
-    }
-}
-
 /// Draws one episode: the belief (entropy as grey, likely targets tinted
 /// red), obstacles, the path, the recommended viewpoints, the start and the
 /// true targets; in an animation frame also the cells seen at that step,
 /// the MPC's planned positions, the current reference and the robot disc
 /// with its heading.
-fn draw_episode<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    scene: &Scene,
-    radius_m: f64,
-    view: &EpisodeView<'_>,
-) -> DrawResult<DB> {
-    let h = scene.world.half_size();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(root)
-        .caption(view.title, ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(-h..h, -h..h)?;
-    chart.configure_mesh().disable_mesh().draw()?;
-    draw_cells(&mut chart, scene, view)?;
-    draw_trajectory(&mut chart, scene, view)?;
-    if let Some(frame) = view.now {
-        draw_robot(&mut chart, frame, radius_m)?;
+impl Chart for EpisodeChart<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let view = &self.view;
+        let h = self.scene.world.half_size();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(view.title, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(-h..h, -h..h)?;
+        chart.configure_mesh().disable_mesh().draw()?;
+        self.draw_cells(&mut chart)?;
+        self.draw_trajectory(&mut chart)?;
+        if let Some(frame) = view.now {
+            draw_robot(&mut chart, frame, self.radius_m)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
-    Ok(())
 }
 
-/// The belief's cells, and in a frame the cells seen at that step.
-fn draw_cells<DB: DrawingBackend>(
-    chart: &mut Axes<'_, DB>,
-    scene: &Scene,
-    view: &EpisodeView<'_>,
-) -> DrawResult<DB> {
-    let lattice = *scene.world.lattice();
-    let cell_rect = |c: usize| {
-        let lo = lattice.center(c) - Vec2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
-        [(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)]
-    };
-    if let Some(belief) = view.belief {
-        chart.draw_series((0..lattice.cells()).map(|c| {
-            let l = belief.logodds()[c];
-            let shade = (255.0 * (1.0 - 0.6 * entropy_bits(l))) as u8;
-            let color = if probability(l) > 0.5 {
-                RGBColor(255, shade / 2, shade / 2)
-            } else {
-                RGBColor(shade, shade, shade)
-            };
-            Rectangle::new(cell_rect(c), color.filled())
+impl EpisodeChart<'_> {
+    /// The belief's cells, and in a frame the cells seen at that step.
+    fn draw_cells<DB: DrawingBackend>(&self, chart: &mut Axes<'_, DB>) -> DrawResult<DB> {
+        let (scene, view) = (self.scene, &self.view);
+        let lattice = *scene.world.lattice();
+        let cell_rect = |c: usize| {
+            let lo = lattice.center(c) - Vec2::new(lattice.cell_m / 2.0, lattice.cell_m / 2.0);
+            [(lo.x, lo.y), (lo.x + lattice.cell_m, lo.y + lattice.cell_m)]
+        };
+        if let Some(belief) = view.belief {
+            chart.draw_series((0..lattice.cells()).map(|c| {
+                let l = belief.logodds()[c];
+                let shade = (255.0 * (1.0 - 0.6 * entropy_bits(l))) as u8;
+                let color = if probability(l) > 0.5 {
+                    RGBColor(255, shade / 2, shade / 2)
+                } else {
+                    RGBColor(shade, shade, shade)
+                };
+                Rectangle::new(cell_rect(c), color.filled())
+            }))?;
+        }
+        if let Some(frame) = view.now {
+            chart.draw_series(
+                frame
+                    .seen
+                    .iter()
+                    .map(|c| Rectangle::new(cell_rect(c), SEEN_COLOR.stroke_width(2))),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Obstacles, the path, the recommended viewpoints, the start and the targets.
+    fn draw_trajectory<DB: DrawingBackend>(&self, chart: &mut Axes<'_, DB>) -> DrawResult<DB> {
+        let (scene, view) = (self.scene, &self.view);
+        let h = scene.world.half_size();
+        let clip = |v: &Vec2| (v.x.clamp(-h, h), v.y.clamp(-h, h));
+        chart.draw_series(scene.world.shapes().iter().map(|s| {
+            Polygon::new(
+                s.vertices().iter().map(clip).collect::<Vec<_>>(),
+                BLACK.mix(0.85).filled(),
+            )
         }))?;
+        chart
+            .draw_series(LineSeries::new(
+                view.path.iter().map(|p| (p.x, p.y)),
+                PATH_COLOR.stroke_width(2),
+            ))?
+            .label("path")
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 14, y)], PATH_COLOR.stroke_width(2))
+            });
+        chart
+            .draw_series(
+                view.references
+                    .iter()
+                    .map(|p| Circle::new((p.x, p.y), 3, REFERENCE_COLOR.filled())),
+            )?
+            .label("recommended viewpoints")
+            .legend(|(x, y)| Circle::new((x + 7, y), 3, REFERENCE_COLOR.filled()));
+        let s = scene.start.position;
+        chart
+            .draw_series(std::iter::once(Circle::new((s.x, s.y), 6, GREEN.filled())))?
+            .label("start")
+            .legend(|(x, y)| Circle::new((x + 7, y), 5, GREEN.filled()));
+        chart
+            .draw_series(
+                scene
+                    .targets
+                    .iter()
+                    .map(|t| Cross::new((t.x, t.y), 6, RED.stroke_width(3))),
+            )?
+            .label("targets")
+            .legend(|(x, y)| Cross::new((x + 7, y), 5, RED.stroke_width(2)));
+        Ok(())
     }
-    if let Some(frame) = view.now {
-        chart.draw_series(
-            frame
-                .seen
-                .iter()
-                .map(|c| Rectangle::new(cell_rect(c), SEEN_COLOR.stroke_width(2))),
-        )?;
-    }
-    Ok(())
-}
-
-/// Obstacles, the path, the recommended viewpoints, the start and the targets.
-fn draw_trajectory<DB: DrawingBackend>(
-    chart: &mut Axes<'_, DB>,
-    scene: &Scene,
-    view: &EpisodeView<'_>,
-) -> DrawResult<DB> {
-    let h = scene.world.half_size();
-    let clip = |v: &Vec2| (v.x.clamp(-h, h), v.y.clamp(-h, h));
-    chart.draw_series(scene.world.shapes().iter().map(|s| {
-        Polygon::new(
-            s.vertices().iter().map(clip).collect::<Vec<_>>(),
-            BLACK.mix(0.85).filled(),
-        )
-    }))?;
-    chart
-        .draw_series(LineSeries::new(
-            view.path.iter().map(|p| (p.x, p.y)),
-            PATH_COLOR.stroke_width(2),
-        ))?
-        .label("path")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], PATH_COLOR.stroke_width(2)));
-    chart
-        .draw_series(
-            view.references
-                .iter()
-                .map(|p| Circle::new((p.x, p.y), 3, REFERENCE_COLOR.filled())),
-        )?
-        .label("recommended viewpoints")
-        .legend(|(x, y)| Circle::new((x + 7, y), 3, REFERENCE_COLOR.filled()));
-    let s = scene.start.position;
-    chart
-        .draw_series(std::iter::once(Circle::new((s.x, s.y), 6, GREEN.filled())))?
-        .label("start")
-        .legend(|(x, y)| Circle::new((x + 7, y), 5, GREEN.filled()));
-    chart
-        .draw_series(
-            scene
-                .targets
-                .iter()
-                .map(|t| Cross::new((t.x, t.y), 6, RED.stroke_width(3))),
-        )?
-        .label("targets")
-        .legend(|(x, y)| Cross::new((x + 7, y), 5, RED.stroke_width(2)));
-    Ok(())
 }
 
 /// An animation frame's MPC plan, reference, robot disc and heading.

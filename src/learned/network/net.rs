@@ -11,6 +11,9 @@ use super::heads::{grid_mask, masked_logits, ActionDistribution, Heads, LstmStat
 use super::shape::ObservationShape;
 use crate::observation::{ActionGrid, STATE_FEATURES};
 
+/// What a policy step gives: `T` and the LSTM state after the step.
+pub type Stepped<T> = anyhow::Result<(T, LstmState)>;
+
 /// The policy network. Build it in a [`nn::VarStore`]; variable names are
 /// stable (`map_encoder.conv0.weight`, …, `lstm.ih.weight`, `actor.weight`),
 /// and a weights file must hold exactly these names with these shapes.
@@ -156,6 +159,11 @@ impl PolicyNet {
     }
 
     /// One LSTM step (input-, forget-, cell-, output-gate order).
+    /// The LSTM state after one step on `obs`'s features.
+    fn advance(&self, obs: &ObservationBatch, state: &LstmState, conv: Convolutions) -> LstmState {
+        self.lstm_step(&self.features(obs, conv).0, state)
+    }
+
     fn lstm_step(&self, x: &Tensor, s: &LstmState) -> LstmState {
         let gates = x.apply(&self.lstm_ih) + s.h.apply(&self.lstm_hh);
         let g = gates.chunk(4, 1);
@@ -263,13 +271,8 @@ impl PolicyNet {
     }
 
     /// One policy step for a batch of N independent episodes.
-    pub fn step(
-        &self,
-        obs: &ObservationBatch,
-        state: &LstmState,
-    ) -> anyhow::Result<(Heads, LstmState)> {
-        let (x, _, _) = self.features(obs, Convolutions::Libtorch);
-        let next = self.lstm_step(&x, state);
+    pub fn step(&self, obs: &ObservationBatch, state: &LstmState) -> Stepped<Heads> {
+        let next = self.advance(obs, state, Convolutions::Libtorch);
         Ok((self.heads(&next.h, obs.feasible.as_ref())?, next))
     }
 
@@ -278,13 +281,8 @@ impl PolicyNet {
     /// needs neither of (a recommender call is mostly per-op overhead), and
     /// one observation convolved by [`super::conv::conv_single`]. Not
     /// differentiable and not traceable: [`PolicyNet::step`] is both.
-    pub fn act(
-        &self,
-        obs: &ObservationBatch,
-        state: &LstmState,
-    ) -> anyhow::Result<(Tensor, LstmState)> {
-        let (x, _, _) = self.features(obs, Convolutions::GatheredForOne);
-        let next = self.lstm_step(&x, state);
+    pub fn act(&self, obs: &ObservationBatch, state: &LstmState) -> Stepped<Tensor> {
+        let next = self.advance(obs, state, Convolutions::GatheredForOne);
         let a = next.h.apply(&self.actor);
         let mode = match &self.head {
             Head::Gaussian(_) => self.gaussian_mean(&a),
