@@ -20,7 +20,6 @@ import wtln
 
 
 def python_run(envs, steps, seed, rng):
-    envs.reset(seed=seed)
     feasible = envs.reset(seed=seed)[0]["feasible"]
     actions = np.empty((steps, envs.num_envs), dtype=np.int64)
     started = time.perf_counter()

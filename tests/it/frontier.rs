@@ -182,6 +182,7 @@ fn paths_are_shortest_and_stay_in_the_inflated_free_space() {
     let mut scenes = vec![pocket(&cfg)];
     scenes.extend((0..2).map(|m| generator::generate(&cfg, 2022, 3, m).unwrap()));
     let mut checked = 0;
+    let mut turns = 0;
     for scene in &scenes {
         let world = &scene.world;
         let grid = world.grid();
@@ -259,12 +260,22 @@ fn paths_are_shortest_and_stay_in_the_inflated_free_space() {
                         "{label}: a nearer goal at {nearest} m"
                     );
                 }
-                // The reference: a path cell within the lookahead, in a clear straight line.
+                // The reference: a path cell, or turned to at most
+                // max_bearing_deg off the heading; within the lookahead,
+                // in a clear straight line.
                 assert_eq!(reference, plan.reference);
-                let on_path = path
-                    .iter()
-                    .position(|&g| grid.lattice.center(g) == reference);
-                assert!(on_path.is_some(), "{label}: the reference is a path cell");
+                let on_path = path.iter().any(|&g| grid.lattice.center(g) == reference);
+                let heading = e.state().heading;
+                let offset = reference - position;
+                let off_heading = (offset.y.atan2(offset.x) - heading + std::f64::consts::PI)
+                    .rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                let turned = off_heading.abs() <= fcfg.max_bearing_deg.to_radians() + 1e-9;
+                assert!(
+                    on_path || turned,
+                    "{label}: the reference is neither a path cell nor turned"
+                );
+                turns += usize::from(!on_path);
                 assert!((reference - position).norm() <= fcfg.lookahead_m + 1e-9);
                 let floor = c.min(world.edf(position));
                 let n = ((reference - position).norm() / 0.05).ceil() as usize;
@@ -282,6 +293,10 @@ fn paths_are_shortest_and_stay_in_the_inflated_free_space() {
         }
     }
     assert!(checked >= 40, "checked {checked} plans");
+    assert!(
+        turns < checked / 4,
+        "{turns} of {checked} references turned"
+    );
 }
 
 #[test]
@@ -374,6 +389,41 @@ fn only_frontier_exploration_leaves_the_pocket() {
             "{planner} was meant to stay in the pocket: {}, {:.0} % of the entropy left",
             r.outcome_in_words(),
             100.0 * r.entropy_ratio
+        );
+    }
+}
+
+/// Where the path leads back behind a robot at rest beside a wall, the
+/// reference is turned to at most `max_bearing_deg` off its heading: with
+/// the path's own reference the MPC's horizon is too short to turn the
+/// robot, and it stayed there until the timeout (maps of seeds 9413 and
+/// 2022, 1 and 3 obstacles). Without the turn, both time out.
+#[test]
+fn a_robot_at_a_wall_with_the_path_behind_it_turns_and_goes_on() {
+    let cfg = ExperimentConfig::default();
+    for (seed, obstacles, map) in [(9413, 1, 3), (2022, 3, 4)] {
+        let scene = generator::generate(&cfg, seed, obstacles, map).unwrap();
+        let run = |max_bearing_deg: f64| {
+            let mut f = FrontierRecommender::new(FrontierConfig {
+                max_bearing_deg,
+                ..FrontierConfig::default()
+            });
+            f.reset(&scene.world, 1).unwrap();
+            let mut mpc = MpcController::for_experiment(&cfg).unwrap();
+            wtln::control::Controller::reset(&mut mpc, &scene.world, &scene.start);
+            let mut e = Episode::new(&scene, &cfg, false);
+            while e.status() == Status::Running {
+                let r = f.recommend(&e.context()).unwrap();
+                e.advance(r, &mut mpc);
+            }
+            e.status()
+        };
+        let map = format!("seed {seed}, {obstacles} obstacles, map {map}");
+        assert!(run(90.0).succeeded(), "{map}");
+        assert_eq!(
+            run(180.0),
+            Status::Ended(wtln::episode::Outcome::TimedOut),
+            "{map}: no turn"
         );
     }
 }

@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 use super::{PlanningContext, ViewpointRecommender};
 use crate::config::{check, load_validated, ConfigError, Invalid, Validate};
 use crate::geometry::Vec2;
+use crate::robot::RobotState;
 use crate::world::World;
 use map::{FrontierMap, FrontierSet};
 use search::{Search, Visit};
@@ -63,6 +64,13 @@ pub struct FrontierConfig {
     pub view_distance_m: f64,
     /// The reference is at most this far along the path, m.
     pub lookahead_m: f64,
+    /// A reference farther than this off the robot's heading is turned to
+    /// this bearing, on the side of the path (or the other side, when that
+    /// one is blocked), deg. The shared MPC's horizon (1.5 s) is shorter
+    /// than a turn on the spot, so a reference behind a robot at rest is a
+    /// local minimum where it stays: at a wall, the way back along the
+    /// path was exactly that.
+    pub max_bearing_deg: f64,
     /// Path lengths below this count as this in information per metre, so
     /// that a cluster at the robot does not win by a division by almost
     /// nothing, m.
@@ -76,6 +84,7 @@ impl Default for FrontierConfig {
             goal: GoalRule::Nearest,
             view_distance_m: 3.0,
             lookahead_m: 4.0,
+            max_bearing_deg: 90.0,
             distance_floor_m: 1.0,
         }
     }
@@ -102,6 +111,12 @@ impl Validate for FrontierConfig {
         }
         check::positive("view_distance_m", self.view_distance_m)?;
         check::positive("lookahead_m", self.lookahead_m)?;
+        if !(self.max_bearing_deg > 0.0 && self.max_bearing_deg <= 180.0) {
+            return Err(Invalid::new(
+                "max_bearing_deg",
+                format!("must be in (0, 180], got {}", self.max_bearing_deg),
+            ));
+        }
         check::positive("distance_floor_m", self.distance_floor_m)
     }
 }
@@ -253,7 +268,9 @@ impl FrontierRecommender {
             plan.goal = Some(k);
             plan.path = self.search.path_to(goal);
             plan.path_length_m = length_m;
-            plan.reference = reference_on_path(map, position, &plan.path, self.cfg.lookahead_m);
+            let on_path = reference_on_path(map, position, &plan.path, self.cfg.lookahead_m);
+            let max_bearing = self.cfg.max_bearing_deg.to_radians();
+            plan.reference = within_bearing(map, ctx.state, on_path, max_bearing);
         }
         plan
     }
@@ -281,6 +298,38 @@ fn reference_on_path(map: &FrontierMap, position: Vec2, path: &[usize], lookahea
         reference = p;
     }
     reference
+}
+
+/// `reference`, or, when it is more than `max_bearing` (rad) off the
+/// robot's heading, the first point the robot reaches in a straight line
+/// inside the clearance among: at that bearing on the side of
+/// `reference`, then on the other side, then at half the bearing and
+/// straight ahead; each as far away as `reference`, or half or a quarter
+/// as far. `reference` itself when none is clear.
+fn within_bearing(
+    map: &FrontierMap,
+    state: &RobotState,
+    reference: Vec2,
+    max_bearing: f64,
+) -> Vec2 {
+    use std::f64::consts::{PI, TAU};
+    let offset = reference - state.position;
+    let bearing = (offset.y.atan2(offset.x) - state.heading + PI).rem_euclid(TAU) - PI;
+    if bearing.abs() <= max_bearing {
+        return reference;
+    }
+    let floor_m = map.clearance_m().min(map.edf_at(state.position));
+    let side = bearing.signum();
+    let turns = [1.0, -1.0, 0.5, -0.5, 0.0].map(|t| side * t * max_bearing);
+    let candidates = turns.into_iter().flat_map(|turn| {
+        let a = state.heading + turn;
+        let direction = Vec2::new(a.cos(), a.sin());
+        [1.0, 0.5, 0.25].map(|f| state.position + f * offset.norm() * direction)
+    });
+    candidates
+        .into_iter()
+        .find(|&p| segment_clear(map, state.position, p, floor_m))
+        .unwrap_or(reference)
 }
 
 /// Whether every point of the segment from `a` to `b`, sampled at half the
