@@ -117,6 +117,19 @@ fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
                         format!("both sides must be at least {MIN_SIDE_M} m"),
                     ));
                 }
+                // A longer side cannot lie inside the world, and one many
+                // orders longer than the other rounds the corners onto a
+                // line (a side of 1e89 m by 0.5 m panicked in the
+                // rectangle's construction: the mapfile fuzz target).
+                let diagonal_m = config.world.size_m * std::f64::consts::SQRT_2;
+                if size.iter().any(|&side| side > diagonal_m) {
+                    return Err(Invalid::new(
+                        format!("{key}.size"),
+                        format!(
+                            "{size:?}: a side longer than the world's diagonal ({diagonal_m:.1} m) cannot lie inside it"
+                        ),
+                    ));
+                }
                 if center.iter().any(|c| c.abs() > config.world.size_m / 2.0) {
                     return Err(Invalid::new(
                         format!("{key}.center"),
@@ -271,6 +284,10 @@ mod tests {
                 "obstacles[0].center",
             ),
             ("[[obstacles]]\ncenter=[0.0,0.0]\nsize=[1e-300,1.0]\n", "obstacles[0].size"),
+            (
+                "[[obstacles]]\ncenter=[-4.0,-5.0]\nsize=[9999999999999999999999999999999999999999999999999999999999999999999999999999999999999999995.0,0.5]\nangle_deg=30.0\n",
+                "obstacles[0].size",
+            ),
         ] {
             let e = scene(&format!("{BASE}{bad}")).unwrap_err();
             assert!(e.starts_with(key), "{e}");
