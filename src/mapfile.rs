@@ -93,75 +93,86 @@ fn finite(key: &str, values: impl IntoIterator<Item = f64>) -> Result<(), Invali
     }
 }
 
+/// Obstacle `i` of a map file as a polygon inside the world.
+fn obstacle(
+    i: usize,
+    o: &ObstacleSpec,
+    config: &ExperimentConfig,
+) -> Result<ConvexPolygon, Invalid> {
+    let key = format!("obstacles[{i}]");
+    finite(&format!("{key}.center"), o.center.into_iter().flatten())?;
+    finite(&format!("{key}.size"), o.size.into_iter().flatten())?;
+    finite(&format!("{key}.angle_deg"), o.angle_deg)?;
+    finite(
+        &format!("{key}.vertices"),
+        o.vertices.iter().flatten().flatten().copied(),
+    )?;
+    let shape = match (o.center, o.size, &o.vertices) {
+        (Some(center), Some(size), None) => {
+            if !(size[0] >= MIN_SIDE_M && size[1] >= MIN_SIDE_M) {
+                return Err(Invalid::new(
+                    format!("{key}.size"),
+                    format!("both sides must be at least {MIN_SIDE_M} m"),
+                ));
+            }
+            // A longer side cannot lie inside the world, and one many
+            // orders longer than the other rounds the corners onto a
+            // line (a side of 1e89 m by 0.5 m panicked in the
+            // rectangle's construction: the mapfile fuzz target).
+            let diagonal_m = config.world.size_m * std::f64::consts::SQRT_2;
+            if size.iter().any(|&side| side > diagonal_m) {
+                return Err(Invalid::new(
+                    format!("{key}.size"),
+                    format!(
+                        "{size:?}: a side longer than the world's diagonal ({diagonal_m:.1} m) cannot lie inside it"
+                    ),
+                ));
+            }
+            if center.iter().any(|c| c.abs() > config.world.size_m / 2.0) {
+                return Err(Invalid::new(
+                    format!("{key}.center"),
+                    format!("{center:?} lies outside the world"),
+                ));
+            }
+            ConvexPolygon::rectangle(v(center), size[0], size[1], o.angle_deg.unwrap_or(0.0).to_radians())
+        }
+        (None, None, Some(vertices)) if o.angle_deg.is_none() => {
+            ConvexPolygon::new(vertices.iter().copied().map(v).collect())
+                .map_err(|e| Invalid::new(format!("{key}.vertices"), e))?
+        }
+        _ => {
+            return Err(Invalid::new(
+                key,
+                "give either `center` and `size` (and optionally `angle_deg`) for a rectangle, or `vertices` for a polygon",
+            ))
+        }
+    };
+    let h = config.world.size_m / 2.0;
+    if shape
+        .vertices()
+        .iter()
+        .any(|p| p.x.abs() > h || p.y.abs() > h)
+    {
+        return Err(Invalid::new(
+            key,
+            format!("lies partly outside the world [-{h}, {h}]²"),
+        ));
+    }
+    Ok(shape)
+}
+
 fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
     finite("start.position", file.start.position)?;
     finite("start.heading_deg", [file.start.heading_deg])?;
     for (i, t) in file.targets.iter().enumerate() {
         finite(&format!("targets[{i}]"), *t)?;
     }
-    let mut shapes = Vec::with_capacity(file.obstacles.len());
-    for (i, o) in file.obstacles.iter().enumerate() {
-        let key = format!("obstacles[{i}]");
-        finite(&format!("{key}.center"), o.center.into_iter().flatten())?;
-        finite(&format!("{key}.size"), o.size.into_iter().flatten())?;
-        finite(&format!("{key}.angle_deg"), o.angle_deg)?;
-        finite(
-            &format!("{key}.vertices"),
-            o.vertices.iter().flatten().flatten().copied(),
-        )?;
-        let shape = match (o.center, o.size, &o.vertices) {
-            (Some(center), Some(size), None) => {
-                if !(size[0] >= MIN_SIDE_M && size[1] >= MIN_SIDE_M) {
-                    return Err(Invalid::new(
-                        format!("{key}.size"),
-                        format!("both sides must be at least {MIN_SIDE_M} m"),
-                    ));
-                }
-                // A longer side cannot lie inside the world, and one many
-                // orders longer than the other rounds the corners onto a
-                // line (a side of 1e89 m by 0.5 m panicked in the
-                // rectangle's construction: the mapfile fuzz target).
-                let diagonal_m = config.world.size_m * std::f64::consts::SQRT_2;
-                if size.iter().any(|&side| side > diagonal_m) {
-                    return Err(Invalid::new(
-                        format!("{key}.size"),
-                        format!(
-                            "{size:?}: a side longer than the world's diagonal ({diagonal_m:.1} m) cannot lie inside it"
-                        ),
-                    ));
-                }
-                if center.iter().any(|c| c.abs() > config.world.size_m / 2.0) {
-                    return Err(Invalid::new(
-                        format!("{key}.center"),
-                        format!("{center:?} lies outside the world"),
-                    ));
-                }
-                ConvexPolygon::rectangle(v(center), size[0], size[1], o.angle_deg.unwrap_or(0.0).to_radians())
-            }
-            (None, None, Some(vertices)) if o.angle_deg.is_none() => {
-                ConvexPolygon::new(vertices.iter().copied().map(v).collect())
-                    .map_err(|e| Invalid::new(format!("{key}.vertices"), e))?
-            }
-            _ => {
-                return Err(Invalid::new(
-                    key,
-                    "give either `center` and `size` (and optionally `angle_deg`) for a rectangle, or `vertices` for a polygon",
-                ))
-            }
-        };
-        let h = config.world.size_m / 2.0;
-        if shape
-            .vertices()
-            .iter()
-            .any(|p| p.x.abs() > h || p.y.abs() > h)
-        {
-            return Err(Invalid::new(
-                key,
-                format!("lies partly outside the world [-{h}, {h}]²"),
-            ));
-        }
-        shapes.push(shape);
-    }
+    let shapes = file
+        .obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, o)| obstacle(i, o, config))
+        .collect::<Result<Vec<_>, _>>()?;
     let world = World::new(&config.world, shapes);
     let start = v(file.start.position);
     let r = config.robot.radius_m;

@@ -41,6 +41,15 @@ pub fn each(values: &[(&str, f64, Rule)]) -> Result<(), Invalid> {
     })
 }
 
+/// In (0, `max`].
+pub fn positive_at_most(key: &str, v: f64, max: f64) -> Result<(), Invalid> {
+    if v > 0.0 && v <= max {
+        Ok(())
+    } else {
+        Err(Invalid::new(key, format!("must be in (0, {max}], got {v}")))
+    }
+}
+
 pub fn probability_open(key: &str, v: f64) -> Result<(), Invalid> {
     if v.is_finite() && v > 0.0 && v < 1.0 {
         Ok(())

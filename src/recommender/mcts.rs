@@ -90,12 +90,7 @@ impl Validate for MctsConfig {
         }
         check::positive("primitive_duration_s", self.primitive_duration_s)?;
         check::positive("substep_s", self.substep_s)?;
-        if !(self.discount > 0.0 && self.discount <= 1.0) {
-            return Err(Invalid::new(
-                "discount",
-                format!("must be in (0, 1], got {}", self.discount),
-            ));
-        }
+        check::positive_at_most("discount", self.discount, 1.0)?;
         check::non_negative("exploration", self.exploration)?;
         check::at_least("distribution_size", self.distribution_size, 1)
     }

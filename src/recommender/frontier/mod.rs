@@ -111,12 +111,7 @@ impl Validate for FrontierConfig {
         }
         check::positive("view_distance_m", self.view_distance_m)?;
         check::positive("lookahead_m", self.lookahead_m)?;
-        if !(self.max_bearing_deg > 0.0 && self.max_bearing_deg <= 180.0) {
-            return Err(Invalid::new(
-                "max_bearing_deg",
-                format!("must be in (0, 180], got {}", self.max_bearing_deg),
-            ));
-        }
+        check::positive_at_most("max_bearing_deg", self.max_bearing_deg, 180.0)?;
         check::positive("distance_floor_m", self.distance_floor_m)
     }
 }
