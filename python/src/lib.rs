@@ -86,6 +86,10 @@ fn slices<'a>(b: &'a mut Buffers<'_>) -> PyResult<ObservationBuffers<'a>> {
     })
 }
 
+/// The shapes `VecCore.sizes` hands to Python: maps (C, S, S), local grid
+/// (L, L), state length, feasibility length, action half extent (m).
+type Sizes = ((usize, usize, usize), (usize, usize), usize, usize, f64);
+
 #[pymethods]
 impl VecCore {
     #[new]
@@ -158,7 +162,7 @@ impl VecCore {
     }
 
     /// ((C, S, S), (L, L), state length, feasibility length, action half extent in m).
-    fn sizes(&self) -> PyResult<((usize, usize, usize), (usize, usize), usize, usize, f64)> {
+    fn sizes(&self) -> PyResult<Sizes> {
         let b = self.batch()?;
         let s = b.sizes();
         Ok((
