@@ -199,8 +199,10 @@ impl WorldConfig {
                 "obstacles must fit in the world",
             ));
         }
+        // In f64: a huge world saturates a usize, whose square overflows
+        // (a 2.7e23 m world in a sweep.json: the manifest fuzz target).
         let belief_cells = self.size_m / self.belief_cell_m;
-        if (belief_cells.round() as usize).pow(2) > crate::cells::MAX_CELLS {
+        if belief_cells.round().powi(2) > crate::cells::MAX_CELLS as f64 {
             return Err(Invalid::new(
                 "world.belief_cell_m",
                 format!(
@@ -624,5 +626,23 @@ pub fn scenario_or_built_in(path: Option<&Path>) -> Result<Scenario, ConfigError
     match path {
         Some(path) => Scenario::load(path),
         None => Scenario::built_in(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the manifest fuzz target: the belief-cell count of a
+    /// 2.7e23 m world overflowed a usize square (a panic with overflow
+    /// checks, a wrapped and passed check without).
+    #[test]
+    fn a_huge_world_is_refused_by_its_belief_cell_count() {
+        let world = WorldConfig {
+            size_m: 2.666_666_666_666_666_7e23,
+            ..WorldConfig::default()
+        };
+        let e = world.validate().unwrap_err();
+        assert_eq!(e.key, "world.belief_cell_m", "{}", e.reason);
     }
 }
