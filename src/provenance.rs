@@ -173,7 +173,8 @@ fn git_commit() -> String {
     }
 }
 
-fn cpu_model() -> String {
+/// This machine's CPU model as runs record it (`/proc/cpuinfo`'s model name).
+pub fn cpu_model() -> String {
     fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {

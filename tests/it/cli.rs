@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn wtln<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> Output {
+/// Runs the binary from the repository root. Shared with the other test modules.
+pub(crate) fn wtln<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wtln"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -11,7 +12,8 @@ fn wtln<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> Output {
         .expect("binary runs")
 }
 
-fn ok<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
+/// Its stdout, asserting success.
+pub(crate) fn ok<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
     let out = wtln(args);
     assert!(
         out.status.success(),
@@ -21,7 +23,8 @@ fn ok<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
-fn err<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
+/// Its stderr, asserting failure.
+pub(crate) fn err<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
     let out = wtln(args);
     assert!(!out.status.success(), "{args:?} should fail");
     String::from_utf8(out.stderr).unwrap()
@@ -29,7 +32,7 @@ fn err<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
 
 /// `table` on `maps` maps of each obstacle count in `obstacles` with
 /// `planners`, into `out`.
-fn table_args(maps: &str, obstacles: &str, planners: &str, out: &Path) -> Vec<String> {
+pub(crate) fn table_args(maps: &str, obstacles: &str, planners: &str, out: &Path) -> Vec<String> {
     [
         "table",
         "--maps",
@@ -635,21 +638,6 @@ fn verify_reruns_stored_episodes_and_names_a_changed_field() {
     assert!(err(&["verify", d.path().to_str().unwrap()]).contains("not a results folder"));
 }
 
-/// The CPU model of this machine, as a results folder's `wall.json`
-/// records it.
-#[cfg(feature = "learned")]
-fn cpu_model_here() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into())
-}
-
 /// How the learned rows of a results folder were checked.
 #[cfg(feature = "learned")]
 #[derive(Debug, PartialEq)]
@@ -667,7 +655,7 @@ enum LearnedCheck {
 /// and the skip is printed.
 #[cfg(feature = "learned")]
 fn verify_learned_rows(dir: &Path, episodes: &str) -> LearnedCheck {
-    let here = cpu_model_here();
+    let here = wtln::provenance::cpu_model();
     let made_on: std::collections::BTreeSet<String> = wtln::provenance::Provenance::read(dir)
         .unwrap()
         .runs
@@ -744,7 +732,7 @@ fn learned_rows_are_checked_on_their_own_cpu_and_skipped_on_another() {
         verify_learned_rows(&out, "1"),
         LearnedCheck::Skipped(format!(
             "skipped: other CPU ({} vs Another CPU)",
-            cpu_model_here()
+            wtln::provenance::cpu_model()
         ))
     );
 }

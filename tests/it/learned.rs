@@ -892,21 +892,7 @@ fn named_policy_files_are_rows_of_their_own() {
         "learned,same=planners/learned/grid_ppo_long/iteration1400.safetensors,mine={}",
         pt.display()
     );
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
-        .args([
-            "table",
-            "--maps",
-            "1",
-            "--obstacles",
-            "1",
-            "--planners",
-            &planners,
-            "--out",
-        ])
-        .arg(&out)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let run = crate::cli::wtln(&crate::cli::table_args("1", "1", &planners, &out));
     assert!(
         run.status.success(),
         "{}",

@@ -2,33 +2,11 @@
 //! rows, a full disk.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use wtln::sweep::{WriterLock, EPISODES};
 
-fn wtln(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wtln"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = wtln(args);
-    assert!(
-        out.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn err(args: &[&str]) -> String {
-    let out = wtln(args);
-    assert!(!out.status.success(), "{args:?} should fail");
-    String::from_utf8(out.stderr).unwrap()
-}
+use crate::cli::{err, ok, table_args, wtln};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -269,17 +247,7 @@ fn a_corrupt_policy_file_gets_a_short_error() {
     std::fs::write(&bad, b"PK\x03\x04 not a TorchScript archive").unwrap();
     let out = d.path().join("o");
     let mine = format!("mine={}", s(&bad));
-    let e = err(&[
-        "table",
-        "--maps",
-        "1",
-        "--obstacles",
-        "1",
-        "--planners",
-        &mine,
-        "--out",
-        s(&out),
-    ]);
+    let e = err(&table_args("1", "1", &mine, &out));
     assert!(e.lines().count() <= 3, "{e}");
     assert!(
         e.contains(s(&bad)) && e.contains("not a loadable TorchScript module"),
@@ -332,17 +300,8 @@ fn the_binary_runs_from_anywhere() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     std::fs::copy(repo.join("scenarios/paper.toml"), cwd.join("mine.toml")).unwrap();
     run(&["episode", "--planner", "mcts", "--scenario", "mine.toml"]);
-    run(&[
-        "table",
-        "--maps",
-        "1",
-        "--obstacles",
-        "1",
-        "--planners",
-        "greedy,mcts",
-        "--out",
-        "out",
-    ]);
+    let table = table_args("1", "1", "greedy,mcts", Path::new("out"));
+    run(&table.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(cwd.join("out/table.md").exists());
     let fingerprints = |path: &Path| -> serde_json::Value {
         let m: serde_json::Value =
