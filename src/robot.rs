@@ -28,6 +28,14 @@ impl RobotState {
             yaw_rate: 0.0,
         }
     }
+
+    /// The angle from the heading to the direction of `point`, rad, in
+    /// [−π, π): positive to the left.
+    pub fn bearing_to(&self, point: Vec2) -> f64 {
+        let d = point - self.position;
+        (d.y.atan2(d.x) - self.heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI
+    }
 }
 
 /// Control input.

@@ -22,10 +22,7 @@ impl PursuitController {
     /// distance and the heading error.
     pub fn control_towards(&self, state: &RobotState, reference: Vec2) -> Input {
         let d = reference - state.position;
-        let wanted = d.y.atan2(d.x);
-        let error = (wanted - state.heading + std::f64::consts::PI)
-            .rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
+        let error = state.bearing_to(reference);
         let r = &self.robot;
         let yaw_rate = (self.gains.heading_gain_per_s * error)
             .clamp(-r.yaw_rate_max_radps, r.yaw_rate_max_radps);

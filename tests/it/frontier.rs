@@ -265,11 +265,7 @@ fn paths_are_shortest_and_stay_in_the_inflated_free_space() {
                 // in a clear straight line.
                 assert_eq!(reference, plan.reference);
                 let on_path = path.iter().any(|&g| grid.lattice.center(g) == reference);
-                let heading = e.state().heading;
-                let offset = reference - position;
-                let off_heading = (offset.y.atan2(offset.x) - heading + std::f64::consts::PI)
-                    .rem_euclid(std::f64::consts::TAU)
-                    - std::f64::consts::PI;
+                let off_heading = e.state().bearing_to(reference);
                 let turned = off_heading.abs() <= fcfg.max_bearing_deg.to_radians() + 1e-9;
                 assert!(
                     on_path || turned,

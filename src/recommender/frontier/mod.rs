@@ -263,9 +263,13 @@ impl FrontierRecommender {
             plan.goal = Some(k);
             plan.path = self.search.path_to(goal);
             plan.path_length_m = length_m;
-            let on_path = reference_on_path(map, position, &plan.path, self.cfg.lookahead_m);
+            // A straight line is clear when it keeps the clearance, or, for
+            // a robot inside it, no less than the robot has now.
+            let floor_m = map.clearance_m().min(map.edf_at(position));
+            let lookahead_m = self.cfg.lookahead_m;
+            let on_path = reference_on_path(map, position, &plan.path, lookahead_m, floor_m);
             let max_bearing = self.cfg.max_bearing_deg.to_radians();
-            plan.reference = within_bearing(map, ctx.state, on_path, max_bearing);
+            plan.reference = within_bearing(map, ctx.state, on_path, max_bearing, floor_m);
         }
         plan
     }
@@ -273,15 +277,20 @@ impl FrontierRecommender {
 
 /// The farthest cell centre of `path` within `lookahead_m` of path length
 /// from `position` that the robot reaches in a straight line without
-/// coming closer to an obstacle than the clearance (or than it is now, if
-/// it is inside it); the goal's centre when the robot is in the goal's cell.
-fn reference_on_path(map: &FrontierMap, position: Vec2, path: &[usize], lookahead_m: f64) -> Vec2 {
+/// coming closer to an obstacle than `floor_m`; the goal's centre when the
+/// robot is in the goal's cell.
+fn reference_on_path(
+    map: &FrontierMap,
+    position: Vec2,
+    path: &[usize],
+    lookahead_m: f64,
+    floor_m: f64,
+) -> Vec2 {
     let grid = map.grid();
     let centre = |g: usize| grid.center(g);
     let Some(&next) = path.get(1) else {
         return centre(path[0]);
     };
-    let floor_m = map.clearance_m().min(map.edf_at(position));
     let mut reference = centre(next);
     let mut length_m = (reference - position).norm();
     for pair in path[1..].windows(2) {
@@ -297,32 +306,31 @@ fn reference_on_path(map: &FrontierMap, position: Vec2, path: &[usize], lookahea
 
 /// `reference`, or, when it is more than `max_bearing` (rad) off the
 /// robot's heading, the first point the robot reaches in a straight line
-/// inside the clearance among: at that bearing on the side of
-/// `reference`, then on the other side, then at half the bearing and
-/// straight ahead; each as far away as `reference`, or half or a quarter
-/// as far. `reference` itself when none is clear.
+/// no closer to an obstacle than `floor_m` among: at that bearing on the
+/// side of `reference`, then on the other side, then at half the bearing
+/// and straight ahead; each as far away as `reference`, or half or a
+/// quarter as far. `reference` itself when none is clear.
 fn within_bearing(
     map: &FrontierMap,
     state: &RobotState,
     reference: Vec2,
     max_bearing: f64,
+    floor_m: f64,
 ) -> Vec2 {
-    use std::f64::consts::{PI, TAU};
-    let offset = reference - state.position;
-    let bearing = (offset.y.atan2(offset.x) - state.heading + PI).rem_euclid(TAU) - PI;
+    let bearing = state.bearing_to(reference);
     if bearing.abs() <= max_bearing {
         return reference;
     }
-    let floor_m = map.clearance_m().min(map.edf_at(state.position));
+    let distance_m = (reference - state.position).norm();
     let side = bearing.signum();
     let turns = [1.0, -1.0, 0.5, -0.5, 0.0].map(|t| side * t * max_bearing);
-    let candidates = turns.into_iter().flat_map(|turn| {
-        let a = state.heading + turn;
-        let direction = Vec2::new(a.cos(), a.sin());
-        [1.0, 0.5, 0.25].map(|f| state.position + f * offset.norm() * direction)
-    });
-    candidates
+    turns
         .into_iter()
+        .flat_map(|turn| {
+            let a = state.heading + turn;
+            let direction = Vec2::new(a.cos(), a.sin());
+            [1.0, 0.5, 0.25].map(|f| state.position + f * distance_m * direction)
+        })
         .find(|&p| segment_clear(map, state.position, p, floor_m))
         .unwrap_or(reference)
 }
