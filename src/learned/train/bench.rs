@@ -69,6 +69,15 @@ impl PpoBench<'_> {
             .map(|_| ())
     }
 
+    /// The batched forward pass of a lockstep step alone: every
+    /// environment's observation and one forward pass without gradients
+    /// (the environments stay where they are).
+    pub fn policy_forward(&mut self) -> anyhow::Result<()> {
+        self.trainer
+            .act(&self.envs, &self.lstm, &self.keep)
+            .map(|_| ())
+    }
+
     /// One clipped-surrogate update (actor, critic and decoders) on the
     /// first minibatch of the collected rollout.
     pub fn minibatch_update(&mut self) -> anyhow::Result<()> {

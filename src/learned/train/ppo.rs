@@ -126,7 +126,7 @@ impl<'a> Trainer<'a> {
 
     /// Every environment's observation and one batched forward pass from
     /// `lstm`, zeroed where `keep` is 0.0: the batch, the heads and the next state.
-    fn act(
+    pub(super) fn act(
         &self,
         envs: &[TrainEnv],
         lstm: &LstmState,
