@@ -819,41 +819,100 @@ fn a_run_resumed_across_sittings_is_the_uninterrupted_run_bit_for_bit() {
         checkpoints: dir.path().join("split-checkpoint"),
         ..whole.clone()
     };
-    let train = |o: &TrainOptions, extra: &[&str]| {
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
-            .arg("train")
-            .arg("--config")
-            .arg(&o.config)
-            .arg("--out")
-            .arg(&o.out)
-            .arg("--checkpoints")
-            .arg(&o.checkpoints)
-            .args(extra)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
-        let log = String::from_utf8_lossy(&run.stderr).to_string();
-        assert!(run.status.success(), "{log}");
-        log
-    };
-    train(&whole, &[]);
+    train_process(&whole, &[]).unwrap();
     let mut sittings = 0;
     while !split.out.join("policy.safetensors").exists() {
         let resume: &[&str] = if sittings > 0 { &["--resume"] } else { &[] };
-        let log = train(&split, &[&["--sitting-s", "0"], resume].concat());
+        let log = train_process(&split, &[&["--sitting-s", "0"], resume].concat()).unwrap();
         sittings += 1;
         assert!(sittings <= 5, "more sittings than checkpoints: {log}");
     }
     // One per cloning epoch (2 + 1 aggregation epoch), one per PPO checkpoint.
     assert_eq!(sittings, 5);
+    assert_same_run(&whole, &split, "ppo,4,");
+}
+
+/// A run still in its cloning stage resumed with a recipe that has one
+/// more aggregation round (and the map it needs) ends with the bits of the
+/// longer recipe run in one go; any other change to the recipe is refused.
+#[test]
+fn a_cloning_run_given_another_round_is_the_longer_run_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let longer = SHORT_RECIPE
+        .replace("train_maps_per_count = 3", "train_maps_per_count = 4")
+        .replace("dagger_rounds = 1", "dagger_rounds = 2");
+    let (whole, scenario) = short_recipe(dir.path(), SHORT_SCENARIO, &longer);
+    let recipe = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            text.replace("SCENARIO", &scenario.display().to_string()),
+        )
+        .unwrap();
+        path
+    };
+    let split = TrainOptions {
+        config: recipe("shorter.toml", SHORT_RECIPE),
+        out: dir.path().join("split"),
+        checkpoints: dir.path().join("split-checkpoint"),
+        ..whole.clone()
+    };
+    train_process(&whole, &[]).unwrap();
+    // The shorter recipe up to its first checkpoint (plain cloning epoch 1).
+    train_process(&split, &["--sitting-s", "0"]).unwrap();
+    let changed = TrainOptions {
+        config: recipe(
+            "changed.toml",
+            &longer.replace("batch_episodes = 2", "batch_episodes = 1"),
+        ),
+        ..split.clone()
+    };
+    let refused = train_process(&changed, &["--resume"]).unwrap_err();
+    assert!(refused.contains("different recipe"), "{refused}");
+    let extended = TrainOptions {
+        config: whole.config.clone(),
+        ..split.clone()
+    };
+    let log = train_process(&extended, &["--resume"]).unwrap();
+    assert!(log.contains("2 aggregation rounds instead of 1"), "{log}");
+    assert_same_run(&whole, &extended, "ppo,3,");
+}
+
+/// Runs `wtln train` on `o` with `extra` arguments as its own process
+/// (libtorch's random generator is global to a process, which the other
+/// tests share): its log, or the log of its failure.
+fn train_process(o: &TrainOptions, extra: &[&str]) -> Result<String, String> {
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
+        .arg("train")
+        .arg("--config")
+        .arg(&o.config)
+        .arg("--out")
+        .arg(&o.out)
+        .arg("--checkpoints")
+        .arg(&o.checkpoints)
+        .args(extra)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&run.stderr).to_string();
+    if run.status.success() {
+        Ok(log)
+    } else {
+        Err(log)
+    }
+}
+
+/// The two runs wrote the same curve (wall times aside), ending in a row
+/// that starts with `last_row`, and the same policy, weights and optimiser bytes.
+fn assert_same_run(a: &TrainOptions, b: &TrainOptions, last_row: &str) {
     let curve = |o: &TrainOptions| -> Vec<String> {
         let text = std::fs::read_to_string(o.out.join("training.csv")).unwrap();
         text.lines()
             .map(|l| l[..l.rfind(',').unwrap()].to_string())
             .collect()
     };
-    assert_eq!(curve(&whole), curve(&split));
-    assert!(curve(&whole).last().unwrap().starts_with("ppo,4,"));
+    assert_eq!(curve(a), curve(b));
+    assert!(curve(a).last().unwrap().starts_with(last_row));
     for (in_checkpoint, file) in [
         (false, "policy.safetensors"),
         (true, "weights.safetensors"),
@@ -867,7 +926,7 @@ fn a_run_resumed_across_sittings_is_the_uninterrupted_run_bit_for_bit() {
             };
             std::fs::read(folder.join(file)).unwrap()
         };
-        assert!(bytes(&whole) == bytes(&split), "{file} differs");
+        assert!(bytes(a) == bytes(b), "{file} differs");
     }
 }
 

@@ -298,6 +298,26 @@ impl TrainConfig {
         Ok(cfg)
     }
 
+    /// Whether `longer` is this recipe with more aggregation rounds (and
+    /// the training maps they need) and nothing else changed. A run of this
+    /// recipe still in its cloning stage may go on as `longer`: the rounds
+    /// and epochs it has done are those `longer` makes first (map i of a
+    /// count does not depend on how many maps there are), so the resumed
+    /// run is still `longer`'s uninterrupted one.
+    pub fn is_extended_by(&self, longer: &TrainConfig) -> bool {
+        let same_otherwise = TrainConfig {
+            train_maps_per_count: self.train_maps_per_count,
+            cloning: CloningConfig {
+                dagger_rounds: self.cloning.dagger_rounds,
+                ..longer.cloning.clone()
+            },
+            ..longer.clone()
+        };
+        longer.cloning.dagger_rounds > self.cloning.dagger_rounds
+            && longer.train_maps_per_count >= self.train_maps_per_count
+            && same_otherwise == *self
+    }
+
     pub fn validate(&self) -> Result<(), Invalid> {
         check::at_least("train_maps_per_count", self.train_maps_per_count, 1)?;
         check::at_least("eval_maps_per_count", self.eval_maps_per_count, 1)?;

@@ -217,13 +217,21 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
 
     let (shape, vs, net) = network(cfg, config);
     let state = if opts.resume {
-        let state = checkpoint.load()?;
+        let mut state = checkpoint.load()?;
         if &state.config != cfg {
-            bail!(
-                "{} was made with a different recipe than {}; resume with the same train.toml",
-                checkpoint.state_path().display(),
-                opts.config.display()
+            if !(state.phase == Phase::Cloning && state.config.is_extended_by(cfg)) {
+                bail!(
+                    "{} was made with a different recipe than {}; resume with the same train.toml \
+                     (a run still cloning may only gain aggregation rounds and the training maps they need)",
+                    checkpoint.state_path().display(),
+                    opts.config.display()
+                );
+            }
+            eprintln!(
+                "extending the recipe: {} aggregation rounds instead of {}",
+                cfg.cloning.dagger_rounds, state.config.cloning.dagger_rounds
             );
+            state.config = cfg.clone();
         }
         crate::learned::network::load_weights(&vs, &checkpoint.weights_path())?;
         eprintln!(
