@@ -878,6 +878,119 @@ fn a_cloning_run_given_another_round_is_the_longer_run_bit_for_bit() {
     assert_same_run(&whole, &extended, "ppo,3,");
 }
 
+/// `ppo.stop_when_flat_steps`: PPO ends at the first held-out evaluation
+/// that no PPO evaluation in that many policy steps improved on (counting
+/// from where PPO started), the run being the rule-less run cut there. A
+/// checkpoint may take the rule on resume unless the rule would already
+/// have ended it.
+#[test]
+fn ppo_ends_once_the_held_out_reward_is_flat() {
+    let dir = tempfile::tempdir().unwrap();
+    let without = SHORT_RECIPE
+        .replace("iterations = 3\n", "iterations = 8\n")
+        .replace("eval_every_iterations = 2", "eval_every_iterations = 1");
+    let flat_steps = 64; // two iterations of 2 × 16 steps
+    let with = without.replace(
+        "eval_every_iterations = 1",
+        &format!("eval_every_iterations = 1\nstop_when_flat_steps = {flat_steps}"),
+    );
+    let (full, scenario) = short_recipe(dir.path(), SHORT_SCENARIO, &without);
+    let recipe = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            text.replace("SCENARIO", &scenario.display().to_string()),
+        )
+        .unwrap();
+        path
+    };
+    let stopped = TrainOptions {
+        config: recipe("with.toml", &with),
+        out: dir.path().join("stopped"),
+        checkpoints: dir.path().join("stopped-checkpoint"),
+        ..full.clone()
+    };
+    train_process(&full, &[]).unwrap();
+    let log = train_process(&stopped, &[]).unwrap();
+
+    // Where the rule ends the full run's curve: the first PPO evaluation
+    // at least `flat_steps` after PPO's start or its last new best.
+    let curve = |o: &TrainOptions| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(o.out.join("training.csv")).unwrap();
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect()
+    };
+    let rows = curve(&full);
+    let (mut best, mut flat_from, mut end) = (f64::NEG_INFINITY, None, None);
+    for (i, r) in rows.iter().enumerate() {
+        let steps: u64 = r[2].parse().unwrap();
+        if r[0] == "ppo" && flat_from.is_none() {
+            flat_from = Some(rows[i - 1][2].parse::<u64>().unwrap());
+        }
+        let Ok(reward) = r[8].parse::<f64>() else {
+            continue;
+        };
+        if reward > best {
+            best = reward;
+            if r[0] == "ppo" {
+                flat_from = Some(steps);
+            }
+        } else if flat_from.is_some_and(|from| steps - from >= flat_steps) {
+            end = Some(i);
+            break;
+        }
+    }
+    let end = end.expect("the recipe's held-out reward is flat somewhere in 8 iterations");
+    assert!(end < rows.len() - 1, "the rule must end PPO early");
+    assert!(
+        log.contains(&format!("PPO ends at iteration {} of 8", rows[end][1])),
+        "{log}"
+    );
+    let cut: Vec<Vec<String>> = curve(&stopped);
+    let no_wall = |rows: &[Vec<String>]| -> Vec<Vec<String>> {
+        rows.iter().map(|r| r[..r.len() - 1].to_vec()).collect()
+    };
+    assert_eq!(no_wall(&cut), no_wall(&rows[..=end]));
+    assert!(stopped.out.join("policy.safetensors").exists());
+
+    // The finished rule-less run cannot take the rule: it is past the end.
+    let refused = train_process(
+        &TrainOptions {
+            config: stopped.config.clone(),
+            ..full.clone()
+        },
+        &["--resume"],
+    )
+    .unwrap_err();
+    assert!(
+        refused.contains("would have ended PPO at iteration"),
+        "{refused}"
+    );
+
+    // A checkpoint of the rule-less recipe from before the end takes the
+    // rule and ends as the run with the rule made in one go.
+    let split = TrainOptions {
+        out: dir.path().join("split"),
+        checkpoints: dir.path().join("split-checkpoint"),
+        ..full.clone()
+    };
+    train_process(&split, &["--sitting-s", "0"]).unwrap();
+    let resumed = TrainOptions {
+        config: stopped.config.clone(),
+        ..split
+    };
+    let log = train_process(&resumed, &["--resume"]).unwrap();
+    assert!(
+        log.contains(&format!(
+            "PPO now ends once the held-out reward is flat for {flat_steps} policy steps"
+        )),
+        "{log}"
+    );
+    assert_same_run(&stopped, &resumed, &format!("ppo,{},", rows[end][1]));
+}
+
 /// Runs `wtln train` on `o` with `extra` arguments as its own process
 /// (libtorch's random generator is global to a process, which the other
 /// tests share): its log, or the log of its failure.

@@ -239,6 +239,11 @@ pub struct PpoConfig {
     pub critic_warmup_iterations: usize,
     /// Held-out evaluation every this many iterations (and after the last).
     pub eval_every_iterations: usize,
+    /// PPO ends early at the first held-out evaluation that finds the
+    /// reward flat for this many policy steps: no PPO evaluation beat the
+    /// best held-out reward of the run in that span (counted from the
+    /// start of PPO if none has). None: it runs all `iterations`.
+    pub stop_when_flat_steps: Option<u64>,
     /// Checkpoint every this many iterations.
     pub checkpoint_every_iterations: usize,
     /// Obstacle counts of the training episodes, by iteration.
@@ -263,6 +268,7 @@ impl Default for PpoConfig {
             max_grad_norm: 0.5,
             critic_warmup_iterations: 5,
             eval_every_iterations: 20,
+            stop_when_flat_steps: None,
             checkpoint_every_iterations: 10,
             curriculum: vec![
                 CurriculumStage {
@@ -425,6 +431,12 @@ impl TrainConfig {
         check::non_negative("ppo.reconstruction_weight", p.reconstruction_weight)?;
         check::positive("ppo.max_grad_norm", p.max_grad_norm)?;
         check::at_least("ppo.eval_every_iterations", p.eval_every_iterations, 1)?;
+        if p.stop_when_flat_steps == Some(0) {
+            return Err(Invalid::new(
+                "ppo.stop_when_flat_steps",
+                "must be ≥ 1 policy step (leave it out to run every iteration)",
+            ));
+        }
         check::at_least(
             "ppo.checkpoint_every_iterations",
             p.checkpoint_every_iterations,

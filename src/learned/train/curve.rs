@@ -33,6 +33,38 @@ pub struct CurveRow {
     pub wall_s: f64,
 }
 
+/// The row at which a PPO stop rule of `flat_steps` policy steps ends a
+/// run with this curve, if any: the first PPO evaluation for which no PPO
+/// evaluation has beaten the run's best held-out reward (cloning's
+/// included) within the last `flat_steps` steps, counted from where PPO
+/// started if none has.
+pub(super) fn plateau_row(rows: &[CurveRow], flat_steps: u64) -> Option<usize> {
+    let mut best = f64::NEG_INFINITY;
+    // Policy steps where the flat stretch of PPO began.
+    let mut flat_from = None;
+    let mut steps_before = 0;
+    for (i, row) in rows.iter().enumerate() {
+        if row.phase == Phase::Ppo && flat_from.is_none() {
+            flat_from = Some(steps_before);
+        }
+        steps_before = row.policy_steps;
+        let Some(reward) = row.eval_reward else {
+            continue;
+        };
+        if reward > best {
+            best = reward;
+            if row.phase == Phase::Ppo {
+                flat_from = Some(row.policy_steps);
+            }
+        } else if let Some(from) = flat_from {
+            if row.policy_steps - from >= flat_steps {
+                return Some(i);
+            }
+        }
+    }
+    None
+}
+
 pub(super) fn write_curve(path: &Path, rows: &[CurveRow]) -> anyhow::Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {
@@ -194,4 +226,54 @@ fn draw_rewards(
         .border_style(BLACK)
         .draw()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row at `policy_steps`, evaluated at `eval_reward` if given.
+    fn row(phase: Phase, policy_steps: u64, eval_reward: Option<f64>) -> CurveRow {
+        CurveRow {
+            phase,
+            iteration: 0,
+            policy_steps,
+            episodes: 0,
+            mean_episode_reward: None,
+            actor_loss: 0.0,
+            value_loss: 0.0,
+            reconstruction_loss: 0.0,
+            eval_reward,
+            eval_failure_pct: eval_reward.map(|_| 0.0),
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn ppo_is_flat_from_its_last_new_best_or_its_start() {
+        use Phase::{Cloning, Ppo};
+        // Cloning ends at 1000 steps with the best so far (18.0).
+        let mut rows = vec![
+            row(Cloning, 500, Some(17.0)),
+            row(Cloning, 1000, Some(18.0)),
+        ];
+        rows.extend([
+            row(Ppo, 1100, None),
+            row(Ppo, 1200, Some(17.5)), // flat for 200 steps since PPO began
+            row(Ppo, 1300, Some(18.5)), // a new best: flat from here
+            row(Ppo, 1400, Some(18.5)), // equal is not better: flat for 100
+            row(Ppo, 1500, None),
+            row(Ppo, 1600, Some(18.4)), // flat for 300
+        ]);
+        assert_eq!(plateau_row(&rows, 200), Some(3));
+        assert_eq!(plateau_row(&rows, 201), Some(7));
+        assert_eq!(plateau_row(&rows, 300), Some(7));
+        assert_eq!(plateau_row(&rows, 301), None);
+        // Cloning alone never ends by the rule.
+        assert_eq!(plateau_row(&rows[..2], 1), None);
+        // Without cloning, the first evaluation is the best so far.
+        let alone = [row(Ppo, 100, Some(1.0)), row(Ppo, 200, Some(0.5))];
+        assert_eq!(plateau_row(&alone, 100), Some(1));
+        assert_eq!(plateau_row(&alone, 101), None);
+    }
 }

@@ -53,7 +53,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::{anyhow, bail, Context};
 use serde::{Deserialize, Serialize};
 use tch::nn;
 use tch::Device;
@@ -219,18 +219,15 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
     let state = if opts.resume {
         let mut state = checkpoint.load()?;
         if &state.config != cfg {
-            if !(state.phase == Phase::Cloning && state.config.is_extended_by(cfg)) {
-                bail!(
-                    "{} was made with a different recipe than {}; resume with the same train.toml \
-                     (a run still cloning may only gain aggregation rounds and the training maps they need)",
+            for change in recipe_changes(&state, cfg).map_err(|why| {
+                anyhow!(
+                    "{} was made with a different recipe than {}: {why}; resume with the same train.toml",
                     checkpoint.state_path().display(),
                     opts.config.display()
-                );
+                )
+            })? {
+                eprintln!("{change}");
             }
-            eprintln!(
-                "extending the recipe: {} aggregation rounds instead of {}",
-                cfg.cloning.dagger_rounds, state.config.cloning.dagger_rounds
-            );
             state.config = cfg.clone();
         }
         crate::learned::network::load_weights(&vs, &checkpoint.weights_path())?;
@@ -284,6 +281,48 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         return Ok(());
     }
     trainer.finish(opts)
+}
+
+/// Whether a run checkpointed at `state` may go on as `new`'s run, and
+/// what differs (for the log): only changes that leave everything the run
+/// has done as `new` would have done it. A run still cloning may gain
+/// aggregation rounds (and the maps they need); the PPO stop rule may
+/// change if the new one would not have stopped the run already.
+fn recipe_changes(state: &TrainState, new: &TrainConfig) -> Result<Vec<String>, String> {
+    let mut old = state.config.clone();
+    let mut changes = Vec::new();
+    let stop = new.ppo.stop_when_flat_steps;
+    if old.ppo.stop_when_flat_steps != stop {
+        if let Some(steps) = stop {
+            if let Some(row) = curve::plateau_row(&state.rows, steps) {
+                return Err(format!(
+                    "its ppo.stop_when_flat_steps = {steps} would have ended PPO at iteration {}, and the checkpoint is at iteration {}",
+                    state.rows[row].iteration, state.ppo_iterations_done
+                ));
+            }
+        }
+        changes.push(match stop {
+            Some(steps) => {
+                format!("PPO now ends once the held-out reward is flat for {steps} policy steps")
+            }
+            None => "PPO now runs every iteration".to_string(),
+        });
+        old.ppo.stop_when_flat_steps = stop;
+    }
+    if old != *new {
+        if !(state.phase == Phase::Cloning && old.is_extended_by(new)) {
+            return Err(
+                "a run still cloning may only gain aggregation rounds and the training maps they need, \
+                 and the PPO stop rule may change only where it would not have stopped the run already"
+                    .to_string(),
+            );
+        }
+        changes.push(format!(
+            "extending the recipe: {} aggregation rounds instead of {}",
+            new.cloning.dagger_rounds, old.cloning.dagger_rounds
+        ));
+    }
+    Ok(changes)
 }
 
 impl TrainState {

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use tch::{Device, Kind, Tensor};
 
 use super::adam::Adam;
-use super::curve::CurveRow;
+use super::curve::{plateau_row, CurveRow};
 use super::lockstep::{displacements, policy_step};
 use super::{Phase, Trainer};
 use crate::learned::env::{EnvStep, TrainEnv};
@@ -83,13 +83,30 @@ impl<'a> Trainer<'a> {
                 wall_s: self.wall_s(),
             });
             self.state.ppo_iterations_done = done;
-            if done == p.iterations {
+            let flat = p
+                .stop_when_flat_steps
+                .filter(|&steps| eval.is_some() && plateau_row(&self.state.rows, steps).is_some());
+            if let Some(steps) = flat {
+                let best = self.state.best.as_ref().map_or(String::new(), |b| {
+                    format!(
+                        " ({:.2} at {:?} iteration {})",
+                        b.eval.reward_mean, b.phase, b.iteration
+                    )
+                });
+                self.progress.say(format!(
+                    "PPO ends at iteration {done} of {}: no held-out evaluation beat the best{best} in the last {steps} policy steps",
+                    p.iterations
+                ));
+            }
+            if done == p.iterations || flat.is_some() {
                 self.state.phase = Phase::Done;
             }
-            if (done % p.checkpoint_every_iterations == 0 || done == p.iterations)
-                && self.save_checkpoint(Some(&opt))?
-            {
-                break;
+            let last = self.state.phase == Phase::Done;
+            if done % p.checkpoint_every_iterations == 0 || last {
+                let paused = self.save_checkpoint(Some(&opt))?;
+                if paused || last {
+                    break;
+                }
             }
         }
         if p.iterations == 0 || first >= p.iterations {
