@@ -50,6 +50,7 @@
 //!   fresh episodes (seeded by the iteration, LSTM state zero) at every
 //!   checkpoint, in an uninterrupted run as in a resumed one.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -135,6 +136,11 @@ struct TrainState {
     greedy_eval: EvalSummary,
     best: Option<Best>,
     wall_s: f64,
+    /// FNV-1a of the checkpoint's weights and optimiser files, by file
+    /// name, as the state was saved with them (absent in checkpoints of
+    /// before 17 December 2026, which are not checked).
+    #[serde(default)]
+    fingerprints: BTreeMap<String, u64>,
 }
 
 /// What `training.json` records.
@@ -338,6 +344,7 @@ impl TrainState {
             greedy_eval,
             best: None,
             wall_s: 0.0,
+            fingerprints: BTreeMap::new(),
         }
     }
 }
@@ -386,7 +393,7 @@ impl<'a> Trainer<'a> {
     /// whether the sitting is over.
     fn save_checkpoint(&mut self, optimizer: Option<&adam::Adam>) -> anyhow::Result<bool> {
         self.state.wall_s = self.wall_s();
-        self.checkpoint.save(&self.vs, optimizer, &self.state)?;
+        self.checkpoint.save(&self.vs, optimizer, &mut self.state)?;
         self.paused = self.state.phase != Phase::Done
             && self
                 .sitting_s
@@ -426,7 +433,7 @@ impl<'a> Trainer<'a> {
             &serde_json::to_vec_pretty(&record)?,
         )?;
         self.state.phase = Phase::Done;
-        self.checkpoint.save(&self.vs, None, &self.state)?;
+        self.checkpoint.save(&self.vs, None, &mut self.state)?;
         if let Some(b) = &self.state.best {
             eprintln!(
                 "wrote {} (from {:?} {}: held-out reward {:.2}, {:.1} % failures; greedy {:.2}, {:.1} %) after {:.0} s",
