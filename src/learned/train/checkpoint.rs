@@ -151,7 +151,9 @@ mod tests {
         let first = read(WEIGHTS);
 
         // Stopped after writing the next state, before moving the weights.
-        tch::no_grad(|| w.fill_(2.0));
+        tch::no_grad(|| {
+            let _ = w.fill_(2.0);
+        });
         state.cloning_epochs_done = 2;
         ck.save(&vs, Some(&adam), &mut state).unwrap();
         let second = read(WEIGHTS);
