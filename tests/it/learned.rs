@@ -604,14 +604,8 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
 fn short_recipe(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, PathBuf) {
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario).unwrap();
-    let recipe_path = dir.join("train.toml");
-    std::fs::write(
-        &recipe_path,
-        recipe.replace("SCENARIO", &scenario_path.display().to_string()),
-    )
-    .unwrap();
     let opts = TrainOptions {
-        config: recipe_path,
+        config: recipe_file(dir, &scenario_path, "train.toml", recipe),
         out: dir.join("out"),
         checkpoints: dir.join("checkpoint"),
         resume: false,
@@ -619,6 +613,17 @@ fn short_recipe(dir: &Path, scenario: &str, recipe: &str) -> (TrainOptions, Path
         planners_dir: PathBuf::from("planners"),
     };
     (opts, scenario_path)
+}
+
+/// Writes recipe `text` as `dir/name`, on the scenario `short_recipe` wrote.
+fn recipe_file(dir: &Path, scenario: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(
+        &path,
+        text.replace("SCENARIO", &scenario.display().to_string()),
+    )
+    .unwrap();
+    path
 }
 
 /// [`short_recipe`], trained from scratch.
@@ -842,15 +847,7 @@ fn a_cloning_run_given_another_round_is_the_longer_run_bit_for_bit() {
         .replace("train_maps_per_count = 3", "train_maps_per_count = 4")
         .replace("dagger_rounds = 1", "dagger_rounds = 2");
     let (whole, scenario) = short_recipe(dir.path(), SHORT_SCENARIO, &longer);
-    let recipe = |name: &str, text: &str| {
-        let path = dir.path().join(name);
-        std::fs::write(
-            &path,
-            text.replace("SCENARIO", &scenario.display().to_string()),
-        )
-        .unwrap();
-        path
-    };
+    let recipe = |name: &str, text: &str| recipe_file(dir.path(), &scenario, name, text);
     let split = TrainOptions {
         config: recipe("shorter.toml", SHORT_RECIPE),
         out: dir.path().join("split"),
@@ -895,15 +892,7 @@ fn ppo_ends_once_the_held_out_reward_is_flat() {
         &format!("eval_every_iterations = 1\nstop_when_flat_steps = {flat_steps}"),
     );
     let (full, scenario) = short_recipe(dir.path(), SHORT_SCENARIO, &without);
-    let recipe = |name: &str, text: &str| {
-        let path = dir.path().join(name);
-        std::fs::write(
-            &path,
-            text.replace("SCENARIO", &scenario.display().to_string()),
-        )
-        .unwrap();
-        path
-    };
+    let recipe = |name: &str, text: &str| recipe_file(dir.path(), &scenario, name, text);
     let stopped = TrainOptions {
         config: recipe("with.toml", &with),
         out: dir.path().join("stopped"),
