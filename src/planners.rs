@@ -172,8 +172,8 @@ const BUILT_IN: &[(&str, &[u8])] = &[
     ),
     #[cfg(feature = "learned")]
     (
-        "learned/takeover/policy.safetensors",
-        include_bytes!("../planners/learned/takeover/policy.safetensors"),
+        "learned/paper_dagger/policy.safetensors",
+        include_bytes!("../planners/learned/paper_dagger/policy.safetensors"),
     ),
 ];
 

@@ -548,7 +548,18 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
             "planners/learned/{folder}/policy.safetensors"
         )))
     };
-    // The paper's Gaussian head (`learned_paper`): cloning, PPO, takeover.
+    // The paper's Gaussian head (`learned_paper`): one run at the paper's
+    // budget, cloning with DAgger and then PPO, from a fresh network.
+    let spec = LearnedConfig::load(Path::new("planners/learned_paper.toml")).unwrap();
+    assert_eq!(
+        spec.weights,
+        Path::new("learned/paper_dagger/policy.safetensors")
+    );
+    let paper = stage("paper_dagger.toml");
+    assert_eq!(paper.initial_weights, None);
+    assert!(paper.cloning.dagger_rounds > 0 && paper.ppo.iterations > 0);
+    // Its earlier, smaller-budget chain (cloning, PPO, takeover), kept as
+    // the record of what a twentieth of the budget gave.
     let (cloning, ppo, takeover) = (
         stage("train.toml"),
         stage("ppo.toml"),
@@ -558,12 +569,7 @@ fn the_shipped_recipes_chain_their_stages_into_the_shipped_networks() {
     assert_eq!(ppo.initial_weights, weights("cloned"));
     assert_eq!(takeover.initial_weights, weights("ppo"));
     assert!(takeover.cloning.takeover.is_some() && takeover.ppo.iterations == 0);
-    let spec = LearnedConfig::load(Path::new("planners/learned_paper.toml")).unwrap();
-    assert_eq!(
-        spec.weights,
-        Path::new("learned/takeover/policy.safetensors")
-    );
-    for recipe in [&cloning, &ppo, &takeover] {
+    for recipe in [&paper, &cloning, &ppo, &takeover] {
         assert_eq!(recipe.network, spec.network);
         assert!(recipe.network.action_grid().is_none());
     }
