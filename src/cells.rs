@@ -64,9 +64,19 @@ impl CellSet {
         })
     }
 
-    /// Sum of `values[c]` over the cells `c` of the set.
+    /// Sum of `values[c]` over the cells `c` of the set, in increasing
+    /// order of `c` (as `iter().map(…).sum()`, which starts from −0, but
+    /// without the iterator adapters: this is MCTS's inner loop).
     pub fn sum_over(&self, values: &[f64]) -> f64 {
-        self.iter().map(|c| values[c]).sum()
+        let mut sum = -0.0;
+        for (k, &word) in self.words.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                sum += values[k * 64 + bits.trailing_zeros() as usize];
+                bits &= bits - 1;
+            }
+        }
+        sum
     }
 }
 

@@ -77,7 +77,9 @@ pub struct TableArgs {
     #[arg(long, value_delimiter = ',')]
     pub obstacles: Option<Vec<usize>>,
     /// Planners, comma-separated, in table order; `NAME=FILE` adds a policy
-    /// file (.pt TorchScript or .safetensors weights) as a row named NAME.
+    /// file (.pt TorchScript or .safetensors weights) as a row named NAME;
+    /// `NAME:KEY=VALUE[:KEY=VALUE…]` runs a shipped planner with settings
+    /// over its file (`mcts:iterations=25`) as a row of that whole name.
     #[arg(long, value_delimiter = ',', default_values_t = planners::table_planners())]
     pub planners: Vec<String>,
     /// Output folder.
@@ -500,7 +502,7 @@ fn check_sweep(
     for p in planner_names {
         if !files.knows(p) {
             bail!(
-                "unknown planner `{p}`; known planners: {} (or NAME=FILE for a policy file)",
+                "unknown planner `{p}`; known planners: {} (or NAME=FILE for a policy file, NAME:KEY=VALUE for a planner with a setting changed)",
                 planners::all_planners().join(", ")
             );
         }

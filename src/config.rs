@@ -15,8 +15,10 @@ use serde::{Deserialize, Serialize};
 // The controllers' sections live in their own file; they are part of this
 // module's interface like every other section.
 mod control;
+mod overrides;
 
 pub use control::{MpcConfig, PursuitConfig};
+pub use overrides::Overrides;
 
 /// A configuration or input file that could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -84,9 +86,7 @@ pub trait Validate {
 
 /// Reads a TOML file into `T` and validates it, naming the file in every error.
 pub fn load_validated<T: DeserializeOwned + Validate>(path: &Path) -> Result<T, ConfigError> {
-    let value: T = read_toml(path)?;
-    value.validate().map_err(|e| e.in_file(path))?;
-    Ok(value)
+    Overrides::none().load(path)
 }
 
 /// Parses TOML text; `path` is only used to name the source in errors.

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
-use crate::config::{ExperimentConfig, PursuitConfig};
+use crate::config::{ExperimentConfig, Overrides, PursuitConfig};
 use crate::control::{self, Controller, MpcController, PursuitController};
 use crate::episode::{self, EpisodeRecord, Trace};
 use crate::recommender::{
@@ -28,9 +28,13 @@ pub struct Planner {
     /// Whether it is a row of the table (the paper's three, and frontier
     /// exploration beside them, which has no published value).
     pub in_table: bool,
-    build: fn(&PlannerFiles, &ExperimentConfig) -> anyhow::Result<Box<dyn ViewpointRecommender>>,
+    build: fn(
+        &PlannerFiles,
+        &Overrides,
+        &ExperimentConfig,
+    ) -> anyhow::Result<Box<dyn ViewpointRecommender>>,
     /// Files its configuration names (the learned policy's weights).
-    named_files: fn(&PlannerFiles) -> anyhow::Result<Vec<PathBuf>>,
+    named_files: fn(&PlannerFiles, &Overrides) -> anyhow::Result<Vec<PathBuf>>,
 }
 
 const MCTS_TOML: &str = "mcts.toml";
@@ -45,29 +49,31 @@ pub const PLANNERS: &[Planner] = &[
         name: names::MCTS,
         config_file: Some(MCTS_TOML),
         in_table: true,
-        build: |files, _| {
-            let cfg = MctsConfig::load(&files.path(MCTS_TOML))?;
+        build: |files, overrides, _| {
+            let cfg: MctsConfig = overrides.load(&files.path(MCTS_TOML))?;
             Ok(Box::new(MctsRecommender::new(cfg)))
         },
-        named_files: |_| Ok(Vec::new()),
+        named_files: |_, _| Ok(Vec::new()),
     },
     Planner {
         name: names::GREEDY,
         config_file: Some(GREEDY_TOML),
         in_table: true,
-        build: |files, _| {
-            let cfg = GreedyConfig::load(&files.path(GREEDY_TOML))?;
+        build: |files, overrides, _| {
+            let cfg: GreedyConfig = overrides.load(&files.path(GREEDY_TOML))?;
             Ok(Box::new(GreedyRecommender::new(cfg)))
         },
-        named_files: |_| Ok(Vec::new()),
+        named_files: |_, _| Ok(Vec::new()),
     },
     #[cfg(feature = "learned")]
     Planner {
         name: names::LEARNED,
         config_file: Some(LEARNED_TOML),
         in_table: true,
-        build: |files, experiment| learned_policy(names::LEARNED, LEARNED_TOML, files, experiment),
-        named_files: |files| learned_weights(LEARNED_TOML, files),
+        build: |files, overrides, experiment| {
+            learned_policy(names::LEARNED, LEARNED_TOML, files, overrides, experiment)
+        },
+        named_files: |files, overrides| learned_weights(LEARNED_TOML, files, overrides),
     },
     #[cfg(feature = "learned")]
     Planner {
@@ -75,28 +81,34 @@ pub const PLANNERS: &[Planner] = &[
         config_file: Some(LEARNED_PAPER_TOML),
         // The paper's method, a row beside our grid-head variant.
         in_table: true,
-        build: |files, experiment| {
-            learned_policy(names::LEARNED_PAPER, LEARNED_PAPER_TOML, files, experiment)
+        build: |files, overrides, experiment| {
+            learned_policy(
+                names::LEARNED_PAPER,
+                LEARNED_PAPER_TOML,
+                files,
+                overrides,
+                experiment,
+            )
         },
-        named_files: |files| learned_weights(LEARNED_PAPER_TOML, files),
+        named_files: |files, overrides| learned_weights(LEARNED_PAPER_TOML, files, overrides),
     },
     Planner {
         name: names::FRONTIER,
         config_file: Some(FRONTIER_TOML),
         // Beyond the paper's table: the classical baseline it lacks.
         in_table: true,
-        build: |files, _| {
-            let cfg = FrontierConfig::load(&files.path(FRONTIER_TOML))?;
+        build: |files, overrides, _| {
+            let cfg: FrontierConfig = overrides.load(&files.path(FRONTIER_TOML))?;
             Ok(Box::new(FrontierRecommender::new(cfg)))
         },
-        named_files: |_| Ok(Vec::new()),
+        named_files: |_, _| Ok(Vec::new()),
     },
     Planner {
         name: names::RANDOM,
         config_file: None,
         in_table: false,
-        build: |_, _| Ok(Box::new(RandomRecommender::default())),
-        named_files: |_| Ok(Vec::new()),
+        build: |_, _, _| Ok(Box::new(RandomRecommender::default())),
+        named_files: |_, _| Ok(Vec::new()),
     },
 ];
 
@@ -106,18 +118,28 @@ fn learned_policy(
     name: &str,
     config_file: &str,
     files: &PlannerFiles,
+    overrides: &Overrides,
     experiment: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
-    let policy =
-        crate::learned::LearnedRecommender::from_config(&files.path(config_file), experiment)?;
+    let policy = crate::learned::LearnedRecommender::from_config_with(
+        &files.path(config_file),
+        overrides,
+        experiment,
+    )?;
     Ok(Box::new(policy.named(name)))
 }
 
 /// The weights file a learned policy's `config_file` names.
 #[cfg(feature = "learned")]
-fn learned_weights(config_file: &str, files: &PlannerFiles) -> anyhow::Result<Vec<PathBuf>> {
+fn learned_weights(
+    config_file: &str,
+    files: &PlannerFiles,
+    overrides: &Overrides,
+) -> anyhow::Result<Vec<PathBuf>> {
     let config = files.path(config_file);
-    let weights = crate::learned::LearnedConfig::load(&config)?.weights;
+    let weights = overrides
+        .load::<crate::learned::LearnedConfig>(&config)?
+        .weights;
     Ok(vec![
         crate::learned::policy::weights_dir(&config).join(weights)
     ])
@@ -289,15 +311,45 @@ impl PlannerFiles {
         self.dir.join(file)
     }
 
-    /// Whether `name` is a registered planner or one of the named policies.
+    /// Whether the row `name` is of a registered planner or one of the named policies.
     pub fn knows(&self, name: &str) -> bool {
-        registered(name).is_some() || self.policies.contains_key(name)
+        let planner = planner_of(name);
+        registered(planner).is_some() || self.policies.contains_key(planner)
     }
 
-    /// Whether `name` runs a network on libtorch, whose kernels may round
-    /// differently on another CPU.
+    /// Whether the row `name` runs a network on libtorch, whose kernels may
+    /// round differently on another CPU.
     pub fn runs_libtorch(&self, name: &str) -> bool {
-        is_learned(name) || self.policies.contains_key(name)
+        let planner = planner_of(name);
+        is_learned(planner) || self.policies.contains_key(planner)
+    }
+}
+
+/// The planner of a row: `mcts` for both `mcts` and `mcts:iterations=25`.
+pub fn planner_of(row: &str) -> &str {
+    row.split_once(':').map_or(row, |(planner, _)| planner)
+}
+
+/// A row's planner and the settings it lays over that planner's
+/// configuration file: `mcts:iterations=25:rollouts=5` is `mcts` with
+/// `iterations = 25` and `rollouts = 5` over `mcts.toml`. Such a row keeps
+/// its whole name in reports and file names, and its episodes take the
+/// planner's seeds, so rows of one planner differ only by their settings.
+pub fn split_row(row: &str) -> anyhow::Result<(&str, Overrides)> {
+    let Some((planner, settings)) = row.split_once(':') else {
+        return Ok((row, Overrides::none()));
+    };
+    let overrides = Overrides::parse(settings).map_err(|e| anyhow::anyhow!("`{row}`: {e}"))?;
+    match registered(planner) {
+        Some(p) if p.config_file.is_none() => {
+            bail!("`{row}`: planner `{planner}` has no settings to override")
+        }
+        Some(_) => Ok((planner, overrides)),
+        None if is_learned(planner) => Ok((planner, overrides)),
+        None => bail!(
+            "`{row}`: settings override a shipped planner's file, and `{planner}` is none of {}",
+            all_planners().join(", ")
+        ),
     }
 }
 
@@ -310,7 +362,12 @@ pub fn parse_entries(
     let mut names = Vec::new();
     let mut policies = BTreeMap::new();
     for entry in entries {
-        let Some((name, path)) = entry.split_once('=') else {
+        let Some((name, path)) = entry
+            .split_once('=')
+            .filter(|(name, _)| !name.contains(':'))
+        else {
+            // A planner, or a planner with settings (`mcts:iterations=25`).
+            split_row(entry)?;
             names.push(entry.clone());
             continue;
         };
@@ -339,11 +396,12 @@ pub fn recommender(
     files: &PlannerFiles,
     experiment: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
+    let (name, overrides) = split_row(name)?;
     if let Some(path) = files.policies.get(name) {
         return policy_file_recommender(name, path, files, experiment);
     }
     match registered(name) {
-        Some(planner) => (planner.build)(files, experiment),
+        Some(planner) => (planner.build)(files, &overrides, experiment),
         None if is_learned(name) => bail!(
             "planner `{name}` needs libtorch: rebuild with the `learned` feature (the default; see README)"
         ),
@@ -384,6 +442,7 @@ fn policy_file_recommender(
 /// policy, its weights. A sweep fingerprints them so that changed files are
 /// never mixed into old rows.
 pub fn defining_files(name: &str, files: &PlannerFiles) -> anyhow::Result<Vec<PathBuf>> {
+    let (name, overrides) = split_row(name)?;
     if let Some(path) = files.policies.get(name) {
         return Ok(vec![files.path(LEARNED_TOML), path.clone()]);
     }
@@ -395,7 +454,7 @@ pub fn defining_files(name: &str, files: &PlannerFiles) -> anyhow::Result<Vec<Pa
         .map(|f| files.path(f))
         .into_iter()
         .collect();
-    out.extend((planner.named_files)(files)?);
+    out.extend((planner.named_files)(files, &overrides)?);
     Ok(out)
 }
 
@@ -439,8 +498,8 @@ pub fn controller(
     }
 }
 
-/// Runs the recommender `planner` with the controller `controller` on
-/// `scene`: one episode, traced if asked.
+/// Runs the row `planner` (a planner, with settings or not) with the
+/// controller `controller` on `scene`: one episode, traced if asked.
 pub fn run_episode(
     planner: &str,
     controller: &str,
@@ -451,13 +510,15 @@ pub fn run_episode(
 ) -> anyhow::Result<(EpisodeRecord, Option<Trace>)> {
     let mut recommender = recommender(planner, files, experiment)?;
     let mut controller = self::controller(controller, experiment)?;
-    episode::run_episode(
+    let (mut record, trace) = episode::run_episode(
         scene,
         experiment,
         recommender.as_mut(),
         controller.as_mut(),
         record_trace,
-    )
+    )?;
+    record.planner = planner.to_string();
+    Ok((record, trace))
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use tch::{nn, CModule, Device, IValue, Kind, Tensor};
 use super::network::{
     load_weights, LstmState, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
 };
-use crate::config::{check, read_toml, ConfigError, ExperimentConfig, Invalid};
+use crate::config::{check, ConfigError, ExperimentConfig, Invalid, Overrides, Validate};
 use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
 use crate::recommender::{names, PlanningContext, ViewpointRecommender};
@@ -46,12 +46,12 @@ impl Default for LearnedConfig {
 
 impl LearnedConfig {
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let cfg: Self = read_toml(path)?;
-        cfg.validate().map_err(|e| e.in_file(path))?;
-        Ok(cfg)
+        Overrides::none().load(path)
     }
+}
 
-    pub fn validate(&self) -> Result<(), Invalid> {
+impl Validate for LearnedConfig {
+    fn validate(&self) -> Result<(), Invalid> {
         check::at_least("torch_threads", self.torch_threads, 1)?;
         check::at_least(
             "torchscript_lstm_hidden",
@@ -110,7 +110,16 @@ pub struct LearnedRecommender {
 impl LearnedRecommender {
     /// Reads a `learned.toml` and loads the policy it names (relative to the file's folder).
     pub fn from_config(config_file: &Path, config: &ExperimentConfig) -> anyhow::Result<Self> {
-        let cfg = LearnedConfig::load(config_file)?;
+        Self::from_config_with(config_file, &Overrides::none(), config)
+    }
+
+    /// [`from_config`](Self::from_config) with `overrides` laid over the file.
+    pub fn from_config_with(
+        config_file: &Path,
+        overrides: &Overrides,
+        config: &ExperimentConfig,
+    ) -> anyhow::Result<Self> {
+        let cfg: LearnedConfig = overrides.load(config_file)?;
         tch::set_num_threads(cfg.torch_threads as i32);
         Self::load(&weights_dir(config_file).join(&cfg.weights), &cfg, config)
     }

@@ -96,12 +96,31 @@ impl Validate for MctsConfig {
     }
 }
 
+/// A motion primitive: forward speed v (m/s) and yaw rate ω (rad/s) held
+/// for the primitive's duration.
+#[derive(Debug, Clone, Copy)]
+struct Primitive {
+    speed_mps: f64,
+    yaw_rate_radps: f64,
+}
+
 impl MctsConfig {
-    fn primitives(&self) -> Vec<(f64, f64)> {
+    /// Every (speed, yaw rate), speeds outer: the children's order.
+    fn primitives(&self) -> Vec<Primitive> {
         self.speeds_mps
             .iter()
-            .flat_map(|&v| self.yaw_rates_radps.iter().map(move |&w| (v, w)))
+            .flat_map(|&v| {
+                self.yaw_rates_radps.iter().map(move |&w| Primitive {
+                    speed_mps: v,
+                    yaw_rate_radps: w,
+                })
+            })
             .collect()
+    }
+
+    /// Integration sub-steps in one primitive.
+    fn substeps(&self) -> usize {
+        (self.primitive_duration_s / self.substep_s).round() as usize
     }
 }
 
@@ -112,13 +131,22 @@ pub struct Pose {
     pub heading: f64,
 }
 
+/// The best rollout found below a node: its reward (nats) and where its
+/// poses are kept (see [`MctsRecommender::plan`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Best {
+    pub reward: f64,
+    plan: usize,
+}
+
 /// A search-tree node.
 #[derive(Debug, Clone)]
 pub struct Node {
     pub pose: Pose,
     pub depth: usize,
     pub parent: Option<usize>,
-    pub children: Vec<usize>,
+    /// The children, which expansion adds side by side in the tree.
+    pub children: std::ops::Range<usize>,
     pub expanded: bool,
     /// Cells visible at the end of each primitive from the root to here.
     pub seen: CellSet,
@@ -126,8 +154,8 @@ pub struct Node {
     pub visits: f64,
     /// Discounted mean rollout reward μ, nats.
     pub mean: f64,
-    /// Best rollout below this node: its reward and its poses from the root.
-    pub best: Option<(f64, Vec<Pose>)>,
+    /// Best rollout below this node.
+    pub best: Option<Best>,
 }
 
 impl Node {
@@ -137,7 +165,7 @@ impl Node {
             pose,
             depth,
             parent,
-            children: Vec::new(),
+            children: 0..0,
             expanded: false,
             seen,
             visits: 0.0,
@@ -149,10 +177,15 @@ impl Node {
 
 /// The discounted UCT score of a child (∞ when unvisited, so those come first).
 pub fn uct(mean: f64, visits: f64, parent_visits: f64, exploration: f64) -> f64 {
+    uct_with_log(mean, visits, parent_visits.max(1.0).ln(), exploration)
+}
+
+/// [`uct`] with ln(max(1, parent visits)) computed once for all children.
+fn uct_with_log(mean: f64, visits: f64, log_parent_visits: f64, exploration: f64) -> f64 {
     if visits <= 0.0 {
         return f64::INFINITY;
     }
-    mean + 2.0 * exploration * (2.0 * parent_visits.max(1.0).ln() / visits).sqrt()
+    mean + 2.0 * exploration * (2.0 * log_parent_visits / visits).sqrt()
 }
 
 /// The discounted backup of one reward into (μ, N):
@@ -166,21 +199,33 @@ pub fn backup(mean: f64, visits: f64, reward: f64, discount: f64) -> (f64, f64) 
 
 pub struct MctsRecommender {
     cfg: MctsConfig,
-    primitives: Vec<(f64, f64)>,
+    motion: Motion,
     rng: ChaCha8Rng,
     cache: VisibilityCache,
     tree: Vec<Node>,
+    /// The poses of every node's best rollout, `horizon` per plan, from
+    /// the root's first child on; kept between calls for their capacity.
+    plans: Vec<Pose>,
+    /// Scratch of one call: the primitives' end poses from the leaf rolled
+    /// out from, and the rollout poses.
+    successors: Successors,
+    rollout: Vec<Pose>,
+    best_rollout: Vec<Pose>,
     distribution: Vec<(f64, Vec<Pose>)>,
 }
 
 impl MctsRecommender {
     pub fn new(cfg: MctsConfig) -> Self {
         Self {
-            primitives: cfg.primitives(),
+            motion: Motion::new(&cfg),
             cfg,
             rng: ChaCha8Rng::seed_from_u64(0),
             cache: VisibilityCache::default(),
             tree: Vec::new(),
+            plans: Vec::new(),
+            successors: Successors::default(),
+            rollout: Vec::new(),
+            best_rollout: Vec::new(),
             distribution: Vec::new(),
         }
     }
@@ -190,6 +235,11 @@ impl MctsRecommender {
         &self.tree
     }
 
+    /// The poses of a best rollout, from the root's first child to the horizon.
+    pub fn plan(&self, best: &Best) -> &[Pose] {
+        &self.plans[best.plan..best.plan + self.cfg.horizon]
+    }
+
     /// Dec-MCTS's action distribution of the latest call: the best plans of
     /// the top nodes by μ with probabilities ∝ μ². This is what robots
     /// exchange in the multi-robot algorithm.
@@ -197,25 +247,11 @@ impl MctsRecommender {
         &self.distribution
     }
 
-    /// The end pose of primitive `(v, ω)` from `pose`, or `None` if infeasible.
-    fn apply(&self, world: &World, min_edf: f64, pose: Pose, (v, w): (f64, f64)) -> Option<Pose> {
-        let steps = (self.cfg.primitive_duration_s / self.cfg.substep_s).round() as usize;
-        let dt = self.cfg.substep_s;
-        let mut p = pose;
-        for _ in 0..steps {
-            p.heading += w * dt;
-            p.position += v * dt * Vec2::new(p.heading.cos(), p.heading.sin());
-            if v != 0.0 && !world.clear_at(p.position, min_edf) {
-                return None;
-            }
-        }
-        Some(p)
-    }
-
     /// Rebuilds the tree from the robot's pose: every iteration selects a
     /// node, expands it, rolls out from the new leaf and backs the result up.
     fn grow(&mut self, ctx: &PlanningContext<'_>) {
         self.tree.clear();
+        self.plans.clear();
         let root = Pose {
             position: ctx.state.position,
             heading: ctx.state.heading,
@@ -235,22 +271,17 @@ impl MctsRecommender {
     fn select(&self) -> usize {
         let mut at = 0;
         while self.tree[at].expanded && !self.tree[at].children.is_empty() {
-            let parent_visits = self.tree[at].visits;
-            at = *self.tree[at]
-                .children
-                .iter()
-                .max_by(|&&a, &&b| {
-                    let score = |k: usize| {
-                        uct(
-                            self.tree[k].mean,
-                            self.tree[k].visits,
-                            parent_visits,
-                            self.cfg.exploration,
-                        )
-                    };
-                    score(a).total_cmp(&score(b)).then(b.cmp(&a))
-                })
-                .expect("non-empty");
+            let log_parent_visits = self.tree[at].visits.max(1.0).ln();
+            let mut best = (f64::NEG_INFINITY, usize::MAX);
+            for k in self.tree[at].children.clone() {
+                let n = &self.tree[k];
+                let score = uct_with_log(n.mean, n.visits, log_parent_visits, self.cfg.exploration);
+                // Strictly greater: the first of equal scores stays.
+                if best.1 == usize::MAX || score.total_cmp(&best.0).is_gt() {
+                    best = (score, k);
+                }
+            }
+            at = best.1;
         }
         at
     }
@@ -262,88 +293,108 @@ impl MctsRecommender {
         if self.tree[at].expanded || self.tree[at].depth >= self.cfg.horizon {
             return at;
         }
-        let min_edf = ctx.config.viewpoint_min_edf_m();
         self.tree[at].expanded = true;
-        for k in 0..self.primitives.len() {
-            let Some(pose) = self.apply(ctx.world, min_edf, self.tree[at].pose, self.primitives[k])
-            else {
+        let min_edf = ctx.config.viewpoint_min_edf_m();
+        let first = self.tree.len();
+        for k in 0..self.motion.primitives.len() {
+            let Some(end) = self.motion.apply(ctx.world, min_edf, self.tree[at].pose, k) else {
                 continue;
             };
             let seen = self.tree[at].seen.union(self.cache.get(
                 ctx.world,
                 &ctx.config.sensor,
-                pose.position,
+                end.position,
             ));
-            let child = Node::new(pose, self.tree[at].depth + 1, Some(at), seen);
-            self.tree.push(child);
-            let id = self.tree.len() - 1;
-            self.tree[at].children.push(id);
+            self.tree
+                .push(Node::new(end, self.tree[at].depth + 1, Some(at), seen));
         }
-        self.tree[at].children.first().copied().unwrap_or(at)
+        self.tree[at].children = first..self.tree.len();
+        if self.tree[at].children.is_empty() {
+            at
+        } else {
+            first
+        }
     }
 
     /// Simulation: `rollouts` random rollouts from node `from` to the horizon.
-    /// Returns their mean reward and the best of them with its poses from
-    /// the root.
-    fn simulate(
-        &mut self,
-        ctx: &PlanningContext<'_>,
-        from: usize,
-    ) -> (f64, Option<(f64, Vec<Pose>)>) {
+    /// Returns their mean reward and the best of them (its poses from the
+    /// root appended to the plans).
+    fn simulate(&mut self, ctx: &PlanningContext<'_>, from: usize) -> (f64, Option<Best>) {
         let (world, sensor) = (ctx.world, &ctx.config.sensor);
         let min_edf = ctx.config.viewpoint_min_edf_m();
-        let leaf = &self.tree[from];
+        let (leaf_pose, leaf_seen, leaf_depth) = {
+            let leaf = &self.tree[from];
+            (leaf.pose, leaf.seen, leaf.depth)
+        };
+        let mut rollout = std::mem::take(&mut self.rollout);
+        let mut best_rollout = std::mem::take(&mut self.best_rollout);
+        self.path_into(from, &mut rollout);
+        // Every rollout's first primitive starts from the leaf: computed once each.
+        let mut first_steps = std::mem::take(&mut self.successors);
+        first_steps.start(leaf_pose, self.motion.primitives.len());
         let mut total = 0.0;
-        let mut best: Option<(f64, Vec<Pose>)> = None;
-        let path_to_leaf = self.path(from);
+        let mut best_reward: Option<f64> = None;
         for _ in 0..self.cfg.rollouts {
-            let mut pose = leaf.pose;
-            let mut seen = leaf.seen;
-            let mut path = path_to_leaf.clone();
-            for _ in leaf.depth..self.cfg.horizon {
-                let k = self.rng.random_range(0..self.primitives.len());
+            let mut pose = leaf_pose;
+            let mut seen = leaf_seen;
+            rollout.truncate(leaf_depth);
+            for step in leaf_depth..self.cfg.horizon {
+                let k = self.rng.random_range(0..self.motion.primitives.len());
+                let next = if step == leaf_depth {
+                    first_steps.end(k, &mut self.motion, world, min_edf)
+                } else {
+                    self.motion.apply(world, min_edf, pose, k)
+                };
                 // An infeasible random primitive means "stay".
-                if let Some(next) = self.apply(world, min_edf, pose, self.primitives[k]) {
+                if let Some(next) = next {
                     pose = next;
                     seen.union_with(self.cache.get(world, sensor, pose.position));
                 }
-                path.push(pose);
+                rollout.push(pose);
             }
             let r = seen.sum_over(ctx.information);
             total += r;
-            if best.as_ref().is_none_or(|b| r > b.0) {
-                best = Some((r, path));
+            if best_reward.is_none_or(|b| r > b) {
+                best_reward = Some(r);
+                best_rollout.clone_from(&rollout);
             }
         }
+        let best = best_reward.map(|reward| {
+            let plan = self.plans.len();
+            self.plans.extend_from_slice(&best_rollout);
+            Best { reward, plan }
+        });
+        self.successors = first_steps;
+        self.rollout = rollout;
+        self.best_rollout = best_rollout;
         (total / self.cfg.rollouts as f64, best)
     }
 
     /// Backup from `leaf` to the root: the discounted mean of every node
     /// on the way takes `mean_reward`, and each keeps the better of its
     /// best rollout and `best`.
-    fn back_up(&mut self, leaf: usize, mean_reward: f64, best: Option<(f64, Vec<Pose>)>) {
+    fn back_up(&mut self, leaf: usize, mean_reward: f64, best: Option<Best>) {
         let mut node = Some(leaf);
         while let Some(k) = node {
             let n = &mut self.tree[k];
             (n.mean, n.visits) = backup(n.mean, n.visits, mean_reward, self.cfg.discount);
-            if let Some(b) = &best {
-                if n.best.as_ref().is_none_or(|nb| b.0 > nb.0) {
-                    n.best = Some(b.clone());
+            if let Some(b) = best {
+                if n.best.is_none_or(|nb| b.reward > nb.reward) {
+                    n.best = Some(b);
                 }
             }
             node = n.parent;
         }
     }
 
-    /// Poses from the root's first child down to node `k`.
-    fn path(&self, mut k: usize) -> Vec<Pose> {
-        let mut poses = Vec::with_capacity(self.cfg.horizon);
+    /// Poses from the root's first child down to node `k`, into `poses`.
+    fn path_into(&self, mut k: usize, poses: &mut Vec<Pose>) {
+        poses.clear();
         while let Some(parent) = self.tree[k].parent {
             poses.push(self.tree[k].pose);
             k = parent;
         }
         poses.reverse();
-        poses
     }
 
     /// The reference node `k` stands for: the first pose of its best plan
@@ -355,7 +406,11 @@ impl MctsRecommender {
         self.tree[k]
             .best
             .as_ref()
-            .and_then(|(_, path)| path.iter().find(|p| (p.position - here).norm() > 1e-9))
+            .and_then(|b| {
+                self.plan(b)
+                    .iter()
+                    .find(|p| (p.position - here).norm() > 1e-9)
+            })
             .map_or(here, |p| p.position)
     }
 
@@ -377,9 +432,116 @@ impl MctsRecommender {
                 } else {
                     1.0 / nodes.len() as f64
                 };
-                (p, n.best.as_ref().expect("filtered").1.clone())
+                (p, self.plan(n.best.as_ref().expect("filtered")).to_vec())
             })
             .collect();
+    }
+}
+
+/// The motion primitives and how a pose moves along them.
+struct Motion {
+    primitives: Vec<Primitive>,
+    substeps: usize,
+    substep_s: f64,
+    directions: DirectionCache,
+}
+
+impl Motion {
+    fn new(cfg: &MctsConfig) -> Self {
+        Self {
+            primitives: cfg.primitives(),
+            substeps: cfg.substeps(),
+            substep_s: cfg.substep_s,
+            directions: DirectionCache::new(),
+        }
+    }
+
+    /// The end pose of primitive `k` from `pose`, or `None` if infeasible:
+    /// every sub-step turns by ω·dt and then moves by v·dt along the new
+    /// heading, and must stay clear of obstacles unless v = 0.
+    fn apply(&mut self, world: &World, min_edf: f64, pose: Pose, k: usize) -> Option<Pose> {
+        let p = self.primitives[k];
+        let dt = self.substep_s;
+        let mut end = pose;
+        if p.speed_mps == 0.0 {
+            // Turning on the spot: the position never changes.
+            for _ in 0..self.substeps {
+                end.heading += p.yaw_rate_radps * dt;
+            }
+            return Some(end);
+        }
+        for _ in 0..self.substeps {
+            end.heading += p.yaw_rate_radps * dt;
+            end.position += p.speed_mps * dt * self.directions.of(end.heading);
+            if !world.clear_at(end.position, min_edf) {
+                return None;
+            }
+        }
+        Some(end)
+    }
+}
+
+/// (cos θ, sin θ) of headings θ, remembered by θ's exact bits, so that a
+/// hit returns exactly what computing them would. The tree's headings
+/// recur: primitives of one yaw rate turn through the same headings
+/// whatever their speed, and so do the children of those ends.
+struct DirectionCache {
+    /// Direct-mapped: slot by a hash of the bits, (bits, direction).
+    slots: Vec<(u64, Vec2)>,
+}
+
+impl DirectionCache {
+    const SLOTS_LOG2: u32 = 12;
+
+    fn new() -> Self {
+        // The empty slot holds a NaN with its own (NaN) direction, which is
+        // also what computing it gives.
+        let nan = f64::from_bits(u64::MAX);
+        Self {
+            slots: vec![(u64::MAX, Vec2::new(nan.cos(), nan.sin())); 1 << Self::SLOTS_LOG2],
+        }
+    }
+
+    fn of(&mut self, heading: f64) -> Vec2 {
+        let bits = heading.to_bits();
+        // Fibonacci hashing: the top bits of the product mix every input bit.
+        let slot = (bits.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - Self::SLOTS_LOG2)) as usize;
+        let entry = &mut self.slots[slot];
+        if entry.0 != bits {
+            *entry = (bits, Vec2::new(heading.cos(), heading.sin()));
+        }
+        entry.1
+    }
+}
+
+/// The end poses of the primitives from one pose, each computed on first use.
+#[derive(Default)]
+struct Successors {
+    from: Pose,
+    /// Per primitive: its end pose (`None` if infeasible), once computed.
+    ends: Vec<Option<Option<Pose>>>,
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Self {
+            position: Vec2::zeros(),
+            heading: 0.0,
+        }
+    }
+}
+
+impl Successors {
+    /// Forgets what it had and starts over from `from`.
+    fn start(&mut self, from: Pose, primitives: usize) {
+        self.from = from;
+        self.ends.clear();
+        self.ends.resize(primitives, None);
+    }
+
+    /// The end pose of primitive `k` from the start pose, or `None` if infeasible.
+    fn end(&mut self, k: usize, motion: &mut Motion, world: &World, min_edf: f64) -> Option<Pose> {
+        *self.ends[k].get_or_insert_with(|| motion.apply(world, min_edf, self.from, k))
     }
 }
 
@@ -409,8 +571,7 @@ impl ViewpointRecommender for MctsRecommender {
         };
         let visited: Vec<usize> = root
             .children
-            .iter()
-            .copied()
+            .clone()
             .filter(|&k| self.tree[k].visits > 0.0)
             .collect();
         let total: f64 = visited.iter().map(|&k| self.tree[k].visits).sum();

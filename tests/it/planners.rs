@@ -257,8 +257,8 @@ fn mcts_alternatives_weigh_its_root_children_by_visits_and_hold_its_answer() {
             assert_eq!(alternatives.len(), tree[0].children.len());
             assert!((alternatives.iter().map(|(w, _)| w).sum::<f64>() - 1.0).abs() < 1e-9);
             // Weights in the proportion of the children's visits.
-            let visits: f64 = tree[0].children.iter().map(|&j| tree[j].visits).sum();
-            for (&(w, _), &k) in alternatives.iter().zip(&tree[0].children) {
+            let visits: f64 = tree[0].children.clone().map(|j| tree[j].visits).sum();
+            for (&(w, _), k) in alternatives.iter().zip(tree[0].children.clone()) {
                 assert!((w - tree[k].visits / visits).abs() < 1e-12);
             }
             // The answer is the alternative of the child the best plan starts with.
