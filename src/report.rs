@@ -240,6 +240,7 @@ pub fn table_markdown(
     let _ = writeln!(t, "\n## What the paper does not report\n");
     confidence_intervals(&mut t, manifest, summaries);
     paired_differences_to_baseline(&mut t, manifest, records);
+    reward_against_compute(&mut t, manifest, records);
     safety_line(&mut t, records);
     run_section(&mut t, manifest, provenance);
     t
@@ -354,6 +355,75 @@ fn paired_differences_to_baseline(
             })
             .collect();
         let _ = writeln!(t, "| {p} |{cells}");
+    }
+}
+
+/// What a row buys with its compute: its quality over all its episodes
+/// (every obstacle count) against the wall time of its recommender calls.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComputePoint {
+    pub planner: String,
+    pub episodes: usize,
+    /// Mean wall time of one recommender call, over all calls, s.
+    pub runtime_mean_s: f64,
+    pub reward_mean: f64,
+    /// 95 % half-width of the mean reward (normal approximation).
+    pub reward_ci95: f64,
+    pub failure_pct: f64,
+    /// 95 % half-width of the failure rate (normal approximation), points.
+    pub failure_ci95_pct: f64,
+}
+
+/// One [`ComputePoint`] per row of the sweep that has episodes, in table order.
+pub fn compute_points(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<ComputePoint> {
+    manifest
+        .planners
+        .iter()
+        .filter_map(|p| {
+            let rows: Vec<&EpisodeRecord> = records.iter().filter(|r| &r.planner == p).collect();
+            if rows.is_empty() {
+                return None;
+            }
+            let rewards: Vec<f64> = rows.iter().map(|r| r.reward).collect();
+            let (reward_mean, _, reward_ci95) = mean_std_ci(&rewards);
+            let n = rows.len() as f64;
+            let failed = rows.iter().filter(|r| !r.outcome.succeeded()).count() as f64 / n;
+            let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
+            let runtime: f64 = rows
+                .iter()
+                .map(|r| r.runtime_mean_s * r.policy_steps as f64)
+                .sum();
+            Some(ComputePoint {
+                planner: p.clone(),
+                episodes: rows.len(),
+                runtime_mean_s: runtime / calls.max(1) as f64,
+                reward_mean,
+                reward_ci95,
+                failure_pct: 100.0 * failed,
+                failure_ci95_pct: 100.0 * Z95 * (failed * (1.0 - failed) / n).sqrt(),
+            })
+        })
+        .collect()
+}
+
+fn reward_against_compute(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+    let _ = writeln!(t, "
+Reward against compute, every obstacle count pooled (runtime: mean wall time of one recommender call; ± 95 % CI, normal approximation; `plots/compute.png`):
+");
+    let _ = writeln!(t, "| method | episodes | runtime per call s | reward | failure % |");
+    let _ = writeln!(t, "|---|---|---|---|---|");
+    for c in compute_points(manifest, records) {
+        let _ = writeln!(
+            t,
+            "| {} | {} | {:.2e} | {:.2} ± {:.2} | {:.1} ± {:.1} |",
+            c.planner,
+            c.episodes,
+            c.runtime_mean_s,
+            c.reward_mean,
+            c.reward_ci95,
+            c.failure_pct,
+            c.failure_ci95_pct
+        );
     }
 }
 

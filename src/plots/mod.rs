@@ -14,7 +14,7 @@ mod gif;
 mod sweep;
 
 use gif::GifWriter;
-use sweep::{CompletionChart, PerCountChart, RuntimeChart, SweepData};
+use sweep::{CompletionChart, ComputeChart, PerCountChart, RuntimeChart, SweepData};
 
 use crate::belief::{entropy_bits, probability, BeliefMap};
 use crate::config::RobotConfig;
@@ -80,7 +80,7 @@ fn write_png_and_svg(stem: &Path, size: (u32, u32), chart: &impl Chart) -> anyho
     draw_on(SVGBackend::new(&svg, size).into_drawing_area(), chart, &svg)
 }
 
-/// Writes reward, failure, completion-time and runtime figures into `dir`.
+/// Writes reward, failure, completion-time, runtime and reward-against-compute figures into `dir`.
 pub fn sweep_figures(
     dir: &Path,
     manifest: &SweepManifest,
@@ -96,8 +96,13 @@ pub fn sweep_figures(
     write_png_and_svg(&dir.join("reward"), SIZE, &PerCountChart::reward(&data))?;
     write_png_and_svg(&dir.join("failure"), SIZE, &PerCountChart::failures(&data))?;
     write_png_and_svg(&dir.join("completion_time"), SIZE, &CompletionChart(&data))?;
-    write_png_and_svg(&dir.join("runtime"), SIZE, &RuntimeChart(&data))
+    write_png_and_svg(&dir.join("runtime"), SIZE, &RuntimeChart(&data))?;
+    let compute = ComputeChart(crate::report::compute_points(manifest, records));
+    write_png_and_svg(&dir.join("compute"), COMPUTE_SIZE, &compute)
 }
+
+/// Two panels side by side.
+const COMPUTE_SIZE: (u32, u32) = (1400, 620);
 
 /// What one picture of an episode shows.
 struct EpisodeView<'a> {

@@ -1,5 +1,5 @@
-//! The charts of a sweep: reward, failures, completion time and runtime,
-//! each a [`Chart`] drawn on any plotters backend.
+//! The charts of a sweep: reward, failures, completion time, runtime and
+//! reward against compute, each a [`Chart`] drawn on any plotters backend.
 
 use std::ops::Range;
 
@@ -8,7 +8,8 @@ use plotters::prelude::*;
 
 use super::{Axes, Chart, DrawResult, PALETTE};
 use crate::episode::EpisodeRecord;
-use crate::report::{published, quantile, PublishedRow, Summary};
+use crate::planners::planner_of;
+use crate::report::{published, quantile, ComputePoint, PublishedRow, Summary};
 use crate::sweep::SweepManifest;
 
 /// What the sweep charts are drawn from.
@@ -327,5 +328,117 @@ impl Chart for RuntimeChart<'_> {
             }
         }
         Ok(())
+    }
+}
+
+/// Reward and failure rate of every row against its runtime per call (log
+/// x), each with its 95 % interval: what quality a planner buys with its
+/// compute. Rows of one planner (`mcts`, `mcts:iterations=25`, …) share a
+/// colour and are labelled by their settings.
+pub(super) struct ComputeChart(pub Vec<ComputePoint>);
+
+impl Chart for ComputeChart {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let (left, right) = root.split_horizontally(root.dim_in_pixel().0 / 2);
+        self.panel(
+            &left,
+            "Reward against runtime per call (± 95 % CI)",
+            "reward",
+            f64::NEG_INFINITY,
+            |c| (c.reward_mean - c.reward_ci95, c.reward_mean, c.reward_mean + c.reward_ci95),
+        )?;
+        self.panel(
+            &right,
+            "Failures against runtime per call (± 95 % CI)",
+            "failure %",
+            0.0,
+            |c| {
+                (
+                    (c.failure_pct - c.failure_ci95_pct).max(0.0),
+                    c.failure_pct,
+                    c.failure_pct + c.failure_ci95_pct,
+                )
+            },
+        )
+    }
+}
+
+impl ComputeChart {
+    fn panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        caption: &str,
+        y_desc: &str,
+        y_floor: f64,
+        value: fn(&ComputePoint) -> (f64, f64, f64),
+    ) -> DrawResult<DB> {
+        let points = &self.0;
+        let runtimes = points.iter().map(|c| c.runtime_mean_s.max(RUNTIME_FLOOR_S));
+        let (x_lo, x_hi) = runtimes.fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        });
+        let (y_lo, y_hi) = points.iter().map(value).fold(
+            (f64::INFINITY, f64::NEG_INFINITY),
+            |(lo, hi), (l, _, h)| (lo.min(l), hi.max(h)),
+        );
+        let (x_lo, x_hi) = if x_lo <= x_hi { (x_lo / 2.0, x_hi * 3.0) } else { (1e-6, 1.0) };
+        let pad = ((y_hi - y_lo) * 0.08).max(0.5);
+        let y = if y_lo <= y_hi {
+            (y_lo - pad).max(y_floor)..(y_hi + pad)
+        } else {
+            0.0..1.0
+        };
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d((x_lo..x_hi).log_scale(), y)?;
+        chart
+            .configure_mesh()
+            .x_desc("runtime per recommender call, s (log)")
+            .y_desc(y_desc)
+            .x_label_formatter(&|x: &f64| format!("{x:.0e}"))
+            .draw()?;
+        let mut bases: Vec<&str> = Vec::new();
+        for c in points {
+            let base = planner_of(&c.planner);
+            if !bases.contains(&base) {
+                bases.push(base);
+            }
+            let color = PALETTE[bases.iter().position(|b| *b == base).expect("pushed") % PALETTE.len()];
+            let x = c.runtime_mean_s.max(RUNTIME_FLOOR_S);
+            let (lo, mid, hi) = value(c);
+            chart.draw_series(std::iter::once(ErrorBar::new_vertical(
+                x,
+                lo,
+                mid,
+                hi,
+                color.filled(),
+                8,
+            )))?;
+            chart.draw_series(std::iter::once(Circle::new((x, mid), 4, color.filled())))?;
+            let text = c.planner.split_once(':').map_or(c.planner.as_str(), |(_, s)| s);
+            chart.draw_series(std::iter::once(Text::new(
+                text.to_string(),
+                (x * 1.08, mid),
+                ("sans-serif", 12).into_font().color(&color),
+            )))?;
+        }
+        // One legend entry per planner, however many rows it has.
+        for (k, base) in bases.iter().enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+                .label(*base)
+                .legend(legend_box(color));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
     }
 }

@@ -763,3 +763,43 @@ fn a_row_whose_success_and_failure_disagree_is_refused_naming_it() {
         "{e}"
     );
 }
+
+/// A row with settings over a planner's file runs that planner with them,
+/// on the planner's seeds: at the file's own values it is the planner's
+/// row under another name, at other values another row; bad settings are
+/// refused naming the key.
+#[test]
+fn planner_settings_are_overridden_per_row() {
+    let d = tmp();
+    let out = path(&d, "rows");
+    ok(&table_args(
+        "2",
+        "1",
+        "mcts,mcts:iterations=100,mcts:iterations=5:rollouts=1",
+        &out,
+    ));
+    let rows = rows_without_runtimes(&out);
+    let of = |name: &str| -> Vec<Vec<String>> {
+        rows.iter()
+            .filter(|r| r[0] == name)
+            .map(|r| r[1..].to_vec())
+            .collect()
+    };
+    assert_eq!(of("mcts").len(), 2);
+    assert_eq!(of("mcts"), of("mcts:iterations=100"), "the file's own value");
+    assert_ne!(of("mcts"), of("mcts:iterations=5:rollouts=1"));
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("| mcts:iterations=5:rollouts=1 |"), "{table}");
+
+    for (row, says) in [
+        ("mcts:iteratoins=5", "unknown field `iteratoins`"),
+        ("mcts:iterations=0", "key `iterations`"),
+        ("mcts:iterations", "KEY=VALUE"),
+        ("random:speed=1", "no settings to override"),
+        ("nothing:iterations=1", "none of"),
+    ] {
+        let e = err(&table_args("1", "1", row, &path(&d, "bad")));
+        assert!(e.contains(says), "{row}: {e}");
+    }
+    assert!(!path(&d, "bad").join("episodes.csv").exists());
+}
