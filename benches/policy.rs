@@ -1,7 +1,9 @@
 //! One call of the learned recommender (observation tensors, both encoders,
 //! the LSTM step and the actor), on CPU with the shipped weights and
 //! `planners/learned.toml` settings, on states part-way through greedy
-//! episodes of the table's maps.
+//! episodes of the table's maps; and its two halves: building the
+//! observation (`policy_observation`) and the network on a built one
+//! (`policy_network`).
 
 mod common;
 
@@ -10,7 +12,7 @@ use wtln::config::ExperimentConfig;
 use wtln::control::MpcController;
 use wtln::episode::Episode;
 use wtln::generator;
-use wtln::learned::LearnedRecommender;
+use wtln::learned::{LearnedConfig, LearnedRecommender};
 use wtln::planners::PlannerFiles;
 use wtln::recommender::ViewpointRecommender;
 use wtln::world::Scene;
@@ -25,9 +27,10 @@ fn policy_step(c: &mut Criterion) {
         .iter()
         .map(|s| common::part_way(s, &cfg, 20, &mut mpc))
         .collect();
-    let mut policy =
-        LearnedRecommender::from_config(&PlannerFiles::default().path("learned.toml"), &cfg)
-            .expect("the shipped policy loads (planners/learned.toml)");
+    let config_file = PlannerFiles::default().path("learned.toml");
+    let mut policy = LearnedRecommender::from_config(&config_file, &cfg)
+        .expect("the shipped policy loads (planners/learned.toml)");
+    let grid = LearnedConfig::load(&config_file).unwrap().network.action_grid();
     policy.reset(&scenes[0].world, 0).unwrap();
     let mut k = 0;
     c.bench_function("policy_step", |b| {
@@ -38,6 +41,26 @@ fn policy_step(c: &mut Criterion) {
                     .recommend(&episodes[k % episodes.len()].context())
                     .unwrap(),
             )
+        })
+    });
+    c.bench_function("policy_observation", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(
+                episodes[k % episodes.len()]
+                    .context()
+                    .policy_observation(grid.as_ref()),
+            )
+        })
+    });
+    let observations: Vec<_> = episodes
+        .iter()
+        .map(|e| e.context().policy_observation(grid.as_ref()))
+        .collect();
+    c.bench_function("policy_network", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(policy.action(&observations[k % observations.len()]).unwrap())
         })
     });
 }

@@ -34,6 +34,11 @@ _OPTION_NAMES = (
 )
 
 
+#: The kinds of action: δ in metres (the paper's), δ scaled to [−1, 1]² (for
+#: learners that assume a unit Box), or a point of the action grid.
+_ACTIONS = ("delta", "unit", "grid")
+
+
 def _core(num_envs: int, threads: int | None, options: dict[str, Any]) -> VecCore:
     unknown = sorted(set(options) - set(_OPTION_NAMES))
     if unknown:
@@ -49,6 +54,9 @@ def _core(num_envs: int, threads: int | None, options: dict[str, Any]) -> VecCor
         obstacles = [obstacles]
     scenario = options.get("scenario")
     planners_dir = options.get("planners_dir")
+    action = str(options.get("action", "delta"))
+    if action not in _ACTIONS:
+        raise ValueError(f"action must be one of {', '.join(_ACTIONS)}, got {action!r}")
     return VecCore(
         num_envs,
         threads,
@@ -57,7 +65,8 @@ def _core(num_envs: int, threads: int | None, options: dict[str, Any]) -> VecCor
         None if obstacles is None else [int(n) for n in obstacles],
         int(options.get("map_seed", TRAINING_MAP_SEED)),
         int(options.get("map_count", TRAINING_MAPS_PER_COUNT)),
-        str(options.get("action", "delta")),
+        # The core steps δ in metres; `unit` actions are scaled in `_actions`.
+        "delta" if action == "unit" else action,
         int(options.get("grid_points_per_side", 17)),
         str(options.get("map_frame", "world")),
         bool(options.get("obstacle_map", False)),
@@ -68,9 +77,10 @@ def _core(num_envs: int, threads: int | None, options: dict[str, Any]) -> VecCor
 class _Batch:
     """The observation and step arrays of a core, allocated once."""
 
-    def __init__(self, core: VecCore, num_envs: int):
+    def __init__(self, core: VecCore, num_envs: int, unit_actions: bool):
         maps, local, state, feasible, half_extent = core.sizes()
         self.half_extent = half_extent
+        self.unit_actions = unit_actions
         self.grid_points = feasible
         self.maps = np.zeros((num_envs, *maps), dtype=np.float32)
         self.local = np.zeros((num_envs, 1, *local), dtype=np.float32)
@@ -99,15 +109,25 @@ class _Batch:
             obs["feasible"] = spaces.Box(0.0, 1.0, (self.grid_points,), np.float32)
             action: spaces.Space = spaces.Discrete(self.grid_points)
         else:
-            e = self.half_extent
+            e = 1.0 if self.unit_actions else self.half_extent
             action = spaces.Box(-e, e, (2,), np.float32)
         return spaces.Dict(obs), action
+
+    def action_masks(self) -> np.ndarray:
+        """Which points of the action grid are feasible now: (num_envs, G²) bool."""
+        if not self.grid_points:
+            raise ValueError('action masks exist for action="grid" only; this environment has a Box action')
+        return self.feasible > 0.5
 
 
 def _actions(batch: _Batch, actions: Any, num_envs: int) -> np.ndarray:
     if batch.grid_points:
         return np.ascontiguousarray(np.asarray(actions, dtype=np.int64).reshape(num_envs))
-    return np.ascontiguousarray(np.asarray(actions, dtype=np.float64).reshape(num_envs, 2))
+    delta = np.asarray(actions, dtype=np.float64).reshape(num_envs, 2)
+    if batch.unit_actions:
+        # The unit square onto the action square (the core clamps to it).
+        delta = delta * batch.half_extent
+    return np.ascontiguousarray(delta)
 
 
 def _record(row_json: str) -> dict[str, Any]:
@@ -118,8 +138,10 @@ class ExploreEnv(gym.Env):
     """One robot exploring one random map at a time (Lodel et al., ICRA 2022).
 
     Each step is one policy step (0.5 s): the action is a reference
-    displacement δ in metres (``action="delta"``, a Box over the ±4 m square)
-    or a point of the 17 × 17 lattice over that square (``action="grid"``);
+    displacement δ in metres (``action="delta"``, a Box over the ±4 m square),
+    the same scaled to the Box [−1, 1]² (``action="unit"``, which SB3,
+    CleanRL and RLlib assume), or a point of the 17 × 17 lattice over that
+    square (``action="grid"``, with ``action_masks()`` for MaskablePPO);
     the shared MPC drives the robot there for five 0.1 s steps, the robot
     measures, and the reward is the normalised mutual information gained.
     The episode terminates on the coverage goal or a collision and is
@@ -133,9 +155,19 @@ class ExploreEnv(gym.Env):
         super().__init__()
         threads = options.pop("threads", 1)
         self._core = _core(1, threads, options)
-        self._batch = _Batch(self._core, 1)
+        self._batch = _Batch(self._core, 1, options.get("action") == "unit")
         self.observation_space, self.action_space = self._batch.single_spaces()
         self._needs_reset = True
+
+    @property
+    def half_extent_m(self) -> float:
+        """Half the side of the action square, m: δ = unit action × this."""
+        return self._batch.half_extent
+
+    def action_masks(self) -> np.ndarray:
+        """The feasible points of the action grid now, (G²,) bool: the
+        convention of sb3-contrib's ``MaskablePPO`` (``action="grid"`` only)."""
+        return self._batch.action_masks()[0].copy()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -185,7 +217,7 @@ class ExploreVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, copy: bool = True, **options: Any):
         threads = options.pop("threads", None)
         self._core = _core(num_envs, threads, options)
-        self._batch = _Batch(self._core, num_envs)
+        self._batch = _Batch(self._core, num_envs, options.get("action") == "unit")
         self.num_envs = num_envs
         self.copy = copy
         self.single_observation_space, self.single_action_space = self._batch.single_spaces()
@@ -246,6 +278,16 @@ class ExploreVectorEnv(VectorEnv):
             b.truncated.copy() if copy else b.truncated,
             infos,
         )
+
+    @property
+    def half_extent_m(self) -> float:
+        """Half the side of the action square, m: δ = unit action × this."""
+        return self._batch.half_extent
+
+    def action_masks(self) -> np.ndarray:
+        """The feasible points of the action grid in every environment now,
+        (num_envs, G²) bool (``action="grid"`` only)."""
+        return self._batch.action_masks().copy()
 
     def expert(self, name: str) -> np.ndarray:
         """For every environment, the δ (m, world frame) that the built-in

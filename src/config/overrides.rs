@@ -135,7 +135,34 @@ fn set(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), Str
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::recommender::MctsConfig;
+    use crate::config::{check, Invalid};
+
+    /// A planner's settings, as a configuration file holds them.
+    #[derive(Debug, PartialEq, serde::Deserialize)]
+    #[serde(deny_unknown_fields, default)]
+    struct MctsConfig {
+        iterations: usize,
+        rollouts: usize,
+        exploration: f64,
+        discount: f64,
+    }
+
+    impl Default for MctsConfig {
+        fn default() -> Self {
+            Self {
+                iterations: 100,
+                rollouts: 10,
+                exploration: 1.0,
+                discount: 0.99,
+            }
+        }
+    }
+
+    impl Validate for MctsConfig {
+        fn validate(&self) -> Result<(), Invalid> {
+            check::at_least("iterations", self.iterations, 1)
+        }
+    }
 
     fn file(text: &str) -> tempfile::NamedTempFile {
         let f = tempfile::NamedTempFile::new().unwrap();

@@ -169,11 +169,13 @@ fn table_writes_the_contract_files_and_ignores_thread_count() {
     assert_eq!(rows[0][3], rows[1][3]);
     let table = std::fs::read_to_string(one.join("table.md")).unwrap();
     assert!(table.contains("| greedy |") && table.contains("(18.98 ± 2.25)"));
+    assert!(table.contains("Reward against compute"), "{table}");
     for f in [
         "reward",
         "failure",
         "completion_time",
         "runtime",
+        "compute",
         "trajectory_greedy_n1_map0",
     ] {
         for ext in ["png", "svg"] {
