@@ -20,3 +20,21 @@ def test_malloc_is_the_c_librarys():
     own = ctypes.CDLL(wtln._core.__file__)
     process = ctypes.CDLL(None)
     assert ctypes.cast(own.malloc, ctypes.c_void_p).value == ctypes.cast(process.malloc, ctypes.c_void_p).value
+
+
+def test_the_type_stub_names_what_the_extension_has():
+    """`_core.pyi` (shipped with `py.typed`) lists exactly the extension's
+    public methods, so type checkers and editors see the real API."""
+    import ast
+    from pathlib import Path
+
+    import wtln
+    from wtln import _core
+
+    package = Path(wtln.__file__).parent
+    assert (package / "py.typed").exists()
+    stub = ast.parse((package / "_core.pyi").read_text())
+    (core,) = [n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == "VecCore"]
+    stubbed = {f.name for f in core.body if isinstance(f, ast.FunctionDef) and f.name != "__init__"}
+    real = {name for name in dir(_core.VecCore) if not name.startswith("_")}
+    assert stubbed == real
