@@ -519,6 +519,12 @@ impl<'s> Episode<'s> {
         }
     }
 
+    /// The trace so far, if one is recorded (its final belief is set by
+    /// [`into_trace`](Self::into_trace)).
+    pub fn trace(&self) -> Option<&Trace> {
+        self.trace.as_ref()
+    }
+
     /// The trace, with the final belief, if one was recorded.
     pub fn into_trace(self) -> Option<Trace> {
         let belief = self.belief;

@@ -13,7 +13,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
 use numpy::{
-    PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray1,
+    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray1,
     PyReadwriteArray2, PyReadwriteArrayDyn,
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -93,7 +93,7 @@ type Sizes = ((usize, usize, usize), (usize, usize), usize, usize, f64);
 #[pymethods]
 impl VecCore {
     #[new]
-    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name))]
+    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -109,6 +109,7 @@ impl VecCore {
         map_frame: &str,
         obstacle_map: bool,
         planner_name: String,
+        record_frames: bool,
     ) -> PyResult<Self> {
         let scenario = match &scenario {
             Some(path) => {
@@ -148,6 +149,7 @@ impl VecCore {
                 obstacle_channel: obstacle_map,
             },
             planner_name,
+            record_frames,
         };
         let config = Arc::new(scenario.experiment);
         let experts = Arc::clone(&config);
@@ -252,6 +254,28 @@ impl VecCore {
         let out = slices(&mut buffers)?;
         py.detach(|| guarded(|| b.write_observations(out)))?;
         Ok((ended, reset))
+    }
+
+    /// Environment `env` now, drawn as a frame of the episode GIFs: (H, W, 3)
+    /// uint8. Needs a core made with `record_frames`.
+    fn render<'py>(&self, py: Python<'py>, env: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let mut guard = self.batch()?;
+        // `&mut`: a shared borrow is not `Send` (the experts are not `Sync`).
+        let b: &mut BatchEnv = &mut guard;
+        let pixels = py.detach(move || {
+            guarded(|| {
+                let e = b.envs().nth(env).ok_or_else(|| {
+                    anyhow::anyhow!("environment {env} of {}", b.num_envs())
+                })?;
+                let trace = e.episode().trace().ok_or_else(|| {
+                    anyhow::anyhow!("this environment was made without render_mode=\"rgb_array\"")
+                })?;
+                wtln::plots::episode_frame(e.scene(), &b.config().robot, trace, "wtln/Explore-v0")
+            })
+        })?;
+        let (w, h) = wtln::plots::ANIMATION_SIZE;
+        PyArray1::from_vec(py, pixels)
+            .reshape([h as usize, w as usize, 3])
     }
 
     /// The δ the built-in planner `name` recommends in every environment, (N, 2) float64, m.

@@ -13,7 +13,7 @@ import wtln
 @pytest.mark.parametrize("action", ["delta", "grid"])
 def test_single_env_passes_gymnasiums_checker(action):
     env = gym.make("wtln/Explore-v0", action=action)
-    check_env(env.unwrapped, skip_render_check=True)
+    check_env(env.unwrapped)
 
 
 def test_vector_env_spaces_shapes_and_dtypes():

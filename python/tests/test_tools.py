@@ -97,3 +97,35 @@ def test_maskable_ppo_runs_on_the_grid_env_without_a_wrapper():
         action, _ = model.predict(obs, action_masks=masks, deterministic=True)
         assert masks[int(action)], "the masked policy picks a feasible point"
         obs, *_ = env.step(int(action))
+
+
+def test_rgb_array_frames_show_the_episode_and_record_through_gymnasium(tmp_path):
+    env = gym.make("wtln/Explore-v0", render_mode="rgb_array")
+    assert env.metadata["render_fps"] == wtln.envs.RENDER_FPS
+    env.reset(seed=4)
+    first = env.render()
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    assert first.std() > 0, "the map is drawn"
+    env.step(np.array([3.0, 0.0], np.float32))
+    second = env.render()
+    assert second.shape == first.shape and (second != first).any(), "the robot moved, the belief changed"
+    assert gym.make("wtln/Explore-v0").unwrapped.render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        wtln.ExploreEnv(render_mode="video")
+    check = pytest.importorskip("gymnasium.utils.env_checker")
+    check.check_env(gym.make("wtln/Explore-v0", render_mode="rgb_array").unwrapped)
+
+    # gymnasium's frame collector, which RecordVideo is built on.
+    from gymnasium.wrappers import RenderCollection
+
+    collected = RenderCollection(gym.make("wtln/Explore-v0", render_mode="rgb_array"))
+    collected.reset(seed=1)
+    for _ in range(3):
+        collected.step(collected.action_space.sample())
+    frames = collected.render()
+    assert len(frames) == 4 and all(f.shape == first.shape for f in frames)
+
+    envs = wtln.ExploreVectorEnv(num_envs=2, render_mode="rgb_array")
+    envs.reset(seed=0)
+    frames = envs.render()
+    assert len(frames) == 2 and (frames[0] != frames[1]).any(), "two maps"

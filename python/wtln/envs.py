@@ -39,7 +39,18 @@ _OPTION_NAMES = (
 _ACTIONS = ("delta", "unit", "grid")
 
 
-def _core(num_envs: int, threads: int | None, options: dict[str, Any]) -> VecCore:
+#: Frames per second of a rendered episode: one frame per policy step (0.5 s).
+RENDER_FPS = 2
+_RENDER_MODES = ["rgb_array"]
+
+
+def _render_mode(render_mode: str | None) -> str | None:
+    if render_mode is not None and render_mode not in _RENDER_MODES:
+        raise ValueError(f"render_mode must be one of {_RENDER_MODES} or None, got {render_mode!r}")
+    return render_mode
+
+
+def _core(num_envs: int, threads: int | None, options: dict[str, Any], record_frames: bool = False) -> VecCore:
     unknown = sorted(set(options) - set(_OPTION_NAMES))
     if unknown:
         raise TypeError(
@@ -71,6 +82,7 @@ def _core(num_envs: int, threads: int | None, options: dict[str, Any]) -> VecCor
         str(options.get("map_frame", "world")),
         bool(options.get("obstacle_map", False)),
         str(options.get("planner_name", "python")),
+        record_frames,
     )
 
 
@@ -149,12 +161,13 @@ class ExploreEnv(gym.Env):
     the same fields as a row of ``episodes.csv``. See ``docs/python.md``.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": _RENDER_MODES, "render_fps": RENDER_FPS}
 
-    def __init__(self, **options: Any):
+    def __init__(self, render_mode: str | None = None, **options: Any):
         super().__init__()
+        self.render_mode = _render_mode(render_mode)
         threads = options.pop("threads", 1)
-        self._core = _core(1, threads, options)
+        self._core = _core(1, threads, options, record_frames=self.render_mode is not None)
         self._batch = _Batch(self._core, 1, options.get("action") == "unit")
         self.observation_space, self.action_space = self._batch.single_spaces()
         self._needs_reset = True
@@ -201,6 +214,14 @@ class ExploreEnv(gym.Env):
         ``greedy``, ``random``) recommends now."""
         return self._core.expert(name)[0]
 
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``, the episode now as an (H, W, 3)
+        uint8 frame drawn like the episode GIFs of ``wtln table`` (belief,
+        obstacles, path, viewpoints, reference, MPC plan, robot); else None."""
+        if self.render_mode is None:
+            return None
+        return self._core.render(0)
+
 
 class ExploreVectorEnv(VectorEnv):
     """``num_envs`` exploration environments stepped together in Rust, in
@@ -212,11 +233,12 @@ class ExploreVectorEnv(VectorEnv):
     each call returns copies, with ``copy=False`` the same arrays every step.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": _RENDER_MODES, "render_fps": RENDER_FPS}
 
-    def __init__(self, num_envs: int = 1, copy: bool = True, **options: Any):
+    def __init__(self, num_envs: int = 1, copy: bool = True, render_mode: str | None = None, **options: Any):
+        self.render_mode = _render_mode(render_mode)
         threads = options.pop("threads", None)
-        self._core = _core(num_envs, threads, options)
+        self._core = _core(num_envs, threads, options, record_frames=self.render_mode is not None)
         self._batch = _Batch(self._core, num_envs, options.get("action") == "unit")
         self.num_envs = num_envs
         self.copy = copy
@@ -297,6 +319,13 @@ class ExploreVectorEnv(VectorEnv):
         reset with the seed ``wtln`` gives that planner on the map, so
         following its advice at every step repeats ``wtln episode``."""
         return self._core.expert(name)
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """With ``render_mode="rgb_array"``, one (H, W, 3) uint8 frame per
+        environment (gymnasium 1.x's vector convention); else None."""
+        if self.render_mode is None:
+            return None
+        return tuple(self._core.render(i) for i in range(self.num_envs))
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> Any:
         """Calls method ``name`` (e.g. ``call("expert", "mcts")``), or reads an attribute."""

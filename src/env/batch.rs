@@ -41,6 +41,8 @@ pub struct BatchOptions {
     pub layout: MapLayout,
     /// The `planner` column of the records of finished episodes.
     pub planner_name: String,
+    /// Whether episodes keep their trace, so that they can be drawn.
+    pub record_frames: bool,
 }
 
 /// Sizes of one environment's observation, in floats.
@@ -164,7 +166,7 @@ impl BatchEnv {
                     let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[options.map_seed, i]));
                     let scene = draw_map(&maps, &options, &mut rng)?;
                     Ok(Slot {
-                        env: ExplorationEnv::new(Arc::clone(&config), scene)?,
+                        env: ExplorationEnv::new(Arc::clone(&config), scene, options.record_frames)?,
                         rng,
                         episode: 0,
                         ended: false,

@@ -155,17 +155,25 @@ pub struct ExplorationEnv {
     controller: MpcController,
     /// Sum of normalised step rewards of this episode.
     episode_return: f64,
+    /// Whether episodes keep their [`Trace`](crate::episode::Trace), for drawing them.
+    record_frames: bool,
 }
 
 impl ExplorationEnv {
-    /// An environment at the start of an episode on `scene`.
-    pub fn new(config: Arc<ExperimentConfig>, scene: Arc<Scene>) -> anyhow::Result<Self> {
+    /// An environment at the start of an episode on `scene`; its episodes
+    /// keep their trace if `record_frames` (which changes nothing else).
+    pub fn new(
+        config: Arc<ExperimentConfig>,
+        scene: Arc<Scene>,
+        record_frames: bool,
+    ) -> anyhow::Result<Self> {
         let mut controller = MpcController::for_experiment(&config)?;
         controller.reset(&scene.world, &scene.start);
         Ok(Self {
-            episode: LiveEpisode::start(scene, config, false),
+            episode: LiveEpisode::start(scene, config, record_frames),
             controller,
             episode_return: 0.0,
+            record_frames,
         })
     }
 
@@ -173,7 +181,7 @@ impl ExplorationEnv {
     pub fn restart(&mut self, scene: Arc<Scene>) {
         let config = Arc::clone(&self.episode.borrow_owner().config);
         self.controller.reset(&scene.world, &scene.start);
-        self.episode = LiveEpisode::start(scene, config, false);
+        self.episode = LiveEpisode::start(scene, config, self.record_frames);
         self.episode_return = 0.0;
     }
 

@@ -95,7 +95,7 @@ impl TrainEnv {
         rng: ChaCha8Rng,
     ) -> anyhow::Result<Self> {
         Ok(Self {
-            env: ExplorationEnv::new(config, scene)?,
+            env: ExplorationEnv::new(config, scene, false)?,
             rng,
         })
     }

@@ -306,9 +306,42 @@ pub fn episode_figure(
 }
 
 /// Side of an animation frame, px.
-const ANIMATION_SIZE: (u32, u32) = (480, 480);
+pub const ANIMATION_SIZE: (u32, u32) = (480, 480);
 /// Display time of one frame, ms: a policy step (0.5 s) in 0.1 s.
 const ANIMATION_FRAME_MS: u32 = 100;
+
+/// The episode now as one frame of its animation ([`episode_animation`]):
+/// RGB pixels, row-major, [`ANIMATION_SIZE`]. Before the first policy step
+/// (an empty trace) it shows the map and the start.
+pub fn episode_frame(
+    scene: &Scene,
+    robot: &RobotConfig,
+    trace: &Trace,
+    title: &str,
+) -> anyhow::Result<Vec<u8>> {
+    register_font();
+    let (w, h) = ANIMATION_SIZE;
+    let mut pixels = vec![0u8; 3 * w as usize * h as usize];
+    let now = trace.frames.last();
+    let title = match now {
+        Some(frame) => format!("{title}, t = {:.1} s", frame.time_s),
+        None => format!("{title}, t = 0.0 s"),
+    };
+    let chart = EpisodeChart {
+        scene,
+        radius_m: robot.radius_m,
+        view: EpisodeView {
+            title: &title,
+            belief: now.map(|f| &f.belief),
+            path: &trace.positions[..now.map_or(trace.positions.len().min(1), |f| f.path_points)],
+            references: &trace.references,
+            now,
+        },
+    };
+    let root = BitMapBackend::with_buffer(&mut pixels, ANIMATION_SIZE).into_drawing_area();
+    draw_on(root, &chart, Path::new("the frame"))?;
+    Ok(pixels)
+}
 
 /// Writes a GIF of an episode, one frame per policy step: belief, path,
 /// recommended viewpoints, the current reference, the MPC's plan, the

@@ -25,6 +25,7 @@ fn batch(config: ExperimentConfig, actions: ActionForm, envs: usize, threads: us
             obstacle_channel: false,
         },
         planner_name: "test".into(),
+        record_frames: false,
     };
     BatchEnv::new(config, make_expert, options, envs, threads).unwrap()
 }
