@@ -101,6 +101,11 @@ pub struct TableArgs {
     /// planners/ as built into the binary).
     #[arg(long)]
     pub planners_dir: Option<PathBuf>,
+    /// Folders of rows made elsewhere (e.g. by `wtln.evaluate` in Python) on
+    /// this sweep's maps, comma-separated: reported beside the sweep's
+    /// planners (table, intervals, paired differences, charts), not rerun.
+    #[arg(long, value_delimiter = ',', value_name = "DIR")]
+    pub include: Vec<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -276,9 +281,9 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         command: command_line(),
     };
     let outcome = sweep::run(&manifest, &files, &args.out, &writer, &options)?;
-    let records = outcome.records;
+    let mut records = outcome.records;
     let table_path = args.out.join(publish::TABLE);
-    if outcome.ran == 0 && manifest.shard.is_none() && table_path.exists() {
+    if outcome.ran == 0 && manifest.shard.is_none() && table_path.exists() && args.include.is_empty() {
         eprintln!(
             "all {} episodes are already in {} (made by {}); nothing to run, nothing rewritten. \
              To start the folder over: --rerun; for a fresh sweep elsewhere: --out DIR. \
@@ -299,7 +304,17 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    publish::write_report(&args.out, &manifest, &records, &files)?;
+    let mut report = manifest.clone();
+    for dir in &args.include {
+        let included = sweep::included_rows(dir, &manifest, &records)?;
+        for r in &included {
+            if !report.planners.contains(&r.planner) {
+                report.planners.push(r.planner.clone());
+            }
+        }
+        records.extend(included);
+    }
+    publish::write_report(&args.out, &report, &records, &files)?;
     println!("{}", std::fs::read_to_string(table_path)?);
     Ok(())
 }

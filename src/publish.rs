@@ -67,7 +67,7 @@ pub fn draw_episode(
 /// Writes summary.csv, table.md and the figures of a finished sweep: the
 /// sweep charts, the trajectory of map 0 of every obstacle count and
 /// planner (as in the paper's figures), and an animation of map 0 of the
-/// highest obstacle count per planner.
+/// highest obstacle count per planner (of those it can rerun).
 pub fn write_report(
     dir: &Path,
     manifest: &SweepManifest,
@@ -87,7 +87,8 @@ pub fn write_report(
     let animated = manifest.obstacle_counts.iter().max();
     for &n in &manifest.obstacle_counts {
         let scene = generator::generate(&s.experiment, s.seed, n, 0)?;
-        for p in &manifest.planners {
+        // Rows included from elsewhere have no planner here to rerun.
+        for p in manifest.planners.iter().filter(|p| files.knows(p)) {
             let figure = plots_dir.join(format!("trajectory_{p}_n{n}_map0.png"));
             let animation = plots_dir.join(format!("episode_{p}_n{n}_map0.gif"));
             let drawings = Drawings {

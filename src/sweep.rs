@@ -209,6 +209,58 @@ pub fn read_episodes(dir: &Path) -> anyhow::Result<Vec<EpisodeRecord>> {
     parse_episodes(&text, &path)
 }
 
+/// The rows of `dir/episodes.csv`, made elsewhere (by `wtln.evaluate` in
+/// Python, or another sweep), checked to be this sweep's episodes for
+/// other planners: every row on one of its maps (the same map hash as
+/// its own rows there), every planner there on all of its maps once, and
+/// no planner the sweep runs itself.
+pub fn included_rows(
+    dir: &Path,
+    manifest: &SweepManifest,
+    own: &[EpisodeRecord],
+) -> anyhow::Result<Vec<EpisodeRecord>> {
+    let path = dir.join(EPISODES);
+    if !path.is_file() {
+        bail!("--include {}: no {EPISODES} there", dir.display());
+    }
+    let rows = read_episodes(dir)?;
+    let maps: BTreeMap<(usize, usize), &str> = own
+        .iter()
+        .map(|r| ((r.obstacles, r.map), r.map_hash.as_str()))
+        .collect();
+    let mut per_planner: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in &rows {
+        let at = format!(
+            "{}: planner {}, {} obstacles, map {}",
+            path.display(),
+            r.planner,
+            r.obstacles,
+            r.map
+        );
+        if manifest.planners.contains(&r.planner) {
+            bail!("{at}: `{}` is a planner of this sweep; give the included rows another name", r.planner);
+        }
+        match maps.get(&(r.obstacles, r.map)) {
+            None => bail!("{at}: not one of this sweep's maps ({} maps of counts {:?})", manifest.maps, manifest.obstacle_counts),
+            Some(hash) if *hash != r.map_hash => bail!(
+                "{at}: map hash {} where this sweep's map has {hash}: made on other maps (another scenario or map seed?)",
+                r.map_hash
+            ),
+            Some(_) => *per_planner.entry(&r.planner).or_default() += 1,
+        }
+    }
+    for (planner, count) in per_planner {
+        if count != maps.len() {
+            bail!(
+                "{}: planner {planner} has {count} rows for this sweep's {} episodes per planner; include complete runs only",
+                path.display(),
+                maps.len()
+            );
+        }
+    }
+    Ok(rows)
+}
+
 /// The text of `episodes.csv` up to its last complete row.
 fn complete_rows(text: &str) -> &str {
     &text[..text.rfind('\n').map_or(0, |i| i + 1)]

@@ -16,10 +16,15 @@ import gymnasium
 
 from wtln._core import __version__
 from wtln.envs import TRAINING_MAP_SEED, TRAINING_MAPS_PER_COUNT, ExploreEnv, ExploreVectorEnv
+from wtln.evaluate import TABLE_MAP_SEED, TABLE_MAPS_PER_COUNT, TABLE_OBSTACLE_COUNTS, evaluate
 
 __all__ = [
     "ExploreEnv",
     "ExploreVectorEnv",
+    "TABLE_MAP_SEED",
+    "TABLE_MAPS_PER_COUNT",
+    "TABLE_OBSTACLE_COUNTS",
+    "evaluate",
     "TRAINING_MAP_SEED",
     "TRAINING_MAPS_PER_COUNT",
     "__version__",

@@ -320,6 +320,16 @@ class ExploreVectorEnv(VectorEnv):
         following its advice at every step repeats ``wtln episode``."""
         return self._core.expert(name)
 
+    def reset_one(self, index: int, obstacles: int, map: int) -> None:
+        """Starts environment ``index`` on map ``map`` of count ``obstacles``
+        now, not at its next step; read the observation with ``observation()``."""
+        self._core.reset(index, None, obstacles, map)
+
+    def observation(self) -> dict[str, np.ndarray]:
+        """Every environment's observation now (after ``reset_one``)."""
+        self._core.observe(self._batch.buffers())
+        return self._batch.observation(self.copy)
+
     def render(self) -> tuple[np.ndarray, ...] | None:
         """With ``render_mode="rgb_array"``, one (H, W, 3) uint8 frame per
         environment (gymnasium 1.x's vector convention); else None."""

@@ -805,3 +805,44 @@ fn planner_settings_are_overridden_per_row() {
     }
     assert!(!path(&d, "bad").join("episodes.csv").exists());
 }
+
+/// `--include DIR` reports rows made elsewhere beside the sweep's own,
+/// paired on the same maps, and refuses rows that are not complete runs
+/// on this sweep's maps or that reuse one of its planners' names.
+#[test]
+fn included_rows_are_reported_beside_the_sweep_and_checked() {
+    let d = tmp();
+    let made = path(&d, "made");
+    ok(&table_args("2", "1,2", "mcts", &made));
+    let text = std::fs::read_to_string(made.join("episodes.csv")).unwrap();
+    let write = |name: &str, body: &str| {
+        let dir = path(&d, name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("episodes.csv"), body).unwrap();
+        dir.display().to_string()
+    };
+    let renamed = text.replace("\nmcts,", "\nelsewhere,");
+    let good = write("good", &renamed);
+    let out = path(&d, "out");
+    let mut args = table_args("2", "1,2", "greedy,mcts", &out);
+    args.extend(["--include".to_string(), good.clone()]);
+    let table = ok(&args);
+    assert!(table.contains("| elsewhere † |"), "{table}");
+    assert!(table.contains("| elsewhere | +0.00 ± 0.00 | +0.00 ± 0.00 |"), "{table}");
+    // A rerun with the same include rewrites the report from the same rows.
+    assert_eq!(ok(&args), table);
+
+    let short: String = renamed.lines().take(3).map(|l| format!("{l}\n")).collect();
+    for (name, body, says) in [
+        ("short", short, "include complete runs only"),
+        ("clash", text.clone(), "is a planner of this sweep"),
+    ] {
+        let mut args = table_args("2", "1,2", "greedy,mcts", &path(&d, "bad"));
+        args.extend(["--include".to_string(), write(name, &body)]);
+        let e = err(&args);
+        assert!(e.contains(says) && e.contains("episodes.csv"), "{name}: {e}");
+    }
+    let mut none = table_args("2", "1,2", "greedy", &path(&d, "none"));
+    none.extend(["--include".to_string(), path(&d, "nowhere").display().to_string()]);
+    assert!(err(&none).contains("no episodes.csv"));
+}
