@@ -79,7 +79,7 @@ def test_sb3_ppo_trains_on_the_unit_action_without_warnings():
     env = gym.make("wtln/Explore-v0", action="unit")
     assert not action_warnings(env)
     model = sb3.PPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0)
-    model.learn(total_timesteps=128)
+    model.learn(total_timesteps=256)
     action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
     assert env.action_space.contains(action)
 
@@ -90,7 +90,7 @@ def test_maskable_ppo_runs_on_the_grid_env_without_a_wrapper():
 
     env = gym.make("wtln/Explore-v0", action="grid")
     model = contrib.MaskablePPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0)
-    model.learn(total_timesteps=128)
+    model.learn(total_timesteps=256)
     obs, _ = env.reset(seed=2)
     for _ in range(5):
         masks = get_action_masks(env)
