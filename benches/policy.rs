@@ -30,7 +30,10 @@ fn policy_step(c: &mut Criterion) {
     let config_file = PlannerFiles::default().path("learned.toml");
     let mut policy = LearnedRecommender::from_config(&config_file, &cfg)
         .expect("the shipped policy loads (planners/learned.toml)");
-    let grid = LearnedConfig::load(&config_file).unwrap().network.action_grid();
+    let grid = LearnedConfig::load(&config_file)
+        .unwrap()
+        .network
+        .action_grid();
     policy.reset(&scenes[0].world, 0).unwrap();
     let mut k = 0;
     c.bench_function("policy_step", |b| {
@@ -60,7 +63,11 @@ fn policy_step(c: &mut Criterion) {
     c.bench_function("policy_network", |b| {
         b.iter(|| {
             k += 1;
-            black_box(policy.action(&observations[k % observations.len()]).unwrap())
+            black_box(
+                policy
+                    .action(&observations[k % observations.len()])
+                    .unwrap(),
+            )
         })
     });
 }

@@ -283,7 +283,11 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     let outcome = sweep::run(&manifest, &files, &args.out, &writer, &options)?;
     let mut records = outcome.records;
     let table_path = args.out.join(publish::TABLE);
-    if outcome.ran == 0 && manifest.shard.is_none() && table_path.exists() && args.include.is_empty() {
+    if outcome.ran == 0
+        && manifest.shard.is_none()
+        && table_path.exists()
+        && args.include.is_empty()
+    {
         eprintln!(
             "all {} episodes are already in {} (made by {}); nothing to run, nothing rewritten. \
              To start the folder over: --rerun; for a fresh sweep elsewhere: --out DIR. \

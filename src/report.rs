@@ -410,7 +410,10 @@ fn reward_against_compute(t: &mut String, manifest: &SweepManifest, records: &[E
     let _ = writeln!(t, "
 Reward against compute, every obstacle count pooled (runtime: mean wall time of one recommender call; ± 95 % CI, normal approximation; `plots/compute.png`):
 ");
-    let _ = writeln!(t, "| method | episodes | runtime per call s | reward | failure % |");
+    let _ = writeln!(
+        t,
+        "| method | episodes | runtime per call s | reward | failure % |"
+    );
     let _ = writeln!(t, "|---|---|---|---|---|");
     for c in compute_points(manifest, records) {
         let _ = writeln!(

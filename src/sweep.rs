@@ -238,7 +238,10 @@ pub fn included_rows(
             r.map
         );
         if manifest.planners.contains(&r.planner) {
-            bail!("{at}: `{}` is a planner of this sweep; give the included rows another name", r.planner);
+            bail!(
+                "{at}: `{}` is a planner of this sweep; give the included rows another name",
+                r.planner
+            );
         }
         match maps.get(&(r.obstacles, r.map)) {
             None => bail!("{at}: not one of this sweep's maps ({} maps of counts {:?})", manifest.maps, manifest.obstacle_counts),

@@ -13,8 +13,8 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
 use numpy::{
-    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray1,
-    PyReadwriteArray2, PyReadwriteArrayDyn,
+    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3, PyReadwriteArray1, PyReadwriteArray2, PyReadwriteArrayDyn,
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -264,9 +264,10 @@ impl VecCore {
         let b: &mut BatchEnv = &mut guard;
         let pixels = py.detach(move || {
             guarded(|| {
-                let e = b.envs().nth(env).ok_or_else(|| {
-                    anyhow::anyhow!("environment {env} of {}", b.num_envs())
-                })?;
+                let e = b
+                    .envs()
+                    .nth(env)
+                    .ok_or_else(|| anyhow::anyhow!("environment {env} of {}", b.num_envs()))?;
                 let trace = e.episode().trace().ok_or_else(|| {
                     anyhow::anyhow!("this environment was made without render_mode=\"rgb_array\"")
                 })?;
@@ -274,8 +275,7 @@ impl VecCore {
             })
         })?;
         let (w, h) = wtln::plots::ANIMATION_SIZE;
-        PyArray1::from_vec(py, pixels)
-            .reshape([h as usize, w as usize, 3])
+        PyArray1::from_vec(py, pixels).reshape([h as usize, w as usize, 3])
     }
 
     /// The δ the built-in planner `name` recommends in every environment, (N, 2) float64, m.

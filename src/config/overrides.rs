@@ -29,11 +29,8 @@ impl Overrides {
             let Some((key, raw)) = pair.split_once('=') else {
                 return Err(format!("`{pair}` is not KEY=VALUE, e.g. iterations=25"));
             };
-            let well_formed = |k: &str| {
-                !k.is_empty()
-                    && k.chars()
-                        .all(|c| c.is_ascii_alphanumeric() || c == '_')
-            };
+            let well_formed =
+                |k: &str| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
             if !key.split('.').all(well_formed) {
                 return Err(format!(
                     "`{key}` is not a setting's name: letters, digits and `_`, dotted for a nested table"
@@ -75,8 +72,8 @@ impl Overrides {
             path: path.to_path_buf(),
             message,
         };
-        let mut table: toml::Table = toml::from_str(&text)
-            .map_err(|e| parse_error(e.to_string().trim_end().to_string()))?;
+        let mut table: toml::Table =
+            toml::from_str(&text).map_err(|e| parse_error(e.to_string().trim_end().to_string()))?;
         for (key, value) in &self.0 {
             set(&mut table, key, value.clone()).map_err(parse_error)?;
         }
@@ -177,7 +174,10 @@ mod tests {
         let cfg: MctsConfig = o.load(f.path()).unwrap();
         assert_eq!(cfg.iterations, 25);
         assert_eq!(cfg.rollouts, 10);
-        assert_eq!(cfg.exploration, 2.0, "an integer is taken for a real setting");
+        assert_eq!(
+            cfg.exploration, 2.0,
+            "an integer is taken for a real setting"
+        );
         assert_eq!(cfg.discount, 0.5);
         assert_eq!(o.to_string(), "iterations=25:exploration=2:discount=0.5");
         let plain: MctsConfig = Overrides::none().load(f.path()).unwrap();
@@ -191,16 +191,34 @@ mod tests {
         }
         let f = file("iterations = 100\n");
         let unknown = Overrides::parse("iteratoins=5").unwrap();
-        let e = unknown.load::<MctsConfig>(f.path()).unwrap_err().to_string();
-        assert!(e.contains("iteratoins") && e.contains(&f.path().display().to_string()), "{e}");
+        let e = unknown
+            .load::<MctsConfig>(f.path())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("iteratoins") && e.contains(&f.path().display().to_string()),
+            "{e}"
+        );
         let invalid = Overrides::parse("iterations=0").unwrap();
-        let e = invalid.load::<MctsConfig>(f.path()).unwrap_err().to_string();
-        assert!(e.contains("`iterations`") && e.contains("command line"), "{e}");
+        let e = invalid
+            .load::<MctsConfig>(f.path())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`iterations`") && e.contains("command line"),
+            "{e}"
+        );
         let wrong_type = Overrides::parse("iterations=many").unwrap();
-        let e = wrong_type.load::<MctsConfig>(f.path()).unwrap_err().to_string();
+        let e = wrong_type
+            .load::<MctsConfig>(f.path())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("iterations"), "{e}");
         let through_value = Overrides::parse("iterations.x=1").unwrap();
-        let e = through_value.load::<MctsConfig>(f.path()).unwrap_err().to_string();
+        let e = through_value
+            .load::<MctsConfig>(f.path())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not a table"), "{e}");
     }
 }

@@ -166,7 +166,11 @@ impl BatchEnv {
                     let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[options.map_seed, i]));
                     let scene = draw_map(&maps, &options, &mut rng)?;
                     Ok(Slot {
-                        env: ExplorationEnv::new(Arc::clone(&config), scene, options.record_frames)?,
+                        env: ExplorationEnv::new(
+                            Arc::clone(&config),
+                            scene,
+                            options.record_frames,
+                        )?,
                         rng,
                         episode: 0,
                         ended: false,

@@ -346,7 +346,13 @@ impl Chart for ComputeChart {
             "Reward against runtime per call (± 95 % CI)",
             "reward",
             f64::NEG_INFINITY,
-            |c| (c.reward_mean - c.reward_ci95, c.reward_mean, c.reward_mean + c.reward_ci95),
+            |c| {
+                (
+                    c.reward_mean - c.reward_ci95,
+                    c.reward_mean,
+                    c.reward_mean + c.reward_ci95,
+                )
+            },
         )?;
         self.panel(
             &right,
@@ -378,11 +384,17 @@ impl ComputeChart {
         let (x_lo, x_hi) = runtimes.fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
             (lo.min(x), hi.max(x))
         });
-        let (y_lo, y_hi) = points.iter().map(value).fold(
-            (f64::INFINITY, f64::NEG_INFINITY),
-            |(lo, hi), (l, _, h)| (lo.min(l), hi.max(h)),
-        );
-        let (x_lo, x_hi) = if x_lo <= x_hi { (x_lo / 2.0, x_hi * 3.0) } else { (1e-6, 1.0) };
+        let (y_lo, y_hi) = points
+            .iter()
+            .map(value)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (l, _, h)| {
+                (lo.min(l), hi.max(h))
+            });
+        let (x_lo, x_hi) = if x_lo <= x_hi {
+            (x_lo / 2.0, x_hi * 3.0)
+        } else {
+            (1e-6, 1.0)
+        };
         let pad = ((y_hi - y_lo) * 0.08).max(0.5);
         let y = if y_lo <= y_hi {
             (y_lo - pad).max(y_floor)..(y_hi + pad)
@@ -407,7 +419,8 @@ impl ComputeChart {
             if !bases.contains(&base) {
                 bases.push(base);
             }
-            let color = PALETTE[bases.iter().position(|b| *b == base).expect("pushed") % PALETTE.len()];
+            let color =
+                PALETTE[bases.iter().position(|b| *b == base).expect("pushed") % PALETTE.len()];
             let x = c.runtime_mean_s.max(RUNTIME_FLOOR_S);
             let (lo, mid, hi) = value(c);
             chart.draw_series(std::iter::once(ErrorBar::new_vertical(
@@ -419,7 +432,10 @@ impl ComputeChart {
                 8,
             )))?;
             chart.draw_series(std::iter::once(Circle::new((x, mid), 4, color.filled())))?;
-            let text = c.planner.split_once(':').map_or(c.planner.as_str(), |(_, s)| s);
+            let text = c
+                .planner
+                .split_once(':')
+                .map_or(c.planner.as_str(), |(_, s)| s);
             chart.draw_series(std::iter::once(Text::new(
                 text.to_string(),
                 (x * 1.08, mid),

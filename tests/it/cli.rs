@@ -788,10 +788,17 @@ fn planner_settings_are_overridden_per_row() {
             .collect()
     };
     assert_eq!(of("mcts").len(), 2);
-    assert_eq!(of("mcts"), of("mcts:iterations=100"), "the file's own value");
+    assert_eq!(
+        of("mcts"),
+        of("mcts:iterations=100"),
+        "the file's own value"
+    );
     assert_ne!(of("mcts"), of("mcts:iterations=5:rollouts=1"));
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
-    assert!(table.contains("| mcts:iterations=5:rollouts=1 |"), "{table}");
+    assert!(
+        table.contains("| mcts:iterations=5:rollouts=1 |"),
+        "{table}"
+    );
 
     for (row, says) in [
         ("mcts:iteratoins=5", "unknown field `iteratoins`"),
@@ -828,7 +835,10 @@ fn included_rows_are_reported_beside_the_sweep_and_checked() {
     args.extend(["--include".to_string(), good.clone()]);
     let table = ok(&args);
     assert!(table.contains("| elsewhere † |"), "{table}");
-    assert!(table.contains("| elsewhere | +0.00 ± 0.00 | +0.00 ± 0.00 |"), "{table}");
+    assert!(
+        table.contains("| elsewhere | +0.00 ± 0.00 | +0.00 ± 0.00 |"),
+        "{table}"
+    );
     // A rerun with the same include rewrites the report from the same rows.
     assert_eq!(ok(&args), table);
 
@@ -840,9 +850,15 @@ fn included_rows_are_reported_beside_the_sweep_and_checked() {
         let mut args = table_args("2", "1,2", "greedy,mcts", &path(&d, "bad"));
         args.extend(["--include".to_string(), write(name, &body)]);
         let e = err(&args);
-        assert!(e.contains(says) && e.contains("episodes.csv"), "{name}: {e}");
+        assert!(
+            e.contains(says) && e.contains("episodes.csv"),
+            "{name}: {e}"
+        );
     }
     let mut none = table_args("2", "1,2", "greedy", &path(&d, "none"));
-    none.extend(["--include".to_string(), path(&d, "nowhere").display().to_string()]);
+    none.extend([
+        "--include".to_string(),
+        path(&d, "nowhere").display().to_string(),
+    ]);
     assert!(err(&none).contains("no episodes.csv"));
 }
