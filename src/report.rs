@@ -129,11 +129,6 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
                 .iter()
                 .filter_map(|r| r.outcome.completion_time_s())
                 .collect();
-            let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
-            let runtime_total: f64 = rows
-                .iter()
-                .map(|r| r.runtime_mean_s * r.policy_steps as f64)
-                .sum();
             let per_episode: Vec<f64> = rows.iter().map(|r| r.runtime_mean_s).collect();
             out.push(Summary {
                 planner: p.clone(),
@@ -142,20 +137,35 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
                 reward_mean: mean,
                 reward_std: std,
                 reward_ci95: ci,
-                failure_pct: 100.0 * rows.iter().filter(|r| !r.outcome.succeeded()).count() as f64
-                    / rows.len() as f64,
+                failure_pct: failure_pct(&rows),
                 completion_time_mean_s: (!times.is_empty())
                     .then(|| times.iter().sum::<f64>() / times.len() as f64),
-                runtime_mean_s: if calls == 0 {
-                    0.0
-                } else {
-                    runtime_total / calls as f64
-                },
+                runtime_mean_s: mean_call_runtime_s(&rows),
                 runtime_p95_s: quantile(&per_episode, 0.95),
             });
         }
     }
     out
+}
+
+/// Percentage of `rows` that failed (collision or timeout).
+fn failure_pct(rows: &[&EpisodeRecord]) -> f64 {
+    100.0 * rows.iter().filter(|r| !r.outcome.succeeded()).count() as f64 / rows.len() as f64
+}
+
+/// Mean wall time of one recommender call over every call of `rows`, s
+/// (0 without calls).
+fn mean_call_runtime_s(rows: &[&EpisodeRecord]) -> f64 {
+    let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
+    let total: f64 = rows
+        .iter()
+        .map(|r| r.runtime_mean_s * r.policy_steps as f64)
+        .sum();
+    if calls == 0 {
+        0.0
+    } else {
+        total / calls as f64
+    }
 }
 
 pub fn write_summary(path: &Path, summaries: &[Summary]) -> anyhow::Result<()> {
@@ -386,30 +396,25 @@ pub fn compute_points(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Ve
             }
             let rewards: Vec<f64> = rows.iter().map(|r| r.reward).collect();
             let (reward_mean, _, reward_ci95) = mean_std_ci(&rewards);
-            let n = rows.len() as f64;
-            let failed = rows.iter().filter(|r| !r.outcome.succeeded()).count() as f64 / n;
-            let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
-            let runtime: f64 = rows
-                .iter()
-                .map(|r| r.runtime_mean_s * r.policy_steps as f64)
-                .sum();
+            let failure_pct = failure_pct(&rows);
+            let failed = failure_pct / 100.0;
             Some(ComputePoint {
                 planner: p.clone(),
                 episodes: rows.len(),
-                runtime_mean_s: runtime / calls.max(1) as f64,
+                runtime_mean_s: mean_call_runtime_s(&rows),
                 reward_mean,
                 reward_ci95,
-                failure_pct: 100.0 * failed,
-                failure_ci95_pct: 100.0 * Z95 * (failed * (1.0 - failed) / n).sqrt(),
+                failure_pct,
+                failure_ci95_pct: 100.0
+                    * Z95
+                    * (failed * (1.0 - failed) / rows.len() as f64).sqrt(),
             })
         })
         .collect()
 }
 
 fn reward_against_compute(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
-    let _ = writeln!(t, "
-Reward against compute, every obstacle count pooled (runtime: mean wall time of one recommender call; ± 95 % CI, normal approximation; `plots/compute.png`):
-");
+    let _ = writeln!(t, "\nReward against compute, every obstacle count pooled (runtime: mean wall time of one recommender call; ± 95 % CI, normal approximation; `plots/compute.png`):\n");
     let _ = writeln!(
         t,
         "| method | episodes | runtime per call s | reward | failure % |"

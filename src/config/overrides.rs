@@ -64,9 +64,8 @@ impl Overrides {
         Ok(value)
     }
 
-    /// [`load`](Self::load) without validation, for types that validate
-    /// themselves.
-    pub fn read<T: DeserializeOwned>(&self, path: &Path) -> Result<T, ConfigError> {
+    /// [`load`](Self::load) before validation.
+    fn read<T: DeserializeOwned>(&self, path: &Path) -> Result<T, ConfigError> {
         let text = read_text(path)?;
         let parse_error = |message: String| ConfigError::Parse {
             path: path.to_path_buf(),

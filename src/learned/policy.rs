@@ -10,7 +10,9 @@ use tch::{nn, CModule, Device, IValue, Kind, Tensor};
 use super::network::{
     load_weights, LstmState, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
 };
-use crate::config::{check, ConfigError, ExperimentConfig, Invalid, Overrides, Validate};
+use crate::config::{
+    check, load_validated, ConfigError, ExperimentConfig, Invalid, Overrides, Validate,
+};
 use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
 use crate::recommender::{names, PlanningContext, ViewpointRecommender};
@@ -46,7 +48,7 @@ impl Default for LearnedConfig {
 
 impl LearnedConfig {
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        Overrides::none().load(path)
+        load_validated(path)
     }
 }
 

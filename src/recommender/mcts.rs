@@ -125,7 +125,7 @@ impl MctsConfig {
 }
 
 /// A planar pose, m and rad.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Pose {
     pub position: Vec2,
     pub heading: f64,
@@ -520,15 +520,6 @@ struct Successors {
     from: Pose,
     /// Per primitive: its end pose (`None` if infeasible), once computed.
     ends: Vec<Option<Option<Pose>>>,
-}
-
-impl Default for Pose {
-    fn default() -> Self {
-        Self {
-            position: Vec2::zeros(),
-            heading: 0.0,
-        }
-    }
 }
 
 impl Successors {
