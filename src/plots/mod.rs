@@ -322,24 +322,16 @@ pub fn episode_frame(
     register_font();
     let (w, h) = ANIMATION_SIZE;
     let mut pixels = vec![0u8; 3 * w as usize * h as usize];
-    let now = trace.frames.last();
-    let title = match now {
-        Some(frame) => format!("{title}, t = {:.1} s", frame.time_s),
-        None => format!("{title}, t = 0.0 s"),
-    };
-    let chart = EpisodeChart {
+    let last = trace.frames.len().checked_sub(1);
+    draw_frame(
+        &mut pixels,
         scene,
-        radius_m: robot.radius_m,
-        view: EpisodeView {
-            title: &title,
-            belief: now.map(|f| &f.belief),
-            path: &trace.positions[..now.map_or(trace.positions.len().min(1), |f| f.path_points)],
-            references: &trace.references,
-            now,
-        },
-    };
-    let root = BitMapBackend::with_buffer(&mut pixels, ANIMATION_SIZE).into_drawing_area();
-    draw_on(root, &chart, Path::new("the frame"))?;
+        robot,
+        trace,
+        last,
+        title,
+        Path::new("the frame"),
+    )?;
     Ok(pixels)
 }
 
@@ -357,22 +349,38 @@ pub fn episode_animation(
     let mut gif = GifWriter::create(path, ANIMATION_SIZE, ANIMATION_FRAME_MS)?;
     let (w, h) = ANIMATION_SIZE;
     let mut pixels = vec![0u8; 3 * w as usize * h as usize];
-    for (i, frame) in trace.frames.iter().enumerate() {
-        let title = format!("{title}, t = {:.1} s", frame.time_s);
-        let chart = EpisodeChart {
-            scene,
-            radius_m: robot.radius_m,
-            view: EpisodeView {
-                title: &title,
-                belief: Some(&frame.belief),
-                path: &trace.positions[..frame.path_points],
-                references: &trace.references[..=i],
-                now: Some(frame),
-            },
-        };
-        let root = BitMapBackend::with_buffer(&mut pixels, ANIMATION_SIZE).into_drawing_area();
-        draw_on(root, &chart, path)?;
+    for i in 0..trace.frames.len() {
+        draw_frame(&mut pixels, scene, robot, trace, Some(i), title, path)?;
         gif.write(&pixels)?;
     }
     Ok(())
+}
+
+/// Draws into `pixels` ([`ANIMATION_SIZE`], RGB) the episode as it was
+/// after policy step `step`, or before the first one for `None`; errors
+/// name `path`.
+fn draw_frame(
+    pixels: &mut [u8],
+    scene: &Scene,
+    robot: &RobotConfig,
+    trace: &Trace,
+    step: Option<usize>,
+    title: &str,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let now = step.map(|i| &trace.frames[i]);
+    let title = format!("{title}, t = {:.1} s", now.map_or(0.0, |f| f.time_s));
+    let chart = EpisodeChart {
+        scene,
+        radius_m: robot.radius_m,
+        view: EpisodeView {
+            title: &title,
+            belief: now.map(|f| &f.belief),
+            path: &trace.positions[..now.map_or(trace.positions.len().min(1), |f| f.path_points)],
+            references: &trace.references[..step.map_or(0, |i| i + 1)],
+            now,
+        },
+    };
+    let root = BitMapBackend::with_buffer(pixels, ANIMATION_SIZE).into_drawing_area();
+    draw_on(root, &chart, path)
 }
