@@ -7,7 +7,7 @@ mod common;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::time::Instant;
 use wtln::config::{ExperimentConfig, MpcConfig};
-use wtln::control::{Controller, MpcController};
+use wtln::control::{Controller, MpcController, Teammate};
 use wtln::episode::Episode;
 use wtln::generator;
 use wtln::geometry::Vec2;
@@ -81,10 +81,14 @@ fn recommenders(c: &mut Criterion) {
     }
 }
 
+/// What a controller was asked at one step: state, reference, and each
+/// teammate's position and plan.
+type Asked = (RobotState, Vec2, Vec<(Vec2, Vec<Vec2>)>);
+
 /// A controller that logs what it was asked before the MPC answers.
 struct Recorder {
     mpc: MpcController,
-    log: Vec<(RobotState, Vec2)>,
+    log: Vec<Asked>,
 }
 
 impl Controller for Recorder {
@@ -96,9 +100,14 @@ impl Controller for Recorder {
         world: &wtln::world::World,
         state: &RobotState,
         reference: Vec2,
+        teammates: &[Teammate<'_>],
     ) -> wtln::robot::Input {
-        self.log.push((*state, reference));
-        self.mpc.control(world, state, reference)
+        let seen = teammates
+            .iter()
+            .map(|t| (t.position, t.plan.to_vec()))
+            .collect();
+        self.log.push((*state, reference, seen));
+        self.mpc.control(world, state, reference, teammates)
     }
     fn plan(&self) -> &[Vec2] {
         self.mpc.plan()
@@ -118,7 +127,36 @@ fn mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, Robot
         };
         let mut g = GreedyRecommender::new(GreedyConfig::default());
         wtln::episode::run_episode(scene, cfg, &mut g, &mut rec, false).unwrap();
-        out.extend(rec.log.into_iter().map(|(s, r)| (i, s, r)));
+        out.extend(rec.log.into_iter().map(|(s, r, _)| (i, s, r)));
+    }
+    out
+}
+
+/// What robot 0's controller was asked along sequential-greedy episodes
+/// of teams of three on `scenes`, every 0.1 s.
+fn team_mpc_trajectory(cfg: &ExperimentConfig, scenes: &[Scene]) -> Vec<(usize, Asked)> {
+    let mut out = Vec::new();
+    for (i, scene) in scenes.iter().enumerate() {
+        let scene = generator::place_team(cfg, scene.clone(), 3).unwrap();
+        let mut rec = Recorder {
+            mpc: MpcController::for_experiment(cfg).unwrap(),
+            log: Vec::new(),
+        };
+        let mut others: Vec<MpcController> = (0..2)
+            .map(|_| MpcController::for_experiment(cfg).unwrap())
+            .collect();
+        let mut greedy: Vec<GreedyRecommender> = (0..3)
+            .map(|_| GreedyRecommender::new(GreedyConfig::default()))
+            .collect();
+        let mut recommenders: Vec<&mut dyn ViewpointRecommender> = greedy
+            .iter_mut()
+            .map(|g| g as &mut dyn ViewpointRecommender)
+            .collect();
+        let (o1, o2) = others.split_at_mut(1);
+        let mut controllers: Vec<&mut dyn Controller> = vec![&mut rec, &mut o1[0], &mut o2[0]];
+        wtln::episode::run_team_episode(&scene, cfg, &mut recommenders, &mut controllers, false)
+            .unwrap();
+        out.extend(rec.log.into_iter().map(|a| (i, a)));
     }
     out
 }
@@ -152,7 +190,7 @@ fn bench_mpc_states(c: &mut Criterion, name: &str, cfg: &ExperimentConfig, scene
             .iter()
             .map(|(i, s, r)| {
                 let t = Instant::now();
-                black_box(mpc.control(&scenes[*i].world, s, *r));
+                black_box(mpc.control(&scenes[*i].world, s, *r, &[]));
                 t.elapsed().as_secs_f64()
             })
             .collect();
@@ -175,7 +213,39 @@ fn bench_mpc_states(c: &mut Criterion, name: &str, cfg: &ExperimentConfig, scene
             b.iter(|| {
                 let (i, s, r) = &samples[k % samples.len()];
                 k += 1;
-                black_box(mpc.control(&scenes[*i].world, s, *r))
+                black_box(mpc.control(&scenes[*i].world, s, *r, &[]))
+            })
+        });
+    }
+}
+
+/// The default MPC on the states robot 0 of a team of three went
+/// through, replayed in order, keeping clear of none, one and both of its
+/// teammates as they were then: what a teammate costs a step.
+fn mpc_team_step(c: &mut Criterion) {
+    let cfg = ExperimentConfig::default();
+    let scenes: Vec<Scene> = (1..=3)
+        .flat_map(|n| (0..2).map(move |i| (n, i)))
+        .map(|(n, i)| generator::generate(&cfg, 2022, n, i).unwrap())
+        .collect();
+    let samples = team_mpc_trajectory(&cfg, &scenes);
+    let radius_m = cfg.robot.radius_m;
+    for teammates in 0..=2 {
+        let mut mpc = MpcController::for_experiment(&cfg).unwrap();
+        let mut k = 0;
+        c.bench_function(&format!("mpc_team_step/{teammates}_teammates"), |b| {
+            b.iter(|| {
+                let (i, (s, r, seen)) = &samples[k % samples.len()];
+                k += 1;
+                let others: Vec<Teammate<'_>> = seen[..teammates]
+                    .iter()
+                    .map(|(position, plan)| Teammate {
+                        position: *position,
+                        plan,
+                        radius_m,
+                    })
+                    .collect();
+                black_box(mpc.control(&scenes[*i].world, s, *r, &others))
             })
         });
     }
@@ -198,5 +268,27 @@ fn mpc_step(c: &mut Criterion) {
     bench_mpc_states(c, "narrow_passage", &cfg, &[scene]);
 }
 
-criterion_group!(benches, recommenders, mpc_step);
+/// A whole sequential-greedy episode with the MPC, for a single robot and
+/// for teams of two and three on the same map (1 obstacle, map 0).
+fn team_episode(c: &mut Criterion) {
+    let cfg = ExperimentConfig::default();
+    let single = generator::generate(&cfg, 2022, 1, 0).unwrap();
+    let files = wtln::planners::PlannerFiles::built_in().unwrap();
+    let mut group = c.benchmark_group("team_episode");
+    group.sample_size(10);
+    for robots in 1..=3 {
+        let scene = generator::place_team(&cfg, single.clone(), robots).unwrap();
+        group.bench_function(format!("greedy_{robots}_robots"), |b| {
+            b.iter(|| {
+                black_box(
+                    wtln::planners::run_episode("greedy", "mpc", &files, &scene, &cfg, false)
+                        .unwrap(),
+                )
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, recommenders, mpc_step, mpc_team_step, team_episode);
 criterion_main!(benches);

@@ -11,7 +11,7 @@ fn visibility(c: &mut Criterion) {
         .collect();
     let poses: Vec<_> = scenes
         .iter()
-        .map(|s| (&s.world, s.start.position))
+        .map(|s| (&s.world, s.start().position))
         .collect();
     c.bench_function("visible_cells/3_obstacles", |b| {
         let mut k = 0;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
-use crate::config::{scenario_or_built_in, Scenario};
+use crate::config::{check_team_size, scenario_or_built_in, Scenario};
 use crate::control;
 use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
@@ -76,6 +76,10 @@ pub struct TableArgs {
     /// Obstacle counts, comma-separated (default: the scenario's).
     #[arg(long, value_delimiter = ',')]
     pub obstacles: Option<Vec<usize>>,
+    /// Team sizes, comma-separated: every planner runs with each on the
+    /// same maps (default: the scenario's `team.robots`, 1 for the paper).
+    #[arg(long, value_delimiter = ',')]
+    pub robots: Option<Vec<usize>>,
     /// Planners, comma-separated, in table order; `NAME=FILE` adds a policy
     /// file (.pt TorchScript or .safetensors weights) as a row named NAME;
     /// `NAME:KEY=VALUE[:KEY=VALUE…]` runs a shipped planner with settings
@@ -179,11 +183,17 @@ pub struct MapArgs {
     /// A hand-made map file instead of a random map (see scenarios/maps/).
     #[arg(long)]
     pub map_file: Option<PathBuf>,
+    /// Robots in the team (default: the scenario's `team.robots`, 1 for the paper).
+    #[arg(long)]
+    pub robots: Option<usize>,
 }
 
 impl MapArgs {
     pub fn load(&self) -> anyhow::Result<(Scenario, Scene)> {
         let scenario = scenario_or_built_in(self.scenario.as_deref())?;
+        let robots = self.robots.unwrap_or(scenario.experiment.team.robots);
+        check_team_size("--robots", robots)
+            .map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.reason))?;
         let scene = match &self.map_file {
             Some(path) => mapfile::load(path, &scenario.experiment)?,
             None => generator::generate(
@@ -193,6 +203,7 @@ impl MapArgs {
                 self.map,
             )?,
         };
+        let scene = generator::place_team(&scenario.experiment, scene, robots)?;
         Ok((scenario, scene))
     }
 }
@@ -261,10 +272,14 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     let obstacle_counts = args
         .obstacles
         .unwrap_or_else(|| scenario.obstacle_counts.clone());
-    check_sweep(maps, &obstacle_counts, &planner_names, &files)?;
+    let robots = args
+        .robots
+        .unwrap_or_else(|| vec![scenario.experiment.team.robots]);
+    check_sweep(maps, &obstacle_counts, &robots, &planner_names, &files)?;
     let manifest = SweepManifest {
         maps,
         obstacle_counts,
+        robots,
         planner_configs: sweep::planner_configs(&planner_names, &files)?,
         planners: planner_names,
         policy_files,
@@ -394,10 +409,7 @@ fn verify(args: VerifyArgs) -> anyhow::Result<()> {
     };
     let found = verify::verify(&args.dir, args.planners_dir.as_deref(), &draw, threads)?;
     for c in &found.checked {
-        let what = format!(
-            "{}, {} obstacles, map {}",
-            c.job.planner, c.job.obstacles, c.job.map
-        );
+        let what = c.job.to_string();
         if c.mismatches.is_empty() {
             println!("  same     {what}");
         } else {
@@ -475,6 +487,18 @@ fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
         ),
         ("path length", format!("{:.1} m", r.path_length_m)),
         ("min clearance", format!("{:.3} m", r.min_clearance_m)),
+    ]
+    .into_iter()
+    .chain(r.min_robot_clearance_m.map(|c| {
+        (
+            "between robots",
+            format!(
+                "{c:.3} m closest approach of two robots ({} robots)",
+                r.robots
+            ),
+        )
+    }))
+    .chain([
         (
             "recommender",
             format!(
@@ -492,20 +516,31 @@ fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
                 r.mpc_fallbacks
             ),
         ),
-    ] {
+    ]) {
         out.push_str(&format!("  {:<14} {value}\n", format!("{what}:")));
     }
     out
 }
 
 /// Refuses sweep arguments that would run nothing, name an unknown
-/// planner, or run a planner or an obstacle count twice.
+/// planner or a team size out of range, or run a planner, an obstacle
+/// count or a team size twice.
 fn check_sweep(
     maps: usize,
     obstacle_counts: &[usize],
+    robots: &[usize],
     planner_names: &[String],
     files: &PlannerFiles,
 ) -> anyhow::Result<()> {
+    for &n in robots {
+        check_team_size("--robots", n).map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.reason))?;
+    }
+    if robots.is_empty() {
+        bail!("no team sizes to sweep; give --robots, e.g. --robots 1,2,3");
+    }
+    if let Some(n) = first_repeated(robots) {
+        bail!("team size {n} is listed twice in --robots");
+    }
     if maps == 0 {
         bail!("--maps 0 would run no episode and write an empty table; give at least 1");
     }

@@ -480,6 +480,58 @@ impl EpisodeConfig {
     }
 }
 
+/// Most robots a team may have: the controller builds one QP per row
+/// count, and every teammate adds rows.
+pub const MAX_ROBOTS: usize = 8;
+
+/// The team: how many robots explore the world together and how their
+/// starts are placed (docs/teams.md). One robot is the paper's experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TeamConfig {
+    /// Robots in the team, 1 to [`MAX_ROBOTS`]; a sweep's `--robots` takes precedence.
+    pub robots: usize,
+    /// Smallest distance between two robots' start positions, centre to centre, m.
+    pub start_separation_m: f64,
+    /// Draws per teammate start before placement gives up.
+    pub max_start_draws: usize,
+}
+
+impl Default for TeamConfig {
+    fn default() -> Self {
+        Self {
+            robots: 1,
+            start_separation_m: 1.5,
+            max_start_draws: 1000,
+        }
+    }
+}
+
+impl TeamConfig {
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check_team_size("team.robots", self.robots)?;
+        check::non_negative("team.start_separation_m", self.start_separation_m)?;
+        check::at_least("team.max_start_draws", self.max_start_draws, 1)
+    }
+
+    /// Whether this is the default (single-robot) team, which files omit.
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// Checks a team size: 1 to [`MAX_ROBOTS`].
+pub fn check_team_size(key: &str, robots: usize) -> Result<(), Invalid> {
+    if (1..=MAX_ROBOTS).contains(&robots) {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            key,
+            format!("a team has 1 to {MAX_ROBOTS} robots, got {robots}"),
+        ))
+    }
+}
+
 /// Everything that defines the simulated experiment, shared by all planners.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -490,6 +542,10 @@ pub struct ExperimentConfig {
     pub robot: RobotConfig,
     pub episode: EpisodeConfig,
     pub mpc: MpcConfig,
+    /// Left out of written files while it is the single robot, so that
+    /// records of single-robot sweeps read as before teams existed.
+    #[serde(skip_serializing_if = "TeamConfig::is_default")]
+    pub team: TeamConfig,
 }
 
 impl ExperimentConfig {
@@ -499,7 +555,8 @@ impl ExperimentConfig {
         self.reward.validate()?;
         self.robot.validate()?;
         self.episode.validate()?;
-        self.mpc.validate()
+        self.mpc.validate()?;
+        self.team.validate()
     }
 
     /// The distance field an admissible viewpoint needs: robot radius plus
@@ -544,6 +601,8 @@ struct ScenarioFile {
     episode: EpisodeConfig,
     #[serde(default)]
     mpc: MpcConfig,
+    #[serde(default)]
+    team: TeamConfig,
 }
 
 impl Default for Scenario {
@@ -586,6 +645,7 @@ impl Scenario {
                 robot: file.robot,
                 episode: file.episode,
                 mpc: file.mpc,
+                team: file.team,
             },
         };
         scenario.validate().map_err(|e| e.in_file(path))?;

@@ -12,10 +12,10 @@ use serde::{Deserialize, Serialize};
 use crate::belief::BeliefMap;
 use crate::cells::CellSet;
 use crate::config::ExperimentConfig;
-use crate::control::{ControlStats, Controller};
+use crate::control::{ControlStats, Controller, Teammate};
 use crate::geometry::Vec2;
 use crate::observation::LocalGrid;
-use crate::recommender::{PlanningContext, ViewpointRecommender};
+use crate::recommender::{PlanningContext, TeammateView, ViewpointRecommender};
 use crate::robot::{self, RobotState};
 use crate::sensing;
 use crate::util::mix_seed;
@@ -57,6 +57,8 @@ impl Outcome {
 #[serde(into = "EpisodeRow", try_from = "EpisodeRow")]
 pub struct EpisodeRecord {
     pub planner: String,
+    /// Robots in the team (1: the paper's single robot).
+    pub robots: usize,
     pub obstacles: usize,
     pub map: usize,
     pub map_hash: String,
@@ -78,8 +80,12 @@ pub struct EpisodeRecord {
     pub mpc_fallbacks: usize,
     /// Entropy of the free cells at the end over their prior entropy.
     pub entropy_ratio: f64,
-    /// Smallest distance between the robot disc and any obstacle or wall, m (negative: overlap).
+    /// Smallest distance between a robot disc and any obstacle or wall, m (negative: overlap).
     pub min_clearance_m: f64,
+    /// Smallest distance between two robots' discs, m (negative: overlap);
+    /// `None` (an empty cell) for a single robot.
+    pub min_robot_clearance_m: Option<f64>,
+    /// Distance driven, summed over the team, m.
     pub path_length_m: f64,
 }
 
@@ -132,6 +138,9 @@ impl From<Outcome> for FailureColumn {
 #[derive(Serialize, Deserialize)]
 struct EpisodeRow {
     planner: String,
+    /// Absent from files written before teams: a single robot.
+    #[serde(default = "single_robot")]
+    robots: usize,
     obstacles: usize,
     map: usize,
     map_hash: String,
@@ -148,13 +157,20 @@ struct EpisodeRow {
     mpc_fallbacks: usize,
     entropy_ratio: f64,
     min_clearance_m: f64,
+    #[serde(default)]
+    min_robot_clearance_m: Option<f64>,
     path_length_m: f64,
+}
+
+fn single_robot() -> usize {
+    1
 }
 
 impl From<EpisodeRecord> for EpisodeRow {
     fn from(r: EpisodeRecord) -> Self {
         Self {
             planner: r.planner,
+            robots: r.robots,
             obstacles: r.obstacles,
             map: r.map,
             map_hash: r.map_hash,
@@ -171,6 +187,7 @@ impl From<EpisodeRecord> for EpisodeRow {
             mpc_fallbacks: r.mpc_fallbacks,
             entropy_ratio: r.entropy_ratio,
             min_clearance_m: r.min_clearance_m,
+            min_robot_clearance_m: r.min_robot_clearance_m,
             path_length_m: r.path_length_m,
         }
     }
@@ -200,6 +217,7 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
         };
         Ok(Self {
             planner: r.planner,
+            robots: r.robots,
             obstacles: r.obstacles,
             map: r.map,
             map_hash: r.map_hash,
@@ -214,6 +232,7 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
             mpc_fallbacks: r.mpc_fallbacks,
             entropy_ratio: r.entropy_ratio,
             min_clearance_m: r.min_clearance_m,
+            min_robot_clearance_m: r.min_robot_clearance_m,
             path_length_m: r.path_length_m,
         })
     }
@@ -247,18 +266,25 @@ pub struct PolicyStepOutcome {
     pub status: Status,
 }
 
-/// What happened, for figures and animations: the path, the references,
-/// a frame per policy step and the final belief.
+/// What happened, for figures and animations: each robot's path and
+/// references, a frame per policy step and the final belief.
 #[derive(Debug, Clone, Default)]
 pub struct Trace {
-    /// Robot position after every simulation step, starting with the start.
-    pub positions: Vec<Vec2>,
-    /// Reference of every policy step.
-    pub references: Vec<Vec2>,
+    /// Per robot, in team order.
+    pub robots: Vec<RobotTrace>,
     /// The episode at the end of every policy step.
     pub frames: Vec<Frame>,
     /// Belief at the end.
     pub final_belief: Option<BeliefMap>,
+}
+
+/// One robot's part of a [`Trace`].
+#[derive(Debug, Clone, Default)]
+pub struct RobotTrace {
+    /// Position after every simulation step, starting with the start, m.
+    pub positions: Vec<Vec2>,
+    /// Reference of every policy step, m.
+    pub references: Vec<Vec2>,
 }
 
 /// The episode at the end of one policy step, after its measurement.
@@ -266,63 +292,109 @@ pub struct Trace {
 pub struct Frame {
     /// Simulated time, s.
     pub time_s: f64,
+    /// Per robot, in team order.
+    pub robots: Vec<RobotFrame>,
+    /// Belief cells the step's measurements saw.
+    pub seen: CellSet,
+    /// Belief after the measurements.
+    pub belief: BeliefMap,
+    /// How many of each robot's [`RobotTrace::positions`] it had passed: the path so far.
+    pub path_points: usize,
+}
+
+/// One robot at the end of a policy step.
+#[derive(Debug, Clone)]
+pub struct RobotFrame {
     pub state: RobotState,
     /// The (clamped) reference the step drove to, world frame, m.
     pub reference: Vec2,
     /// The controller's predicted positions at the step's last solve (empty
     /// for controllers that do not plan), world frame, m.
     pub plan: Vec<Vec2>,
-    /// Belief cells the step's measurement saw.
-    pub seen: CellSet,
-    /// Belief after the measurement.
-    pub belief: BeliefMap,
-    /// How many of [`Trace::positions`] the robot had passed: the path so far.
-    pub path_points: usize,
 }
 
-/// A running episode on one scene. Drive it with [`Episode::advance`]; the
-/// learned policy's training steps it this way too.
+/// One robot of a running episode: what is its own. The belief, the
+/// reward and the clock belong to the team.
+struct Member {
+    state: RobotState,
+    local_grid: LocalGrid,
+    path_length: f64,
+}
+
+/// What a robot's recommender decided at a policy step, for its teammates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intent {
+    /// The reference it asked for, world frame, m.
+    pub reference: Vec2,
+    /// Where it is heading beyond the reference, if it says
+    /// ([`ViewpointRecommender::goal`]).
+    pub goal: Option<Vec2>,
+}
+
+/// A running episode on one scene: a team of one or more robots (one per
+/// start of the scene) sharing one belief. Drive it with
+/// [`Episode::advance_team`] (or [`Episode::advance`] for a single robot);
+/// the learned policy's training steps it this way too.
 pub struct Episode<'s> {
     scene: &'s Scene,
     config: &'s ExperimentConfig,
-    state: RobotState,
+    robots: Vec<Member>,
     belief: BeliefMap,
     information: Vec<f64>,
-    local_grid: LocalGrid,
     steps: usize,
     policy_steps: usize,
     reward: f64,
     min_clearance: f64,
-    path_length: f64,
+    /// Smallest distance between two robots' discs, m; `None` for one robot.
+    min_robot_clearance: Option<f64>,
     prior_entropy: f64,
     status: Status,
     trace: Option<Trace>,
 }
 
 impl<'s> Episode<'s> {
-    /// A new episode at the scene's start, after the unrewarded start measurement.
+    /// A new episode at the scene's starts, after the unrewarded start measurement.
     pub fn new(scene: &'s Scene, config: &'s ExperimentConfig, record_trace: bool) -> Self {
         let world = &scene.world;
         let belief = BeliefMap::prior(world.lattice().cells());
         let information = belief.information_map(&config.sensor);
         let prior_entropy = belief.entropy_of(world.free_cells());
-        let state = scene.start;
+        let radius = config.robot.radius_m;
+        let robots: Vec<Member> = scene
+            .starts
+            .iter()
+            .map(|&state| Member {
+                state,
+                local_grid: LocalGrid::around(world, &state, &config.episode),
+                path_length: 0.0,
+            })
+            .collect();
+        let min_clearance = robots
+            .iter()
+            .map(|r| world.distance_to_obstacles(r.state.position) - radius)
+            .fold(f64::INFINITY, f64::min);
         let mut episode = Self {
             scene,
             config,
-            local_grid: LocalGrid::around(world, &state, &config.episode),
-            state,
+            min_robot_clearance: robot_clearance(&robots, radius),
+            robots,
             belief,
             information,
             steps: 0,
             policy_steps: 0,
             reward: 0.0,
-            min_clearance: world.distance_to_obstacles(state.position) - config.robot.radius_m,
-            path_length: 0.0,
+            min_clearance,
             prior_entropy,
             status: Status::Running,
             trace: record_trace.then(|| Trace {
-                positions: vec![state.position],
+                robots: scene
+                    .starts
+                    .iter()
+                    .map(|s| RobotTrace {
+                        positions: vec![s.position],
+                        references: Vec::new(),
+                    })
+                    .collect(),
                 ..Trace::default()
             }),
         };
@@ -334,8 +406,19 @@ impl<'s> Episode<'s> {
         self.scene
     }
 
+    /// How many robots the team has.
+    pub fn robots(&self) -> usize {
+        self.robots.len()
+    }
+
+    /// Robot 0's state: the single robot's.
     pub fn state(&self) -> &RobotState {
-        &self.state
+        &self.robots[0].state
+    }
+
+    /// The state of robot `robot`.
+    pub fn state_of(&self, robot: usize) -> &RobotState {
+        &self.robots[robot].state
     }
 
     pub fn belief(&self) -> &BeliefMap {
@@ -355,93 +438,206 @@ impl<'s> Episode<'s> {
         self.belief.entropy_of(self.scene.world.free_cells()) / self.prior_entropy
     }
 
-    /// What a recommender may read now.
+    /// What a single robot's recommender may read now.
     pub fn context(&self) -> PlanningContext<'_> {
+        self.context_of(0, &[])
+    }
+
+    /// What robot `robot`'s recommender may read now, with what it knows
+    /// of its `teammates` ([`Episode::teammates_of`]).
+    pub fn context_of<'a>(
+        &'a self,
+        robot: usize,
+        teammates: &'a [TeammateView],
+    ) -> PlanningContext<'a> {
+        let member = &self.robots[robot];
         PlanningContext {
             world: &self.scene.world,
             config: self.config,
-            state: &self.state,
+            state: &member.state,
             belief: &self.belief,
             information: &self.information,
-            local_grid: &self.local_grid,
+            local_grid: &member.local_grid,
             time_s: self.time_s(),
             policy_step: self.policy_steps,
+            robot,
+            teammates,
         }
     }
 
-    /// The reference clamped into the action square around the robot.
-    pub fn clamp_reference(&self, reference: Vec2) -> Vec2 {
+    /// Robot `robot`'s teammates as its recommender sees them: each one's
+    /// state, and its intent of this policy step where it has decided
+    /// (`this_step[j]` for the robots before it in the fixed order),
+    /// else of the step before (`last_step[j]`, when there is one).
+    pub fn teammates_of(
+        &self,
+        robot: usize,
+        this_step: &[Intent],
+        last_step: &[Intent],
+    ) -> Vec<TeammateView> {
+        (0..self.robots.len())
+            .filter(|&j| j != robot)
+            .map(|j| {
+                let decided = this_step.get(j);
+                let intent = decided.or(last_step.get(j));
+                TeammateView {
+                    robot: j,
+                    state: self.robots[j].state,
+                    reference: intent.map(|i| i.reference),
+                    goal: intent.and_then(|i| i.goal),
+                    decided_this_step: decided.is_some(),
+                }
+            })
+            .collect()
+    }
+
+    /// The reference clamped into the action square around robot `robot`.
+    pub fn clamp_reference_of(&self, robot: usize, reference: Vec2) -> Vec2 {
         let e = self.config.episode.action_half_extent_m;
-        let p = self.state.position;
+        let p = self.robots[robot].state.position;
         Vec2::new(
             reference.x.clamp(p.x - e, p.x + e),
             reference.y.clamp(p.y - e, p.y + e),
         )
     }
 
-    /// Runs one policy step towards robot position + `delta` (m, world
-    /// frame): the form in which learned policies and [`crate::env`] act.
-    /// [`run_episode`] hands a recommender's reference over in this form
-    /// too, so that an environment driven by a recommender's advice
-    /// repeats its episode bit for bit.
+    /// The reference clamped into the action square around the (single) robot.
+    pub fn clamp_reference(&self, reference: Vec2) -> Vec2 {
+        self.clamp_reference_of(0, reference)
+    }
+
+    /// Runs one policy step of a single robot towards its position +
+    /// `delta` (m, world frame): the form in which learned policies and
+    /// [`crate::env`] act. [`run_episode`] hands a recommender's reference
+    /// over in this form too, so that an environment driven by a
+    /// recommender's advice repeats its episode bit for bit.
     pub fn advance_by(
         &mut self,
         delta: Vec2,
         controller: &mut dyn Controller,
     ) -> PolicyStepOutcome {
-        self.advance(self.state.position + delta, controller)
+        self.advance(self.state().position + delta, controller)
     }
 
-    /// Runs one policy step towards `reference`: N_a simulation steps (fewer
-    /// on a collision or the timeout), then the measurement, the belief
-    /// update, the reward and the termination check.
+    /// Runs one policy step of a single robot towards `reference`.
     pub fn advance(
         &mut self,
         reference: Vec2,
         controller: &mut dyn Controller,
+    ) -> PolicyStepOutcome {
+        self.advance_team(&[reference], &mut [controller])
+    }
+
+    /// Runs one policy step of the team, each robot towards its position +
+    /// its `deltas` entry (m, world frame).
+    pub fn advance_team_by(
+        &mut self,
+        deltas: &[Vec2],
+        controllers: &mut [&mut dyn Controller],
+    ) -> PolicyStepOutcome {
+        let references: Vec<Vec2> = self
+            .robots
+            .iter()
+            .zip(deltas)
+            .map(|(r, &d)| r.state.position + d)
+            .collect();
+        self.advance_team(&references, controllers)
+    }
+
+    /// Runs one policy step of the team, robot i towards `references[i]`
+    /// with `controllers[i]`: N_a simulation steps (fewer on a collision or
+    /// the timeout), then every robot's measurement, the one belief update,
+    /// the reward and the termination check. In each simulation step the
+    /// robots' controllers solve in team order, each from its teammates'
+    /// plans of the step before, so the step does not depend on who solves
+    /// first. Touching an obstacle, a wall or a teammate ends the episode.
+    pub fn advance_team(
+        &mut self,
+        references: &[Vec2],
+        controllers: &mut [&mut dyn Controller],
     ) -> PolicyStepOutcome {
         assert_eq!(
             self.status,
             Status::Running,
             "advance called on a finished episode"
         );
+        let n = self.robots.len();
+        assert!(
+            references.len() == n && controllers.len() == n,
+            "one reference and one controller per robot"
+        );
         let cfg = self.config;
-        let scene = self.scene;
-        let world = &scene.world;
-        let reference = self.clamp_reference(reference);
+        let world = &self.scene.world;
+        let radius = cfg.robot.radius_m;
+        let references: Vec<Vec2> = (0..n)
+            .map(|r| self.clamp_reference_of(r, references[r]))
+            .collect();
         let max_steps = cfg.episode.max_steps(cfg.robot.dt_s);
         let mut collided = false;
+        let mut inputs = Vec::with_capacity(n);
         for _ in 0..cfg.episode.policy_period_steps {
-            let input = controller.control(world, &self.state, reference);
-            let next = robot::step(&cfg.robot, &self.state, input);
-            self.path_length += (next.position - self.state.position).norm();
-            self.state = next;
+            // The plans of the step before, fixed before anyone solves.
+            let plans: Vec<Vec<Vec2>> = if n > 1 {
+                controllers.iter().map(|c| c.plan().to_vec()).collect()
+            } else {
+                Vec::new()
+            };
+            inputs.clear();
+            for (r, controller) in controllers.iter_mut().enumerate() {
+                let teammates: Vec<Teammate<'_>> = (0..n)
+                    .filter(|&j| j != r)
+                    .map(|j| Teammate {
+                        position: self.robots[j].state.position,
+                        plan: &plans[j],
+                        radius_m: radius,
+                    })
+                    .collect();
+                let state = &self.robots[r].state;
+                inputs.push(controller.control(world, state, references[r], &teammates));
+            }
+            for (r, member) in self.robots.iter_mut().enumerate() {
+                let next = robot::step(&cfg.robot, &member.state, inputs[r]);
+                member.path_length += (next.position - member.state.position).norm();
+                member.state = next;
+                let clearance = world.distance_to_obstacles(next.position) - radius;
+                self.min_clearance = self.min_clearance.min(clearance);
+                collided |= clearance < 0.0;
+                if let Some(t) = &mut self.trace {
+                    t.robots[r].positions.push(next.position);
+                }
+            }
             self.steps += 1;
-            let clearance = world.distance_to_obstacles(self.state.position) - cfg.robot.radius_m;
-            self.min_clearance = self.min_clearance.min(clearance);
-            if let Some(t) = &mut self.trace {
-                t.positions.push(self.state.position);
+            if let Some(c) = robot_clearance(&self.robots, radius) {
+                let least = self.min_robot_clearance.map_or(c, |m| m.min(c));
+                self.min_robot_clearance = Some(least);
+                collided |= c < 0.0;
             }
-            if clearance < 0.0 {
-                collided = true;
-                break;
-            }
-            if self.steps >= max_steps {
+            if collided || self.steps >= max_steps {
                 break;
             }
         }
         let (information_nats, seen) = self.measure();
         let time_s = self.time_s();
         if let Some(t) = &mut self.trace {
-            t.references.push(reference);
+            for (trace, &reference) in t.robots.iter_mut().zip(&references) {
+                trace.references.push(reference);
+            }
             t.frames.push(Frame {
                 time_s,
-                state: self.state,
-                reference,
-                plan: controller.plan().to_vec(),
+                robots: self
+                    .robots
+                    .iter()
+                    .zip(&references)
+                    .zip(controllers.iter())
+                    .map(|((member, &reference), controller)| RobotFrame {
+                        state: member.state,
+                        reference,
+                        plan: controller.plan().to_vec(),
+                    })
+                    .collect(),
                 seen,
                 belief: self.belief.clone(),
-                path_points: t.positions.len(),
+                path_points: t.robots[0].positions.len(),
             });
         }
         let reward = cfg.reward.step_reward(information_nats, collided);
@@ -466,25 +662,37 @@ impl<'s> Episode<'s> {
         }
     }
 
-    /// Measures at the robot's position: updates the belief, its mutual
-    /// information map and the egocentric grid. Returns the information
-    /// the measurement gained (MI of the visible cells before the update),
-    /// nats, and the cells it saw.
+    /// Every robot measures at its position, the measurements are pooled
+    /// (a cell seen by several robots is one observation of it, and a
+    /// target is detected when any robot detects it), and the belief, its
+    /// mutual information map and the egocentric grids are updated.
+    /// Returns the information the measurements gained (the MI of the
+    /// union of the visible cells before the update, each cell once),
+    /// nats, and that union.
     fn measure(&mut self) -> (f64, CellSet) {
         let cfg = self.config;
         let scene = self.scene;
         let world = &scene.world;
-        let p = self.state.position;
-        let visible = sensing::visible_cells(world, &cfg.sensor, p);
+        let mut visible = sensing::visible_cells(world, &cfg.sensor, self.robots[0].state.position);
+        let mut detected = Vec::new();
+        for (r, member) in self.robots.iter().enumerate() {
+            let p = member.state.position;
+            if r > 0 {
+                visible.union_with(&sensing::visible_cells(world, &cfg.sensor, p));
+            }
+            detected.extend(sensing::detected_targets(&cfg.sensor, p, &scene.targets));
+        }
         let information_nats = visible.sum_over(&self.information);
-        let detected = sensing::detected_targets(&cfg.sensor, p, &scene.targets);
         self.belief.update(world, &cfg.sensor, &visible, &detected);
         self.information = self.belief.information_map(&cfg.sensor);
-        self.local_grid = LocalGrid::around(world, &self.state, &cfg.episode);
+        for member in &mut self.robots {
+            member.local_grid = LocalGrid::around(world, &member.state, &cfg.episode);
+        }
         (information_nats, visible)
     }
 
-    /// The record of a finished (or abandoned) episode.
+    /// The record of a finished (or abandoned) episode; `runtimes_s` holds
+    /// the wall time of every recommender call of every robot.
     pub fn record(
         &self,
         planner: &str,
@@ -497,6 +705,7 @@ impl<'s> Episode<'s> {
         };
         EpisodeRecord {
             planner: planner.to_string(),
+            robots: self.robots.len(),
             obstacles: self.scene.obstacle_count,
             map: self.scene.map_index,
             map_hash: self.scene.content_hash(),
@@ -515,7 +724,8 @@ impl<'s> Episode<'s> {
             mpc_fallbacks: control.fallbacks,
             entropy_ratio: self.entropy_ratio(),
             min_clearance_m: self.min_clearance,
-            path_length_m: self.path_length,
+            min_robot_clearance_m: self.min_robot_clearance,
+            path_length_m: self.robots.iter().map(|r| r.path_length).sum(),
         }
     }
 
@@ -535,6 +745,19 @@ impl<'s> Episode<'s> {
     }
 }
 
+/// The smallest distance between two robots' discs, m; `None` for one robot.
+fn robot_clearance(robots: &[Member], radius_m: f64) -> Option<f64> {
+    robots
+        .iter()
+        .enumerate()
+        .flat_map(|(i, a)| {
+            robots[i + 1..]
+                .iter()
+                .map(move |b| (a.state.position - b.state.position).norm() - 2.0 * radius_m)
+        })
+        .reduce(f64::min)
+}
+
 /// The recommender's seed for an episode: a pure function of the map's
 /// content and the planner's name.
 pub fn planner_seed(scene: &Scene, planner: &str) -> u64 {
@@ -542,7 +765,18 @@ pub fn planner_seed(scene: &Scene, planner: &str) -> u64 {
     mix_seed(&[map, Fnv1a::hash_str(planner)])
 }
 
-/// Runs a whole episode: one timed recommender call per policy step.
+/// The seed of robot `robot`'s recommender: robot 0 takes the episode's
+/// [`planner_seed`], so a single robot draws as it always has.
+pub fn robot_seed(scene: &Scene, planner: &str, robot: usize) -> u64 {
+    let seed = planner_seed(scene, planner);
+    if robot == 0 {
+        seed
+    } else {
+        mix_seed(&[seed, robot as u64])
+    }
+}
+
+/// Runs a whole single-robot episode: one timed recommender call per policy step.
 pub fn run_episode(
     scene: &Scene,
     config: &ExperimentConfig,
@@ -550,18 +784,70 @@ pub fn run_episode(
     controller: &mut dyn Controller,
     record_trace: bool,
 ) -> anyhow::Result<(EpisodeRecord, Option<Trace>)> {
-    let name = recommender.name().to_string();
-    recommender.reset(&scene.world, planner_seed(scene, &name))?;
-    controller.reset(&scene.world, &scene.start);
+    run_team_episode(
+        scene,
+        config,
+        &mut [recommender],
+        &mut [controller],
+        record_trace,
+    )
+}
+
+/// Runs a whole episode of the scene's team, robot i with `recommenders[i]`
+/// and `controllers[i]`. Every policy step the recommenders are asked in
+/// team order, each seeing what the robots before it decided this step
+/// and the others the step before; every call is timed. The record's
+/// control counters are the team's summed.
+pub fn run_team_episode(
+    scene: &Scene,
+    config: &ExperimentConfig,
+    recommenders: &mut [&mut dyn ViewpointRecommender],
+    controllers: &mut [&mut dyn Controller],
+    record_trace: bool,
+) -> anyhow::Result<(EpisodeRecord, Option<Trace>)> {
+    let n = scene.robots();
+    anyhow::ensure!(
+        recommenders.len() == n && controllers.len() == n,
+        "a team of {n} needs {n} recommenders and controllers, got {} and {}",
+        recommenders.len(),
+        controllers.len()
+    );
+    let name = recommenders[0].name().to_string();
+    for (r, (recommender, controller)) in recommenders
+        .iter_mut()
+        .zip(controllers.iter_mut())
+        .enumerate()
+    {
+        recommender.reset(&scene.world, robot_seed(scene, &name, r))?;
+        controller.reset(&scene.world, &scene.starts[r]);
+    }
     let mut episode = Episode::new(scene, config, record_trace);
     let mut runtimes = Vec::new();
+    let mut last_step: Vec<Intent> = Vec::new();
     while episode.status() == Status::Running {
-        let started = Instant::now();
-        let reference = recommender.recommend(&episode.context())?;
-        runtimes.push(started.elapsed().as_secs_f64());
-        let delta = reference - episode.state().position;
-        episode.advance_by(delta, controller);
+        let mut this_step: Vec<Intent> = Vec::with_capacity(n);
+        for (r, recommender) in recommenders.iter_mut().enumerate() {
+            let teammates = episode.teammates_of(r, &this_step, &last_step);
+            let started = Instant::now();
+            let reference = recommender.recommend(&episode.context_of(r, &teammates))?;
+            runtimes.push(started.elapsed().as_secs_f64());
+            this_step.push(Intent {
+                reference,
+                goal: recommender.goal(),
+            });
+        }
+        let deltas: Vec<Vec2> = this_step
+            .iter()
+            .enumerate()
+            .map(|(r, i)| i.reference - episode.state_of(r).position)
+            .collect();
+        episode.advance_team_by(&deltas, controllers);
+        last_step = this_step;
     }
-    let record = episode.record(&name, &runtimes, controller.stats());
+    let control = controllers
+        .iter()
+        .map(|c| c.stats())
+        .fold(ControlStats::default(), |a, b| a.plus(&b));
+    let record = episode.record(&name, &runtimes, control);
     Ok((record, episode.into_trace()))
 }

@@ -55,7 +55,7 @@ pub fn generate(
         }
         return Ok(Scene {
             world,
-            start: RobotState::at_rest(start, heading),
+            starts: vec![RobotState::at_rest(start, heading)],
             targets,
             obstacle_count: obstacles,
             map_index: index,
@@ -68,6 +68,66 @@ pub fn generate(
         draws: w.max_map_draws,
     })
 }
+
+/// A team's starts could not be placed on a map.
+#[derive(Debug, thiserror::Error)]
+#[error("{label}: cannot place robot {robot} of {robots} at least {separation_m} m from the others in {draws} draws; lower team.start_separation_m or the team size")]
+pub struct PlacementError {
+    pub label: String,
+    pub robot: usize,
+    pub robots: usize,
+    pub separation_m: f64,
+    pub draws: usize,
+}
+
+/// The scene with a team of `robots`: robot 0 keeps the scene's start, and
+/// each teammate is drawn as a start is (in the spawn square, clear of the
+/// obstacles, every cell observable from it, a random heading) at least
+/// `team.start_separation_m` from the robots placed before it. The draws
+/// are seeded by the single-robot scene's content, so robot k starts in the
+/// same place in every team larger than k, on random maps and map files
+/// alike.
+pub fn place_team(
+    config: &ExperimentConfig,
+    mut scene: Scene,
+    robots: usize,
+) -> Result<Scene, PlacementError> {
+    scene.starts.truncate(1);
+    let single = u64::from_str_radix(&scene.content_hash(), 16).expect("hash is hex");
+    let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[single, TEAM_STREAM]));
+    let team = &config.team;
+    for robot in 1..robots {
+        let placed = (0..team.max_start_draws).find_map(|_| {
+            let p = draw_spawn(config, &scene.world, &mut rng)?;
+            let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let apart = scene
+                .starts
+                .iter()
+                .all(|s| (s.position - p).norm() >= team.start_separation_m);
+            let observable = || {
+                scene
+                    .world
+                    .first_unobservable_cell(p, &config.robot, &config.sensor)
+                    .is_none()
+            };
+            (apart && observable()).then(|| RobotState::at_rest(p, heading))
+        });
+        let Some(start) = placed else {
+            return Err(PlacementError {
+                label: scene.label.clone(),
+                robot,
+                robots,
+                separation_m: team.start_separation_m,
+                draws: team.max_start_draws,
+            });
+        };
+        scene.starts.push(start);
+    }
+    Ok(scene)
+}
+
+/// Mixed into the team's seed so that its draws are not the map's.
+const TEAM_STREAM: u64 = 0x7465_616d; // "team"
 
 /// A rectangle of integer width and height, turned by 0° or 90°, centred
 /// uniformly so that it lies inside the world.
@@ -110,6 +170,36 @@ mod tests {
     use super::*;
 
     #[test]
+    fn teams_keep_the_single_start_and_grow_by_one_robot_at_a_time() {
+        let cfg = ExperimentConfig::default();
+        let single = generate(&cfg, 2022, 2, 3).unwrap();
+        let one = place_team(&cfg, single.clone(), 1).unwrap();
+        assert_eq!(one.content_hash(), single.content_hash());
+        let two = place_team(&cfg, single.clone(), 2).unwrap();
+        let three = place_team(&cfg, single.clone(), 3).unwrap();
+        assert_eq!(three.starts[..2], two.starts[..]);
+        assert_eq!(three.start(), single.start());
+        assert_ne!(two.content_hash(), single.content_hash());
+        for (i, a) in three.starts.iter().enumerate() {
+            for b in &three.starts[i + 1..] {
+                assert!((a.position - b.position).norm() >= cfg.team.start_separation_m);
+            }
+        }
+    }
+
+    #[test]
+    fn a_team_that_does_not_fit_is_refused_with_the_key_to_change() {
+        let mut cfg = ExperimentConfig::default();
+        cfg.team.start_separation_m = 30.0;
+        let single = generate(&cfg, 2022, 1, 0).unwrap();
+        let e = place_team(&cfg, single, 2).unwrap_err().to_string();
+        assert!(
+            e.contains("robot 1 of 2") && e.contains("team.start_separation_m"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn maps_are_pure_functions_of_their_seed() {
         let cfg = ExperimentConfig::default();
         let a = generate(&cfg, 2022, 2, 5).unwrap();
@@ -140,7 +230,7 @@ mod tests {
                     );
                 }
                 let grow = 0.5 + 0.2;
-                for p in std::iter::once(&s.start.position).chain(&s.targets) {
+                for p in std::iter::once(&s.start().position).chain(&s.targets) {
                     assert!(p.x.abs() <= 8.2 && p.y.abs() <= 8.2);
                     assert!(s
                         .world
@@ -150,12 +240,12 @@ mod tests {
                 }
                 assert_eq!(s.targets.len(), 3);
                 assert!(
-                    s.start.heading >= -std::f64::consts::PI
-                        && s.start.heading < std::f64::consts::PI
+                    s.start().heading >= -std::f64::consts::PI
+                        && s.start().heading < std::f64::consts::PI
                 );
                 assert_eq!(
                     s.world
-                        .first_unobservable_cell(s.start.position, &cfg.robot, &cfg.sensor),
+                        .first_unobservable_cell(s.start().position, &cfg.robot, &cfg.sensor),
                     None
                 );
             }

@@ -204,7 +204,10 @@ fn build(file: MapFile, config: &ExperimentConfig) -> Result<Scene, Invalid> {
     let obstacle_count = world.obstacles().len();
     Ok(Scene {
         world,
-        start: RobotState::at_rest(start, file.start.heading_deg.to_radians()),
+        starts: vec![RobotState::at_rest(
+            start,
+            file.start.heading_deg.to_radians(),
+        )],
         targets: file.targets.iter().copied().map(v).collect(),
         obstacle_count,
         map_index: 0,

@@ -499,7 +499,8 @@ pub fn controller(
 }
 
 /// Runs the row `planner` (a planner, with settings or not) with the
-/// controller `controller` on `scene`: one episode, traced if asked.
+/// controller `controller` on `scene`: one episode, traced if asked. Each
+/// robot of the scene's team gets a recommender and a controller of its own.
 pub fn run_episode(
     planner: &str,
     controller: &str,
@@ -508,13 +509,24 @@ pub fn run_episode(
     experiment: &ExperimentConfig,
     record_trace: bool,
 ) -> anyhow::Result<(EpisodeRecord, Option<Trace>)> {
-    let mut recommender = recommender(planner, files, experiment)?;
-    let mut controller = self::controller(controller, experiment)?;
-    let (mut record, trace) = episode::run_episode(
+    let robots = scene.robots();
+    let mut recommenders = (0..robots)
+        .map(|_| recommender(planner, files, experiment))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut controllers = (0..robots)
+        .map(|_| self::controller(controller, experiment))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let (mut record, trace) = episode::run_team_episode(
         scene,
         experiment,
-        recommender.as_mut(),
-        controller.as_mut(),
+        &mut recommenders
+            .iter_mut()
+            .map(|r| r.as_mut() as &mut dyn ViewpointRecommender)
+            .collect::<Vec<_>>(),
+        &mut controllers
+            .iter_mut()
+            .map(|c| c.as_mut() as &mut dyn Controller)
+            .collect::<Vec<_>>(),
         record_trace,
     )?;
     record.planner = planner.to_string();

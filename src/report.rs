@@ -527,6 +527,7 @@ mod tests {
     fn row(planner: &str, obstacles: usize, map: usize, reward: f64) -> EpisodeRecord {
         EpisodeRecord {
             planner: planner.into(),
+            robots: 1,
             obstacles,
             map,
             map_hash: format!("{map:016x}"),
@@ -543,6 +544,7 @@ mod tests {
             mpc_fallbacks: 0,
             entropy_ratio: 0.1,
             min_clearance_m: 0.1,
+            min_robot_clearance_m: None,
             path_length_m: 10.0,
         }
     }

@@ -68,6 +68,10 @@ pub struct SweepManifest {
     pub scenario: Scenario,
     pub planners: Vec<String>,
     pub obstacle_counts: Vec<usize>,
+    /// Team sizes to sweep; left out of the file when it is the single
+    /// robot, so that manifests written before teams read unchanged.
+    #[serde(default = "single_robot", skip_serializing_if = "is_single_robot")]
+    pub robots: Vec<usize>,
     pub maps: usize,
     /// Fingerprint of each file that defines a planner (configs, weights),
     /// so that a changed file is not mixed into old rows.
@@ -76,6 +80,14 @@ pub struct SweepManifest {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub policy_files: BTreeMap<String, PathBuf>,
     pub shard: Option<Shard>,
+}
+
+fn single_robot() -> Vec<usize> {
+    vec![1]
+}
+
+fn is_single_robot(robots: &[usize]) -> bool {
+    robots == [1]
 }
 
 impl SweepManifest {
@@ -94,10 +106,13 @@ impl SweepManifest {
                         shard.is_none_or(|s| slot % s.count == s.index - 1)
                     })
                     .flat_map(move |map| {
-                        self.planners.iter().map(move |planner| Job {
-                            planner: planner.clone(),
-                            obstacles,
-                            map,
+                        self.robots.iter().flat_map(move |&robots| {
+                            self.planners.iter().map(move |planner| Job {
+                                planner: planner.clone(),
+                                robots,
+                                obstacles,
+                                map,
+                            })
                         })
                     })
             })
@@ -119,7 +134,8 @@ impl SweepManifest {
                 }
             }
         };
-        mine.checked_mul(self.planners.len() as u64)
+        mine.checked_mul(self.planners.len() as u64)?
+            .checked_mul(self.robots.len() as u64)
     }
 
     /// Where the sweep's planners are defined: `dir` (or the built-in
@@ -141,17 +157,19 @@ impl SweepManifest {
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Job {
     pub planner: String,
+    /// Robots in the team.
+    pub robots: usize,
     pub obstacles: usize,
     pub map: usize,
 }
 
 impl std::fmt::Display for Job {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "planner {}, {} obstacles, map {}",
-            self.planner, self.obstacles, self.map
-        )
+        write!(f, "planner {}", self.planner)?;
+        if self.robots > 1 {
+            write!(f, ", {} robots", self.robots)?;
+        }
+        write!(f, ", {} obstacles, map {}", self.obstacles, self.map)
     }
 }
 
@@ -159,6 +177,7 @@ impl Job {
     pub fn of(r: &EpisodeRecord) -> Job {
         Job {
             planner: r.planner.clone(),
+            robots: r.robots,
             obstacles: r.obstacles,
             map: r.map,
         }
@@ -380,7 +399,21 @@ pub fn sort_canonically(manifest: &SweepManifest, records: &mut [EpisodeRecord])
             .position(|&m| m == n)
             .unwrap_or(usize::MAX)
     };
-    records.sort_by_key(|r| (count_rank(r.obstacles), r.map, planner_rank(&r.planner)));
+    let team_rank = |n: usize| {
+        manifest
+            .robots
+            .iter()
+            .position(|&m| m == n)
+            .unwrap_or(usize::MAX)
+    };
+    records.sort_by_key(|r| {
+        (
+            count_rank(r.obstacles),
+            r.map,
+            team_rank(r.robots),
+            planner_rank(&r.planner),
+        )
+    });
 }
 
 /// What [`run`] did: every episode of the sweep, and how many of them this
@@ -698,6 +731,7 @@ pub fn run_job(
 ) -> anyhow::Result<EpisodeRecord> {
     let s = &manifest.scenario;
     let scene = generator::generate(&s.experiment, s.seed, job.obstacles, job.map)?;
+    let scene = generator::place_team(&s.experiment, scene, job.robots)?;
     let (record, _) = planners::run_episode(
         &job.planner,
         control::names::MPC,
@@ -706,12 +740,7 @@ pub fn run_job(
         &s.experiment,
         false,
     )
-    .with_context(|| {
-        format!(
-            "{} on map {} with {} obstacles",
-            job.planner, job.map, job.obstacles
-        )
-    })?;
+    .with_context(|| job.to_string())?;
     Ok(record)
 }
 
@@ -816,6 +845,7 @@ pub fn merge(
 /// Whether `job` is an episode of the (unsharded) sweep.
 fn belongs(manifest: &SweepManifest, job: &Job) -> bool {
     manifest.planners.contains(&job.planner)
+        && manifest.robots.contains(&job.robots)
         && manifest.obstacle_counts.contains(&job.obstacles)
         && job.map < manifest.maps
 }

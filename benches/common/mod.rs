@@ -16,7 +16,7 @@ pub fn part_way<'s>(
     let mut g = GreedyRecommender::new(GreedyConfig::default());
     g.reset(&scene.world, planner_seed(scene, "greedy"))
         .unwrap();
-    mpc.reset(&scene.world, &scene.start);
+    mpc.reset(&scene.world, scene.start());
     let mut e = Episode::new(scene, cfg, false);
     for _ in 0..steps {
         let r = g.recommend(&e.context()).unwrap();

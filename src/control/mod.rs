@@ -33,6 +33,17 @@ pub struct ControlStats {
 }
 
 impl ControlStats {
+    /// The counters of two controllers together.
+    pub fn plus(&self, other: &ControlStats) -> ControlStats {
+        ControlStats {
+            solves: self.solves + other.solves,
+            fallbacks: self.fallbacks + other.fallbacks,
+            qp_solves: self.qp_solves + other.qp_solves,
+            solver_iterations: self.solver_iterations + other.solver_iterations,
+            solve_time_s: self.solve_time_s + other.solve_time_s,
+        }
+    }
+
     /// Mean wall time of one solve, s (0 without solves).
     pub fn mean_solve_s(&self) -> f64 {
         if self.solves == 0 {
@@ -52,13 +63,45 @@ impl ControlStats {
     }
 }
 
+/// A teammate as a robot's controller sees it, to keep clear of it.
+#[derive(Debug, Clone, Copy)]
+pub struct Teammate<'a> {
+    /// Its position now, world frame, m.
+    pub position: Vec2,
+    /// Positions p_1..p_N of its controller's latest plan, made one
+    /// simulation step ago (empty when it has none), world frame, m.
+    pub plan: &'a [Vec2],
+    /// Its disc's radius, m.
+    pub radius_m: f64,
+}
+
+impl Teammate<'_> {
+    /// Where it is predicted to be `steps` simulation steps from now: its
+    /// plan shifted by the step that has passed, the plan's end held after
+    /// it, its position now without a plan.
+    pub fn predicted(&self, steps: usize) -> Vec2 {
+        self.plan
+            .get(steps)
+            .or(self.plan.last())
+            .copied()
+            .unwrap_or(self.position)
+    }
+}
+
 /// Turns a reference position into an input, once per simulation step.
 pub trait Controller: Send {
     /// Prepares for a new episode: forgets any previous plan and counters.
     fn reset(&mut self, world: &World, state: &RobotState);
 
-    /// The input to apply now to drive towards `reference`.
-    fn control(&mut self, world: &World, state: &RobotState, reference: Vec2) -> Input;
+    /// The input to apply now to drive towards `reference`, keeping clear
+    /// of the obstacles and of the `teammates` (none for a single robot).
+    fn control(
+        &mut self,
+        world: &World,
+        state: &RobotState,
+        reference: Vec2,
+        teammates: &[Teammate<'_>],
+    ) -> Input;
 
     /// Predicted positions of the latest plan (empty when the controller does not plan).
     fn plan(&self) -> &[Vec2];

@@ -2,7 +2,7 @@
 //! exists for tests that need a controller that does exactly what it is
 //! told (driving into a wall, for instance), not for experiments.
 
-use super::{ControlStats, Controller};
+use super::{ControlStats, Controller, Teammate};
 use crate::config::{PursuitConfig, RobotConfig};
 use crate::geometry::Vec2;
 use crate::robot::{Input, RobotState};
@@ -39,7 +39,14 @@ impl PursuitController {
 impl Controller for PursuitController {
     fn reset(&mut self, _world: &World, _state: &RobotState) {}
 
-    fn control(&mut self, _world: &World, state: &RobotState, reference: Vec2) -> Input {
+    /// Pure pursuit sees neither obstacles nor teammates.
+    fn control(
+        &mut self,
+        _world: &World,
+        state: &RobotState,
+        reference: Vec2,
+        _teammates: &[Teammate<'_>],
+    ) -> Input {
         self.control_towards(state, reference)
     }
 

@@ -168,7 +168,7 @@ impl ExplorationEnv {
         record_frames: bool,
     ) -> anyhow::Result<Self> {
         let mut controller = MpcController::for_experiment(&config)?;
-        controller.reset(&scene.world, &scene.start);
+        controller.reset(&scene.world, scene.start());
         Ok(Self {
             episode: LiveEpisode::start(scene, config, record_frames),
             controller,
@@ -180,7 +180,7 @@ impl ExplorationEnv {
     /// Starts a new episode on `scene` (the controller starts afresh too).
     pub fn restart(&mut self, scene: Arc<Scene>) {
         let config = Arc::clone(&self.episode.borrow_owner().config);
-        self.controller.reset(&scene.world, &scene.start);
+        self.controller.reset(&scene.world, scene.start());
         self.episode = LiveEpisode::start(scene, config, self.record_frames);
         self.episode_return = 0.0;
     }

@@ -8,7 +8,7 @@ use anyhow::Context;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::ExperimentConfig;
-use crate::control::{ControlStats, Controller, MpcController};
+use crate::control::{ControlStats, Controller, MpcController, Teammate};
 use crate::env::{ExplorationEnv, MapPool};
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
@@ -46,8 +46,14 @@ impl Controller for PlanEndRecorder {
         self.mpc.reset(world, state);
     }
 
-    fn control(&mut self, world: &World, state: &RobotState, reference: Vec2) -> Input {
-        let u = self.mpc.control(world, state, reference);
+    fn control(
+        &mut self,
+        world: &World,
+        state: &RobotState,
+        reference: Vec2,
+        teammates: &[Teammate<'_>],
+    ) -> Input {
+        let u = self.mpc.control(world, state, reference, teammates);
         if self.armed {
             self.armed = false;
             self.plan_end = self.mpc.plan().last().copied();
@@ -245,7 +251,7 @@ pub fn demonstrate(
     labelling: Labelling,
 ) -> anyhow::Result<Demonstration> {
     let mut controller = PlanEndRecorder::new(config)?;
-    controller.reset(&scene.world, &scene.start);
+    controller.reset(&scene.world, scene.start());
     expert.reset(&scene.world, planner_seed(scene, expert.name()))?;
     let mut episode = Episode::new(scene, config, false);
     let mut demo = Demonstration::default();

@@ -18,7 +18,7 @@ use sweep::{CompletionChart, ComputeChart, PerCountChart, RuntimeChart, SweepDat
 
 use crate::belief::{entropy_bits, probability, BeliefMap};
 use crate::config::RobotConfig;
-use crate::episode::{EpisodeRecord, Frame, Trace};
+use crate::episode::{EpisodeRecord, Frame, RobotFrame, Trace};
 use crate::geometry::Vec2;
 use crate::report::Summary;
 use crate::sweep::SweepManifest;
@@ -108,15 +108,46 @@ const COMPUTE_SIZE: (u32, u32) = (1400, 620);
 struct EpisodeView<'a> {
     title: &'a str,
     belief: Option<&'a BeliefMap>,
-    /// The path so far.
-    path: &'a [Vec2],
-    /// The references so far.
-    references: &'a [Vec2],
-    /// The robot, its reference, the MPC's plan and the cells it saw, in an animation frame.
+    /// Per robot, the path so far and the references so far.
+    robots: Vec<(&'a [Vec2], &'a [Vec2])>,
+    /// The robots, their references, the MPC plans and the cells seen, in an animation frame.
     now: Option<&'a Frame>,
 }
 
+impl<'a> EpisodeView<'a> {
+    /// The trace up to its `path_points` positions and `references` policy steps, per robot.
+    fn of_trace(
+        trace: &'a Trace,
+        path_points: usize,
+        references: usize,
+    ) -> Vec<(&'a [Vec2], &'a [Vec2])> {
+        trace
+            .robots
+            .iter()
+            .map(|r| (&r.positions[..path_points], &r.references[..references]))
+            .collect()
+    }
+}
+
 const PATH_COLOR: RGBColor = RGBColor(31, 119, 180);
+/// Path colours of robots 1, 2, … of a team (robot 0's is [`PATH_COLOR`]):
+/// the categorical palette after blue, skipping the reference's orange and
+/// the targets' red.
+const TEAMMATE_COLORS: [RGBColor; 5] = [
+    RGBColor(44, 160, 44),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
+];
+
+/// The path and disc colour of robot `robot`.
+fn robot_color(robot: usize) -> RGBColor {
+    match robot {
+        0 => PATH_COLOR,
+        r => TEAMMATE_COLORS[(r - 1) % TEAMMATE_COLORS.len()],
+    }
+}
 const REFERENCE_COLOR: RGBColor = RGBColor(255, 127, 14);
 const SEEN_COLOR: RGBColor = RGBColor(255, 215, 0);
 const PLAN_COLOR: RGBColor = RGBColor(148, 103, 189);
@@ -151,7 +182,9 @@ impl Chart for EpisodeChart<'_> {
         self.draw_cells(&mut chart)?;
         self.draw_trajectory(&mut chart)?;
         if let Some(frame) = view.now {
-            draw_robot(&mut chart, frame, self.radius_m)?;
+            for (r, robot) in frame.robots.iter().enumerate() {
+                draw_robot(&mut chart, robot, r, self.radius_m)?;
+            }
         }
         chart
             .configure_series_labels()
@@ -206,27 +239,40 @@ impl EpisodeChart<'_> {
                 BLACK.mix(0.85).filled(),
             )
         }))?;
-        chart
-            .draw_series(LineSeries::new(
-                view.path.iter().map(|p| (p.x, p.y)),
-                PATH_COLOR.stroke_width(2),
-            ))?
-            .label("path")
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 14, y)], PATH_COLOR.stroke_width(2))
-            });
+        let team = view.robots.len() > 1;
+        for (r, (path, _)) in view.robots.iter().enumerate() {
+            let color = robot_color(r);
+            chart
+                .draw_series(LineSeries::new(
+                    path.iter().map(|p| (p.x, p.y)),
+                    color.stroke_width(2),
+                ))?
+                .label(if team {
+                    format!("robot {r}")
+                } else {
+                    "path".into()
+                })
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 14, y)], color.stroke_width(2))
+                });
+        }
         chart
             .draw_series(
-                view.references
+                view.robots
                     .iter()
+                    .flat_map(|(_, references)| references.iter())
                     .map(|p| Circle::new((p.x, p.y), 3, REFERENCE_COLOR.filled())),
             )?
             .label("recommended viewpoints")
             .legend(|(x, y)| Circle::new((x + 7, y), 3, REFERENCE_COLOR.filled()));
-        let s = scene.start.position;
         chart
-            .draw_series(std::iter::once(Circle::new((s.x, s.y), 6, GREEN.filled())))?
-            .label("start")
+            .draw_series(
+                scene
+                    .starts
+                    .iter()
+                    .map(|s| Circle::new((s.position.x, s.position.y), 6, GREEN.filled())),
+            )?
+            .label(if team { "starts" } else { "start" })
             .legend(|(x, y)| Circle::new((x + 7, y), 5, GREEN.filled()));
         chart
             .draw_series(
@@ -241,21 +287,24 @@ impl EpisodeChart<'_> {
     }
 }
 
-/// An animation frame's MPC plan, reference, robot disc and heading.
+/// A robot's MPC plan, reference, disc and heading in an animation frame
+/// (the plan's legend entry once, with robot 0's).
 fn draw_robot<DB: DrawingBackend>(
     chart: &mut Axes<'_, DB>,
-    frame: &Frame,
+    frame: &RobotFrame,
+    robot: usize,
     radius_m: f64,
 ) -> DrawResult<DB> {
-    chart
-        .draw_series(
-            frame
-                .plan
-                .iter()
-                .map(|p| Circle::new((p.x, p.y), 2, PLAN_COLOR.filled())),
-        )?
-        .label("MPC plan")
-        .legend(|(x, y)| Circle::new((x + 7, y), 2, PLAN_COLOR.filled()));
+    let plan = chart.draw_series(
+        frame
+            .plan
+            .iter()
+            .map(|p| Circle::new((p.x, p.y), 2, PLAN_COLOR.filled())),
+    )?;
+    if robot == 0 {
+        plan.label("MPC plan")
+            .legend(|(x, y)| Circle::new((x + 7, y), 2, PLAN_COLOR.filled()));
+    }
     let r = frame.reference;
     chart.draw_series(std::iter::once(Circle::new(
         (r.x, r.y),
@@ -271,7 +320,7 @@ fn draw_robot<DB: DrawingBackend>(
         .collect();
     chart.draw_series(std::iter::once(Polygon::new(
         disc,
-        PATH_COLOR.mix(0.6).filled(),
+        robot_color(robot).mix(0.6).filled(),
     )))?;
     let ahead = p + radius_m * Vec2::new(frame.state.heading.cos(), frame.state.heading.sin());
     chart.draw_series(std::iter::once(PathElement::new(
@@ -297,8 +346,11 @@ pub fn episode_figure(
         view: EpisodeView {
             title,
             belief: trace.final_belief.as_ref(),
-            path: &trace.positions,
-            references: &trace.references,
+            robots: trace
+                .robots
+                .iter()
+                .map(|r| (r.positions.as_slice(), r.references.as_slice()))
+                .collect(),
             now: None,
         },
     };
@@ -376,8 +428,11 @@ fn draw_frame(
         view: EpisodeView {
             title: &title,
             belief: now.map(|f| &f.belief),
-            path: &trace.positions[..now.map_or(trace.positions.len().min(1), |f| f.path_points)],
-            references: &trace.references[..step.map_or(0, |i| i + 1)],
+            robots: EpisodeView::of_trace(
+                trace,
+                now.map_or(1, |f| f.path_points),
+                step.map_or(0, |i| i + 1),
+            ),
             now,
         },
     };

@@ -33,8 +33,9 @@ use crate::robot::RobotState;
 use crate::world::World;
 
 /// What a recommender may read when it plans. Everything here is what the
-/// robot knows: the global obstacle map (as in the paper), its own state
-/// and its belief. The targets are not here.
+/// robot knows: the global obstacle map (as in the paper), its own state,
+/// the belief (the team's, shared) and what its teammates have told it.
+/// The targets are not here.
 #[derive(Debug, Clone, Copy)]
 pub struct PlanningContext<'a> {
     /// Obstacles, walls, the distance field and the free belief cells.
@@ -53,6 +54,27 @@ pub struct PlanningContext<'a> {
     pub time_s: f64,
     /// Index of this policy step within the episode, from 0.
     pub policy_step: usize,
+    /// This robot's index in the team (0 for a single robot).
+    pub robot: usize,
+    /// The other robots of the team, in team order (empty for a single robot).
+    pub teammates: &'a [TeammateView],
+}
+
+/// A teammate as a recommender sees it: where it is and what it decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeammateView {
+    /// Its index in the team.
+    pub robot: usize,
+    pub state: RobotState,
+    /// The reference it chose at this policy step if it has decided already
+    /// (it comes earlier in the team's order), else at the step before;
+    /// `None` before its first decision. World frame, m.
+    pub reference: Option<Vec2>,
+    /// Where it is heading beyond that reference, if its recommender says
+    /// ([`ViewpointRecommender::goal`]). World frame, m.
+    pub goal: Option<Vec2>,
+    /// Whether `reference` and `goal` are this policy step's.
+    pub decided_this_step: bool,
 }
 
 impl PlanningContext<'_> {
@@ -98,6 +120,13 @@ pub trait ViewpointRecommender: Send {
     /// The reference position (world frame, m), normally inside the action
     /// square around the robot; the episode clamps it there.
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2>;
+
+    /// Where the latest [`recommend`](Self::recommend) is heading beyond
+    /// its reference (a frontier planner's goal), told to the teammates;
+    /// `None` (the default) when the reference is the whole intent.
+    fn goal(&self) -> Option<Vec2> {
+        None
+    }
 
     /// The weighted references the latest [`recommend`](Self::recommend)
     /// chose among (world frame, m; weights sum to 1), for a learner that

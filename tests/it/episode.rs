@@ -3,7 +3,7 @@
 use wtln::belief::{self, BeliefMap};
 use wtln::config::PursuitConfig;
 use wtln::config::{ExperimentConfig, SensorWindow};
-use wtln::control::{ControlStats, Controller, MpcController, PursuitController};
+use wtln::control::{ControlStats, Controller, MpcController, PursuitController, Teammate};
 use wtln::episode::{run_episode, Episode, Outcome, Status};
 use wtln::generator;
 use wtln::geometry::{ConvexPolygon, Vec2};
@@ -20,7 +20,7 @@ fn scene(
 ) -> Scene {
     Scene {
         world: World::new(&cfg.world, obstacles),
-        start,
+        starts: vec![start],
         targets,
         obstacle_count: 1,
         map_index: 0,
@@ -115,7 +115,7 @@ fn entropy_never_rises_without_evidence() {
         ..g
     };
     let mut mpc = MpcController::for_experiment(&cfg).unwrap();
-    mpc.reset(&s.world, &s.start);
+    mpc.reset(&s.world, s.start());
     let mut rec = RandomRecommender::default();
     rec.reset(&s.world, 3).unwrap();
     let mut e = Episode::new(&s, &cfg, false);
@@ -162,7 +162,13 @@ struct Hold;
 
 impl Controller for Hold {
     fn reset(&mut self, _world: &World, _state: &RobotState) {}
-    fn control(&mut self, _world: &World, _state: &RobotState, _reference: Vec2) -> Input {
+    fn control(
+        &mut self,
+        _world: &World,
+        _state: &RobotState,
+        _reference: Vec2,
+        _teammates: &[Teammate<'_>],
+    ) -> Input {
         Input::default()
     }
     fn plan(&self) -> &[Vec2] {

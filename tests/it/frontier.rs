@@ -191,7 +191,7 @@ fn paths_are_shortest_and_stay_in_the_inflated_free_space() {
         let mut f = FrontierRecommender::new(fcfg.clone());
         f.reset(world, 0).unwrap();
         let mut mpc = MpcController::for_experiment(&cfg).unwrap();
-        wtln::control::Controller::reset(&mut mpc, world, &scene.start);
+        wtln::control::Controller::reset(&mut mpc, world, scene.start());
         let mut e = Episode::new(scene, &cfg, false);
         let mut step = 0;
         while e.status() == Status::Running && step < 120 {
@@ -306,7 +306,7 @@ fn the_recommender_is_deterministic_for_a_seed() {
         });
         f.reset(&scene.world, seed).unwrap();
         let mut mpc = MpcController::for_experiment(&cfg).unwrap();
-        wtln::control::Controller::reset(&mut mpc, &scene.world, &scene.start);
+        wtln::control::Controller::reset(&mut mpc, &scene.world, scene.start());
         let mut e = Episode::new(&scene, &cfg, false);
         let mut out = Vec::new();
         while e.status() == Status::Running && out.len() < 60 {
@@ -406,7 +406,7 @@ fn a_robot_at_a_wall_with_the_path_behind_it_turns_and_goes_on() {
             });
             f.reset(&scene.world, 1).unwrap();
             let mut mpc = MpcController::for_experiment(&cfg).unwrap();
-            wtln::control::Controller::reset(&mut mpc, &scene.world, &scene.start);
+            wtln::control::Controller::reset(&mut mpc, &scene.world, scene.start());
             let mut e = Episode::new(&scene, &cfg, false);
             while e.status() == Status::Running {
                 let r = f.recommend(&e.context()).unwrap();

@@ -28,7 +28,7 @@ fn drive(
     let mut s = start;
     let mut states = vec![s];
     for _ in 0..(seconds / cfg.robot.dt_s) as usize {
-        let u = c.control(world, &s, reference);
+        let u = c.control(world, &s, reference, &[]);
         s = robot::step(&cfg.robot, &s, u);
         states.push(s);
     }
@@ -83,7 +83,7 @@ fn never_collides_on_random_maps_with_random_references() {
     let mut worst = f64::INFINITY;
     for i in 0..200 {
         let scene = generator::generate(&cfg, 99, 1 + i % 3, i).unwrap();
-        controller.reset(&scene.world, &scene.start);
+        controller.reset(&scene.world, scene.start());
         let mut episode = Episode::new(&scene, &cfg, false);
         for _ in 0..16 {
             let p = episode.state().position;

@@ -14,6 +14,14 @@
 //! eq. 3), softened by the stage's slack. One stage per step
 //! (`stage_steps = [1, 1, …]`) is the paper's formulation exactly.
 //!
+//! Teammates are discs moving along their latest plans (shifted by the
+//! step that has passed): at every step of the horizon the robot stays on
+//! the far side of the half-plane through teammate j's predicted disc,
+//! facing the robot's nominal position at that step, softened by the same
+//! slack (the linearised form of Brito et al. 2019 and of the original
+//! authors' MPC with other agents). Only teammates that either robot could
+//! reach within the horizon get rows.
+//!
 //! When the true first step of a plan ends inside the safety margin, the
 //! QP is solved again linearised around that plan (`margin_refinements`).
 //!
@@ -44,8 +52,8 @@ use std::time::Instant;
 
 use clarabel::solver::SolverStatus;
 
-use super::{ControlStats, Controller, PursuitController};
-use crate::config::{ExperimentConfig, MpcConfig, RobotConfig};
+use super::{ControlStats, Controller, PursuitController, Teammate};
+use crate::config::{ExperimentConfig, MpcConfig, RobotConfig, MAX_ROBOTS};
 use crate::geometry::Vec2;
 use crate::robot::{self, braking_input, Input, RobotState};
 use crate::world::World;
@@ -59,10 +67,12 @@ use qp::{input_var, slack, StepQp, ACCEL, YAW_ACCEL};
 pub struct MpcController {
     cfg: MpcConfig,
     robot: RobotConfig,
-    /// `qps[m]` constrains m shapes per stage, m = 0..=`constrained_obstacles`:
-    /// shapes the robot cannot reach within the horizon get no rows, since
-    /// every row costs interior-point work whether it binds or not.
-    qps: Vec<StepQp>,
+    /// `qps[m]` has m half-plane rows per step, m = 0..=`constrained_obstacles`
+    /// shapes plus up to `MAX_ROBOTS − 1` teammates: shapes and teammates
+    /// the robot cannot reach within the horizon get no rows, since every
+    /// row costs interior-point work whether it binds or not. The counts
+    /// beyond the shapes' are set up when a team first needs them.
+    qps: Vec<Option<StepQp>>,
     /// Inputs of the latest plan, u_0..u_{N−1}.
     inputs: Vec<Input>,
     /// Positions of the latest plan, p_1..p_N.
@@ -77,9 +87,10 @@ impl MpcController {
     }
 
     pub fn new(cfg: MpcConfig, robot: RobotConfig) -> anyhow::Result<Self> {
-        let qps = (0..=cfg.constrained_obstacles)
-            .map(|m| StepQp::new(&cfg, &robot, m))
-            .collect::<anyhow::Result<_>>()?;
+        let mut qps = (0..=cfg.constrained_obstacles)
+            .map(|m| StepQp::new(&cfg, &robot, m).map(Some))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        qps.resize_with(cfg.constrained_obstacles + MAX_ROBOTS, || None);
         Ok(Self {
             cfg,
             robot,
@@ -107,23 +118,44 @@ impl MpcController {
             .collect()
     }
 
-    /// One QP around `nominal` with rows for the `shapes`; returns the
-    /// inputs and the total collision slack (m), or `None` if Clarabel did
-    /// not solve it.
+    /// The teammates that can matter within the horizon: those the two
+    /// robots together could close the distance to, at top speed, before
+    /// it ends (plus both radii, the margin and the reach margin).
+    fn relevant_teammates<'t>(
+        &self,
+        state: &RobotState,
+        teammates: &[Teammate<'t>],
+    ) -> Vec<Teammate<'t>> {
+        let horizon_s = self.cfg.horizon_steps as f64 * self.robot.dt_s;
+        let reach = 2.0 * self.robot.speed_max_mps * horizon_s
+            + self.robot.radius_m
+            + self.cfg.safety_margin_m
+            + self.cfg.constraint_reach_margin_m;
+        teammates
+            .iter()
+            .filter(|t| (t.position - state.position).norm() <= reach + t.radius_m)
+            .copied()
+            .collect()
+    }
+
+    /// One QP around `nominal` with rows for the `shapes` and the
+    /// `teammates`; returns the inputs and the total collision slack (m),
+    /// or `None` if Clarabel did not solve it.
     fn solve_once(
         &mut self,
         world: &World,
         state: &RobotState,
         nominal: &[RobotState],
-        shapes: &[usize],
+        keep_clear: &KeepClear<'_>,
         reference: Vec2,
     ) -> Option<(Vec<Input>, f64)> {
         let n = self.cfg.stage_steps.len();
-        let m = shapes.len();
+        let shapes = &keep_clear.shapes;
+        let m = shapes.len() + keep_clear.teammates.len();
         let mut half_planes = Vec::with_capacity(nominal.len() * m);
         // Per shape, the last nominal point outside it (the robot to start with).
-        let mut last_outside = vec![state.position; m];
-        for s in nominal {
+        let mut last_outside = vec![state.position; shapes.len()];
+        for (step, s) in nominal.iter().enumerate() {
             for (j, &k) in shapes.iter().enumerate() {
                 let shape = &world.shapes()[k];
                 // A nominal point inside an obstacle says little about
@@ -138,8 +170,21 @@ impl MpcController {
                 let h = shape.separating_half_plane(anchor);
                 half_planes.push((h.normal, h.normal.dot(&h.point)));
             }
+            for t in &keep_clear.teammates {
+                let centre = t.predicted(step + 1);
+                // Facing the nominal position; from the robot now if the
+                // two coincide, and along x if those do too.
+                let away = [s.position - centre, state.position - centre]
+                    .into_iter()
+                    .find(|d| d.norm() > 1e-9)
+                    .map_or(Vec2::new(1.0, 0.0), |d| d.normalize());
+                half_planes.push((away, away.dot(&centre) + t.radius_m));
+            }
         }
-        let (sol, iterations) = self.qps[m].solve(
+        if self.qps[m].is_none() {
+            self.qps[m] = StepQp::new(&self.cfg, &self.robot, m).ok();
+        }
+        let (sol, iterations) = self.qps[m].as_mut()?.solve(
             &self.cfg,
             &self.robot,
             state,
@@ -240,7 +285,7 @@ impl MpcController {
         &mut self,
         world: &World,
         state: &RobotState,
-        shapes: &[usize],
+        keep_clear: &KeepClear<'_>,
         reference: Vec2,
         mut inputs: Vec<Input>,
     ) -> Vec<Input> {
@@ -251,7 +296,7 @@ impl MpcController {
                 break;
             }
             let nominal = self.rollout(state, &inputs);
-            match self.solve_once(world, state, &nominal, shapes, reference) {
+            match self.solve_once(world, state, &nominal, keep_clear, reference) {
                 Some((refined, _)) if self.first_step_distance(world, state, &refined) > before => {
                     inputs = refined
                 }
@@ -282,18 +327,27 @@ impl Controller for MpcController {
         self.stats = ControlStats::default();
     }
 
-    fn control(&mut self, world: &World, state: &RobotState, reference: Vec2) -> Input {
+    fn control(
+        &mut self,
+        world: &World,
+        state: &RobotState,
+        reference: Vec2,
+        teammates: &[Teammate<'_>],
+    ) -> Input {
         let started = Instant::now();
         // Solve around the preferred guess; if the plan needs slack (the
         // linearisation thinks contact is unavoidable), try the other guess
         // and keep the plan with less violation.
-        let shapes = self.relevant_shapes(world, state);
+        let keep_clear = KeepClear {
+            shapes: self.relevant_shapes(world, state),
+            teammates: self.relevant_teammates(state, teammates),
+        };
         let mut solved: Option<(Vec<Input>, f64)> = None;
         for mut guess in self.initial_guesses(world, state, reference) {
             let mut attempt = None;
             for _ in 0..self.cfg.sqp_iterations {
                 let nominal = self.rollout(state, &guess);
-                match self.solve_once(world, state, &nominal, &shapes, reference) {
+                match self.solve_once(world, state, &nominal, &keep_clear, reference) {
                     Some((inputs, slack)) => {
                         guess = inputs.clone();
                         attempt = Some((inputs, slack));
@@ -313,8 +367,9 @@ impl Controller for MpcController {
                 break;
             }
         }
-        let solved = solved
-            .map(|(inputs, _)| self.refine_first_step(world, state, &shapes, reference, inputs));
+        let solved = solved.map(|(inputs, _)| {
+            self.refine_first_step(world, state, &keep_clear, reference, inputs)
+        });
         self.stats.solves += 1;
         let input = match solved {
             Some(inputs) => {
@@ -355,6 +410,13 @@ impl Controller for MpcController {
     fn stats(&self) -> ControlStats {
         self.stats
     }
+}
+
+/// What a step's QPs keep the robot clear of.
+struct KeepClear<'t> {
+    /// Indices of the world's shapes, nearest first.
+    shapes: Vec<usize>,
+    teammates: Vec<Teammate<'t>>,
 }
 
 #[cfg(test)]

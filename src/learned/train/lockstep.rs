@@ -76,7 +76,7 @@ impl Run<'_> {
         let plan_end = (l.labelling.label == CloningLabel::MpcPlanEnd)
             .then(|| {
                 shadow.arm();
-                shadow.control(ctx.world, ctx.state, expert_reference);
+                shadow.control(ctx.world, ctx.state, expert_reference, &[]);
                 shadow.plan_end
             })
             .flatten();
@@ -168,13 +168,13 @@ pub(super) fn lockstep<'s>(
         .iter()
         .map(|s| {
             let mut mpc = MpcController::for_experiment(config)?;
-            mpc.reset(&s.world, &s.start);
+            mpc.reset(&s.world, s.start());
             let expert = match labeller {
                 Some(l) => {
                     let mut e = (l.make)()?;
                     e.reset(&s.world, planner_seed(s, e.name()))?;
                     let mut shadow = PlanEndRecorder::new(config)?;
-                    shadow.reset(&s.world, &s.start);
+                    shadow.reset(&s.world, s.start());
                     Some((e, shadow))
                 }
                 None => None,

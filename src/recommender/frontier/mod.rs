@@ -20,8 +20,19 @@
 //! straight line inside the inflated free space, so the controller and
 //! everything after it are shared with the other planners.
 //!
-//! The planner draws no random numbers: its answers depend on the map and
-//! the belief only.
+//! In a team, robots are assigned goals one after another in the team's
+//! order, as in coordinated exploration (Burgard, Moors, Stachniss and
+//! Schneider, T-RO 2005): a goal cell's utility starts at 1 and loses, for
+//! every teammate assigned before it this step, the probability that the
+//! teammate's goal sees it (falling linearly from 1 at the goal to 0 at the
+//! sensor's range); the robot takes the goal of the highest utility minus
+//! `assignment_cost_per_m` × path length. `assignment = "none"` is the
+//! uncoordinated ablation: every robot goes for its own nearest frontier
+//! (Yamauchi 1998). A robot with no one assigned before it (a single
+//! robot, or robot 0) plans as it would alone.
+//!
+//! The planner draws no random numbers: its answers depend on the map, the
+//! belief and the teammates' goals only.
 
 pub mod map;
 mod search;
@@ -45,6 +56,16 @@ pub enum GoalRule {
     /// The most mutual information of the cluster's cells per metre of
     /// path (utility-based frontier selection).
     InformationPerMetre,
+}
+
+/// How a team's robots divide the frontier.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Assignment {
+    /// One after another, each discounting the goals near its teammates' (Burgard et al. 2005).
+    Coordinated,
+    /// Each robot on its own (Yamauchi 1998).
+    None,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,6 +96,12 @@ pub struct FrontierConfig {
     /// that a cluster at the robot does not win by a division by almost
     /// nothing, m.
     pub distance_floor_m: f64,
+    /// How a team divides the frontier.
+    pub assignment: Assignment,
+    /// Under coordinated assignment with the `nearest` rule, the utility
+    /// a metre of path costs (Burgard et al.'s β; a goal's utility is at
+    /// most 1), 1/m: 0.1 walks up to 10 m farther to a goal no teammate covers.
+    pub assignment_cost_per_m: f64,
 }
 
 impl Default for FrontierConfig {
@@ -86,6 +113,8 @@ impl Default for FrontierConfig {
             lookahead_m: 4.0,
             max_bearing_deg: 90.0,
             distance_floor_m: 1.0,
+            assignment: Assignment::Coordinated,
+            assignment_cost_per_m: 0.1,
         }
     }
 }
@@ -112,7 +141,8 @@ impl Validate for FrontierConfig {
         check::positive("view_distance_m", self.view_distance_m)?;
         check::positive("lookahead_m", self.lookahead_m)?;
         check::positive_at_most("max_bearing_deg", self.max_bearing_deg, 180.0)?;
-        check::positive("distance_floor_m", self.distance_floor_m)
+        check::positive("distance_floor_m", self.distance_floor_m)?;
+        check::positive("assignment_cost_per_m", self.assignment_cost_per_m)
     }
 }
 
@@ -145,6 +175,8 @@ pub struct FrontierRecommender {
     goal_cluster: Vec<u32>,
     call: u32,
     last: Option<Plan>,
+    /// The centre of the latest plan's goal cell, told to the teammates.
+    last_goal: Option<Vec2>,
 }
 
 impl FrontierRecommender {
@@ -157,6 +189,7 @@ impl FrontierRecommender {
             goal_cluster: Vec::new(),
             call: 0,
             last: None,
+            last_goal: None,
         }
     }
 
@@ -231,21 +264,44 @@ impl FrontierRecommender {
 
         let rule = self.cfg.goal;
         let floor_m = self.cfg.distance_floor_m;
+        let cost_per_m = self.cfg.assignment_cost_per_m;
         let best_gain = gains.iter().copied().fold(0.0, f64::max);
+        let assigned = assigned_goals(self.cfg.assignment, ctx);
+        let range_m = ctx.config.sensor.range_m;
+        // Burgard et al.'s utility of a goal cell: 1 less the chance that
+        // each assigned teammate's goal already sees it.
+        let utility_at = |g: usize| -> f64 {
+            let c = map.grid().center(g);
+            1.0 - assigned
+                .iter()
+                .map(|a| (1.0 - (c - *a).norm() / range_m).max(0.0))
+                .sum::<f64>()
+        };
         let mut reached = vec![false; plan.clusters.len()];
-        let mut best: Option<(usize, usize, f64, f64)> = None; // cluster, cell, length, utility
+        let mut best: Option<(usize, usize, f64, f64)> = None; // cluster, cell, length, value
         let (marked, owner) = (&self.goal_marked, &self.goal_cluster);
         self.search.run(map, start, |g, length_m| {
             if marked[g] == call {
                 let k = owner[g] as usize;
                 match rule {
-                    GoalRule::Nearest => {
+                    GoalRule::Nearest if assigned.is_empty() => {
                         best = Some((k, g, length_m, 0.0));
                         return Visit::Stop;
                     }
+                    GoalRule::Nearest => {
+                        let bid = utility_at(g) - cost_per_m * length_m;
+                        if best.is_none_or(|b| bid > b.3) {
+                            best = Some((k, g, length_m, bid));
+                        }
+                    }
                     GoalRule::InformationPerMetre if !reached[k] => {
                         reached[k] = true;
-                        let utility = gains[k] / length_m.max(floor_m);
+                        let share = if assigned.is_empty() {
+                            1.0
+                        } else {
+                            utility_at(g).max(0.0)
+                        };
+                        let utility = share * gains[k] / length_m.max(floor_m);
                         if best.is_none_or(|b| utility > b.3) {
                             best = Some((k, g, length_m, utility));
                         }
@@ -253,13 +309,20 @@ impl FrontierRecommender {
                     GoalRule::InformationPerMetre => {}
                 }
             }
-            // No cluster reached later can have more information per metre.
+            // No goal reached later can be worth more: its utility is at
+            // most 1 and its path no shorter.
+            let bound = match rule {
+                GoalRule::Nearest => 1.0 - cost_per_m * length_m,
+                GoalRule::InformationPerMetre => best_gain / length_m.max(floor_m),
+            };
             match best {
-                Some(b) if best_gain / length_m.max(floor_m) <= b.3 => Visit::Stop,
+                Some(b) if bound <= b.3 => Visit::Stop,
                 _ => Visit::Continue,
             }
         });
+        self.last_goal = None;
         if let Some((k, goal, length_m, _)) = best {
+            self.last_goal = Some(map.grid().center(goal));
             plan.goal = Some(k);
             plan.path = self.search.path_to(goal);
             plan.path_length_m = length_m;
@@ -273,6 +336,20 @@ impl FrontierRecommender {
         }
         plan
     }
+}
+
+/// The goals of the teammates assigned before this robot in this step,
+/// under coordinated assignment (their references where they told no
+/// goal), world frame, m.
+fn assigned_goals(assignment: Assignment, ctx: &PlanningContext<'_>) -> Vec<Vec2> {
+    if assignment == Assignment::None {
+        return Vec::new();
+    }
+    ctx.teammates
+        .iter()
+        .filter(|t| t.decided_this_step)
+        .filter_map(|t| t.goal.or(t.reference))
+        .collect()
 }
 
 /// The farthest cell centre of `path` within `lookahead_m` of path length
@@ -352,6 +429,7 @@ impl ViewpointRecommender for FrontierRecommender {
     fn reset(&mut self, _world: &World, _seed: u64) -> anyhow::Result<()> {
         self.map = None;
         self.last = None;
+        self.last_goal = None;
         Ok(())
     }
 
@@ -360,5 +438,9 @@ impl ViewpointRecommender for FrontierRecommender {
         let reference = plan.reference;
         self.last = Some(plan);
         Ok(reference)
+    }
+
+    fn goal(&self) -> Option<Vec2> {
+        self.last_goal
     }
 }
