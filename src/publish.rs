@@ -77,11 +77,24 @@ pub fn write_report(
     let summaries = report::summarize(manifest, records);
     report::write_summary(&dir.join(SUMMARY), &summaries)?;
     let provenance = Provenance::read(dir)?;
+    let plots_dir = dir.join(PLOTS);
+    if report::is_team_sweep(manifest) {
+        let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
+        let flat_summaries = report::summarize(&flat_manifest, &flat_records);
+        let flat = (
+            &flat_manifest,
+            flat_records.as_slice(),
+            flat_summaries.as_slice(),
+        );
+        let table = report::team_table_markdown(manifest, records, flat, &provenance);
+        write_atomic(&dir.join(TABLE), table.as_bytes())?;
+        plots::sweep_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?;
+        return draw_team_episodes(&plots_dir, manifest, files);
+    }
     write_atomic(
         &dir.join(TABLE),
         report::table_markdown(manifest, records, &summaries, &provenance).as_bytes(),
     )?;
-    let plots_dir = dir.join(PLOTS);
     plots::sweep_figures(&plots_dir, manifest, records, &summaries)?;
     let s = &manifest.scenario;
     let animated = manifest.obstacle_counts.iter().max();
@@ -94,6 +107,35 @@ pub fn write_report(
             let drawings = Drawings {
                 figure: Some(&figure),
                 animation: (animated == Some(&n)).then_some(animation.as_path()),
+            };
+            draw_episode(&scene, &s.experiment, p, files, drawings)?;
+        }
+    }
+    Ok(())
+}
+
+/// The drawings of a team sweep: for every planner and team size, map 0
+/// of the highest obstacle count, its end as a figure and, for the
+/// largest team, its animation, every robot in its own colour.
+fn draw_team_episodes(
+    plots_dir: &Path,
+    manifest: &SweepManifest,
+    files: &PlannerFiles,
+) -> anyhow::Result<()> {
+    let s = &manifest.scenario;
+    let Some(&n) = manifest.obstacle_counts.iter().max() else {
+        return Ok(());
+    };
+    let largest = manifest.robots.iter().max();
+    let single = generator::generate(&s.experiment, s.seed, n, 0)?;
+    for &k in &manifest.robots {
+        let scene = generator::place_team(&s.experiment, single.clone(), k)?;
+        for p in manifest.planners.iter().filter(|p| files.knows(p)) {
+            let figure = plots_dir.join(format!("trajectory_{p}_r{k}_n{n}_map0.png"));
+            let animation = plots_dir.join(format!("episode_{p}_r{k}_n{n}_map0.gif"));
+            let drawings = Drawings {
+                figure: Some(&figure),
+                animation: (largest == Some(&k)).then_some(animation.as_path()),
             };
             draw_episode(&scene, &s.experiment, p, files, drawings)?;
         }

@@ -98,6 +98,8 @@ pub fn quantile(xs: &[f64], q: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
     pub planner: String,
+    /// Robots in the team.
+    pub robots: usize,
     pub obstacles: usize,
     pub episodes: usize,
     pub reward_mean: f64,
@@ -106,7 +108,7 @@ pub struct Summary {
     pub failure_pct: f64,
     /// Over successful episodes; empty when none succeeded.
     pub completion_time_mean_s: Option<f64>,
-    /// Mean recommender call over all calls, s.
+    /// Mean recommender call over all calls (of every robot), s.
     pub runtime_mean_s: f64,
     /// 95th percentile over episodes of the mean call, s.
     pub runtime_p95_s: f64,
@@ -115,10 +117,14 @@ pub struct Summary {
 pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Summary> {
     let mut out = Vec::new();
     for p in &manifest.planners {
-        for &n in &manifest.obstacle_counts {
+        for (&k, &n) in manifest
+            .robots
+            .iter()
+            .flat_map(|k| manifest.obstacle_counts.iter().map(move |n| (k, n)))
+        {
             let rows: Vec<&EpisodeRecord> = records
                 .iter()
-                .filter(|r| &r.planner == p && r.obstacles == n)
+                .filter(|r| &r.planner == p && r.robots == k && r.obstacles == n)
                 .collect();
             if rows.is_empty() {
                 continue;
@@ -132,6 +138,7 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
             let per_episode: Vec<f64> = rows.iter().map(|r| r.runtime_mean_s).collect();
             out.push(Summary {
                 planner: p.clone(),
+                robots: k,
                 obstacles: n,
                 episodes: rows.len(),
                 reward_mean: mean,
@@ -153,13 +160,14 @@ fn failure_pct(rows: &[&EpisodeRecord]) -> f64 {
     100.0 * rows.iter().filter(|r| !r.outcome.succeeded()).count() as f64 / rows.len() as f64
 }
 
-/// Mean wall time of one recommender call over every call of `rows`, s
-/// (0 without calls).
+/// Mean wall time of one recommender call over every call of `rows` (one
+/// per robot and policy step), s (0 without calls).
 fn mean_call_runtime_s(rows: &[&EpisodeRecord]) -> f64 {
-    let calls: usize = rows.iter().map(|r| r.policy_steps).sum();
+    let calls_of = |r: &EpisodeRecord| r.policy_steps * r.robots;
+    let calls: usize = rows.iter().map(|r| calls_of(r)).sum();
     let total: f64 = rows
         .iter()
-        .map(|r| r.runtime_mean_s * r.policy_steps as f64)
+        .map(|r| r.runtime_mean_s * calls_of(r) as f64)
         .sum();
     if calls == 0 {
         0.0
@@ -448,7 +456,222 @@ fn safety_line(t: &mut String, records: &[EpisodeRecord]) {
     let mpc_mean = records.iter().map(|r| r.mpc_mean_s).sum::<f64>() / records.len().max(1) as f64;
     let mpc_iterations =
         records.iter().map(|r| r.mpc_iterations_mean).sum::<f64>() / records.len().max(1) as f64;
-    let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms ({mpc_iterations:.1} interior-point iterations per QP).", records.len(), mpc_mean * 1e3);
+    let between_robots = records
+        .iter()
+        .filter_map(|r| r.min_robot_clearance_m)
+        .reduce(f64::min)
+        .map_or(String::new(), |c| format!(" (between robots: {c:.3} m)"));
+    let _ = writeln!(t, "\nSafety: {collisions} collisions in {} episodes; smallest clearance {min_clearance:.3} m{between_robots}; {fallbacks} MPC fallbacks; mean MPC solve {:.2} ms ({mpc_iterations:.1} interior-point iterations per QP).", records.len(), mpc_mean * 1e3);
+}
+
+/// Whether a sweep's report is the team report: it sweeps a team size
+/// other than the single robot.
+pub fn is_team_sweep(manifest: &SweepManifest) -> bool {
+    manifest.robots != [1]
+}
+
+/// The name of planner row `planner` with a team of `robots` in the
+/// team report's tables and charts.
+pub fn team_row(planner: &str, robots: usize) -> String {
+    format!("{planner} ×{robots}")
+}
+
+/// The sweep seen with one row per planner and team size
+/// ([`team_row`]), each as if it were a planner of its own, so that the
+/// per-row tables and charts read teams unchanged.
+pub fn rows_per_team(
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+) -> (SweepManifest, Vec<EpisodeRecord>) {
+    let planners = manifest
+        .planners
+        .iter()
+        .flat_map(|p| manifest.robots.iter().map(move |&k| team_row(p, k)))
+        .collect();
+    let flat = SweepManifest {
+        planners,
+        robots: vec![1],
+        ..manifest.clone()
+    };
+    let rows = records
+        .iter()
+        .map(|r| EpisodeRecord {
+            planner: team_row(&r.planner, r.robots),
+            robots: 1,
+            ..r.clone()
+        })
+        .collect();
+    (flat, rows)
+}
+
+/// The completion times of rows `a` and `b` (planner, team size), s, on
+/// the maps (of count `obstacles`, or every count) where both reached the goal.
+fn completion_pairs(
+    records: &[EpisodeRecord],
+    a: (&str, usize),
+    b: (&str, usize),
+    obstacles: Option<usize>,
+) -> Vec<(f64, f64)> {
+    let row = |r: &EpisodeRecord, (p, k): (&str, usize)| {
+        r.planner == p && r.robots == k && obstacles.is_none_or(|n| r.obstacles == n)
+    };
+    records
+        .iter()
+        .filter(|x| row(x, a))
+        .filter_map(|x| {
+            let y = records
+                .iter()
+                .find(|y| row(y, b) && y.obstacles == x.obstacles && y.map == x.map)?;
+            Some((
+                x.outcome.completion_time_s()?,
+                y.outcome.completion_time_s()?,
+            ))
+        })
+        .collect()
+}
+
+/// Paired completion-time differences `a − b`, s ([`completion_pairs`]).
+fn paired_completion(
+    records: &[EpisodeRecord],
+    a: (&str, usize),
+    b: (&str, usize),
+    obstacles: Option<usize>,
+) -> Vec<f64> {
+    completion_pairs(records, a, b, obstacles)
+        .iter()
+        .map(|(x, y)| x - y)
+        .collect()
+}
+
+/// A paired difference as a table cell: mean ± 95 % CI and how many pairs.
+fn paired_cell(d: &[f64]) -> String {
+    if d.is_empty() {
+        return " – |".into();
+    }
+    let (m, _, ci) = mean_std_ci(d);
+    format!(" {m:+.1} ± {ci:.1} ({}) |", d.len())
+}
+
+/// Renders `table.md` of a team sweep: the per-row tables with one row per
+/// planner and team size (`flat`, from [`rows_per_team`]), then what teams
+/// and coordination buy, paired on the same maps.
+pub fn team_table_markdown(
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+    flat: (&SweepManifest, &[EpisodeRecord], &[Summary]),
+    provenance: &Provenance,
+) -> String {
+    let (flat_manifest, flat_records, flat_summaries) = flat;
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "# Teams of robots: {} maps per obstacle count, teams of {:?}\n",
+        manifest.maps, manifest.robots
+    );
+    let _ = writeln!(t, "Row `planner ×k`: a team of k robots, each with its own recommender and MPC, sharing one belief (docs/teams.md). Reward: the team's, the sum of normalised step rewards of the union of the robots' views, mean ± std. Failure: a collision (with an obstacle, a wall or a teammate) or no coverage by t_max. Completion: simulated seconds until the team reaches the coverage goal, mean over successes. Runtime: wall time of one recommender call of one robot, mean.\n");
+    main_table(&mut t, flat_manifest, flat_summaries);
+    team_speedups(&mut t, manifest, records);
+    coordination_gains(&mut t, manifest, records);
+    let _ = writeln!(t, "\n## Every row\n");
+    confidence_intervals(&mut t, flat_manifest, flat_summaries);
+    reward_against_compute(&mut t, flat_manifest, flat_records);
+    safety_line(&mut t, records);
+    run_section(&mut t, manifest, provenance);
+    t
+}
+
+/// Each planner's completion-time gain of every team over the single
+/// robot, paired on the same maps (when the sweep has single robots).
+fn team_speedups(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+    if !manifest.robots.contains(&1) {
+        return;
+    }
+    let counts = &manifest.obstacle_counts;
+    let _ = writeln!(t, "\n## What a team buys\n");
+    let _ = writeln!(t, "Completion time of the single robot minus the team's, s, paired on the maps where both reached the goal (mean ± 95 % CI, pairs; positive: the team is sooner), the ratio of their mean completion times over those pairs, and the failure rates over all maps:\n");
+    let cells: String = counts.iter().map(|n| format!(" n={n} |")).collect();
+    let _ = writeln!(t, "| method |{cells} all | speed-up | fail % ×1 → ×k |");
+    let _ = writeln!(t, "|---|{}---|---|---|", "---|".repeat(counts.len()));
+    for p in &manifest.planners {
+        for &k in manifest.robots.iter().filter(|&&k| k != 1) {
+            let (single, team) = ((p.as_str(), 1), (p.as_str(), k));
+            let cells: String = counts
+                .iter()
+                .map(|&n| paired_cell(&paired_completion(records, single, team, Some(n))))
+                .collect();
+            let all = paired_completion(records, single, team, None);
+            let (mean_single, mean_team) = paired_means(records, single, team);
+            let fail = |key: (&str, usize)| {
+                let rows: Vec<&EpisodeRecord> = records
+                    .iter()
+                    .filter(|r| r.planner == key.0 && r.robots == key.1)
+                    .collect();
+                if rows.is_empty() {
+                    f64::NAN
+                } else {
+                    failure_pct(&rows)
+                }
+            };
+            let _ = writeln!(
+                t,
+                "| {} |{cells}{} ×{:.2} | {:.1} → {:.1} |",
+                team_row(p, k),
+                paired_cell(&all),
+                mean_single / mean_team,
+                fail(single),
+                fail(team)
+            );
+        }
+    }
+}
+
+/// Mean completion times of `a` and `b` over the maps where both reached the goal, s.
+fn paired_means(records: &[EpisodeRecord], a: (&str, usize), b: (&str, usize)) -> (f64, f64) {
+    let pairs = completion_pairs(records, a, b, None);
+    let n = pairs.len().max(1) as f64;
+    (
+        pairs.iter().map(|p| p.0).sum::<f64>() / n,
+        pairs.iter().map(|p| p.1).sum::<f64>() / n,
+    )
+}
+
+/// For every row that is another row with settings changed (an ablation,
+/// e.g. `frontier:assignment=none`), the completion time it loses against
+/// that row at each team size, paired on the same maps.
+fn coordination_gains(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+    let ablations: Vec<(&String, &str)> = manifest
+        .planners
+        .iter()
+        .filter_map(|row| {
+            let base = crate::planners::planner_of(row);
+            (base != row && manifest.planners.iter().any(|p| p == base)).then_some((row, base))
+        })
+        .collect();
+    if ablations.is_empty() {
+        return;
+    }
+    let counts = &manifest.obstacle_counts;
+    let _ = writeln!(t, "\n## What coordination buys\n");
+    let _ = writeln!(t, "Completion time of the row with settings changed minus the shipped planner's, s, at the same team size, paired on the maps where both reached the goal (mean ± 95 % CI, pairs; positive: the shipped planner is sooner):\n");
+    let cells: String = counts.iter().map(|n| format!(" n={n} |")).collect();
+    let _ = writeln!(t, "| method | against |{cells} all |");
+    let _ = writeln!(t, "|---|---|{}---|", "---|".repeat(counts.len()));
+    for (row, base) in ablations {
+        for &k in manifest.robots.iter().filter(|&&k| k != 1) {
+            let (a, b) = ((row.as_str(), k), (base, k));
+            let cells: String = counts
+                .iter()
+                .map(|&n| paired_cell(&paired_completion(records, a, b, Some(n))))
+                .collect();
+            let all = paired_cell(&paired_completion(records, a, b, None));
+            let _ = writeln!(
+                t,
+                "| {} | {} |{cells}{all}",
+                team_row(row, k),
+                team_row(base, k)
+            );
+        }
+    }
 }
 
 /// The scenario and every run that made the episodes.
