@@ -383,6 +383,15 @@ pub fn episodes_csv(records: &[EpisodeRecord]) -> anyhow::Result<Vec<u8>> {
     Ok(w.into_inner()?)
 }
 
+/// Whether `path` starts with the header that [`episodes_csv`] writes
+/// (`record` is any row, to write it with).
+fn has_current_header(path: &Path, record: &EpisodeRecord) -> anyhow::Result<bool> {
+    let text =
+        fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let written = String::from_utf8(episodes_csv(std::slice::from_ref(record))?)?;
+    Ok(text.lines().next() == written.lines().next())
+}
+
 /// Sorts rows into the canonical order of `manifest.jobs()`.
 pub fn sort_canonically(manifest: &SweepManifest, records: &mut [EpisodeRecord]) {
     let planner_rank = |p: &str| {
@@ -564,6 +573,13 @@ pub fn run(
         return Ok(SweepOutcome { records, ran: 0 });
     }
     check_planners_load(manifest, files)?;
+    // Rows written before a column was added are read with its default;
+    // rewritten with today's columns, so that appended rows line up.
+    if let Some(first) = stored.first() {
+        if !has_current_header(&path, first)? {
+            write_atomic(&path, &episodes_csv(&stored)?)?;
+        }
+    }
     let started = Instant::now();
     let result = run_jobs(manifest, files, &path, pending(), done.len(), options);
     let elapsed = started.elapsed().as_secs_f64();

@@ -93,7 +93,7 @@ type Sizes = ((usize, usize, usize), (usize, usize), usize, usize, f64);
 #[pymethods]
 impl VecCore {
     #[new]
-    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames))]
+    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames, robots=1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -110,6 +110,7 @@ impl VecCore {
         obstacle_map: bool,
         planner_name: String,
         record_frames: bool,
+        robots: usize,
     ) -> PyResult<Self> {
         let scenario = match &scenario {
             Some(path) => {
@@ -150,6 +151,7 @@ impl VecCore {
             },
             planner_name,
             record_frames,
+            robots,
         };
         let config = Arc::new(scenario.experiment);
         let experts = Arc::clone(&config);
@@ -174,6 +176,22 @@ impl VecCore {
             s.feasible,
             b.config().episode.action_half_extent_m,
         ))
+    }
+
+    /// Every agent's pose now, (agents, 3) float64: x, y (m, world frame)
+    /// and heading (rad); agent `i · R + r` is robot r of environment i.
+    fn poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let b = self.batch()?;
+        let poses: Vec<Vec<f64>> = b
+            .envs()
+            .flat_map(|e| {
+                (0..e.robots()).map(move |r| {
+                    let s = e.episode().state_of(r);
+                    vec![s.position.x, s.position.y, s.heading]
+                })
+            })
+            .collect();
+        PyArray2::from_vec2(py, &poses).map_err(value_error)
     }
 
     /// Starts a new episode in environment `env` (see `BatchEnv::reset`).
@@ -278,7 +296,7 @@ impl VecCore {
         PyArray1::from_vec(py, pixels).reshape([h as usize, w as usize, 3])
     }
 
-    /// The δ the built-in planner `name` recommends in every environment, (N, 2) float64, m.
+    /// The δ the built-in planner `name` recommends every agent, (agents, 2) float64, m.
     fn expert<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let mut guard = self.batch()?;
         let b: &mut BatchEnv = &mut guard;

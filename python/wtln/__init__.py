@@ -1,6 +1,7 @@
 """Where to Look Next (Lodel et al., ICRA 2022) as gymnasium environments.
 
-Importing the package registers ``wtln/Explore-v0``::
+Importing the package registers ``wtln/Explore-v0``; ``wtln.parallel_env(robots=N)``
+makes a team of N robots as a PettingZoo ``ParallelEnv``::
 
     import gymnasium as gym
     import wtln  # noqa: F401  (registers the environments)
@@ -17,14 +18,17 @@ import gymnasium
 from wtln._core import __version__
 from wtln.envs import TRAINING_MAP_SEED, TRAINING_MAPS_PER_COUNT, ExploreEnv, ExploreVectorEnv
 from wtln.evaluate import TABLE_MAP_SEED, TABLE_MAPS_PER_COUNT, TABLE_OBSTACLE_COUNTS, evaluate
+from wtln.team import ExploreParallelEnv, parallel_env
 
 __all__ = [
     "ExploreEnv",
+    "ExploreParallelEnv",
     "ExploreVectorEnv",
     "TABLE_MAP_SEED",
     "TABLE_MAPS_PER_COUNT",
     "TABLE_OBSTACLE_COUNTS",
     "evaluate",
+    "parallel_env",
     "TRAINING_MAP_SEED",
     "TRAINING_MAPS_PER_COUNT",
     "__version__",

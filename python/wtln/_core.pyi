@@ -1,6 +1,9 @@
 """Type stub of the Rust extension ``wtln._core`` (python/src/lib.rs): the
 batch of exploration environments that ``wtln.envs`` wraps. Not a public
-API of its own: use ``wtln.ExploreEnv`` and ``wtln.ExploreVectorEnv``."""
+API of its own: use ``wtln.ExploreEnv``, ``wtln.ExploreVectorEnv`` and
+``wtln.parallel_env``. With ``robots`` > 1 every environment has one agent
+per robot: observations, actions and advice are per agent (agent i·R + r is
+robot r of environment i), rewards and endings per environment."""
 
 from os import PathLike
 from typing import Sequence
@@ -21,7 +24,8 @@ _Buffers = tuple[
 ]
 
 class VecCore:
-    """``num_envs`` environments stepped together on ``threads`` threads, the GIL released."""
+    """``num_envs`` environments of ``robots`` robots each, stepped together on
+    ``threads`` threads, the GIL released."""
 
     def __init__(
         self,
@@ -38,8 +42,12 @@ class VecCore:
         obstacle_map: bool,
         planner_name: str,
         record_frames: bool,
+        robots: int = 1,
     ) -> None: ...
     def sizes(self) -> _Sizes: ...
+    def poses(self) -> npt.NDArray[np.float64]:
+        """Every agent's pose, (agents, 3): x, y (m, world frame), heading (rad)."""
+        ...
     def reset(
         self, env: int, seed: int | None = None, obstacles: int | None = None, map: int | None = None
     ) -> None: ...

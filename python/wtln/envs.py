@@ -50,7 +50,9 @@ def _render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
-def _core(num_envs: int, threads: int | None, options: dict[str, Any], record_frames: bool = False) -> VecCore:
+def _core(
+    num_envs: int, threads: int | None, options: dict[str, Any], record_frames: bool = False, robots: int = 1
+) -> VecCore:
     unknown = sorted(set(options) - set(_OPTION_NAMES))
     if unknown:
         raise TypeError(
@@ -83,21 +85,25 @@ def _core(num_envs: int, threads: int | None, options: dict[str, Any], record_fr
         bool(options.get("obstacle_map", False)),
         str(options.get("planner_name", "python")),
         record_frames,
+        robots,
     )
 
 
 class _Batch:
-    """The observation and step arrays of a core, allocated once."""
+    """The observation and step arrays of a core, allocated once: one
+    observation per agent (``num_agents``, the robots of every environment)
+    and one reward and ending per environment."""
 
-    def __init__(self, core: VecCore, num_envs: int, unit_actions: bool):
+    def __init__(self, core: VecCore, num_envs: int, unit_actions: bool, num_agents: int | None = None):
         maps, local, state, feasible, half_extent = core.sizes()
+        agents = num_envs if num_agents is None else num_agents
         self.half_extent = half_extent
         self.unit_actions = unit_actions
         self.grid_points = feasible
-        self.maps = np.zeros((num_envs, *maps), dtype=np.float32)
-        self.local = np.zeros((num_envs, 1, *local), dtype=np.float32)
-        self.state = np.zeros((num_envs, state), dtype=np.float32)
-        self.feasible = np.zeros((num_envs, feasible), dtype=np.float32)
+        self.maps = np.zeros((agents, *maps), dtype=np.float32)
+        self.local = np.zeros((agents, 1, *local), dtype=np.float32)
+        self.state = np.zeros((agents, state), dtype=np.float32)
+        self.feasible = np.zeros((agents, feasible), dtype=np.float32)
         self.rewards = np.zeros(num_envs, dtype=np.float64)
         self.terminated = np.zeros(num_envs, dtype=np.bool_)
         self.truncated = np.zeros(num_envs, dtype=np.bool_)
@@ -133,6 +139,7 @@ class _Batch:
 
 
 def _actions(batch: _Batch, actions: Any, num_envs: int) -> np.ndarray:
+    """The actions of ``num_envs`` agents as the core takes them."""
     if batch.grid_points:
         return np.ascontiguousarray(np.asarray(actions, dtype=np.int64).reshape(num_envs))
     delta = np.asarray(actions, dtype=np.float64).reshape(num_envs, 2)

@@ -2,6 +2,11 @@
 //! gymnasium's semantics (automatic reset on the step after an episode
 //! ends, per-environment seeds), writing observations into caller-owned
 //! buffers: the core of the Python vector environment, and usable from Rust.
+//!
+//! With a team (`robots` > 1) every environment has one agent per robot:
+//! actions, observations and expert advice are per agent, agent `i · R + r`
+//! being robot r of environment i; rewards and endings stay per
+//! environment (the team's).
 
 use std::sync::Arc;
 
@@ -43,6 +48,8 @@ pub struct BatchOptions {
     pub planner_name: String,
     /// Whether episodes keep their trace, so that they can be drawn.
     pub record_frames: bool,
+    /// Robots per environment (1 to [`crate::config::MAX_ROBOTS`]).
+    pub robots: usize,
 }
 
 /// Sizes of one environment's observation, in floats.
@@ -57,8 +64,8 @@ pub struct ObservationSizes {
     pub feasible: usize,
 }
 
-/// Caller-owned observation buffers of a whole batch: environment `i`'s
-/// part is the `i`-th chunk of each.
+/// Caller-owned observation buffers of a whole batch: agent `k`'s part
+/// (robot k mod R of environment k div R) is the `k`-th chunk of each.
 pub struct ObservationBuffers<'a> {
     pub maps: &'a mut [f32],
     pub local: &'a mut [f32],
@@ -67,11 +74,11 @@ pub struct ObservationBuffers<'a> {
     pub feasible: &'a mut [f32],
 }
 
-/// Actions for a whole batch.
+/// Actions for a whole batch, one per agent.
 pub enum Actions<'a> {
-    /// δ per environment, m, world frame.
+    /// δ per agent, m, world frame.
     Deltas(&'a [[f64; 2]]),
-    /// Grid point per environment.
+    /// Grid point per agent.
     Points(&'a [i64]),
 }
 
@@ -95,8 +102,11 @@ pub struct StepResult {
 pub type ExpertFactory =
     Box<dyn Fn(&str) -> anyhow::Result<Box<dyn ViewpointRecommender>> + Send + Sync>;
 
+/// One built-in planner advising every robot of an environment.
 struct Expert {
-    recommender: Box<dyn ViewpointRecommender>,
+    name: String,
+    /// One per robot.
+    recommenders: Vec<Box<dyn ViewpointRecommender>>,
     /// The episode it was last reset for.
     episode: u64,
 }
@@ -147,6 +157,8 @@ impl BatchEnv {
         if let Some(&n) = options.obstacle_counts.iter().find(|&&n| n > 16) {
             bail!("obstacle_counts: {n} obstacles do not fit a random map (at most 16)");
         }
+        crate::config::check_team_size("robots", options.robots)
+            .map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.reason))?;
         if let ActionForm::Grid(g) = options.actions {
             ensure!(
                 g.points_per_side >= 3 && g.points_per_side % 2 == 1,
@@ -158,7 +170,11 @@ impl BatchEnv {
             .num_threads(threads)
             .build()
             .context("cannot start the environment threads")?;
-        let maps = Arc::new(MapCache::new(Arc::clone(&config), options.map_seed));
+        let maps = Arc::new(MapCache::for_team(
+            Arc::clone(&config),
+            options.map_seed,
+            options.robots,
+        ));
         let slots = pool.install(|| {
             (0..num_envs as u64)
                 .into_par_iter()
@@ -191,6 +207,11 @@ impl BatchEnv {
 
     pub fn num_envs(&self) -> usize {
         self.slots.len()
+    }
+
+    /// Agents of the batch: robots of every environment.
+    pub fn num_agents(&self) -> usize {
+        self.slots.len() * self.options.robots
     }
 
     pub fn options(&self) -> &BatchOptions {
@@ -254,10 +275,11 @@ impl BatchEnv {
         self.slots.iter().map(|s| &s.env)
     }
 
-    /// Writes every environment's observation into `out`.
+    /// Writes every agent's observation into `out`.
     pub fn write_observations(&mut self, out: ObservationBuffers<'_>) -> anyhow::Result<()> {
         let sizes = self.sizes();
-        let n = self.slots.len();
+        let n = self.num_agents();
+        let robots = self.options.robots;
         let maps_len = sizes.maps.iter().product::<usize>();
         let local_len = sizes.local.iter().product::<usize>();
         for (name, len, want) in [
@@ -268,7 +290,7 @@ impl BatchEnv {
         ] {
             ensure!(
                 len == n * want,
-                "observation buffer `{name}` holds {len} floats; {n} environments need {}",
+                "observation buffer `{name}` holds {len} floats; {n} agents need {}",
                 n * want
             );
         }
@@ -282,14 +304,15 @@ impl BatchEnv {
         };
         let slots = &self.slots;
         self.pool.install(|| {
-            slots
-                .par_iter()
+            (0..n)
+                .into_par_iter()
+                .map(|k| (&slots[k / robots].env, k % robots))
                 .zip(out.maps.par_chunks_mut(maps_len))
                 .zip(out.local.par_chunks_mut(local_len))
                 .zip(out.state.par_chunks_mut(sizes.state))
                 .zip(feasible)
-                .for_each(|((((slot, maps), local), state), feasible)| {
-                    let obs: PolicyObservation = slot.env.observation(grid.as_ref());
+                .for_each(|(((((env, robot), maps), local), state), feasible)| {
+                    let obs: PolicyObservation = env.observation_of(robot, grid.as_ref());
                     layout.write(&obs, belief_side, maps);
                     local.copy_from_slice(&obs.local_grid);
                     state.copy_from_slice(&obs.state);
@@ -308,13 +331,13 @@ impl BatchEnv {
         }
     }
 
-    /// The displacement of each environment's action, m, world frame.
+    /// The displacement of each agent's action, m, world frame.
     fn deltas(&self, actions: Actions<'_>) -> anyhow::Result<Vec<Vec2>> {
-        let n = self.slots.len();
+        let n = self.num_agents();
         let e = self.config.episode.action_half_extent_m;
         match (actions, self.options.actions) {
             (Actions::Deltas(d), ActionForm::Delta) => {
-                ensure!(d.len() == n, "{} actions for {n} environments", d.len());
+                ensure!(d.len() == n, "{} actions for {n} agents", d.len());
                 d.iter()
                     .map(|&[x, y]| {
                         ensure!(
@@ -326,7 +349,7 @@ impl BatchEnv {
                     .collect()
             }
             (Actions::Points(p), ActionForm::Grid(g)) => {
-                ensure!(p.len() == n, "{} actions for {n} environments", p.len());
+                ensure!(p.len() == n, "{} actions for {n} agents", p.len());
                 p.iter()
                     .map(|&k| {
                         ensure!(
@@ -348,8 +371,9 @@ impl BatchEnv {
         }
     }
 
-    /// Steps every environment once: a policy step with its action, or,
-    /// after an ended episode, the reset to a new one (action ignored).
+    /// Steps every environment once: a policy step with its agents'
+    /// actions, or, after an ended episode, the reset to a new one (actions
+    /// ignored).
     pub fn step(&mut self, actions: Actions<'_>) -> anyhow::Result<Vec<StepResult>> {
         let deltas = self.deltas(actions)?;
         let (maps, options) = (&self.maps, &self.options);
@@ -358,8 +382,8 @@ impl BatchEnv {
         self.pool.install(|| {
             slots
                 .par_iter_mut()
-                .zip(deltas)
-                .map(|(slot, delta)| {
+                .zip(deltas.par_chunks(options.robots))
+                .map(|(slot, deltas)| {
                     if slot.ended {
                         // From the slot's own stream, as [`reset`](Self::reset) draws.
                         let scene = draw_map(maps, options, &mut slot.rng)?;
@@ -374,7 +398,7 @@ impl BatchEnv {
                             reset: true,
                         });
                     }
-                    let t = slot.env.step(delta);
+                    let t = slot.env.step_team(deltas);
                     slot.ended = t.ended.is_some();
                     Ok(StepResult {
                         reward: t.reward,
@@ -391,47 +415,59 @@ impl BatchEnv {
         })
     }
 
-    /// The δ the built-in planner `name` recommends in every environment's
+    /// The δ the built-in planner `name` recommends every agent in its
     /// current state, m, world frame (as [`step`](Self::step) takes it). An
-    /// expert is built once per environment and reset at each new episode
-    /// with the seed `wtln` gives it on that map, so following it at every
-    /// step repeats `wtln episode --planner NAME`.
+    /// expert is built once per robot of each environment and reset at each
+    /// new episode with the seed `wtln` gives it on that map; the robots of
+    /// an environment are advised in team order, each knowing what the
+    /// robots before it were advised. Following it at every step repeats
+    /// `wtln episode --planner NAME --robots R`.
     pub fn expert(&mut self, name: &str) -> anyhow::Result<Vec<[f64; 2]>> {
         // Refuse an unknown name before touching any environment.
-        let probe = (self.make_expert)(name)?;
-        let mut probe = Some(probe);
+        let mut probe = Some((self.make_expert)(name)?);
+        let robots = self.options.robots;
         for experts in &mut self.experts {
-            if !experts.iter().any(|e| e.recommender.name() == name) {
-                let recommender = match probe.take() {
-                    Some(r) => r,
-                    None => (self.make_expert)(name)?,
-                };
+            if !experts.iter().any(|e| e.name == name) {
+                let recommenders = (0..robots)
+                    .map(|_| match probe.take() {
+                        Some(r) => Ok(r),
+                        None => (self.make_expert)(name),
+                    })
+                    .collect::<anyhow::Result<Vec<_>>>()?;
                 experts.push(Expert {
-                    recommender,
+                    name: name.to_string(),
+                    recommenders,
                     // Never this slot's episode: reset before the first call.
                     episode: u64::MAX,
                 });
             }
         }
         let (slots, experts) = (&self.slots, &mut self.experts);
-        self.pool.install(|| {
+        let advice: Vec<Vec<Vec2>> = self.pool.install(|| {
             slots
                 .par_iter()
                 .zip(experts.par_iter_mut())
                 .map(|(slot, experts)| {
                     let expert = experts
                         .iter_mut()
-                        .find(|e| e.recommender.name() == name)
+                        .find(|e| e.name == name)
                         .expect("added above");
                     if expert.episode != slot.episode {
-                        slot.env.reset_expert(expert.recommender.as_mut())?;
+                        for (r, recommender) in expert.recommenders.iter_mut().enumerate() {
+                            slot.env.reset_expert_of(r, recommender.as_mut())?;
+                        }
                         expert.episode = slot.episode;
                     }
-                    let d = slot.env.recommend(expert.recommender.as_mut())?;
-                    Ok([d.x, d.y])
+                    let mut team: Vec<&mut dyn ViewpointRecommender> = expert
+                        .recommenders
+                        .iter_mut()
+                        .map(|r| r.as_mut() as &mut dyn ViewpointRecommender)
+                        .collect();
+                    slot.env.recommend_team(&mut team)
                 })
-                .collect()
-        })
+                .collect::<anyhow::Result<_>>()
+        })?;
+        Ok(advice.into_iter().flatten().map(|d| [d.x, d.y]).collect())
     }
 }
 

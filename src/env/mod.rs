@@ -5,6 +5,10 @@
 //! why this module needs neither libtorch nor anything of the learned
 //! policy. Like every planner, an agent acting here sees the world only
 //! through the observation; the hidden targets stay inside the episode.
+//!
+//! A scene with several starts makes a team: one agent per robot, each
+//! with its own MPC, stepped together (the PettingZoo front in Python); a
+//! team of one is the single-robot task.
 
 mod batch;
 
@@ -21,8 +25,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::ExperimentConfig;
-use crate::control::{Controller, MpcController};
-use crate::episode::{planner_seed, Episode, EpisodeRecord, Outcome, Status};
+use crate::control::{ControlStats, Controller, MpcController};
+use crate::episode::{robot_seed, Episode, EpisodeRecord, Intent, Outcome, Status};
 use crate::geometry::Vec2;
 use crate::observation::{ActionGrid, PolicyObservation};
 use crate::recommender::{PlanningContext, ViewpointRecommender};
@@ -74,24 +78,34 @@ impl MapPool {
 }
 
 /// Maps made when first asked for and kept: map `index` with `obstacles`
-/// obstacles of the generator's `seed`, shared by every environment that
-/// draws it. For environments whose map set is too large to draw up front.
+/// obstacles of the generator's `seed`, with a team of `robots` placed on
+/// it, shared by every environment that draws it. For environments whose
+/// map set is too large to draw up front.
 pub struct MapCache {
     config: Arc<ExperimentConfig>,
     seed: u64,
+    robots: usize,
     scenes: Mutex<HashMap<(usize, usize), Arc<Scene>>>,
 }
 
 impl MapCache {
+    /// Maps for a single robot.
     pub fn new(config: Arc<ExperimentConfig>, seed: u64) -> Self {
+        Self::for_team(config, seed, 1)
+    }
+
+    /// Maps for a team of `robots`.
+    pub fn for_team(config: Arc<ExperimentConfig>, seed: u64, robots: usize) -> Self {
         Self {
             config,
             seed,
+            robots,
             scenes: Mutex::new(HashMap::new()),
         }
     }
 
-    /// The map, the same as `wtln episode --obstacles N --map K` draws under this seed.
+    /// The map, the same as `wtln episode --obstacles N --map K --robots R`
+    /// draws under this seed.
     pub fn get(&self, obstacles: usize, index: usize) -> anyhow::Result<Arc<Scene>> {
         let key = (obstacles, index);
         if let Some(s) = self.lock().get(&key) {
@@ -99,11 +113,11 @@ impl MapCache {
         }
         // Generated outside the lock: two environments asking at once both
         // make the same (deterministic) map, and one copy is kept.
-        let scene = Arc::new(crate::generator::generate(
+        let single = crate::generator::generate(&self.config, self.seed, obstacles, index)?;
+        let scene = Arc::new(crate::generator::place_team(
             &self.config,
-            self.seed,
-            obstacles,
-            index,
+            single,
+            self.robots,
         )?);
         Ok(Arc::clone(self.lock().entry(key).or_insert(scene)))
     }
@@ -147,12 +161,15 @@ pub struct Transition {
     pub ended: Option<Outcome>,
 }
 
-/// One environment: an episode on a scene, its MPC and its return so far.
-/// [`step`](Self::step) it with displacements until the episode ends, then
+/// One environment: an episode on a scene, an MPC per robot and the
+/// return so far. [`step`](Self::step) it (or [`step_team`](Self::step_team))
+/// with displacements until the episode ends, then
 /// [`restart`](Self::restart) it on the next scene.
 pub struct ExplorationEnv {
     episode: LiveEpisode,
-    controller: MpcController,
+    controllers: Vec<MpcController>,
+    /// What each robot drove to at the latest step, for its teammates' recommenders.
+    last_step: Vec<Intent>,
     /// Sum of normalised step rewards of this episode.
     episode_return: f64,
     /// Whether episodes keep their [`Trace`](crate::episode::Trace), for drawing them.
@@ -160,29 +177,48 @@ pub struct ExplorationEnv {
 }
 
 impl ExplorationEnv {
-    /// An environment at the start of an episode on `scene`; its episodes
-    /// keep their trace if `record_frames` (which changes nothing else).
+    /// An environment at the start of an episode on `scene` (a team if it
+    /// has several starts); its episodes keep their trace if
+    /// `record_frames` (which changes nothing else).
     pub fn new(
         config: Arc<ExperimentConfig>,
         scene: Arc<Scene>,
         record_frames: bool,
     ) -> anyhow::Result<Self> {
-        let mut controller = MpcController::for_experiment(&config)?;
-        controller.reset(&scene.world, scene.start());
-        Ok(Self {
-            episode: LiveEpisode::start(scene, config, record_frames),
-            controller,
+        let controllers = (0..scene.robots())
+            .map(|_| MpcController::for_experiment(&config))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let mut env = Self {
+            episode: LiveEpisode::start(Arc::clone(&scene), config, record_frames),
+            controllers,
+            last_step: Vec::new(),
             episode_return: 0.0,
             record_frames,
-        })
+        };
+        env.restart(scene);
+        Ok(env)
     }
 
-    /// Starts a new episode on `scene` (the controller starts afresh too).
+    /// Starts a new episode on `scene` (the controllers start afresh too).
+    /// The scene must have as many robots as the environment's first.
     pub fn restart(&mut self, scene: Arc<Scene>) {
+        assert_eq!(
+            scene.robots(),
+            self.controllers.len(),
+            "an environment keeps its team size"
+        );
         let config = Arc::clone(&self.episode.borrow_owner().config);
-        self.controller.reset(&scene.world, scene.start());
+        for (controller, start) in self.controllers.iter_mut().zip(&scene.starts) {
+            controller.reset(&scene.world, start);
+        }
         self.episode = LiveEpisode::start(scene, config, self.record_frames);
+        self.last_step.clear();
         self.episode_return = 0.0;
+    }
+
+    /// Robots in the team.
+    pub fn robots(&self) -> usize {
+        self.controllers.len()
     }
 
     pub fn scene(&self) -> &Arc<Scene> {
@@ -206,24 +242,66 @@ impl ExplorationEnv {
         self.episode_return
     }
 
-    /// What a recommender would see now.
+    /// What robot `robot`'s recommender would see now, knowing what the
+    /// robots before it decided at this step (`this_step`).
+    fn with_context_of<R>(
+        &self,
+        robot: usize,
+        this_step: &[Intent],
+        f: impl FnOnce(&PlanningContext<'_>) -> R,
+    ) -> R {
+        let episode = self.episode();
+        let teammates = episode.teammates_of(robot, this_step, &self.last_step);
+        f(&episode.context_of(robot, &teammates))
+    }
+
+    /// What a (single) robot's recommender would see now.
     pub fn with_context<R>(&self, f: impl FnOnce(&PlanningContext<'_>) -> R) -> R {
-        f(&self.episode().context())
+        self.with_context_of(0, &[], f)
     }
 
-    /// The policy input now, with the feasibility of `action_grid`'s points.
+    /// The policy input of robot 0 now, with the feasibility of `action_grid`'s points.
     pub fn observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
-        self.with_context(|ctx| ctx.policy_observation(action_grid))
+        self.observation_of(0, action_grid)
     }
 
-    /// Runs one policy step towards robot position + `delta` (m, world
-    /// frame; the episode clamps the reference into the action square).
-    /// The episode must be running.
+    /// The policy input of robot `robot` now, from its own pose on the
+    /// team's belief, with the feasibility of `action_grid`'s points.
+    pub fn observation_of(
+        &self,
+        robot: usize,
+        action_grid: Option<&ActionGrid>,
+    ) -> PolicyObservation {
+        self.with_context_of(robot, &[], |ctx| ctx.policy_observation(action_grid))
+    }
+
+    /// Runs one policy step of a single robot towards its position +
+    /// `delta` (m, world frame; the episode clamps the reference into the
+    /// action square). The episode must be running.
     pub fn step(&mut self, delta: Vec2) -> Transition {
-        let controller = &mut self.controller;
+        self.step_team(&[delta])
+    }
+
+    /// Runs one policy step of the team, robot i towards its position +
+    /// `deltas[i]`. The episode must be running.
+    pub fn step_team(&mut self, deltas: &[Vec2]) -> Transition {
+        let mut controllers: Vec<&mut dyn Controller> = self
+            .controllers
+            .iter_mut()
+            .map(|c| c as &mut dyn Controller)
+            .collect();
+        let episode = self.episode.borrow_dependent();
+        self.last_step = deltas
+            .iter()
+            .enumerate()
+            .map(|(r, &d)| Intent {
+                reference: episode.state_of(r).position + d,
+                goal: None,
+            })
+            .collect();
         let out = self
             .episode
-            .with_dependent_mut(|_, e| e.advance_by(delta, controller));
+            .with_dependent_mut(|_, e| e.advance_team_by(deltas, &mut controllers));
         self.episode_return += out.reward;
         Transition {
             reward: out.reward,
@@ -234,29 +312,66 @@ impl ExplorationEnv {
         }
     }
 
-    /// The displacement `recommender` recommends now, m, world frame: what
-    /// [`step`](Self::step) takes. The recommender must have been reset for
-    /// this episode ([`reset_expert`](Self::reset_expert)).
+    /// The displacement `recommender` recommends a single robot now, m,
+    /// world frame: what [`step`](Self::step) takes. The recommender must
+    /// have been reset for this episode ([`reset_expert`](Self::reset_expert)).
     pub fn recommend(&self, recommender: &mut dyn ViewpointRecommender) -> anyhow::Result<Vec2> {
-        self.with_context(|ctx| {
-            let reference = recommender
-                .recommend(ctx)
-                .with_context(|| format!("`{}` on {}", recommender.name(), self.scene().label))?;
-            Ok(reference - ctx.state.position)
-        })
+        Ok(self.recommend_team(&mut [recommender])?[0])
     }
 
-    /// Resets `recommender` for this episode with the seed `wtln` gives it
-    /// on this map, so that following its advice step by step repeats
-    /// `wtln episode --planner NAME` on the map.
-    pub fn reset_expert(&self, recommender: &mut dyn ViewpointRecommender) -> anyhow::Result<()> {
+    /// The displacement each robot's recommender (`recommenders[i]` for
+    /// robot i) recommends now, asked in team order as an episode asks
+    /// them, m, world frame: what [`step_team`](Self::step_team) takes.
+    pub fn recommend_team(
+        &self,
+        recommenders: &mut [&mut dyn ViewpointRecommender],
+    ) -> anyhow::Result<Vec<Vec2>> {
+        let mut this_step: Vec<Intent> = Vec::with_capacity(recommenders.len());
+        for (r, recommender) in recommenders.iter_mut().enumerate() {
+            let intent = self.with_context_of(r, &this_step, |ctx| {
+                let reference = recommender.recommend(ctx).with_context(|| {
+                    format!("`{}` on {}", recommender.name(), self.scene().label)
+                })?;
+                anyhow::Ok(Intent {
+                    reference,
+                    goal: recommender.goal(),
+                })
+            })?;
+            this_step.push(intent);
+        }
+        let episode = self.episode();
+        Ok(this_step
+            .iter()
+            .enumerate()
+            .map(|(r, i)| i.reference - episode.state_of(r).position)
+            .collect())
+    }
+
+    /// Resets `recommender` for this episode with the seed `wtln` gives
+    /// robot `robot`'s recommender on this map, so that following the
+    /// advice step by step repeats `wtln episode --planner NAME` on the map.
+    pub fn reset_expert_of(
+        &self,
+        robot: usize,
+        recommender: &mut dyn ViewpointRecommender,
+    ) -> anyhow::Result<()> {
         let scene = self.scene();
-        recommender.reset(&scene.world, planner_seed(scene, recommender.name()))
+        recommender.reset(&scene.world, robot_seed(scene, recommender.name(), robot))
+    }
+
+    /// [`reset_expert_of`](Self::reset_expert_of) for a single robot.
+    pub fn reset_expert(&self, recommender: &mut dyn ViewpointRecommender) -> anyhow::Result<()> {
+        self.reset_expert_of(0, recommender)
     }
 
     /// The `episodes.csv` row of this episode as it stands, under the name
     /// `planner`; recommender runtimes are not measured here (0).
     pub fn record(&self, planner: &str) -> EpisodeRecord {
-        self.episode().record(planner, &[], self.controller.stats())
+        let control = self
+            .controllers
+            .iter()
+            .map(|c| c.stats())
+            .fold(ControlStats::default(), |a, b| a.plus(&b));
+        self.episode().record(planner, &[], control)
     }
 }

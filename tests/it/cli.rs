@@ -157,16 +157,16 @@ fn table_writes_the_contract_files_and_ignores_thread_count() {
         .to_string();
     assert_eq!(
         header,
-        "planner,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_iterations_mean,mpc_fallbacks,entropy_ratio,min_clearance_m,path_length_m"
+        "planner,robots,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_iterations_mean,mpc_fallbacks,entropy_ratio,min_clearance_m,min_robot_clearance_m,path_length_m"
     );
     let summary = std::fs::read_to_string(one.join("summary.csv")).unwrap();
-    assert!(summary.starts_with("planner,obstacles,episodes,reward_mean,reward_std,reward_ci95,failure_pct,completion_time_mean_s,runtime_mean_s,runtime_p95_s"));
+    assert!(summary.starts_with("planner,robots,obstacles,episodes,reward_mean,reward_std,reward_ci95,failure_pct,completion_time_mean_s,runtime_mean_s,runtime_p95_s"));
     assert_eq!(summary.lines().count(), 3);
     let rows = rows_without_runtimes(&one);
     assert_eq!(rows.len(), 4);
     assert_eq!(rows, rows_without_runtimes(&two));
     // Both planners ran on the same maps.
-    assert_eq!(rows[0][3], rows[1][3]);
+    assert_eq!(rows[0][4], rows[1][4]);
     let table = std::fs::read_to_string(one.join("table.md")).unwrap();
     assert!(table.contains("| greedy |") && table.contains("(18.98 ± 2.25)"));
     assert!(table.contains("Reward against compute"), "{table}");

@@ -26,6 +26,7 @@ fn batch(config: ExperimentConfig, actions: ActionForm, envs: usize, threads: us
         },
         planner_name: "test".into(),
         record_frames: false,
+        robots: 1,
     };
     BatchEnv::new(config, make_expert, options, envs, threads).unwrap()
 }
