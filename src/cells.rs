@@ -41,6 +41,14 @@ impl CellSet {
         self
     }
 
+    /// The cells of `self` that are not in `other`.
+    pub fn difference(mut self, other: &CellSet) -> CellSet {
+        for (a, b) in self.words.iter_mut().zip(&other.words) {
+            *a &= !b;
+        }
+        self
+    }
+
     pub fn len(&self) -> usize {
         self.words.iter().map(|w| w.count_ones() as usize).sum()
     }

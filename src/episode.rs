@@ -5,6 +5,7 @@
 //! its start pose, before the first recommender call, and that measurement
 //! earns no reward (a correction to the original code's reward, docs/experiment.md).
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -15,7 +16,7 @@ use crate::config::ExperimentConfig;
 use crate::control::{ControlStats, Controller, Teammate};
 use crate::geometry::Vec2;
 use crate::observation::LocalGrid;
-use crate::recommender::{PlanningContext, TeammateView, ViewpointRecommender};
+use crate::recommender::{PlanMessage, PlanningContext, TeammateView, ViewpointRecommender};
 use crate::robot::{self, RobotState};
 use crate::sensing;
 use crate::util::mix_seed;
@@ -331,6 +332,15 @@ pub struct Intent {
     pub goal: Option<Vec2>,
 }
 
+/// What the robots of a team have told each other so far: the intents of
+/// the latest policy step and each robot's latest plan message. Kept by
+/// whoever drives the episode ([`run_team_episode`], [`crate::env`]).
+#[derive(Debug, Clone, Default)]
+pub struct TeamTalk {
+    pub last_step: Vec<Intent>,
+    pub messages: Vec<Option<Arc<PlanMessage>>>,
+}
+
 /// A running episode on one scene: a team of one or more robots (one per
 /// start of the scene) sharing one belief. Drive it with
 /// [`Episode::advance_team`] (or [`Episode::advance`] for a single robot);
@@ -466,26 +476,27 @@ impl<'s> Episode<'s> {
     }
 
     /// Robot `robot`'s teammates as its recommender sees them: each one's
-    /// state, and its intent of this policy step where it has decided
-    /// (`this_step[j]` for the robots before it in the fixed order),
-    /// else of the step before (`last_step[j]`, when there is one).
+    /// state, its intent of this policy step where it has decided
+    /// (`this_step[j]` for the robots before it in the fixed order), else
+    /// of the step before, and its latest plan message (`talk`).
     pub fn teammates_of(
         &self,
         robot: usize,
         this_step: &[Intent],
-        last_step: &[Intent],
+        talk: &TeamTalk,
     ) -> Vec<TeammateView> {
         (0..self.robots.len())
             .filter(|&j| j != robot)
             .map(|j| {
                 let decided = this_step.get(j);
-                let intent = decided.or(last_step.get(j));
+                let intent = decided.or(talk.last_step.get(j));
                 TeammateView {
                     robot: j,
                     state: self.robots[j].state,
                     reference: intent.map(|i| i.reference),
                     goal: intent.and_then(|i| i.goal),
                     decided_this_step: decided.is_some(),
+                    message: talk.messages.get(j).cloned().flatten(),
                 }
             })
             .collect()
@@ -793,11 +804,59 @@ pub fn run_episode(
     )
 }
 
+/// The team's decisions of one policy step. First the rounds of plan
+/// exchange (as many as the recommender that asks most wants): in each,
+/// every robot that takes part plans with the messages of the round before
+/// and sends a new one. Then every recommender is asked for its reference
+/// in team order, each seeing what the robots before it decided. Returns
+/// the intents and the wall time each robot's recommender spent, s.
+pub fn decide(
+    episode: &Episode<'_>,
+    recommenders: &mut [&mut dyn ViewpointRecommender],
+    talk: &mut TeamTalk,
+) -> anyhow::Result<(Vec<Intent>, Vec<f64>)> {
+    let n = recommenders.len();
+    talk.messages.resize(n, None);
+    let mut spent = vec![0.0; n];
+    let rounds = recommenders
+        .iter()
+        .map(|r| r.exchange_rounds())
+        .max()
+        .unwrap_or(0);
+    for round in 0..rounds {
+        let mut sent = talk.messages.clone();
+        for (r, recommender) in recommenders.iter_mut().enumerate() {
+            if round >= recommender.exchange_rounds() {
+                continue;
+            }
+            let teammates = episode.teammates_of(r, &[], talk);
+            let started = Instant::now();
+            let message = recommender.exchange(&episode.context_of(r, &teammates), round)?;
+            spent[r] += started.elapsed().as_secs_f64();
+            if let Some(m) = message {
+                sent[r] = Some(Arc::new(m));
+            }
+        }
+        talk.messages = sent;
+    }
+    let mut this_step: Vec<Intent> = Vec::with_capacity(n);
+    for (r, recommender) in recommenders.iter_mut().enumerate() {
+        let teammates = episode.teammates_of(r, &this_step, talk);
+        let started = Instant::now();
+        let reference = recommender.recommend(&episode.context_of(r, &teammates))?;
+        spent[r] += started.elapsed().as_secs_f64();
+        this_step.push(Intent {
+            reference,
+            goal: recommender.goal(),
+        });
+    }
+    Ok((this_step, spent))
+}
+
 /// Runs a whole episode of the scene's team, robot i with `recommenders[i]`
-/// and `controllers[i]`. Every policy step the recommenders are asked in
-/// team order, each seeing what the robots before it decided this step
-/// and the others the step before; every call is timed. The record's
-/// control counters are the team's summed.
+/// and `controllers[i]`: every policy step the team [`decide`]s, each
+/// robot's time counting as one recommender call. The record's control
+/// counters are the team's summed.
 pub fn run_team_episode(
     scene: &Scene,
     config: &ExperimentConfig,
@@ -823,26 +882,17 @@ pub fn run_team_episode(
     }
     let mut episode = Episode::new(scene, config, record_trace);
     let mut runtimes = Vec::new();
-    let mut last_step: Vec<Intent> = Vec::new();
+    let mut talk = TeamTalk::default();
     while episode.status() == Status::Running {
-        let mut this_step: Vec<Intent> = Vec::with_capacity(n);
-        for (r, recommender) in recommenders.iter_mut().enumerate() {
-            let teammates = episode.teammates_of(r, &this_step, &last_step);
-            let started = Instant::now();
-            let reference = recommender.recommend(&episode.context_of(r, &teammates))?;
-            runtimes.push(started.elapsed().as_secs_f64());
-            this_step.push(Intent {
-                reference,
-                goal: recommender.goal(),
-            });
-        }
-        let deltas: Vec<Vec2> = this_step
+        let (intents, spent) = decide(&episode, recommenders, &mut talk)?;
+        runtimes.extend(spent);
+        let deltas: Vec<Vec2> = intents
             .iter()
             .enumerate()
             .map(|(r, i)| i.reference - episode.state_of(r).position)
             .collect();
         episode.advance_team_by(&deltas, controllers);
-        last_step = this_step;
+        talk.last_step = intents;
     }
     let control = controllers
         .iter()

@@ -13,8 +13,8 @@ use crate::config::{ExperimentConfig, Overrides, PursuitConfig};
 use crate::control::{self, Controller, MpcController, PursuitController};
 use crate::episode::{self, EpisodeRecord, Trace};
 use crate::recommender::{
-    names, FrontierConfig, FrontierRecommender, GreedyConfig, GreedyRecommender, MctsConfig,
-    MctsRecommender, RandomRecommender, ViewpointRecommender,
+    names, DecMctsConfig, DecMctsRecommender, FrontierConfig, FrontierRecommender, GreedyConfig,
+    GreedyRecommender, MctsConfig, MctsRecommender, RandomRecommender, ViewpointRecommender,
 };
 use crate::util::Fnv1a;
 use crate::world::Scene;
@@ -42,6 +42,7 @@ pub const GREEDY_TOML: &str = "greedy.toml";
 const LEARNED_TOML: &str = "learned.toml";
 const LEARNED_PAPER_TOML: &str = "learned_paper.toml";
 const FRONTIER_TOML: &str = "frontier.toml";
+const DEC_MCTS_TOML: &str = "dec_mcts.toml";
 
 /// Every shipped recommender, in table order.
 pub const PLANNERS: &[Planner] = &[
@@ -100,6 +101,17 @@ pub const PLANNERS: &[Planner] = &[
         build: |files, overrides, _| {
             let cfg: FrontierConfig = overrides.load(&files.path(FRONTIER_TOML))?;
             Ok(Box::new(FrontierRecommender::new(cfg)))
+        },
+        named_files: |_, _| Ok(Vec::new()),
+    },
+    Planner {
+        name: names::DEC_MCTS,
+        config_file: Some(DEC_MCTS_TOML),
+        // A planner for teams, beyond the paper's single-robot table.
+        in_table: false,
+        build: |files, overrides, _| {
+            let cfg: DecMctsConfig = overrides.load(&files.path(DEC_MCTS_TOML))?;
+            Ok(Box::new(DecMctsRecommender::new(cfg)))
         },
         named_files: |_, _| Ok(Vec::new()),
     },
@@ -183,6 +195,7 @@ const BUILT_IN: &[(&str, &[u8])] = &[
     (GREEDY_TOML, include_bytes!("../planners/greedy.toml")),
     (LEARNED_TOML, include_bytes!("../planners/learned.toml")),
     (FRONTIER_TOML, include_bytes!("../planners/frontier.toml")),
+    (DEC_MCTS_TOML, include_bytes!("../planners/dec_mcts.toml")),
     (
         LEARNED_PAPER_TOML,
         include_bytes!("../planners/learned_paper.toml"),

@@ -635,30 +635,38 @@ fn paired_means(records: &[EpisodeRecord], a: (&str, usize), b: (&str, usize)) -
     )
 }
 
-/// For every row that is another row with settings changed (an ablation,
-/// e.g. `frontier:assignment=none`), the completion time it loses against
-/// that row at each team size, paired on the same maps.
+/// The pairs (uncoordinated row, coordinated row) of a sweep: every row
+/// that is another row with settings changed (an ablation, e.g.
+/// `frontier:assignment=none` against `frontier`), and independent MCTS
+/// against Dec-MCTS.
+fn coordination_pairs(manifest: &SweepManifest) -> Vec<(&str, &str)> {
+    let has = |p: &str| manifest.planners.iter().any(|q| q == p);
+    let ablations = manifest.planners.iter().filter_map(|row| {
+        let base = crate::planners::planner_of(row);
+        (base != row && has(base)).then_some((row.as_str(), base))
+    });
+    let dec_mcts =
+        (has(names::MCTS) && has(names::DEC_MCTS)).then_some((names::MCTS, names::DEC_MCTS));
+    ablations.chain(dec_mcts).collect()
+}
+
+/// For every pair of [`coordination_pairs`], the completion time the
+/// uncoordinated row loses against the coordinated one at each team size,
+/// paired on the same maps.
 fn coordination_gains(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
-    let ablations: Vec<(&String, &str)> = manifest
-        .planners
-        .iter()
-        .filter_map(|row| {
-            let base = crate::planners::planner_of(row);
-            (base != row && manifest.planners.iter().any(|p| p == base)).then_some((row, base))
-        })
-        .collect();
+    let ablations = coordination_pairs(manifest);
     if ablations.is_empty() {
         return;
     }
     let counts = &manifest.obstacle_counts;
     let _ = writeln!(t, "\n## What coordination buys\n");
-    let _ = writeln!(t, "Completion time of the row with settings changed minus the shipped planner's, s, at the same team size, paired on the maps where both reached the goal (mean ± 95 % CI, pairs; positive: the shipped planner is sooner):\n");
+    let _ = writeln!(t, "Completion time of the uncoordinated row minus the coordinated one's, s, at the same team size, paired on the maps where both reached the goal (mean ± 95 % CI, pairs; positive: coordination is sooner):\n");
     let cells: String = counts.iter().map(|n| format!(" n={n} |")).collect();
     let _ = writeln!(t, "| method | against |{cells} all |");
     let _ = writeln!(t, "|---|---|{}---|", "---|".repeat(counts.len()));
     for (row, base) in ablations {
         for &k in manifest.robots.iter().filter(|&&k| k != 1) {
-            let (a, b) = ((row.as_str(), k), (base, k));
+            let (a, b) = ((row, k), (base, k));
             let cells: String = counts
                 .iter()
                 .map(|&n| paired_cell(&paired_completion(records, a, b, Some(n))))

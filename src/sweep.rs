@@ -243,27 +243,27 @@ pub fn included_rows(
         bail!("--include {}: no {EPISODES} there", dir.display());
     }
     let rows = read_episodes(dir)?;
-    let maps: BTreeMap<(usize, usize), &str> = own
+    // A team's map hash covers its starts: maps are told apart by team size too.
+    let maps: BTreeMap<(usize, usize, usize), &str> = own
         .iter()
-        .map(|r| ((r.obstacles, r.map), r.map_hash.as_str()))
+        .map(|r| ((r.robots, r.obstacles, r.map), r.map_hash.as_str()))
         .collect();
     let mut per_planner: BTreeMap<&str, usize> = BTreeMap::new();
     for r in &rows {
-        let at = format!(
-            "{}: planner {}, {} obstacles, map {}",
-            path.display(),
-            r.planner,
-            r.obstacles,
-            r.map
-        );
+        let at = format!("{}: {}", path.display(), Job::of(r));
         if manifest.planners.contains(&r.planner) {
             bail!(
                 "{at}: `{}` is a planner of this sweep; give the included rows another name",
                 r.planner
             );
         }
-        match maps.get(&(r.obstacles, r.map)) {
-            None => bail!("{at}: not one of this sweep's maps ({} maps of counts {:?})", manifest.maps, manifest.obstacle_counts),
+        match maps.get(&(r.robots, r.obstacles, r.map)) {
+            None => bail!(
+                "{at}: not one of this sweep's maps ({} maps of counts {:?}, teams of {:?})",
+                manifest.maps,
+                manifest.obstacle_counts,
+                manifest.robots
+            ),
             Some(hash) if *hash != r.map_hash => bail!(
                 "{at}: map hash {} where this sweep's map has {hash}: made on other maps (another scenario or map seed?)",
                 r.map_hash

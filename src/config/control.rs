@@ -65,6 +65,12 @@ pub struct MpcConfig {
     /// paper: it absorbs the linearisation error of one step, so that a
     /// plan that grazes an obstacle never becomes contact.
     pub safety_margin_m: f64,
+    /// Kept between the robot's disc and a teammate's instead of
+    /// `safety_margin_m`, m. Not in the paper (one robot): a teammate's
+    /// predicted path is its plan of the step before, which it revises
+    /// while both move, so the margin must absorb two robots' changes of
+    /// plan besides the linearisation.
+    pub teammate_margin_m: f64,
     /// Linear weight of the collision slack, per metre of violation.
     pub slack_weight: f64,
     /// Quadratic weight of the collision slack, per m².
@@ -103,6 +109,7 @@ impl Default for MpcConfig {
             constrained_obstacles: 4,
             constraint_reach_margin_m: 1.0,
             safety_margin_m: 0.05,
+            teammate_margin_m: 0.2,
             slack_weight: 1e4,
             slack_weight_quadratic: 1e4,
             slack_tolerance_m: 1e-3,
@@ -148,6 +155,7 @@ impl MpcConfig {
             ("mpc.yaw_accel_weight", self.yaw_accel_weight, NonNegative),
             ("mpc.yaw_rate_weight", self.yaw_rate_weight, NonNegative),
             ("mpc.safety_margin_m", self.safety_margin_m, NonNegative),
+            ("mpc.teammate_margin_m", self.teammate_margin_m, NonNegative),
             ("mpc.slack_weight", self.slack_weight, Positive),
             ("mpc.slack_tolerance_m", self.slack_tolerance_m, NonNegative),
             ("mpc.objective_scale", self.objective_scale, Positive),

@@ -442,10 +442,10 @@ impl BatchEnv {
                 });
             }
         }
-        let (slots, experts) = (&self.slots, &mut self.experts);
+        let (slots, experts) = (&mut self.slots, &mut self.experts);
         let advice: Vec<Vec<Vec2>> = self.pool.install(|| {
             slots
-                .par_iter()
+                .par_iter_mut()
                 .zip(experts.par_iter_mut())
                 .map(|(slot, experts)| {
                     let expert = experts

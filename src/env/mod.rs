@@ -26,7 +26,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::config::ExperimentConfig;
 use crate::control::{ControlStats, Controller, MpcController};
-use crate::episode::{robot_seed, Episode, EpisodeRecord, Intent, Outcome, Status};
+use crate::episode::{self, robot_seed, Episode, EpisodeRecord, Intent, Outcome, Status, TeamTalk};
 use crate::geometry::Vec2;
 use crate::observation::{ActionGrid, PolicyObservation};
 use crate::recommender::{PlanningContext, ViewpointRecommender};
@@ -168,8 +168,9 @@ pub struct Transition {
 pub struct ExplorationEnv {
     episode: LiveEpisode,
     controllers: Vec<MpcController>,
-    /// What each robot drove to at the latest step, for its teammates' recommenders.
-    last_step: Vec<Intent>,
+    /// What the robots told each other: where each drove at the latest
+    /// step, and the experts' plan messages.
+    talk: TeamTalk,
     /// Sum of normalised step rewards of this episode.
     episode_return: f64,
     /// Whether episodes keep their [`Trace`](crate::episode::Trace), for drawing them.
@@ -185,18 +186,19 @@ impl ExplorationEnv {
         scene: Arc<Scene>,
         record_frames: bool,
     ) -> anyhow::Result<Self> {
-        let controllers = (0..scene.robots())
+        let mut controllers = (0..scene.robots())
             .map(|_| MpcController::for_experiment(&config))
             .collect::<anyhow::Result<Vec<_>>>()?;
-        let mut env = Self {
-            episode: LiveEpisode::start(Arc::clone(&scene), config, record_frames),
+        for (controller, start) in controllers.iter_mut().zip(&scene.starts) {
+            controller.reset(&scene.world, start);
+        }
+        Ok(Self {
+            episode: LiveEpisode::start(scene, config, record_frames),
             controllers,
-            last_step: Vec::new(),
+            talk: TeamTalk::default(),
             episode_return: 0.0,
             record_frames,
-        };
-        env.restart(scene);
-        Ok(env)
+        })
     }
 
     /// Starts a new episode on `scene` (the controllers start afresh too).
@@ -212,7 +214,7 @@ impl ExplorationEnv {
             controller.reset(&scene.world, start);
         }
         self.episode = LiveEpisode::start(scene, config, self.record_frames);
-        self.last_step.clear();
+        self.talk = TeamTalk::default();
         self.episode_return = 0.0;
     }
 
@@ -251,7 +253,7 @@ impl ExplorationEnv {
         f: impl FnOnce(&PlanningContext<'_>) -> R,
     ) -> R {
         let episode = self.episode();
-        let teammates = episode.teammates_of(robot, this_step, &self.last_step);
+        let teammates = episode.teammates_of(robot, this_step, &self.talk);
         f(&episode.context_of(robot, &teammates))
     }
 
@@ -291,7 +293,7 @@ impl ExplorationEnv {
             .map(|c| c as &mut dyn Controller)
             .collect();
         let episode = self.episode.borrow_dependent();
-        self.last_step = deltas
+        self.talk.last_step = deltas
             .iter()
             .enumerate()
             .map(|(r, &d)| Intent {
@@ -315,32 +317,27 @@ impl ExplorationEnv {
     /// The displacement `recommender` recommends a single robot now, m,
     /// world frame: what [`step`](Self::step) takes. The recommender must
     /// have been reset for this episode ([`reset_expert`](Self::reset_expert)).
-    pub fn recommend(&self, recommender: &mut dyn ViewpointRecommender) -> anyhow::Result<Vec2> {
+    pub fn recommend(
+        &mut self,
+        recommender: &mut dyn ViewpointRecommender,
+    ) -> anyhow::Result<Vec2> {
         Ok(self.recommend_team(&mut [recommender])?[0])
     }
 
     /// The displacement each robot's recommender (`recommenders[i]` for
-    /// robot i) recommends now, asked in team order as an episode asks
-    /// them, m, world frame: what [`step_team`](Self::step_team) takes.
+    /// robot i) recommends now, the team deciding as in an episode
+    /// ([`episode::decide`]: plan exchange, then team order), m, world
+    /// frame: what [`step_team`](Self::step_team) takes.
     pub fn recommend_team(
-        &self,
+        &mut self,
         recommenders: &mut [&mut dyn ViewpointRecommender],
     ) -> anyhow::Result<Vec<Vec2>> {
-        let mut this_step: Vec<Intent> = Vec::with_capacity(recommenders.len());
-        for (r, recommender) in recommenders.iter_mut().enumerate() {
-            let intent = self.with_context_of(r, &this_step, |ctx| {
-                let reference = recommender.recommend(ctx).with_context(|| {
-                    format!("`{}` on {}", recommender.name(), self.scene().label)
-                })?;
-                anyhow::Ok(Intent {
-                    reference,
-                    goal: recommender.goal(),
-                })
+        let episode = self.episode.borrow_dependent();
+        let (intents, _) =
+            episode::decide(episode, recommenders, &mut self.talk).with_context(|| {
+                format!("`{}` on {}", recommenders[0].name(), episode.scene().label)
             })?;
-            this_step.push(intent);
-        }
-        let episode = self.episode();
-        Ok(this_step
+        Ok(intents
             .iter()
             .enumerate()
             .map(|(r, i)| i.reference - episode.state_of(r).position)

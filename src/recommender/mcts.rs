@@ -1,5 +1,7 @@
 //! MCTS viewpoint recommender: a one-robot Rust port of Dec-MCTS (Best et
-//! al., IJRR 2019) as used in the paper.
+//! al., IJRR 2019) as used in the paper. The team part, plan exchange, is
+//! `dec_mcts.rs`; what it needs of the tree (growing it a round at a
+//! time, rollouts scored for the team) is here.
 //!
 //! The tree is rebuilt every call. A node is a sequence of motion
 //! primitives from the robot's pose; its reward is the mutual information
@@ -212,6 +214,9 @@ pub struct MctsRecommender {
     rollout: Vec<Pose>,
     best_rollout: Vec<Pose>,
     distribution: Vec<(f64, Vec<Pose>)>,
+    /// Dec-MCTS: what each heard teammate may do, as (cumulative
+    /// probability, cells its plan sees) per plan. Empty for a robot alone.
+    teammates: Vec<Vec<(f64, CellSet)>>,
 }
 
 impl MctsRecommender {
@@ -227,6 +232,7 @@ impl MctsRecommender {
             rollout: Vec::new(),
             best_rollout: Vec::new(),
             distribution: Vec::new(),
+            teammates: Vec::new(),
         }
     }
 
@@ -247,9 +253,18 @@ impl MctsRecommender {
         &self.distribution
     }
 
-    /// Rebuilds the tree from the robot's pose: every iteration selects a
-    /// node, expands it, rolls out from the new leaf and backs the result up.
+    pub fn config(&self) -> &MctsConfig {
+        &self.cfg
+    }
+
+    /// Rebuilds the tree from the robot's pose and grows it by the whole budget.
     fn grow(&mut self, ctx: &PlanningContext<'_>) {
+        self.plant(ctx);
+        self.grow_by(ctx, self.cfg.iterations);
+    }
+
+    /// Starts a new tree at the robot's pose.
+    pub(super) fn plant(&mut self, ctx: &PlanningContext<'_>) {
         self.tree.clear();
         self.plans.clear();
         let root = Pose {
@@ -257,12 +272,73 @@ impl MctsRecommender {
             heading: ctx.state.heading,
         };
         self.tree.push(Node::new(root, 0, None, CellSet::EMPTY));
-        for _ in 0..self.cfg.iterations {
+    }
+
+    /// Grows the tree by `iterations`: each samples what the heard
+    /// teammates do (none for a robot alone), selects a node, expands it,
+    /// rolls out from the new leaf and backs the result up.
+    pub(super) fn grow_by(&mut self, ctx: &PlanningContext<'_>, iterations: usize) {
+        for _ in 0..iterations {
+            let others = draw_plans(&self.teammates, &mut self.rng);
             let selected = self.select();
             let leaf = self.expand(ctx, selected);
-            let (mean_reward, best) = self.simulate(ctx, leaf);
+            let (mean_reward, best) = self.simulate(ctx, leaf, others.as_ref());
             self.back_up(leaf, mean_reward, best);
         }
+    }
+
+    /// Sets what each heard teammate may do: its plans' probabilities and
+    /// the cells each plan sees. Rollouts then score what this robot adds
+    /// to the team.
+    pub(super) fn hear(&mut self, teammates: Vec<Vec<(f64, CellSet)>>) {
+        self.teammates = teammates
+            .into_iter()
+            .filter(|plans| !plans.is_empty())
+            .map(|plans| {
+                let mut cumulative = 0.0;
+                plans
+                    .into_iter()
+                    .map(|(p, seen)| {
+                        cumulative += p;
+                        (cumulative, seen)
+                    })
+                    .collect()
+            })
+            .collect();
+    }
+
+    /// Whether any teammate's plans were heard.
+    pub(super) fn hears_anyone(&self) -> bool {
+        !self.teammates.is_empty()
+    }
+
+    /// One plan per heard teammate drawn with `rng`, by its probability:
+    /// the cells they see together (pyDecMCTS's system state); `None` alone.
+    pub(super) fn draw_heard(&self, rng: &mut ChaCha8Rng) -> Option<CellSet> {
+        draw_plans(&self.teammates, rng)
+    }
+
+    /// The cells seen from the ends of a plan's steps (a node's `seen`).
+    pub(super) fn seen_along(&mut self, ctx: &PlanningContext<'_>, positions: &[Vec2]) -> CellSet {
+        let mut seen = CellSet::EMPTY;
+        for &p in positions {
+            seen.union_with(self.cache.get(ctx.world, &ctx.config.sensor, p));
+        }
+        seen
+    }
+
+    /// The reference of the tree's best plan (what MCTS answers).
+    pub(super) fn answer(&self) -> Vec2 {
+        self.answer_below(0)
+    }
+
+    /// The reference a plan stands for: its first pose that moves (the
+    /// robot's position when none does).
+    pub(super) fn answer_of(&self, plan: &[Pose]) -> Vec2 {
+        let here = self.tree[0].pose.position;
+        plan.iter()
+            .find(|p| (p.position - here).norm() > 1e-9)
+            .map_or(here, |p| p.position)
     }
 
     /// Selection: from the root down through expanded nodes by discounted
@@ -318,8 +394,16 @@ impl MctsRecommender {
 
     /// Simulation: `rollouts` random rollouts from node `from` to the horizon.
     /// Returns their mean reward and the best of them (its poses from the
-    /// root appended to the plans).
-    fn simulate(&mut self, ctx: &PlanningContext<'_>, from: usize) -> (f64, Option<Best>) {
+    /// root appended to the plans). A rollout's reward is the mutual
+    /// information of the cells it sees; with teammates' cells `others`,
+    /// of those it sees beyond them (Dec-MCTS's local utility: the team's
+    /// information with this plan minus without it).
+    fn simulate(
+        &mut self,
+        ctx: &PlanningContext<'_>,
+        from: usize,
+        others: Option<&CellSet>,
+    ) -> (f64, Option<Best>) {
         let (world, sensor) = (ctx.world, &ctx.config.sensor);
         let min_edf = ctx.config.viewpoint_min_edf_m();
         let (leaf_pose, leaf_seen, leaf_depth) = {
@@ -352,7 +436,10 @@ impl MctsRecommender {
                 }
                 rollout.push(pose);
             }
-            let r = seen.sum_over(ctx.information);
+            let r = match others {
+                None => seen.sum_over(ctx.information),
+                Some(o) => seen.difference(o).sum_over(ctx.information),
+            };
             total += r;
             if best_reward.is_none_or(|b| r > b) {
                 best_reward = Some(r);
@@ -406,15 +493,12 @@ impl MctsRecommender {
         self.tree[k]
             .best
             .as_ref()
-            .and_then(|b| {
-                self.plan(b)
-                    .iter()
-                    .find(|p| (p.position - here).norm() > 1e-9)
-            })
-            .map_or(here, |p| p.position)
+            .map_or(here, |b| self.answer_of(self.plan(b)))
     }
 
-    fn update_distribution(&mut self) {
+    /// The `distribution_size` visited nodes of the highest μ, best first,
+    /// each as (μ, its best plan): Dec-MCTS's candidate plans.
+    pub(super) fn top_plans(&self) -> Vec<(f64, Vec<Pose>)> {
         let mut nodes: Vec<&Node> = self
             .tree
             .iter()
@@ -423,19 +507,54 @@ impl MctsRecommender {
             .collect();
         nodes.sort_by(|a, b| b.mean.total_cmp(&a.mean));
         nodes.truncate(self.cfg.distribution_size);
-        let total: f64 = nodes.iter().map(|n| n.mean * n.mean).sum();
-        self.distribution = nodes
+        nodes
             .iter()
             .map(|n| {
-                let p = if total > 0.0 {
-                    n.mean * n.mean / total
-                } else {
-                    1.0 / nodes.len() as f64
-                };
-                (p, self.plan(n.best.as_ref().expect("filtered")).to_vec())
+                (
+                    n.mean,
+                    self.plan(n.best.as_ref().expect("filtered")).to_vec(),
+                )
             })
-            .collect();
+            .collect()
     }
+
+    fn update_distribution(&mut self) {
+        self.distribution = mu_squared(self.top_plans());
+    }
+}
+
+/// One plan of each teammate's (cumulative probability, cells seen) list,
+/// drawn with `rng`: the cells they see together; `None` without teammates.
+fn draw_plans(teammates: &[Vec<(f64, CellSet)>], rng: &mut ChaCha8Rng) -> Option<CellSet> {
+    if teammates.is_empty() {
+        return None;
+    }
+    let mut seen = CellSet::EMPTY;
+    for plans in teammates {
+        let total = plans.last().map_or(0.0, |p| p.0);
+        let u = rng.random_range(0.0..1.0) * total;
+        let k = plans.partition_point(|p| p.0 <= u).min(plans.len() - 1);
+        seen.union_with(&plans[k].1);
+    }
+    Some(seen)
+}
+
+/// Probabilities ∝ μ² of plans given as (μ, plan) (uniform when every μ
+/// is 0): the distribution of the pyDecMCTS library.
+pub(super) fn mu_squared<P>(plans: Vec<(f64, P)>) -> Vec<(f64, P)> {
+    let total: f64 = plans.iter().map(|(mean, _)| mean * mean).sum();
+    let uniform = 1.0 / plans.len() as f64;
+    plans
+        .into_iter()
+        .map(|(mean, plan)| {
+            let p = if total > 0.0 {
+                mean * mean / total
+            } else {
+                uniform
+            };
+            (p, plan)
+        })
+        .collect()
 }
 
 /// The motion primitives and how a pose moves along them.

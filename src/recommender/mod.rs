@@ -1,11 +1,13 @@
 //! Viewpoint recommenders: every policy step they propose where the robot
 //! should go next; the shared controller takes it from there.
 
+pub mod dec_mcts;
 pub mod frontier;
 pub mod greedy;
 pub mod mcts;
 mod random;
 
+pub use dec_mcts::{DecMctsConfig, DecMctsRecommender};
 pub use frontier::{FrontierConfig, FrontierRecommender};
 pub use greedy::{GreedyConfig, GreedyRecommender};
 pub use mcts::{MctsConfig, MctsRecommender};
@@ -23,7 +25,11 @@ pub mod names {
     pub const RANDOM: &str = "random";
     /// Frontier-based exploration (Yamauchi 1997): beyond the paper's table.
     pub const FRONTIER: &str = "frontier";
+    /// Dec-MCTS with plan exchange between the robots of a team (Best et al. 2019).
+    pub const DEC_MCTS: &str = "dec_mcts";
 }
+
+use std::sync::Arc;
 
 use crate::belief::BeliefMap;
 use crate::config::ExperimentConfig;
@@ -60,8 +66,19 @@ pub struct PlanningContext<'a> {
     pub teammates: &'a [TeammateView],
 }
 
-/// A teammate as a recommender sees it: where it is and what it decided.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What a robot sends its teammates in a round of plan exchange: a
+/// probability distribution over its candidate plans (Dec-MCTS's
+/// compressed tree).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanMessage {
+    /// Each plan's probability (they sum to 1) and its viewpoints: the
+    /// position at the end of each of its steps, world frame, m.
+    pub plans: Vec<(f64, Vec<Vec2>)>,
+}
+
+/// A teammate as a recommender sees it: where it is, what it decided and
+/// the latest message it sent.
+#[derive(Debug, Clone, PartialEq)]
 pub struct TeammateView {
     /// Its index in the team.
     pub robot: usize,
@@ -75,6 +92,10 @@ pub struct TeammateView {
     pub goal: Option<Vec2>,
     /// Whether `reference` and `goal` are this policy step's.
     pub decided_this_step: bool,
+    /// The latest plan message it sent (of the latest exchange round, or of
+    /// the step before), if any. Whether it arrives is the receiver's to
+    /// model (a lossy channel); the same `Arc` is the same message.
+    pub message: Option<Arc<PlanMessage>>,
 }
 
 impl PlanningContext<'_> {
@@ -126,6 +147,25 @@ pub trait ViewpointRecommender: Send {
     /// `None` (the default) when the reference is the whole intent.
     fn goal(&self) -> Option<Vec2> {
         None
+    }
+
+    /// Rounds of plan exchange with the teammates before each
+    /// [`recommend`](Self::recommend): 0 (the default) for a planner that
+    /// sends nothing.
+    fn exchange_rounds(&self) -> usize {
+        0
+    }
+
+    /// Round `round` of this policy step's plan exchange: plan further with
+    /// what the teammates sent (`ctx.teammates[j].message`, of the round
+    /// before) and return the message for them. Every robot of the team
+    /// takes each round before any takes the next.
+    fn exchange(
+        &mut self,
+        _ctx: &PlanningContext<'_>,
+        _round: usize,
+    ) -> anyhow::Result<Option<PlanMessage>> {
+        Ok(None)
     }
 
     /// The weighted references the latest [`recommend`](Self::recommend)

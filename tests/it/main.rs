@@ -12,3 +12,4 @@ mod learned;
 mod mpc;
 mod planners;
 mod reliability;
+mod team;

@@ -17,9 +17,9 @@
 //! Teammates are discs moving along their latest plans (shifted by the
 //! step that has passed): at every step of the horizon the robot stays on
 //! the far side of the half-plane through teammate j's predicted disc,
-//! facing the robot's nominal position at that step, softened by the same
-//! slack (the linearised form of Brito et al. 2019 and of the original
-//! authors' MPC with other agents). Only teammates that either robot could
+//! facing the robot's nominal position at that step, `teammate_margin_m`
+//! away, softened by the same slack (the linearised form of Brito et al.
+//! 2019 and of the original authors' MPC with other agents). Only teammates that either robot could
 //! reach within the horizon get rows.
 //!
 //! When the true first step of a plan ends inside the safety margin, the
@@ -129,7 +129,7 @@ impl MpcController {
         let horizon_s = self.cfg.horizon_steps as f64 * self.robot.dt_s;
         let reach = 2.0 * self.robot.speed_max_mps * horizon_s
             + self.robot.radius_m
-            + self.cfg.safety_margin_m
+            + self.cfg.teammate_margin_m
             + self.cfg.constraint_reach_margin_m;
         teammates
             .iter()
@@ -178,7 +178,9 @@ impl MpcController {
                     .into_iter()
                     .find(|d| d.norm() > 1e-9)
                     .map_or(Vec2::new(1.0, 0.0), |d| d.normalize());
-                half_planes.push((away, away.dot(&centre) + t.radius_m));
+                // The rows add the obstacles' margin; teammates get theirs.
+                let extra = self.cfg.teammate_margin_m - self.cfg.safety_margin_m;
+                half_planes.push((away, away.dot(&centre) + t.radius_m + extra));
             }
         }
         if self.qps[m].is_none() {
