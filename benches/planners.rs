@@ -290,5 +290,42 @@ fn team_episode(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, recommenders, mpc_step, mpc_team_step, team_episode);
+/// One policy step's decisions of a team of three at the start of map 1 of
+/// 2 obstacles: every robot's call, Dec-MCTS's exchange rounds included
+/// (the messages of the step before in place), beside independent MCTS.
+/// A robot's call is a third of it.
+fn team_decide(c: &mut Criterion) {
+    let cfg = ExperimentConfig::default();
+    let single = generator::generate(&cfg, 2022, 2, 1).unwrap();
+    let scene = generator::place_team(&cfg, single, 3).unwrap();
+    let files = wtln::planners::PlannerFiles::built_in().unwrap();
+    let episode = Episode::new(&scene, &cfg, false);
+    for planner in ["mcts", "dec_mcts"] {
+        let mut team: Vec<Box<dyn ViewpointRecommender>> = (0..3)
+            .map(|_| wtln::planners::recommender(planner, &files, &cfg).unwrap())
+            .collect();
+        for (r, p) in team.iter_mut().enumerate() {
+            p.reset(&scene.world, r as u64).unwrap();
+        }
+        let mut talk = wtln::episode::TeamTalk::default();
+        c.bench_function(&format!("team_decide/{planner}_3_robots"), |b| {
+            b.iter(|| {
+                let mut robots: Vec<&mut dyn ViewpointRecommender> = team
+                    .iter_mut()
+                    .map(|p| p.as_mut() as &mut dyn ViewpointRecommender)
+                    .collect();
+                black_box(wtln::episode::decide(&episode, &mut robots, &mut talk).unwrap())
+            })
+        });
+    }
+}
+
+criterion_group!(
+    benches,
+    recommenders,
+    mpc_step,
+    mpc_team_step,
+    team_episode,
+    team_decide
+);
 criterion_main!(benches);

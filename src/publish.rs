@@ -96,17 +96,37 @@ pub fn write_report(
         report::table_markdown(manifest, records, &summaries, &provenance).as_bytes(),
     )?;
     plots::sweep_figures(&plots_dir, manifest, records, &summaries)?;
+    let counts = &manifest.obstacle_counts;
+    let animated = counts.iter().max().copied();
+    let figures = counts.iter().map(|&n| (1, n, animated == Some(n)));
+    draw_map0(&plots_dir, manifest, files, figures, |p, _, n| {
+        format!("{p}_n{n}_map0")
+    })
+}
+
+/// Reruns map 0 of every planner that can be rerun (rows included from
+/// elsewhere have no planner here) for each (team size, obstacle count,
+/// animated) of `which`, drawing its end (`trajectory_NAME.png`) and, where
+/// asked, its animation (`episode_NAME.gif`), NAME from `name(planner,
+/// robots, obstacles)`.
+fn draw_map0(
+    plots_dir: &Path,
+    manifest: &SweepManifest,
+    files: &PlannerFiles,
+    which: impl Iterator<Item = (usize, usize, bool)>,
+    name: impl Fn(&str, usize, usize) -> String,
+) -> anyhow::Result<()> {
     let s = &manifest.scenario;
-    let animated = manifest.obstacle_counts.iter().max();
-    for &n in &manifest.obstacle_counts {
-        let scene = generator::generate(&s.experiment, s.seed, n, 0)?;
-        // Rows included from elsewhere have no planner here to rerun.
+    for (robots, n, animated) in which {
+        let single = generator::generate(&s.experiment, s.seed, n, 0)?;
+        let scene = generator::place_team(&s.experiment, single, robots)?;
         for p in manifest.planners.iter().filter(|p| files.knows(p)) {
-            let figure = plots_dir.join(format!("trajectory_{p}_n{n}_map0.png"));
-            let animation = plots_dir.join(format!("episode_{p}_n{n}_map0.gif"));
+            let stem = name(p, robots, n);
+            let figure = plots_dir.join(format!("trajectory_{stem}.png"));
+            let animation = plots_dir.join(format!("episode_{stem}.gif"));
             let drawings = Drawings {
                 figure: Some(&figure),
-                animation: (animated == Some(&n)).then_some(animation.as_path()),
+                animation: animated.then_some(animation.as_path()),
             };
             draw_episode(&scene, &s.experiment, p, files, drawings)?;
         }
@@ -114,31 +134,20 @@ pub fn write_report(
     Ok(())
 }
 
-/// The drawings of a team sweep: for every planner and team size, map 0
-/// of the highest obstacle count, its end as a figure and, for the
-/// largest team, its animation, every robot in its own colour.
+/// The drawings of a team sweep: for every team size, map 0 of the
+/// highest obstacle count, its end as a figure and, for the largest team,
+/// its animation, every robot in its own colour.
 fn draw_team_episodes(
     plots_dir: &Path,
     manifest: &SweepManifest,
     files: &PlannerFiles,
 ) -> anyhow::Result<()> {
-    let s = &manifest.scenario;
     let Some(&n) = manifest.obstacle_counts.iter().max() else {
         return Ok(());
     };
-    let largest = manifest.robots.iter().max();
-    let single = generator::generate(&s.experiment, s.seed, n, 0)?;
-    for &k in &manifest.robots {
-        let scene = generator::place_team(&s.experiment, single.clone(), k)?;
-        for p in manifest.planners.iter().filter(|p| files.knows(p)) {
-            let figure = plots_dir.join(format!("trajectory_{p}_r{k}_n{n}_map0.png"));
-            let animation = plots_dir.join(format!("episode_{p}_r{k}_n{n}_map0.gif"));
-            let drawings = Drawings {
-                figure: Some(&figure),
-                animation: (largest == Some(&k)).then_some(animation.as_path()),
-            };
-            draw_episode(&scene, &s.experiment, p, files, drawings)?;
-        }
-    }
-    Ok(())
+    let largest = manifest.robots.iter().max().copied();
+    let figures = manifest.robots.iter().map(|&k| (k, n, largest == Some(k)));
+    draw_map0(plots_dir, manifest, files, figures, |p, k, n| {
+        format!("{p}_r{k}_n{n}_map0")
+    })
 }

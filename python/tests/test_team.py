@@ -22,7 +22,10 @@ def test_the_team_passes_pettingzoos_parallel_api_test(action):
         parallel_api_test(env, num_cycles=300)
 
 
-@pytest.mark.parametrize("planner, robots, obstacles, index", [("greedy", 3, 2, 1), ("frontier", 2, 3, 0), ("mcts", 3, 1, 2)])
+@pytest.mark.parametrize(
+    "planner, robots, obstacles, index",
+    [("greedy", 3, 2, 1), ("frontier", 2, 3, 0), ("mcts", 3, 1, 2), ("dec_mcts", 3, 2, 1)],
+)
 def test_following_the_team_expert_repeats_wtln_episode(wtln_bin, planner, robots, obstacles, index):
     cli = run(
         [wtln_bin, "episode", "--planner", planner, "--robots", str(robots),

@@ -71,6 +71,12 @@ pub struct MpcConfig {
     /// while both move, so the margin must absorb two robots' changes of
     /// plan besides the linearisation.
     pub teammate_margin_m: f64,
+    /// A teammate row is scaled by this (0 < w ≤ 1) against the obstacle
+    /// rows, which share its slack: violating a teammate's margin by d
+    /// takes a slack of w·d, which lets an obstacle row be violated by
+    /// only w·d. Obstacles thus come first when the two conflict, and the
+    /// teammate margin absorbs what gives.
+    pub teammate_row_weight: f64,
     /// Linear weight of the collision slack, per metre of violation.
     pub slack_weight: f64,
     /// Quadratic weight of the collision slack, per m².
@@ -110,6 +116,7 @@ impl Default for MpcConfig {
             constraint_reach_margin_m: 1.0,
             safety_margin_m: 0.05,
             teammate_margin_m: 0.2,
+            teammate_row_weight: 0.1,
             slack_weight: 1e4,
             slack_weight_quadratic: 1e4,
             slack_tolerance_m: 1e-3,
@@ -166,6 +173,7 @@ impl MpcConfig {
             ),
         ])?;
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
+        check::positive_at_most("mpc.teammate_row_weight", self.teammate_row_weight, 1.0)?;
         check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
         check::probability_open("mpc.solver_tolerance", self.solver_tolerance)?;
         check::at_least(

@@ -134,8 +134,8 @@ const PATH_COLOR: RGBColor = RGBColor(31, 119, 180);
 /// the categorical palette after blue, skipping the reference's orange and
 /// the targets' red.
 const TEAMMATE_COLORS: [RGBColor; 5] = [
-    RGBColor(44, 160, 44),
-    RGBColor(140, 86, 75),
+    PALETTE[2],
+    PALETTE[4],
     RGBColor(227, 119, 194),
     RGBColor(23, 190, 207),
     RGBColor(188, 189, 34),

@@ -19,7 +19,9 @@
 //! the far side of the half-plane through teammate j's predicted disc,
 //! facing the robot's nominal position at that step, `teammate_margin_m`
 //! away, softened by the same slack (the linearised form of Brito et al.
-//! 2019 and of the original authors' MPC with other agents). Only teammates that either robot could
+//! 2019 and of the original authors' MPC with other agents). Those rows
+//! are scaled by `teammate_row_weight` so that, when a teammate and an
+//! obstacle leave no room, the teammate's margin gives way first. Only teammates that either robot could
 //! reach within the horizon get rows.
 //!
 //! When the true first step of a plan ends inside the safety margin, the
@@ -178,9 +180,16 @@ impl MpcController {
                     .into_iter()
                     .find(|d| d.norm() > 1e-9)
                     .map_or(Vec2::new(1.0, 0.0), |d| d.normalize());
-                // The rows add the obstacles' margin; teammates get theirs.
-                let extra = self.cfg.teammate_margin_m - self.cfg.safety_margin_m;
-                half_planes.push((away, away.dot(&centre) + t.radius_m + extra));
+                // w·(n·p) ≥ w·(n·c + r_j + r + teammate margin) − s, given
+                // as the rows take them: a normal and an offset to which
+                // the obstacles' clearance r + safety margin is added.
+                let w = self.cfg.teammate_row_weight;
+                let keep = away.dot(&centre)
+                    + t.radius_m
+                    + self.robot.radius_m
+                    + self.cfg.teammate_margin_m;
+                let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
+                half_planes.push((w * away, w * keep - clearance));
             }
         }
         if self.qps[m].is_none() {
