@@ -70,13 +70,20 @@ fn draw_on<DB: DrawingBackend>(
 /// Draws `chart` into `stem.png` and `stem.svg`.
 fn write_png_and_svg(stem: &Path, size: (u32, u32), chart: &impl Chart) -> anyhow::Result<()> {
     register_font();
-    let png = stem.with_extension("png");
+    // Appended, not `with_extension`: a row's name may hold a dot (`message_loss=0.5`).
+    let with = |extension: &str| {
+        let mut name = stem.as_os_str().to_owned();
+        name.push(".");
+        name.push(extension);
+        std::path::PathBuf::from(name)
+    };
+    let png = with("png");
     draw_on(
         BitMapBackend::new(&png, size).into_drawing_area(),
         chart,
         &png,
     )?;
-    let svg = stem.with_extension("svg");
+    let svg = with("svg");
     draw_on(SVGBackend::new(&svg, size).into_drawing_area(), chart, &svg)
 }
 
