@@ -394,27 +394,15 @@ fn has_current_header(path: &Path, record: &EpisodeRecord) -> anyhow::Result<boo
 
 /// Sorts rows into the canonical order of `manifest.jobs()`.
 pub fn sort_canonically(manifest: &SweepManifest, records: &mut [EpisodeRecord]) {
-    let planner_rank = |p: &str| {
-        manifest
-            .planners
-            .iter()
-            .position(|q| q == p)
+    // Where a value stands in its list of the manifest (unknown ones last).
+    fn rank<T: PartialEq + ?Sized, U: std::borrow::Borrow<T>>(list: &[U], x: &T) -> usize {
+        list.iter()
+            .position(|v| v.borrow() == x)
             .unwrap_or(usize::MAX)
-    };
-    let count_rank = |n: usize| {
-        manifest
-            .obstacle_counts
-            .iter()
-            .position(|&m| m == n)
-            .unwrap_or(usize::MAX)
-    };
-    let team_rank = |n: usize| {
-        manifest
-            .robots
-            .iter()
-            .position(|&m| m == n)
-            .unwrap_or(usize::MAX)
-    };
+    }
+    let planner_rank = |p: &str| rank::<str, String>(&manifest.planners, p);
+    let count_rank = |n: usize| rank(&manifest.obstacle_counts, &n);
+    let team_rank = |n: usize| rank(&manifest.robots, &n);
     records.sort_by_key(|r| {
         (
             count_rank(r.obstacles),
