@@ -715,6 +715,9 @@ fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
             a.obstacle_counts, b.obstacle_counts
         ));
     }
+    if a.robots != b.robots {
+        d.push(format!("team sizes {:?} vs {:?}", a.robots, b.robots));
+    }
     if a.maps != b.maps {
         d.push(format!("{} vs {} maps", a.maps, b.maps));
     }

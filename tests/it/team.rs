@@ -206,6 +206,9 @@ fn a_team_sweep_reports_what_teams_and_coordination_buy_and_verifies() {
     };
     assert_eq!(rows(&team, "1"), rows(&single, "1"));
     assert_eq!(rows(&team, "2").len(), 8);
+    // Another team size is another sweep: refused, saying so.
+    let e = err(&[&common[..], &["--out", &team_str]].concat());
+    assert!(e.contains("team sizes [1, 2] vs [1]"), "{e}");
     let verified = ok(&["verify", &team_str, "--episodes", "4", "--seed", "3"]);
     assert!(verified.contains("every field matches"), "{verified}");
 }
