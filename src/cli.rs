@@ -192,8 +192,7 @@ impl MapArgs {
     pub fn load(&self) -> anyhow::Result<(Scenario, Scene)> {
         let scenario = scenario_or_built_in(self.scenario.as_deref())?;
         let robots = self.robots.unwrap_or(scenario.experiment.team.robots);
-        check_team_size("--robots", robots)
-            .map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.reason))?;
+        check_team_size("--robots", robots)?;
         let scene = match &self.map_file {
             Some(path) => mapfile::load(path, &scenario.experiment)?,
             None => generator::generate(
@@ -533,7 +532,7 @@ fn check_sweep(
     files: &PlannerFiles,
 ) -> anyhow::Result<()> {
     for &n in robots {
-        check_team_size("--robots", n).map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.reason))?;
+        check_team_size("--robots", n)?;
     }
     if robots.is_empty() {
         bail!("no team sizes to sweep; give --robots, e.g. --robots 1,2,3");

@@ -47,6 +47,15 @@ pub struct Invalid {
     pub reason: String,
 }
 
+/// "key: reason", for messages that are not about a file.
+impl Display for Invalid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.key, self.reason)
+    }
+}
+
+impl std::error::Error for Invalid {}
+
 impl Invalid {
     pub fn new(key: impl Into<String>, reason: impl Display) -> Self {
         Self {

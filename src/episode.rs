@@ -502,6 +502,16 @@ impl<'s> Episode<'s> {
             .collect()
     }
 
+    /// The displacement from each robot to its intent's reference, m,
+    /// world frame: the form in which the team is advanced.
+    pub fn deltas_to(&self, intents: &[Intent]) -> Vec<Vec2> {
+        intents
+            .iter()
+            .zip(&self.robots)
+            .map(|(i, r)| i.reference - r.state.position)
+            .collect()
+    }
+
     /// The reference clamped into the action square around robot `robot`.
     pub fn clamp_reference_of(&self, robot: usize, reference: Vec2) -> Vec2 {
         let e = self.config.episode.action_half_extent_m;
@@ -886,18 +896,11 @@ pub fn run_team_episode(
     while episode.status() == Status::Running {
         let (intents, spent) = decide(&episode, recommenders, &mut talk)?;
         runtimes.extend(spent);
-        let deltas: Vec<Vec2> = intents
-            .iter()
-            .enumerate()
-            .map(|(r, i)| i.reference - episode.state_of(r).position)
-            .collect();
+        let deltas = episode.deltas_to(&intents);
         episode.advance_team_by(&deltas, controllers);
         talk.last_step = intents;
     }
-    let control = controllers
-        .iter()
-        .map(|c| c.stats())
-        .fold(ControlStats::default(), |a, b| a.plus(&b));
+    let control = controllers.iter().map(|c| c.stats()).sum();
     let record = episode.record(&name, &runtimes, control);
     Ok((record, episode.into_trace()))
 }

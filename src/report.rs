@@ -1,5 +1,6 @@
 //! From episode rows to the paper-style report: `summary.csv` and `table.md`.
 
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -515,13 +516,16 @@ fn completion_pairs(
     let row = |r: &EpisodeRecord, (p, k): (&str, usize)| {
         r.planner == p && r.robots == k && obstacles.is_none_or(|n| r.obstacles == n)
     };
+    let b_rows: HashMap<(usize, usize), &EpisodeRecord> = records
+        .iter()
+        .filter(|y| row(y, b))
+        .map(|y| ((y.obstacles, y.map), y))
+        .collect();
     records
         .iter()
         .filter(|x| row(x, a))
         .filter_map(|x| {
-            let y = records
-                .iter()
-                .find(|y| row(y, b) && y.obstacles == x.obstacles && y.map == x.map)?;
+            let y = b_rows.get(&(x.obstacles, x.map))?;
             Some((
                 x.outcome.completion_time_s()?,
                 y.outcome.completion_time_s()?,
@@ -599,8 +603,11 @@ fn team_speedups(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRec
                 .iter()
                 .map(|&n| paired_cell(&paired_completion(records, single, team, Some(n))))
                 .collect();
-            let all = paired_completion(records, single, team, None);
-            let (mean_single, mean_team) = paired_means(records, single, team);
+            let pairs = completion_pairs(records, single, team, None);
+            let all: Vec<f64> = pairs.iter().map(|(x, y)| x - y).collect();
+            let n = pairs.len().max(1) as f64;
+            let mean_single = pairs.iter().map(|p| p.0).sum::<f64>() / n;
+            let mean_team = pairs.iter().map(|p| p.1).sum::<f64>() / n;
             let fail = |key: (&str, usize)| {
                 let rows: Vec<&EpisodeRecord> = records
                     .iter()
@@ -623,16 +630,6 @@ fn team_speedups(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRec
             );
         }
     }
-}
-
-/// Mean completion times of `a` and `b` over the maps where both reached the goal, s.
-fn paired_means(records: &[EpisodeRecord], a: (&str, usize), b: (&str, usize)) -> (f64, f64) {
-    let pairs = completion_pairs(records, a, b, None);
-    let n = pairs.len().max(1) as f64;
-    (
-        pairs.iter().map(|p| p.0).sum::<f64>() / n,
-        pairs.iter().map(|p| p.1).sum::<f64>() / n,
-    )
 }
 
 /// The pairs (uncoordinated row, coordinated row) of a sweep: every row

@@ -117,19 +117,18 @@ class ExploreParallelEnv(ParallelEnv):
                 infos[a]["episode"] = record
             self.agents = []
         return (
-            self._observations(agents),
+            self._observations(),
             {a: reward for a in agents},
             {a: terminated for a in agents},
             {a: truncated for a in agents},
             infos,
         )
 
-    def _observations(self, agents: list[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
+    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+        # Every robot stays until the team's episode ends, for all at once.
         poses = self._core.poses()
         out = {}
         for i, agent in enumerate(self.possible_agents):
-            if agents is not None and agent not in agents:
-                continue
             obs = self._batch.observation(copy=True, index=i)
             others = np.delete(poses, i, axis=0)
             others[:, :2] -= poses[i, :2]

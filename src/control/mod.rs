@@ -33,17 +33,6 @@ pub struct ControlStats {
 }
 
 impl ControlStats {
-    /// The counters of two controllers together.
-    pub fn plus(&self, other: &ControlStats) -> ControlStats {
-        ControlStats {
-            solves: self.solves + other.solves,
-            fallbacks: self.fallbacks + other.fallbacks,
-            qp_solves: self.qp_solves + other.qp_solves,
-            solver_iterations: self.solver_iterations + other.solver_iterations,
-            solve_time_s: self.solve_time_s + other.solve_time_s,
-        }
-    }
-
     /// Mean wall time of one solve, s (0 without solves).
     pub fn mean_solve_s(&self) -> f64 {
         if self.solves == 0 {
@@ -85,6 +74,19 @@ impl Teammate<'_> {
             .or(self.plan.last())
             .copied()
             .unwrap_or(self.position)
+    }
+}
+
+/// The counters of a team's controllers together.
+impl std::iter::Sum for ControlStats {
+    fn sum<I: Iterator<Item = ControlStats>>(stats: I) -> Self {
+        stats.fold(ControlStats::default(), |a, b| ControlStats {
+            solves: a.solves + b.solves,
+            fallbacks: a.fallbacks + b.fallbacks,
+            qp_solves: a.qp_solves + b.qp_solves,
+            solver_iterations: a.solver_iterations + b.solver_iterations,
+            solve_time_s: a.solve_time_s + b.solve_time_s,
+        })
     }
 }
 

@@ -157,8 +157,7 @@ impl BatchEnv {
         if let Some(&n) = options.obstacle_counts.iter().find(|&&n| n > 16) {
             bail!("obstacle_counts: {n} obstacles do not fit a random map (at most 16)");
         }
-        crate::config::check_team_size("robots", options.robots)
-            .map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.reason))?;
+        crate::config::check_team_size("robots", options.robots)?;
         if let ActionForm::Grid(g) = options.actions {
             ensure!(
                 g.points_per_side >= 3 && g.points_per_side % 2 == 1,

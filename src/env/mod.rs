@@ -25,7 +25,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::ExperimentConfig;
-use crate::control::{ControlStats, Controller, MpcController};
+use crate::control::{Controller, MpcController};
 use crate::episode::{self, robot_seed, Episode, EpisodeRecord, Intent, Outcome, Status, TeamTalk};
 use crate::geometry::Vec2;
 use crate::observation::{ActionGrid, PolicyObservation};
@@ -189,9 +189,7 @@ impl ExplorationEnv {
         let mut controllers = (0..scene.robots())
             .map(|_| MpcController::for_experiment(&config))
             .collect::<anyhow::Result<Vec<_>>>()?;
-        for (controller, start) in controllers.iter_mut().zip(&scene.starts) {
-            controller.reset(&scene.world, start);
-        }
+        reset_controllers(&mut controllers, &scene);
         Ok(Self {
             episode: LiveEpisode::start(scene, config, record_frames),
             controllers,
@@ -210,9 +208,7 @@ impl ExplorationEnv {
             "an environment keeps its team size"
         );
         let config = Arc::clone(&self.episode.borrow_owner().config);
-        for (controller, start) in self.controllers.iter_mut().zip(&scene.starts) {
-            controller.reset(&scene.world, start);
-        }
+        reset_controllers(&mut self.controllers, &scene);
         self.episode = LiveEpisode::start(scene, config, self.record_frames);
         self.talk = TeamTalk::default();
         self.episode_return = 0.0;
@@ -337,11 +333,7 @@ impl ExplorationEnv {
             episode::decide(episode, recommenders, &mut self.talk).with_context(|| {
                 format!("`{}` on {}", recommenders[0].name(), episode.scene().label)
             })?;
-        Ok(intents
-            .iter()
-            .enumerate()
-            .map(|(r, i)| i.reference - episode.state_of(r).position)
-            .collect())
+        Ok(episode.deltas_to(&intents))
     }
 
     /// Resets `recommender` for this episode with the seed `wtln` gives
@@ -364,11 +356,14 @@ impl ExplorationEnv {
     /// The `episodes.csv` row of this episode as it stands, under the name
     /// `planner`; recommender runtimes are not measured here (0).
     pub fn record(&self, planner: &str) -> EpisodeRecord {
-        let control = self
-            .controllers
-            .iter()
-            .map(|c| c.stats())
-            .fold(ControlStats::default(), |a, b| a.plus(&b));
+        let control = self.controllers.iter().map(|c| c.stats()).sum();
         self.episode().record(planner, &[], control)
+    }
+}
+
+/// Prepares robot i's controller for an episode from the scene's start i.
+fn reset_controllers(controllers: &mut [MpcController], scene: &Scene) {
+    for (controller, start) in controllers.iter_mut().zip(&scene.starts) {
+        controller.reset(&scene.world, start);
     }
 }

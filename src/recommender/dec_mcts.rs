@@ -163,14 +163,6 @@ impl DecMctsRecommender {
         }
     }
 
-    /// The plans of the latest round with their probabilities.
-    pub fn distribution(&self) -> Vec<(f64, &[Pose])> {
-        self.candidates
-            .iter()
-            .map(|c| (c.q, c.plan.as_slice()))
-            .collect()
-    }
-
     /// Iterations of round `round`: the budget split as evenly as it goes.
     fn iterations_of(&self, round: usize) -> usize {
         let (total, rounds) = (self.cfg.search.iterations, self.cfg.rounds);
@@ -213,13 +205,6 @@ impl DecMctsRecommender {
     /// The plans to send after round `round`, with their probabilities.
     fn update_candidates(&mut self, ctx: &PlanningContext<'_>, round: usize) {
         let top = self.mcts.top_plans();
-        let seen: Vec<CellSet> = top
-            .iter()
-            .map(|(_, plan)| {
-                let positions: Vec<Vec2> = plan.iter().map(|p| p.position).collect();
-                self.mcts.seen_along(ctx, &positions)
-            })
-            .collect();
         let previous = std::mem::take(&mut self.candidates);
         let q: Vec<f64> = match self.cfg.update {
             DistributionUpdate::MuSquared => {
@@ -239,6 +224,13 @@ impl DecMctsRecommender {
                             .iter()
                             .find(|c| c.plan == *plan)
                             .map_or(uniform, |c| c.q)
+                    })
+                    .collect();
+                let seen: Vec<CellSet> = top
+                    .iter()
+                    .map(|(_, plan)| {
+                        let positions: Vec<Vec2> = plan.iter().map(|p| p.position).collect();
+                        self.mcts.seen_along(ctx, &positions)
                     })
                     .collect();
                 let beta = self.cfg.temperature * self.cfg.temperature_cooling.powi(round as i32);

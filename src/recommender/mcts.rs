@@ -253,10 +253,6 @@ impl MctsRecommender {
         &self.distribution
     }
 
-    pub fn config(&self) -> &MctsConfig {
-        &self.cfg
-    }
-
     /// Rebuilds the tree from the robot's pose and grows it by the whole budget.
     fn grow(&mut self, ctx: &PlanningContext<'_>) {
         self.plant(ctx);

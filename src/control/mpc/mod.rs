@@ -157,6 +157,9 @@ impl MpcController {
         let mut half_planes = Vec::with_capacity(nominal.len() * m);
         // Per shape, the last nominal point outside it (the robot to start with).
         let mut last_outside = vec![state.position; shapes.len()];
+        let w = self.cfg.teammate_row_weight;
+        let (radius, teammate_margin) = (self.robot.radius_m, self.cfg.teammate_margin_m);
+        let clearance = radius + self.cfg.safety_margin_m;
         for (step, s) in nominal.iter().enumerate() {
             for (j, &k) in shapes.iter().enumerate() {
                 let shape = &world.shapes()[k];
@@ -183,12 +186,7 @@ impl MpcController {
                 // w·(n·p) ≥ w·(n·c + r_j + r + teammate margin) − s, given
                 // as the rows take them: a normal and an offset to which
                 // the obstacles' clearance r + safety margin is added.
-                let w = self.cfg.teammate_row_weight;
-                let keep = away.dot(&centre)
-                    + t.radius_m
-                    + self.robot.radius_m
-                    + self.cfg.teammate_margin_m;
-                let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
+                let keep = away.dot(&centre) + t.radius_m + radius + teammate_margin;
                 half_planes.push((w * away, w * keep - clearance));
             }
         }
