@@ -1,8 +1,9 @@
-//! One call of the learned recommender (observation tensors, both encoders,
+//! One call of each learned recommender (`learned`: the grid head,
+//! `learned_paper`: the paper's Gaussian head; observation, both encoders,
 //! the LSTM step and the actor), on CPU with the shipped weights and
-//! `planners/learned.toml` settings, on states part-way through greedy
-//! episodes of the table's maps; and its two halves: building the
-//! observation (`policy_observation`) and the network on a built one
+//! settings, on states part-way through greedy episodes of the table's
+//! maps; and its two halves: building the observation
+//! (`policy_observation`) and the network on a built one
 //! (`policy_network`).
 
 mod common;
@@ -27,49 +28,55 @@ fn policy_step(c: &mut Criterion) {
         .iter()
         .map(|s| common::part_way(s, &cfg, 20, &mut mpc))
         .collect();
-    let config_file = PlannerFiles::default().path("learned.toml");
-    let mut policy = LearnedRecommender::from_config(&config_file, &cfg)
-        .expect("the shipped policy loads (planners/learned.toml)");
-    let grid = LearnedConfig::load(&config_file)
-        .unwrap()
-        .network
-        .action_grid();
-    policy.reset(&scenes[0].world, 0).unwrap();
     let mut k = 0;
-    c.bench_function("policy_step", |b| {
-        b.iter(|| {
-            k += 1;
-            black_box(
-                policy
-                    .recommend(&episodes[k % episodes.len()].context())
-                    .unwrap(),
+    for planner in ["learned", "learned_paper"] {
+        let config_file = PlannerFiles::default().path(&format!("{planner}.toml"));
+        let mut policy = LearnedRecommender::from_config(&config_file, &cfg).unwrap_or_else(|e| {
+            panic!(
+                "the shipped policy loads ({}): {e:#}",
+                config_file.display()
             )
-        })
-    });
-    c.bench_function("policy_observation", |b| {
-        b.iter(|| {
-            k += 1;
-            black_box(
-                episodes[k % episodes.len()]
-                    .context()
-                    .policy_observation(grid.as_ref()),
-            )
-        })
-    });
-    let observations: Vec<_> = episodes
-        .iter()
-        .map(|e| e.context().policy_observation(grid.as_ref()))
-        .collect();
-    c.bench_function("policy_network", |b| {
-        b.iter(|| {
-            k += 1;
-            black_box(
-                policy
-                    .action(&observations[k % observations.len()])
-                    .unwrap(),
-            )
-        })
-    });
+        });
+        let grid = LearnedConfig::load(&config_file)
+            .unwrap()
+            .network
+            .action_grid();
+        policy.reset(&scenes[0].world, 0).unwrap();
+        c.bench_function(&format!("policy_step/{planner}"), |b| {
+            b.iter(|| {
+                k += 1;
+                black_box(
+                    policy
+                        .recommend(&episodes[k % episodes.len()].context())
+                        .unwrap(),
+                )
+            })
+        });
+        c.bench_function(&format!("policy_observation/{planner}"), |b| {
+            b.iter(|| {
+                k += 1;
+                black_box(
+                    episodes[k % episodes.len()]
+                        .context()
+                        .policy_observation(grid.as_ref()),
+                )
+            })
+        });
+        let observations: Vec<_> = episodes
+            .iter()
+            .map(|e| e.context().policy_observation(grid.as_ref()))
+            .collect();
+        c.bench_function(&format!("policy_network/{planner}"), |b| {
+            b.iter(|| {
+                k += 1;
+                black_box(
+                    policy
+                        .action(&observations[k % observations.len()])
+                        .unwrap(),
+                )
+            })
+        });
+    }
 }
 
 criterion_group!(benches, policy_step);

@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 use tch::{nn, CModule, Device, IValue, Kind, Tensor};
 
 use super::network::{
-    load_weights, LstmState, NetworkConfig, ObservationBatch, ObservationShape, PolicyNet,
+    load_weights, ActingNet, LstmState, NetworkConfig, ObservationBatch, ObservationShape,
+    PolicyNet,
 };
 use crate::config::{
     check, load_validated, ConfigError, ExperimentConfig, Invalid, Overrides, Validate,
@@ -81,18 +82,18 @@ pub fn weights_dir(config_file: &Path) -> &Path {
     config_file.parent().unwrap_or(Path::new(""))
 }
 
-/// What computes the actions.
+/// What computes the actions, with the LSTM state it carries.
 enum Backend {
-    /// Our network with its weights (the VarStore owns the tensors).
-    Native {
-        net: Box<PolicyNet>,
-        _vs: nn::VarStore,
-    },
+    /// Our network, laid out for acting on one observation.
+    Native(Box<ActingNet>),
     /// A TorchScript module: (maps, local, state, h, c[, feasible]) → (δ, h, c).
     Script {
         module: CModule,
         /// Whether `forward` takes the action grid's feasibility as a sixth input.
         takes_feasibility: bool,
+        /// Width of h and c.
+        lstm_hidden: i64,
+        state: LstmState,
     },
 }
 
@@ -105,8 +106,6 @@ pub struct LearnedRecommender {
     path: PathBuf,
     shape: ObservationShape,
     action_half_extent_m: f64,
-    lstm_hidden: i64,
-    state: LstmState,
 }
 
 impl LearnedRecommender {
@@ -155,18 +154,12 @@ impl LearnedRecommender {
     ) -> anyhow::Result<Self> {
         let shape = ObservationShape::of(config, &cfg.network);
         let action_half_extent_m = config.episode.action_half_extent_m;
-        let (backend, lstm_hidden) = match path.extension().and_then(|e| e.to_str()) {
+        let backend = match path.extension().and_then(|e| e.to_str()) {
             Some("safetensors") => {
                 let vs = nn::VarStore::new(Device::Cpu);
                 let net = PolicyNet::new(&vs.root(), &cfg.network, shape, action_half_extent_m);
                 load_weights(&vs, path)?;
-                (
-                    Backend::Native {
-                        net: Box::new(net),
-                        _vs: vs,
-                    },
-                    cfg.network.lstm_hidden,
-                )
+                Backend::Native(Box::new(ActingNet::new(&net)))
             }
             Some("pt") => {
                 if !path.is_file() {
@@ -180,13 +173,13 @@ impl LearnedRecommender {
                 // A module takes the feasibility of `[network.action_grid]`'s
                 // points when the probe below finds that its forward accepts it.
                 let takes_feasibility = shape.action_grid.is_some();
-                (
-                    Backend::Script {
-                        module,
-                        takes_feasibility,
-                    },
-                    cfg.torchscript_lstm_hidden,
-                )
+                let lstm_hidden = cfg.torchscript_lstm_hidden;
+                Backend::Script {
+                    module,
+                    takes_feasibility,
+                    lstm_hidden,
+                    state: LstmState::zeros(1, lstm_hidden),
+                }
             }
             _ => bail!(
                 "policy file {}: unknown kind; expected a .safetensors weights file or a .pt TorchScript module",
@@ -199,18 +192,17 @@ impl LearnedRecommender {
             path: path.to_path_buf(),
             shape,
             action_half_extent_m,
-            lstm_hidden,
-            state: LstmState::zeros(1, lstm_hidden),
+        };
+        let Backend::Script {
+            takes_feasibility: tried_mask,
+            ..
+        } = policy.backend
+        else {
+            // The weights were checked name by name and shape by shape.
+            return Ok(policy);
         };
         // One call on a blank observation checks the module's contract now
         // rather than in the middle of an episode.
-        let tried_mask = matches!(
-            policy.backend,
-            Backend::Script {
-                takes_feasibility: true,
-                ..
-            }
-        );
         if let Err(with_mask) = policy.probe() {
             if !tried_mask {
                 return Err(with_mask);
@@ -230,62 +222,55 @@ impl LearnedRecommender {
         Ok(policy)
     }
 
-    /// Runs the policy once on an all-zero observation and forgets the state.
+    /// Runs the module once on an all-zero observation and forgets the state.
     fn probe(&mut self) -> anyhow::Result<()> {
-        let blank = ObservationBatch::zeros(self.shape);
-        self.act(&blank)?;
-        self.state = LstmState::zeros(1, self.lstm_hidden);
-        Ok(())
+        self.script_action(&ObservationBatch::zeros(self.shape))?;
+        self.reset_state()
     }
 
-    /// The deterministic action δ (m, world frame; the heads' mode) for one observation; advances the LSTM state.
-    fn act(&mut self, obs: &ObservationBatch) -> anyhow::Result<Vec2> {
+    /// A TorchScript module's action δ (m, world frame) for one
+    /// observation; advances the LSTM state.
+    fn script_action(&mut self, obs: &ObservationBatch) -> anyhow::Result<Vec2> {
         let shown = self.path.display();
+        let Backend::Script {
+            module,
+            takes_feasibility,
+            lstm_hidden,
+            state,
+        } = &mut self.backend
+        else {
+            unreachable!("only a TorchScript module is called on a batch")
+        };
+        let hidden = *lstm_hidden;
         let (delta, next) = tch::no_grad(|| -> anyhow::Result<(Tensor, LstmState)> {
-            match &self.backend {
-                Backend::Native { net, .. } => net.act(obs, &self.state),
-                Backend::Script {
-                    module,
-                    takes_feasibility,
-                } => {
-                    let mut inputs: Vec<IValue> = [
-                        &obs.maps,
-                        &obs.local,
-                        &obs.state,
-                        &self.state.h,
-                        &self.state.c,
-                    ]
-                    .map(|t| IValue::Tensor(t.shallow_clone()))
-                    .into();
-                    if *takes_feasibility {
-                        let feasible = obs
-                            .feasible
-                            .as_ref()
-                            .context("the observation lacks the action grid's feasibility")?;
-                        inputs.push(IValue::Tensor(feasible.view([1, -1])));
-                    }
-                    let out = module
-                        .forward_is(&inputs)
-                        .map_err(torch_message).map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,{c},{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{h}]): {e}",
-                            c = self.shape.map_channels, m = self.shape.map_side, l = self.shape.local_side, h = self.lstm_hidden))?;
-                    let (delta, h, c) = script_outputs(out, self.lstm_hidden)
-                        .with_context(|| format!("policy module {shown}"))?;
-                    for (what, t, want) in
-                        [("h", &h, self.lstm_hidden), ("c", &c, self.lstm_hidden)]
-                    {
-                        if t.size() != [1, want] {
-                            bail!("policy module {shown}: output {what} has shape {:?}, expected [1, {want}]", t.size());
-                        }
-                    }
-                    Ok((
-                        delta,
-                        LstmState {
-                            h: h.to_kind(Kind::Float),
-                            c: c.to_kind(Kind::Float),
-                        },
-                    ))
+            let mut inputs: Vec<IValue> = [&obs.maps, &obs.local, &obs.state, &state.h, &state.c]
+                .map(|t| IValue::Tensor(t.shallow_clone()))
+                .into();
+            if *takes_feasibility {
+                let feasible = obs
+                    .feasible
+                    .as_ref()
+                    .context("the observation lacks the action grid's feasibility")?;
+                inputs.push(IValue::Tensor(feasible.view([1, -1])));
+            }
+            let out = module
+                .forward_is(&inputs)
+                .map_err(torch_message).map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,{c},{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{hidden}]): {e}",
+                    c = self.shape.map_channels, m = self.shape.map_side, l = self.shape.local_side))?;
+            let (delta, h, c) =
+                script_outputs(out, hidden).with_context(|| format!("policy module {shown}"))?;
+            for (what, t) in [("h", &h), ("c", &c)] {
+                if t.size() != [1, hidden] {
+                    bail!("policy module {shown}: output {what} has shape {:?}, expected [1, {hidden}]", t.size());
                 }
             }
+            Ok((
+                delta,
+                LstmState {
+                    h: h.to_kind(Kind::Float),
+                    c: c.to_kind(Kind::Float),
+                },
+            ))
         })?;
         if delta.size() != [1, 2] {
             bail!(
@@ -299,21 +284,34 @@ impl LearnedRecommender {
         if d.iter().any(|v| !v.is_finite()) {
             bail!("policy {shown}: the action is not finite ({d:?})");
         }
-        self.state = next;
-        let e = self.action_half_extent_m;
-        Ok(Vec2::new(d[0].clamp(-e, e), d[1].clamp(-e, e)))
+        *state = next;
+        Ok(Vec2::new(d[0], d[1]))
     }
 
-    /// The action for an observation (used by tests and the bench).
+    /// The deterministic action δ (m, world frame, clamped to the action
+    /// square; the heads' mode) for an observation; advances the LSTM state.
     pub fn action(&mut self, obs: &PolicyObservation) -> anyhow::Result<Vec2> {
-        let batch = ObservationBatch::from_observations(self.shape, &[obs])
-            .with_context(|| format!("policy {}", self.path.display()))?;
-        self.act(&batch)
+        let delta = match &mut self.backend {
+            Backend::Native(net) => net.act(obs),
+            Backend::Script { .. } => ObservationBatch::from_observations(self.shape, &[obs])
+                .and_then(|batch| self.script_action(&batch)),
+        }
+        .with_context(|| format!("policy {}", self.path.display()))?;
+        let e = self.action_half_extent_m;
+        Ok(Vec2::new(delta.x.clamp(-e, e), delta.y.clamp(-e, e)))
     }
 
     /// Forgets the LSTM state, as at the start of an episode.
-    pub fn reset_state(&mut self) {
-        self.state = LstmState::zeros(1, self.lstm_hidden);
+    pub fn reset_state(&mut self) -> anyhow::Result<()> {
+        match &mut self.backend {
+            Backend::Native(net) => net.reset(),
+            Backend::Script {
+                lstm_hidden, state, ..
+            } => {
+                *state = LstmState::zeros(1, *lstm_hidden);
+                Ok(())
+            }
+        }
     }
 }
 
@@ -427,8 +425,7 @@ impl ViewpointRecommender for LearnedRecommender {
     }
 
     fn reset(&mut self, _world: &World, _seed: u64) -> anyhow::Result<()> {
-        self.reset_state();
-        Ok(())
+        self.reset_state()
     }
 
     /// The robot position plus the heads' mode (deterministic at evaluation).

@@ -369,16 +369,20 @@ fn saved_weights_load_to_the_same_actions() {
         let obs = episode_observations(&exp, 12);
         assert!(obs.len() >= 10);
 
-        // The in-memory network, acting with its LSTM state carried.
+        // The in-memory network's steps (as training runs them), with the
+        // LSTM state carried: their heads' modes.
         let shape = ObservationShape::of(&exp, &net_cfg);
         let mut state = wtln::learned::network::LstmState::zeros(1, net_cfg.lstm_hidden);
         let direct: Vec<Vec2> = obs
             .iter()
             .map(|o| {
                 let b = ObservationBatch::from_observations(shape, &[o]).unwrap();
-                let (action, next) = tch::no_grad(|| net.act(&b, &state)).unwrap();
+                let (heads, next) = tch::no_grad(|| net.step(&b, &state)).unwrap();
                 state = next;
-                Vec2::new(action.double_value(&[0, 0]), action.double_value(&[0, 1]))
+                Vec2::new(
+                    heads.mode.double_value(&[0, 0]),
+                    heads.mode.double_value(&[0, 1]),
+                )
             })
             .collect();
 
@@ -388,12 +392,13 @@ fn saved_weights_load_to_the_same_actions() {
         };
         let mut loaded = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
         let first = actions(&mut loaded, &obs);
+        // The same to float rounding: acting sums its products in another order.
         for (a, b) in first.iter().zip(&direct) {
-            assert!((a - b).norm() < 1e-6, "{a} vs {b}");
+            assert!((a - b).norm() < 1e-5, "{a} vs {b}");
         }
         // The LSTM state matters, and reset brings the same sequence back.
         assert!((first[0] - first[1]).norm() > 1e-4);
-        loaded.reset_state();
+        loaded.reset_state().unwrap();
         assert_eq!(actions(&mut loaded, &obs), first);
         let mut again = LearnedRecommender::load(&path, &cfg, &exp).unwrap();
         assert_eq!(actions(&mut again, &obs), first);

@@ -5,21 +5,16 @@ use tch::nn;
 use tch::Tensor;
 
 use super::config::NetworkConfig;
-use super::conv::{conv_side, conv_single};
 
-/// How the encoders convolve.
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub(super) enum Convolutions {
-    /// libtorch's kernels: differentiable, and recorded by a trace.
-    Libtorch,
-    /// [`conv_single`] for a batch of one observation, libtorch's otherwise.
-    GatheredForOne,
+/// Output side of a stride-`stride` convolution padded by k/2.
+pub(super) fn conv_side(side: i64, kernel: i64, stride: i64) -> i64 {
+    (side + 2 * (kernel / 2) - kernel) / stride + 1
 }
 
 pub(super) struct Encoder {
-    convs: Vec<nn::Conv2D>,
-    stride: i64,
-    fc: nn::Linear,
+    pub(super) convs: Vec<nn::Conv2D>,
+    pub(super) stride: i64,
+    pub(super) fc: nn::Linear,
 }
 
 impl Encoder {
@@ -53,16 +48,10 @@ impl Encoder {
         (Self { convs, stride, fc }, sides)
     }
 
-    pub(super) fn forward(&self, x: &Tensor, convolutions: Convolutions) -> Tensor {
-        let single = convolutions == Convolutions::GatheredForOne && x.size()[0] == 1;
+    pub(super) fn forward(&self, x: &Tensor) -> Tensor {
         let mut h = x.shallow_clone();
         for c in &self.convs {
-            h = if single {
-                conv_single(c, &h, self.stride)
-            } else {
-                h.apply(c)
-            }
-            .relu();
+            h = h.apply(c).relu();
         }
         h.flatten(1, -1).apply(&self.fc).relu()
     }

@@ -74,7 +74,7 @@ pub enum ActionDistribution {
 
 /// Added to the logits of infeasible points: finite (0 · it stays 0 in a
 /// cross-entropy), and far below any logit a trained network produces.
-const INFEASIBLE_LOGIT: f64 = -1e9;
+pub(super) const INFEASIBLE_LOGIT: f64 = -1e9;
 
 impl Heads {
     /// Draws δ, [N, 2], m: Gaussian noise around the mean, or a point of the grid.

@@ -25,16 +25,17 @@
 //! half extent, so it always lies in the action square; δ is in metres in
 //! the global (world) frame.
 
+mod acting;
 mod batch;
 mod coders;
 mod config;
-mod conv;
 mod heads;
 mod net;
 mod shape;
 mod weights;
 
 pub use crate::observation::MapFrame;
+pub use acting::ActingNet;
 pub use batch::ObservationBatch;
 pub use config::{ActionHead, GaussianHead, NetworkConfig};
 pub use heads::{gaussian_entropy, gaussian_log_prob, ActionDistribution, Heads, LstmState};

@@ -5,7 +5,7 @@ use tch::nn;
 use tch::{Device, Kind, Tensor};
 
 use super::batch::ObservationBatch;
-use super::coders::{Convolutions, Decoder, Encoder};
+use super::coders::{Decoder, Encoder};
 use super::config::{ActionHead, GaussianHead, NetworkConfig};
 use super::heads::{grid_mask, masked_logits, ActionDistribution, Heads, LstmState};
 use super::shape::ObservationShape;
@@ -21,21 +21,21 @@ pub struct PolicyNet {
     cfg: NetworkConfig,
     shape: ObservationShape,
     action_half_extent_m: f64,
-    map_encoder: Encoder,
-    local_encoder: Encoder,
+    pub(super) map_encoder: Encoder,
+    pub(super) local_encoder: Encoder,
     map_decoder: Decoder,
     local_decoder: Decoder,
-    fc1: nn::Linear,
-    fc2: nn::Linear,
-    lstm_ih: nn::Linear,
-    lstm_hh: nn::Linear,
-    actor: nn::Linear,
+    pub(super) fc1: nn::Linear,
+    pub(super) fc2: nn::Linear,
+    pub(super) lstm_ih: nn::Linear,
+    pub(super) lstm_hh: nn::Linear,
+    pub(super) actor: nn::Linear,
     critic: nn::Linear,
-    head: Head,
+    pub(super) head: Head,
 }
 
 /// What the actor's outputs mean, with what reading them needs.
-enum Head {
+pub(super) enum Head {
     /// Mean and log-std of δ (2 + 2 outputs).
     Gaussian(GaussianHead),
     /// One logit per point of the grid.
@@ -143,13 +143,9 @@ impl PolicyNet {
     }
 
     /// The LSTM input of every observation, [N, hidden[1]], and the two codes.
-    fn features(
-        &self,
-        obs: &ObservationBatch,
-        convolutions: Convolutions,
-    ) -> (Tensor, Tensor, Tensor) {
-        let zm = self.map_encoder.forward(&obs.maps, convolutions);
-        let zl = self.local_encoder.forward(&obs.local, convolutions);
+    fn features(&self, obs: &ObservationBatch) -> (Tensor, Tensor, Tensor) {
+        let zm = self.map_encoder.forward(&obs.maps);
+        let zl = self.local_encoder.forward(&obs.local);
         let x = Tensor::cat(&[&zm, &zl, &obs.state], 1)
             .apply(&self.fc1)
             .relu()
@@ -159,11 +155,6 @@ impl PolicyNet {
     }
 
     /// One LSTM step (input-, forget-, cell-, output-gate order).
-    /// The LSTM state after one step on `obs`'s features.
-    fn advance(&self, obs: &ObservationBatch, state: &LstmState, conv: Convolutions) -> LstmState {
-        self.lstm_step(&self.features(obs, conv).0, state)
-    }
-
     fn lstm_step(&self, x: &Tensor, s: &LstmState) -> LstmState {
         let gates = x.apply(&self.lstm_ih) + s.h.apply(&self.lstm_hh);
         let g = gates.chunk(4, 1);
@@ -272,27 +263,8 @@ impl PolicyNet {
 
     /// One policy step for a batch of N independent episodes.
     pub fn step(&self, obs: &ObservationBatch, state: &LstmState) -> Stepped<Heads> {
-        let next = self.advance(obs, state, Convolutions::Libtorch);
+        let next = self.lstm_step(&self.features(obs).0, state);
         Ok((self.heads(&next.h, obs.feasible.as_ref())?, next))
-    }
-
-    /// The action of one policy step, [N, 2] (m), and the next state: the
-    /// heads' `mode` without the critic and the distribution, which acting
-    /// needs neither of (a recommender call is mostly per-op overhead), and
-    /// one observation convolved by [`super::conv::conv_single`]. Not
-    /// differentiable and not traceable: [`PolicyNet::step`] is both.
-    pub fn act(&self, obs: &ObservationBatch, state: &LstmState) -> Stepped<Tensor> {
-        let next = self.advance(obs, state, Convolutions::GatheredForOne);
-        let a = next.h.apply(&self.actor);
-        let mode = match &self.head {
-            Head::Gaussian(_) => self.gaussian_mean(&a),
-            // The most likely feasible point: log-softmax keeps the order.
-            Head::Grid { points, .. } => {
-                let best = masked_logits(&a, &grid_mask(obs.feasible.as_ref())?).argmax(1, false);
-                points.index_select(0, &best)
-            }
-        };
-        Ok((mode, next))
     }
 
     /// Runs sequences: `obs` holds T·B observations, time-major (row t·B + b
@@ -309,7 +281,7 @@ impl PolicyNet {
         init: &LstmState,
         keep: &Tensor,
     ) -> anyhow::Result<(Heads, Tensor)> {
-        let (x, zm, zl) = self.features(obs, Convolutions::Libtorch);
+        let (x, zm, zl) = self.features(obs);
         let h = self
             .lstm_sequence(&x.view([t, b, -1]), init, keep)?
             .view([t * b, -1]);
@@ -363,44 +335,6 @@ fn gaussian_actor(p: &nn::Path, lstm_hidden: i64, head: &GaussianHead) -> nn::Li
 mod tests {
     use super::*;
     use crate::config::ExperimentConfig;
-
-    #[test]
-    fn acting_takes_the_heads_mode_and_the_next_state() {
-        tch::manual_seed(5);
-        let grid = NetworkConfig {
-            action_head: ActionHead::Grid(ActionGrid {
-                points_per_side: 17,
-            }),
-            ..NetworkConfig::default()
-        };
-        for cfg in [NetworkConfig::default(), grid] {
-            let shape = ObservationShape::of(&ExperimentConfig::default(), &cfg);
-            let vs = nn::VarStore::new(Device::Cpu);
-            let net = PolicyNet::new(&vs.root(), &cfg, shape, 4.0);
-            let opts = (Kind::Float, Device::Cpu);
-            let mut obs = ObservationBatch::zeros(shape);
-            obs.maps = obs.maps.rand_like();
-            obs.local = obs.local.rand_like();
-            obs.state = Tensor::randn([1, STATE_FEATURES as i64], opts);
-            if let Some(f) = &obs.feasible {
-                obs.feasible = Some(f.rand_like().gt(0.5).to_kind(Kind::Float));
-            }
-            let state = LstmState {
-                h: Tensor::randn([1, cfg.lstm_hidden], opts),
-                c: Tensor::randn([1, cfg.lstm_hidden], opts),
-            };
-            let (heads, stepped) = tch::no_grad(|| net.step(&obs, &state)).unwrap();
-            let (action, acted) = tch::no_grad(|| net.act(&obs, &state)).unwrap();
-            // The same up to the rounding of the two convolution paths.
-            let close = |a: &Tensor, b: &Tensor| a.allclose(b, 1e-5, 1e-5, false);
-            assert!(
-                close(&action, &heads.mode),
-                "{action:?} against {:?}",
-                heads.mode
-            );
-            assert!(close(&acted.h, &stepped.h) && close(&acted.c, &stepped.c));
-        }
-    }
 
     #[test]
     fn the_fused_lstm_is_the_cell_stepped_with_its_resets() {
