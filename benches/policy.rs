@@ -2,21 +2,41 @@
 //! `learned_paper`: the paper's Gaussian head; observation, both encoders,
 //! the LSTM step and the actor), on CPU with the shipped weights and
 //! settings, on states part-way through greedy episodes of the table's
-//! maps; and its two halves: building the observation
+//! maps, with warm caches and with caches evicted before each call
+//! (`policy_step_cold`, as in a sweep); and its two halves: building the observation
 //! (`policy_observation`) and the network on a built one
-//! (`policy_network`).
+//! (`policy_network`). Beside them, the floor of a call through libtorch
+//! on one core: its matrix products alone, on operands of the same shapes
+//! (`policy_products`), and the rate of one large product
+//! (`matmul_512`, 512³ multiply-adds).
 
 mod common;
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use std::time::Duration;
+
+use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
+use tch::{Device, Kind, Tensor};
 use wtln::config::ExperimentConfig;
 use wtln::control::MpcController;
 use wtln::episode::Episode;
 use wtln::generator;
+use wtln::learned::network::{NetworkConfig, ObservationShape};
 use wtln::learned::{LearnedConfig, LearnedRecommender};
+use wtln::observation::STATE_FEATURES;
 use wtln::planners::PlannerFiles;
 use wtln::recommender::ViewpointRecommender;
 use wtln::world::Scene;
+
+/// More than the last-level cache of the machines seen (32 MiB).
+const CACHE_EVICTING_BYTES: usize = 48 << 20;
+
+/// Writes every cache line of `buffer`, evicting what the caches held.
+fn evict(buffer: &mut [u8]) {
+    for line in buffer.chunks_mut(64) {
+        line[0] = line[0].wrapping_add(1);
+    }
+    black_box(&buffer);
+}
 
 fn policy_step(c: &mut Criterion) {
     let cfg = ExperimentConfig::default();
@@ -52,6 +72,30 @@ fn policy_step(c: &mut Criterion) {
                 )
             })
         });
+        // As in a sweep, where the episode's own work between two calls
+        // (five MPC solves, sensing, the belief update) and the other
+        // core's episode push the weights out of the caches. Few samples:
+        // each eviction takes longer than the call.
+        let mut evictor = vec![0u8; CACHE_EVICTING_BYTES];
+        let mut cold = c.benchmark_group("policy_step_cold");
+        cold.sample_size(20)
+            .warm_up_time(Duration::from_millis(500))
+            .measurement_time(Duration::from_secs(2));
+        cold.bench_function(planner, |b| {
+            b.iter_batched(
+                || evict(&mut evictor),
+                |_| {
+                    k += 1;
+                    black_box(
+                        policy
+                            .recommend(&episodes[k % episodes.len()].context())
+                            .unwrap(),
+                    )
+                },
+                BatchSize::PerIteration,
+            )
+        });
+        cold.finish();
         c.bench_function(&format!("policy_observation/{planner}"), |b| {
             b.iter(|| {
                 k += 1;
@@ -79,5 +123,59 @@ fn policy_step(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, policy_step);
+/// The (rows, inner, columns) of every matrix product of one call of a
+/// network of `cfg` on observations of `shape`: per encoder its three
+/// convolutions over their patches and its fully connected layer, then the
+/// two fully connected layers, the LSTM's gates and the actor.
+fn products(cfg: &NetworkConfig, shape: ObservationShape, actor_outputs: i64) -> Vec<[i64; 3]> {
+    let mut shapes = Vec::new();
+    for (mut channels, mut side) in [(shape.map_channels, shape.map_side), (1, shape.local_side)] {
+        for (&out, &k) in cfg.conv_channels.iter().zip(&cfg.conv_kernels) {
+            side = (side + 2 * (k / 2) - k) / cfg.conv_stride + 1;
+            shapes.push([side * side, k * k * channels, out]);
+            channels = out;
+        }
+        shapes.push([1, channels * side * side, cfg.latent]);
+    }
+    shapes.push([1, 2 * cfg.latent + STATE_FEATURES as i64, cfg.hidden[0]]);
+    shapes.push([1, cfg.hidden[0], cfg.hidden[1]]);
+    shapes.push([1, cfg.hidden[1] + cfg.lstm_hidden, 4 * cfg.lstm_hidden]);
+    shapes.push([1, cfg.lstm_hidden, actor_outputs]);
+    shapes
+}
+
+fn policy_floor(c: &mut Criterion) {
+    let exp = ExperimentConfig::default();
+    let opts = (Kind::Float, Device::Cpu);
+    for planner in ["learned", "learned_paper"] {
+        let config_file = PlannerFiles::default().path(&format!("{planner}.toml"));
+        let learned = LearnedConfig::load(&config_file).unwrap();
+        tch::set_num_threads(learned.torch_threads as i32);
+        let cfg = &learned.network;
+        // A logit per grid point, or the Gaussian's mean and log-std of δ.
+        let actor_outputs = cfg.action_grid().map_or(2 + 2, |g| g.points() as i64);
+        let operands: Vec<[Tensor; 3]> =
+            products(cfg, ObservationShape::of(&exp, cfg), actor_outputs)
+                .into_iter()
+                .map(|[m, k, n]| {
+                    [
+                        Tensor::randn([m, k], opts),
+                        Tensor::randn([k, n], opts),
+                        Tensor::zeros([m, n], opts),
+                    ]
+                })
+                .collect();
+        c.bench_function(&format!("policy_products/{planner}"), |b| {
+            b.iter(|| {
+                for [left, right, out] in &operands {
+                    let _ = left.mm_out(out, right);
+                }
+            })
+        });
+    }
+    let [a, b_, out] = [[512, 512], [512, 512], [512, 512]].map(|s| Tensor::randn(s, opts));
+    c.bench_function("matmul_512", |b| b.iter(|| black_box(a.mm_out(&out, &b_))));
+}
+
+criterion_group!(benches, policy_step, policy_floor);
 criterion_main!(benches);

@@ -20,6 +20,10 @@
 //! With `map_frame = "robot"` the map encoder sees 39 × 39 maps centred on
 //! the robot's cell ([`MapFrame::Robot`]).
 //!
+//! [`PolicyNet`] is the network as training runs it (batches and
+//! sequences, differentiable); [`ActingNet`] is the same network laid out
+//! for the recommender's one observation per call.
+//!
 //! Convolutions pad by half the kernel, so every stride-2 layer halves the
 //! side (rounding up). The actor's mean is `a·tanh(·)` with `a` the action
 //! half extent, so it always lies in the action square; δ is in metres in
