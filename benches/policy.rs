@@ -20,7 +20,7 @@ use wtln::config::ExperimentConfig;
 use wtln::control::MpcController;
 use wtln::episode::Episode;
 use wtln::generator;
-use wtln::learned::network::{NetworkConfig, ObservationShape};
+use wtln::learned::network::{conv_side, NetworkConfig, ObservationShape};
 use wtln::learned::{LearnedConfig, LearnedRecommender};
 use wtln::observation::STATE_FEATURES;
 use wtln::planners::PlannerFiles;
@@ -62,16 +62,13 @@ fn policy_step(c: &mut Criterion) {
             .network
             .action_grid();
         policy.reset(&scenes[0].world, 0).unwrap();
-        c.bench_function(&format!("policy_step/{planner}"), |b| {
-            b.iter(|| {
-                k += 1;
-                black_box(
-                    policy
-                        .recommend(&episodes[k % episodes.len()].context())
-                        .unwrap(),
-                )
-            })
-        });
+        let mut call = || {
+            k += 1;
+            policy
+                .recommend(&episodes[k % episodes.len()].context())
+                .unwrap()
+        };
+        c.bench_function(&format!("policy_step/{planner}"), |b| b.iter(&mut call));
         // As in a sweep, where the episode's own work between two calls
         // (five MPC solves, sensing, the belief update) and the other
         // core's episode push the weights out of the caches. Few samples:
@@ -82,18 +79,7 @@ fn policy_step(c: &mut Criterion) {
             .warm_up_time(Duration::from_millis(500))
             .measurement_time(Duration::from_secs(2));
         cold.bench_function(planner, |b| {
-            b.iter_batched(
-                || evict(&mut evictor),
-                |_| {
-                    k += 1;
-                    black_box(
-                        policy
-                            .recommend(&episodes[k % episodes.len()].context())
-                            .unwrap(),
-                    )
-                },
-                BatchSize::PerIteration,
-            )
+            b.iter_batched(|| evict(&mut evictor), |_| call(), BatchSize::PerIteration)
         });
         cold.finish();
         c.bench_function(&format!("policy_observation/{planner}"), |b| {
@@ -131,7 +117,7 @@ fn products(cfg: &NetworkConfig, shape: ObservationShape, actor_outputs: i64) ->
     let mut shapes = Vec::new();
     for (mut channels, mut side) in [(shape.map_channels, shape.map_side), (1, shape.local_side)] {
         for (&out, &k) in cfg.conv_channels.iter().zip(&cfg.conv_kernels) {
-            side = (side + 2 * (k / 2) - k) / cfg.conv_stride + 1;
+            side = conv_side(side, k, cfg.conv_stride);
             shapes.push([side * side, k * k * channels, out]);
             channels = out;
         }

@@ -86,15 +86,17 @@ pub fn weights_dir(config_file: &Path) -> &Path {
 enum Backend {
     /// Our network, laid out for acting on one observation.
     Native(Box<ActingNet>),
-    /// A TorchScript module: (maps, local, state, h, c[, feasible]) → (δ, h, c).
-    Script {
-        module: CModule,
-        /// Whether `forward` takes the action grid's feasibility as a sixth input.
-        takes_feasibility: bool,
-        /// Width of h and c.
-        lstm_hidden: i64,
-        state: LstmState,
-    },
+    Script(ScriptPolicy),
+}
+
+/// A TorchScript module: (maps, local, state, h, c[, feasible]) → (δ, h, c).
+struct ScriptPolicy {
+    module: CModule,
+    /// Whether `forward` takes the action grid's feasibility as a sixth input.
+    takes_feasibility: bool,
+    /// Width of h and c.
+    lstm_hidden: i64,
+    state: LstmState,
 }
 
 /// The learned viewpoint policy as a recommender.
@@ -174,12 +176,12 @@ impl LearnedRecommender {
                 // points when the probe below finds that its forward accepts it.
                 let takes_feasibility = shape.action_grid.is_some();
                 let lstm_hidden = cfg.torchscript_lstm_hidden;
-                Backend::Script {
+                Backend::Script(ScriptPolicy {
                     module,
                     takes_feasibility,
                     lstm_hidden,
                     state: LstmState::zeros(1, lstm_hidden),
-                }
+                })
             }
             _ => bail!(
                 "policy file {}: unknown kind; expected a .safetensors weights file or a .pt TorchScript module",
@@ -193,70 +195,95 @@ impl LearnedRecommender {
             shape,
             action_half_extent_m,
         };
-        let Backend::Script {
-            takes_feasibility: tried_mask,
-            ..
-        } = policy.backend
-        else {
+        let Backend::Script(script) = &mut policy.backend else {
             // The weights were checked name by name and shape by shape.
             return Ok(policy);
         };
         // One call on a blank observation checks the module's contract now
         // rather than in the middle of an episode.
-        if let Err(with_mask) = policy.probe() {
+        let tried_mask = script.takes_feasibility;
+        if let Err(with_mask) = script.probe(policy.shape, &policy.path) {
             if !tried_mask {
                 return Err(with_mask);
             }
             // A module of the five-input contract: it sees no mask.
-            if let Backend::Script {
-                takes_feasibility, ..
-            } = &mut policy.backend
-            {
-                *takes_feasibility = false;
-            }
+            script.takes_feasibility = false;
             policy.shape.action_grid = None;
-            policy.probe().map_err(|without| {
-                anyhow!("{without:#} (and with the feasibility as a sixth input: {with_mask:#})")
-            })?;
+            script
+                .probe(policy.shape, &policy.path)
+                .map_err(|without| {
+                    anyhow!(
+                        "{without:#} (and with the feasibility as a sixth input: {with_mask:#})"
+                    )
+                })?;
         }
         Ok(policy)
     }
 
-    /// Runs the module once on an all-zero observation and forgets the state.
-    fn probe(&mut self) -> anyhow::Result<()> {
-        self.script_action(&ObservationBatch::zeros(self.shape))?;
-        self.reset_state()
+    /// The deterministic action δ (m, world frame, clamped to the action
+    /// square; the heads' mode) for an observation; advances the LSTM state.
+    pub fn action(&mut self, obs: &PolicyObservation) -> anyhow::Result<Vec2> {
+        let delta = match &mut self.backend {
+            Backend::Native(net) => net.act(obs),
+            Backend::Script(script) => ObservationBatch::from_observations(self.shape, &[obs])
+                .and_then(|batch| script.action(&batch, self.shape, &self.path)),
+        }
+        .with_context(|| format!("policy {}", self.path.display()))?;
+        let e = self.action_half_extent_m;
+        Ok(Vec2::new(delta.x.clamp(-e, e), delta.y.clamp(-e, e)))
     }
 
-    /// A TorchScript module's action δ (m, world frame) for one
-    /// observation; advances the LSTM state.
-    fn script_action(&mut self, obs: &ObservationBatch) -> anyhow::Result<Vec2> {
-        let shown = self.path.display();
-        let Backend::Script {
-            module,
-            takes_feasibility,
-            lstm_hidden,
-            state,
-        } = &mut self.backend
-        else {
-            unreachable!("only a TorchScript module is called on a batch")
-        };
-        let hidden = *lstm_hidden;
+    /// Forgets the LSTM state, as at the start of an episode.
+    pub fn reset_state(&mut self) -> anyhow::Result<()> {
+        match &mut self.backend {
+            Backend::Native(net) => net.reset(),
+            Backend::Script(script) => {
+                script.reset();
+                Ok(())
+            }
+        }
+    }
+}
+
+impl ScriptPolicy {
+    /// Runs the module once on an all-zero observation of `shape` and
+    /// forgets the state.
+    fn probe(&mut self, shape: ObservationShape, path: &Path) -> anyhow::Result<()> {
+        self.action(&ObservationBatch::zeros(shape), shape, path)?;
+        self.reset();
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.state = LstmState::zeros(1, self.lstm_hidden);
+    }
+
+    /// The module's action δ (m, world frame) for one observation of
+    /// `shape`; advances the LSTM state. Errors name the module's `path`.
+    fn action(
+        &mut self,
+        obs: &ObservationBatch,
+        shape: ObservationShape,
+        path: &Path,
+    ) -> anyhow::Result<Vec2> {
+        let shown = path.display();
+        let hidden = self.lstm_hidden;
         let (delta, next) = tch::no_grad(|| -> anyhow::Result<(Tensor, LstmState)> {
+            let state = &self.state;
             let mut inputs: Vec<IValue> = [&obs.maps, &obs.local, &obs.state, &state.h, &state.c]
                 .map(|t| IValue::Tensor(t.shallow_clone()))
                 .into();
-            if *takes_feasibility {
+            if self.takes_feasibility {
                 let feasible = obs
                     .feasible
                     .as_ref()
                     .context("the observation lacks the action grid's feasibility")?;
                 inputs.push(IValue::Tensor(feasible.view([1, -1])));
             }
-            let out = module
+            let out = self.module
                 .forward_is(&inputs)
                 .map_err(torch_message).map_err(|e| anyhow!("policy module {shown}: forward failed (inputs maps [1,{c},{m},{m}], local [1,1,{l},{l}], state [1,6], h and c [1,{hidden}]): {e}",
-                    c = self.shape.map_channels, m = self.shape.map_side, l = self.shape.local_side))?;
+                    c = shape.map_channels, m = shape.map_side, l = shape.local_side))?;
             let (delta, h, c) =
                 script_outputs(out, hidden).with_context(|| format!("policy module {shown}"))?;
             for (what, t) in [("h", &h), ("c", &c)] {
@@ -284,34 +311,8 @@ impl LearnedRecommender {
         if d.iter().any(|v| !v.is_finite()) {
             bail!("policy {shown}: the action is not finite ({d:?})");
         }
-        *state = next;
+        self.state = next;
         Ok(Vec2::new(d[0], d[1]))
-    }
-
-    /// The deterministic action δ (m, world frame, clamped to the action
-    /// square; the heads' mode) for an observation; advances the LSTM state.
-    pub fn action(&mut self, obs: &PolicyObservation) -> anyhow::Result<Vec2> {
-        let delta = match &mut self.backend {
-            Backend::Native(net) => net.act(obs),
-            Backend::Script { .. } => ObservationBatch::from_observations(self.shape, &[obs])
-                .and_then(|batch| self.script_action(&batch)),
-        }
-        .with_context(|| format!("policy {}", self.path.display()))?;
-        let e = self.action_half_extent_m;
-        Ok(Vec2::new(delta.x.clamp(-e, e), delta.y.clamp(-e, e)))
-    }
-
-    /// Forgets the LSTM state, as at the start of an episode.
-    pub fn reset_state(&mut self) -> anyhow::Result<()> {
-        match &mut self.backend {
-            Backend::Native(net) => net.reset(),
-            Backend::Script {
-                lstm_hidden, state, ..
-            } => {
-                *state = LstmState::zeros(1, *lstm_hidden);
-                Ok(())
-            }
-        }
     }
 }
 

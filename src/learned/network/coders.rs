@@ -7,7 +7,7 @@ use tch::Tensor;
 use super::config::NetworkConfig;
 
 /// Output side of a stride-`stride` convolution padded by k/2.
-pub(super) fn conv_side(side: i64, kernel: i64, stride: i64) -> i64 {
+pub fn conv_side(side: i64, kernel: i64, stride: i64) -> i64 {
     (side + 2 * (kernel / 2) - kernel) / stride + 1
 }
 
