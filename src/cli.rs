@@ -9,7 +9,7 @@ use crate::config::{check_team_size, scenario_or_built_in, Scenario};
 use crate::control;
 use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
-use crate::provenance::Provenance;
+use crate::provenance::{self, Provenance};
 use crate::publish::{self, Drawings};
 use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
@@ -255,8 +255,7 @@ fn train(_args: TrainArgs) -> anyhow::Result<()> {
 }
 
 fn command_line() -> String {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    format!("cargo run --release -- {}", args.join(" "))
+    provenance::invoked_command(std::env::args(), provenance::parent_is_cargo())
 }
 
 fn table(args: TableArgs) -> anyhow::Result<()> {

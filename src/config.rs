@@ -439,6 +439,9 @@ pub struct EpisodeConfig {
     pub local_grid_cells: usize,
     /// Cell side of the egocentric obstacle grid, m.
     pub local_grid_cell_m: f64,
+    /// The coverage and entropy curves of an episode's record take one
+    /// value every this many policy steps (2: every 1 s), and one at the start.
+    pub curve_period_policy_steps: usize,
 }
 
 impl Default for EpisodeConfig {
@@ -451,6 +454,7 @@ impl Default for EpisodeConfig {
             viewpoint_clearance_margin_m: 0.1,
             local_grid_cells: 40,
             local_grid_cell_m: 0.1,
+            curve_period_policy_steps: 2,
         }
     }
 }
@@ -471,6 +475,11 @@ impl EpisodeConfig {
             self.viewpoint_clearance_margin_m,
         )?;
         check::at_least("episode.local_grid_cells", self.local_grid_cells, 1)?;
+        check::at_least(
+            "episode.curve_period_policy_steps",
+            self.curve_period_policy_steps,
+            1,
+        )?;
         if self.local_grid_cells > MAX_GRID_SIDE {
             return Err(Invalid::new(
                 "episode.local_grid_cells",

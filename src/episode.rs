@@ -88,9 +88,45 @@ pub struct EpisodeRecord {
     pub min_robot_clearance_m: Option<f64>,
     /// Distance driven, summed over the team, m.
     pub path_length_m: f64,
+    /// Each robot's distance driven, m, in team order (empty in rows
+    /// written before it was recorded).
+    pub robot_path_lengths_m: Vec<f64>,
+    /// Simulated time at which the share of the free cells seen first
+    /// reached each of [`COVERAGE_LEVELS`], s; `None` when it had not by
+    /// the episode's end.
+    pub coverage_times_s: [Option<f64>; COVERAGE_LEVELS.len()],
+    /// The share of the free cells seen so far, per mille, at the start
+    /// and then every `episode.curve_period_policy_steps` policy steps;
+    /// the last value is the episode's end, at or before its nominal time
+    /// ([`EpisodeRecord::curve_time_s`]).
+    pub coverage_curve: Vec<u16>,
+    /// The entropy of the free cells over its prior, per mille, at the
+    /// times of `coverage_curve`.
+    pub entropy_curve: Vec<u16>,
 }
 
+/// The levels of coverage (share of the free belief cells seen at least
+/// once) whose times every record holds: the explored-area levels that
+/// exploration benchmarks report.
+pub const COVERAGE_LEVELS: [f64; 2] = [0.90, 0.99];
+
 impl EpisodeRecord {
+    /// The simulated time of sample `k` of the curves, s: `k` curve
+    /// periods of `period_s`, or the episode's end if that came first.
+    pub fn curve_time_s(&self, k: usize, period_s: f64) -> f64 {
+        (k as f64 * period_s).min(self.sim_time_s)
+    }
+
+    /// Each robot's distance driven, m: [`Self::robot_path_lengths_m`], or
+    /// the team's total for a single robot's row written before it.
+    pub fn robot_paths_m(&self) -> Vec<f64> {
+        if self.robot_path_lengths_m.is_empty() && self.robots == 1 {
+            vec![self.path_length_m]
+        } else {
+            self.robot_path_lengths_m.clone()
+        }
+    }
+
     /// The outcome in words, with its time: "covered in 55.5 s",
     /// "collision at 12.3 s" or "timeout: not covered by 128.0 s".
     pub fn outcome_in_words(&self) -> String {
@@ -161,6 +197,42 @@ struct EpisodeRow {
     #[serde(default)]
     min_robot_clearance_m: Option<f64>,
     path_length_m: f64,
+    // The columns below are absent from files written before they were
+    // recorded, and read as empty.
+    #[serde(default)]
+    robot_path_lengths_m: SpaceSeparated<f64>,
+    #[serde(default)]
+    coverage_90_s: Option<f64>,
+    #[serde(default)]
+    coverage_99_s: Option<f64>,
+    #[serde(default)]
+    coverage_curve: SpaceSeparated<u16>,
+    #[serde(default)]
+    entropy_curve: SpaceSeparated<u16>,
+}
+
+/// A list in one CSV field, its values separated by spaces.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct SpaceSeparated<T>(Vec<T>);
+
+impl<T: std::fmt::Display> Serialize for SpaceSeparated<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let words: Vec<String> = self.0.iter().map(|v| v.to_string()).collect();
+        s.serialize_str(&words.join(" "))
+    }
+}
+
+impl<'de, T: std::str::FromStr> Deserialize<'de> for SpaceSeparated<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        text.split_whitespace()
+            .map(|w| {
+                w.parse()
+                    .map_err(|_| serde::de::Error::custom(format!("{w:?} is not a number")))
+            })
+            .collect::<Result<Vec<T>, D::Error>>()
+            .map(SpaceSeparated)
+    }
 }
 
 fn single_robot() -> usize {
@@ -190,6 +262,11 @@ impl From<EpisodeRecord> for EpisodeRow {
             min_clearance_m: r.min_clearance_m,
             min_robot_clearance_m: r.min_robot_clearance_m,
             path_length_m: r.path_length_m,
+            robot_path_lengths_m: SpaceSeparated(r.robot_path_lengths_m),
+            coverage_90_s: r.coverage_times_s[0],
+            coverage_99_s: r.coverage_times_s[1],
+            coverage_curve: SpaceSeparated(r.coverage_curve),
+            entropy_curve: SpaceSeparated(r.entropy_curve),
         }
     }
 }
@@ -235,6 +312,10 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
             min_clearance_m: r.min_clearance_m,
             min_robot_clearance_m: r.min_robot_clearance_m,
             path_length_m: r.path_length_m,
+            robot_path_lengths_m: r.robot_path_lengths_m.0,
+            coverage_times_s: [r.coverage_90_s, r.coverage_99_s],
+            coverage_curve: r.coverage_curve.0,
+            entropy_curve: r.entropy_curve.0,
         })
     }
 }
@@ -358,6 +439,11 @@ pub struct Episode<'s> {
     /// Smallest distance between two robots' discs, m; `None` for one robot.
     min_robot_clearance: Option<f64>,
     prior_entropy: f64,
+    /// Belief cells some robot has seen.
+    seen: CellSet,
+    coverage_times_s: [Option<f64>; COVERAGE_LEVELS.len()],
+    coverage_curve: Vec<u16>,
+    entropy_curve: Vec<u16>,
     status: Status,
     trace: Option<Trace>,
 }
@@ -395,6 +481,10 @@ impl<'s> Episode<'s> {
             reward: 0.0,
             min_clearance,
             prior_entropy,
+            seen: CellSet::EMPTY,
+            coverage_times_s: [None; COVERAGE_LEVELS.len()],
+            coverage_curve: Vec::new(),
+            entropy_curve: Vec::new(),
             status: Status::Running,
             trace: record_trace.then(|| Trace {
                 robots: scene
@@ -409,6 +499,7 @@ impl<'s> Episode<'s> {
             }),
         };
         episode.measure();
+        episode.sample_curves();
         episode
     }
 
@@ -446,6 +537,19 @@ impl<'s> Episode<'s> {
     /// Entropy of the free cells over their prior entropy.
     pub fn entropy_ratio(&self) -> f64 {
         self.belief.entropy_of(self.scene.world.free_cells()) / self.prior_entropy
+    }
+
+    /// The share of the free cells that some robot has seen.
+    pub fn coverage(&self) -> f64 {
+        let free = self.scene.world.free_cells();
+        self.seen.intersection_len(free) as f64 / free.len().max(1) as f64
+    }
+
+    /// Appends the coverage and the entropy ratio to the curves, per mille.
+    fn sample_curves(&mut self) {
+        let per_mille = |x: f64| (1000.0 * x).round().clamp(0.0, 1000.0) as u16;
+        self.coverage_curve.push(per_mille(self.coverage()));
+        self.entropy_curve.push(per_mille(self.entropy_ratio()));
     }
 
     /// What a single robot's recommender may read now.
@@ -676,6 +780,10 @@ impl<'s> Episode<'s> {
         } else {
             Status::Running
         };
+        let period = cfg.episode.curve_period_policy_steps;
+        if self.policy_steps % period == 0 || self.status != Status::Running {
+            self.sample_curves();
+        }
         PolicyStepOutcome {
             reward,
             information_nats,
@@ -704,6 +812,14 @@ impl<'s> Episode<'s> {
             detected.extend(sensing::detected_targets(&cfg.sensor, p, &scene.targets));
         }
         let information_nats = visible.sum_over(&self.information);
+        self.seen.union_with(&visible);
+        let coverage = self.coverage();
+        let time_s = self.time_s();
+        for (time, &level) in self.coverage_times_s.iter_mut().zip(&COVERAGE_LEVELS) {
+            if time.is_none() && coverage >= level {
+                *time = Some(time_s);
+            }
+        }
         self.belief.update(world, &cfg.sensor, &visible, &detected);
         self.information = self.belief.information_map(&cfg.sensor);
         for member in &mut self.robots {
@@ -747,6 +863,10 @@ impl<'s> Episode<'s> {
             min_clearance_m: self.min_clearance,
             min_robot_clearance_m: self.min_robot_clearance,
             path_length_m: self.robots.iter().map(|r| r.path_length).sum(),
+            robot_path_lengths_m: self.robots.iter().map(|r| r.path_length).collect(),
+            coverage_times_s: self.coverage_times_s,
+            coverage_curve: self.coverage_curve.clone(),
+            entropy_curve: self.entropy_curve.clone(),
         }
     }
 
@@ -780,16 +900,17 @@ fn robot_clearance(robots: &[Member], radius_m: f64) -> Option<f64> {
 }
 
 /// The recommender's seed for an episode: a pure function of the map's
-/// content and the planner's name.
-pub fn planner_seed(scene: &Scene, planner: &str) -> u64 {
+/// content and the recommender's algorithm
+/// ([`ViewpointRecommender::family`]).
+pub fn planner_seed(scene: &Scene, family: &str) -> u64 {
     let map = u64::from_str_radix(&scene.content_hash(), 16).expect("hash is hex");
-    mix_seed(&[map, Fnv1a::hash_str(planner)])
+    mix_seed(&[map, Fnv1a::hash_str(family)])
 }
 
 /// The seed of robot `robot`'s recommender: robot 0 takes the episode's
 /// [`planner_seed`], so a single robot draws as it always has.
-pub fn robot_seed(scene: &Scene, planner: &str, robot: usize) -> u64 {
-    let seed = planner_seed(scene, planner);
+pub fn robot_seed(scene: &Scene, family: &str, robot: usize) -> u64 {
+    let seed = planner_seed(scene, family);
     if robot == 0 {
         seed
     } else {
@@ -887,7 +1008,8 @@ pub fn run_team_episode(
         .zip(controllers.iter_mut())
         .enumerate()
     {
-        recommender.reset(&scene.world, robot_seed(scene, &name, r))?;
+        let seed = robot_seed(scene, recommender.family(), r);
+        recommender.reset(&scene.world, seed)?;
         controller.reset(&scene.world, &scene.starts[r]);
     }
     let mut episode = Episode::new(scene, config, record_trace);

@@ -5,7 +5,6 @@
 
 use std::fs;
 use std::path::Path;
-use std::process::Command;
 
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
@@ -15,8 +14,9 @@ use crate::util::write_atomic;
 /// One call that ran episodes into a folder.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Run {
-    /// Short git commit of the working tree, `-dirty` when the files that
-    /// decide the rows (src, planners, scenarios, Cargo files) had changes.
+    /// Short git commit of the code that ran ([`BUILD_COMMIT`]), `-dirty`
+    /// when the files that decide the rows (src, planners, scenarios,
+    /// Cargo files) had changes when it was built.
     pub commit: String,
     /// CPU model name.
     pub cpu: String,
@@ -32,7 +32,7 @@ impl Run {
     /// A run of `episodes` episodes made here and now.
     pub fn here(command: String, threads: usize, episodes: usize, wall_s: f64) -> Self {
         Self {
-            commit: git_commit(),
+            commit: BUILD_COMMIT.into(),
             cpu: cpu_model(),
             threads,
             command,
@@ -141,35 +141,62 @@ impl Provenance {
     }
 }
 
-/// Files whose changes can change episode rows; a tree that differs from
-/// its commit in them is reported as `-dirty`.
-const ROW_DEFINING_PATHS: &[&str] = &[
-    "src",
-    "planners",
-    "scenarios",
-    "Cargo.toml",
-    "Cargo.lock",
-    "build.rs",
-];
+/// The commit of this crate that the binary was built from, `-dirty` when
+/// its row-defining files had changes (set by `build.rs`, from the crate's
+/// own repository, whatever folder the binary runs in).
+pub const BUILD_COMMIT: &str = env!("WTLN_BUILD_COMMIT");
 
-fn git(args: &[&str]) -> Option<String> {
-    Command::new("git")
-        .args(args)
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+/// The command line as it was invoked, quoted for a shell: `args` (the
+/// program first) with the program as typed (relative to the current
+/// folder when inside it), or as `cargo run [--release] --` when
+/// `started_by_cargo` ([`parent_is_cargo`]).
+pub fn invoked_command(args: impl Iterator<Item = String>, started_by_cargo: bool) -> String {
+    let mut args = args;
+    let program = args.next().unwrap_or_else(|| "wtln".into());
+    let program = if started_by_cargo {
+        let release = Path::new(&program)
+            .components()
+            .any(|c| c.as_os_str() == "release");
+        if release {
+            "cargo run --release --".to_string()
+        } else {
+            "cargo run --".to_string()
+        }
+    } else {
+        let relative = std::env::current_dir().ok().and_then(|here| {
+            Path::new(&program)
+                .strip_prefix(here)
+                .ok()
+                .map(Path::to_path_buf)
+        });
+        relative.map_or(program, |p| p.display().to_string())
+    };
+    std::iter::once(program)
+        .chain(args.map(|a| shell_quoted(&a)))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
-fn git_commit() -> String {
-    let Some(commit) = git(&["rev-parse", "--short", "HEAD"]) else {
-        return "unknown".into();
-    };
-    let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--"];
-    status.extend_from_slice(ROW_DEFINING_PATHS);
-    match git(&status) {
-        Some(changes) if changes.is_empty() => commit,
-        _ => format!("{commit}-dirty"),
+/// Whether the parent process is cargo (`cargo run`), from `/proc`.
+pub fn parent_is_cargo() -> bool {
+    let parent = fs::read_to_string("/proc/self/stat").ok().and_then(|stat| {
+        // The fields after the command name's closing parenthesis: state, ppid, …
+        let rest = &stat[stat.rfind(')')? + 1..];
+        rest.split_whitespace().nth(1).map(str::to_string)
+    });
+    parent
+        .and_then(|ppid| fs::read_to_string(format!("/proc/{ppid}/comm")).ok())
+        .is_some_and(|comm| comm.trim() == "cargo")
+}
+
+/// `arg` as a shell reads it back: as it is when it holds only plain
+/// characters, else in single quotes.
+fn shell_quoted(arg: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-./:=,+@%".contains(c);
+    if !arg.is_empty() && arg.chars().all(plain) {
+        arg.to_string()
+    } else {
+        format!("'{}'", arg.replace('\'', "'\\''"))
     }
 }
 
@@ -189,6 +216,28 @@ pub fn cpu_model() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_invoked_command_keeps_its_program_and_quotes_what_a_shell_would_split() {
+        let args = [
+            "/opt/bin/wtln",
+            "table",
+            "--out",
+            "my results",
+            "--planners",
+            "mcts,greedy",
+        ];
+        assert_eq!(
+            invoked_command(args.iter().map(|a| a.to_string()), false),
+            "/opt/bin/wtln table --out 'my results' --planners mcts,greedy"
+        );
+        let cargo = ["/src/target/release/wtln", "table", "--rerun"];
+        assert_eq!(
+            invoked_command(cargo.iter().map(|a| a.to_string()), true),
+            "cargo run --release -- table --rerun"
+        );
+        assert_eq!(shell_quoted("it's"), "'it'\\''s'");
+    }
 
     #[test]
     fn a_wall_file_from_before_runs_were_recorded_reads_as_one_unknown_run() {

@@ -345,7 +345,7 @@ impl ExplorationEnv {
         recommender: &mut dyn ViewpointRecommender,
     ) -> anyhow::Result<()> {
         let scene = self.scene();
-        recommender.reset(&scene.world, robot_seed(scene, recommender.name(), robot))
+        recommender.reset(&scene.world, robot_seed(scene, recommender.family(), robot))
     }
 
     /// [`reset_expert_of`](Self::reset_expert_of) for a single robot.

@@ -252,7 +252,7 @@ pub fn demonstrate(
 ) -> anyhow::Result<Demonstration> {
     let mut controller = PlanEndRecorder::new(config)?;
     controller.reset(&scene.world, scene.start());
-    expert.reset(&scene.world, planner_seed(scene, expert.name()))?;
+    expert.reset(&scene.world, planner_seed(scene, expert.family()))?;
     let mut episode = Episode::new(scene, config, false);
     let mut demo = Demonstration::default();
     let half_extent = config.episode.action_half_extent_m;

@@ -425,6 +425,12 @@ impl ViewpointRecommender for LearnedRecommender {
         &self.name
     }
 
+    /// One for every policy, whatever its row is named (it draws nothing
+    /// at evaluation: the heads' mode).
+    fn family(&self) -> &str {
+        crate::recommender::names::LEARNED
+    }
+
     fn reset(&mut self, _world: &World, _seed: u64) -> anyhow::Result<()> {
         self.reset_state()
     }

@@ -356,16 +356,10 @@ impl Chart for ComputeChart {
         )?;
         self.panel(
             &right,
-            "Failures against runtime per call (± 95 % CI)",
+            "Failures against runtime per call (95 % Wilson interval)",
             "failure %",
             0.0,
-            |c| {
-                (
-                    (c.failure_pct - c.failure_ci95_pct).max(0.0),
-                    c.failure_pct,
-                    c.failure_pct + c.failure_ci95_pct,
-                )
-            },
+            |c| (c.failure_low_pct, c.failure_pct, c.failure_high_pct),
         )
     }
 }

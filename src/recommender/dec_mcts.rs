@@ -316,6 +316,11 @@ impl ViewpointRecommender for DecMctsRecommender {
         super::names::DEC_MCTS
     }
 
+    /// MCTS's: a robot alone plans exactly as MCTS does.
+    fn family(&self) -> &str {
+        super::names::MCTS
+    }
+
     fn reset(&mut self, world: &World, seed: u64) -> anyhow::Result<()> {
         self.mcts.reset(world, seed)?;
         self.channel = ChaCha8Rng::seed_from_u64(mix_seed(&[seed, CHANNEL_STREAM]));

@@ -135,6 +135,15 @@ pub trait ViewpointRecommender: Send {
     /// Short name used on the command line and in reports.
     fn name(&self) -> &str;
 
+    /// The algorithm this recommender runs, whose random stream it draws:
+    /// an episode's seed comes from the map and this, never from the
+    /// row's name or settings, so that every variant of one algorithm
+    /// (`mcts:iterations=25`, Dec-MCTS alone) draws common random numbers
+    /// on a map. The default is [`name`](Self::name).
+    fn family(&self) -> &str {
+        self.name()
+    }
+
     /// Prepares for a new episode on `world`.
     fn reset(&mut self, world: &World, seed: u64) -> anyhow::Result<()>;
 

@@ -172,7 +172,7 @@ pub(super) fn lockstep<'s>(
             let expert = match labeller {
                 Some(l) => {
                     let mut e = (l.make)()?;
-                    e.reset(&s.world, planner_seed(s, e.name()))?;
+                    e.reset(&s.world, planner_seed(s, e.family()))?;
                     let mut shadow = PlanEndRecorder::new(config)?;
                     shadow.reset(&s.world, s.start());
                     Some((e, shadow))
