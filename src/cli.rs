@@ -13,7 +13,7 @@ use crate::provenance::{self, Provenance};
 use crate::publish::{self, Drawings};
 use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
-use crate::{generator, mapfile, verify};
+use crate::{generator, mapfile, report, util, verify};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -38,6 +38,9 @@ pub enum Command {
     Render(RenderArgs),
     /// Rerun some episodes of a results folder and compare them with its stored rows.
     Verify(VerifyArgs),
+    /// Rewrite finished folders' summaries, tables and figures from their rows (no sweep episode
+    /// runs), or, with --docs, the numbers that pages quote from the committed folders.
+    Report(ReportArgs),
     /// Train the learned policy: behaviour cloning, then recurrent PPO with the MPC in the loop.
     Train(TrainArgs),
 }
@@ -167,6 +170,26 @@ pub struct VerifyArgs {
     pub planners_dir: Option<PathBuf>,
 }
 
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Results folders of finished sweeps to rewrite the reports of.
+    pub dirs: Vec<PathBuf>,
+    /// Report the rows of these folders beside each folder's, as `table --include` does.
+    #[arg(long, value_delimiter = ',')]
+    pub include: Vec<PathBuf>,
+    /// Pages (Markdown) whose quotes, `<!--wtln QUERY-->…<!--/wtln-->`, to rewrite from the
+    /// folders they name, relative to the current folder (the repository's root).
+    #[arg(long, num_args = 1..)]
+    pub docs: Vec<PathBuf>,
+    /// With --docs: write nothing, and fail naming every page whose quotes differ from the data.
+    #[arg(long, requires = "docs")]
+    pub check: bool,
+    /// Folder of planner configuration files; they must be the sweep's
+    /// (default: the repository's planners/ as built into the binary).
+    #[arg(long)]
+    pub planners_dir: Option<PathBuf>,
+}
+
 /// Which map to run: a random map of the scenario or a map file.
 #[derive(Debug, Args)]
 pub struct MapArgs {
@@ -233,6 +256,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge(args) => merge(args),
         Command::Render(args) => render(args),
         Command::Verify(args) => verify(args),
+        Command::Report(args) => report(args),
         Command::Train(args) => train(args),
     }
 }
@@ -394,6 +418,71 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     }
     if let Some(gif) = &args.animate {
         println!("wrote {}", gif.display());
+    }
+    Ok(())
+}
+
+fn report(args: ReportArgs) -> anyhow::Result<()> {
+    if args.dirs.is_empty() && args.docs.is_empty() {
+        bail!("nothing to report: name results folders (`wtln report results`) or pages (`wtln report --docs README.md docs/*.md`)");
+    }
+    for dir in &args.dirs {
+        let manifest = sweep::read_manifest(dir)?.with_context(|| {
+            format!(
+                "{} holds no sweep (no sweep.json); make one with `wtln table --out {}`",
+                dir.display(),
+                dir.display()
+            )
+        })?;
+        let files = manifest.planner_files(args.planners_dir.as_deref())?;
+        if sweep::planner_configs(&manifest.planners, &files)? != manifest.planner_configs {
+            bail!("the planner files differ from those that made the rows of {}: pass the sweep's with --planners-dir", dir.display());
+        }
+        let _writer = WriterLock::acquire(dir, &command_line())?;
+        let mut records = sweep::read_episodes(dir)?;
+        let done: std::collections::HashSet<sweep::Job> =
+            records.iter().map(sweep::Job::of).collect();
+        let missing = manifest.jobs().filter(|j| !done.contains(j)).count();
+        if missing > 0 {
+            bail!("{} lacks {missing} episodes of its sweep: finish it with the `table` command that made it (its wall.json names it)", dir.display());
+        }
+        let mut report = manifest.clone();
+        for included in &args.include {
+            let rows = sweep::included_rows(included, &manifest, &records)?;
+            for r in &rows {
+                if !report.planners.contains(&r.planner) {
+                    report.planners.push(r.planner.clone());
+                }
+            }
+            records.extend(rows);
+        }
+        publish::write_report(dir, &report, &records, &files)?;
+        eprintln!(
+            "{}: report rewritten from its {} rows",
+            dir.display(),
+            records.len()
+        );
+    }
+    let root = std::env::current_dir().context("cannot read the current folder")?;
+    let mut stale = Vec::new();
+    for page in &args.docs {
+        let text = std::fs::read_to_string(page)
+            .with_context(|| format!("cannot read {}", page.display()))?;
+        let rendered = report::quotes::render(&text, &root, &page.display().to_string())?;
+        if rendered != text {
+            if args.check {
+                stale.push(page.display().to_string());
+            } else {
+                util::write_atomic(page, rendered.as_bytes())?;
+                eprintln!("{}: quotes rewritten", page.display());
+            }
+        }
+    }
+    if !stale.is_empty() {
+        bail!(
+            "quotes differ from the committed data in {}: run `wtln report --docs` on them",
+            stale.join(", ")
+        );
     }
     Ok(())
 }

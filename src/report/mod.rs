@@ -21,6 +21,7 @@ use crate::recommender::names;
 use crate::sweep::SweepManifest;
 use crate::util::write_atomic;
 
+pub mod quotes;
 mod stats;
 mod team;
 

@@ -172,7 +172,7 @@ mod tests {
             );
         }
         let (l, h) = wilson_interval(10, 10);
-        assert!(l > 0.6 && h == 1.0);
+        assert!(l > 0.6 && (h - 1.0).abs() < 1e-12, "{l} {h}");
         assert!(wilson_interval(0, 0).0.is_nan());
     }
 

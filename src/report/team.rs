@@ -93,7 +93,7 @@ fn restricted(manifest: &SweepManifest) -> impl Fn(&EpisodeRecord) -> Option<f64
 
 /// Each planner's restricted completion-time gain of every team over the
 /// single robot, paired on the same maps (when the sweep has single robots).
-fn team_speedups(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+pub(super) fn team_speedups(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
     if !manifest.robots.contains(&1) {
         return;
     }
@@ -163,7 +163,11 @@ fn coordination_pairs(manifest: &SweepManifest) -> Vec<(&str, &str)> {
 /// For every pair of [`coordination_pairs`], the restricted completion
 /// time the uncoordinated row loses against the coordinated one at each
 /// team size, paired on the same maps.
-fn coordination_gains(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+pub(super) fn coordination_gains(
+    t: &mut String,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+) {
     let ablations = coordination_pairs(manifest);
     if ablations.is_empty() {
         return;
@@ -195,7 +199,7 @@ fn coordination_gains(t: &mut String, manifest: &SweepManifest, records: &[Episo
 
 /// What each row's robots drove, every obstacle count pooled, beside its
 /// restricted completion time.
-fn distance_table(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+pub(super) fn distance_table(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
     let t_max = manifest.scenario.experiment.episode.t_max_s;
     let _ = writeln!(t, "\n## What the robots drove\n");
     let _ = writeln!(t, "Per episode, every obstacle count pooled, means: the team's total distance, one robot's, the longest robot path (the makespan in distance), the balance of work (longest over mean robot path; 1: all drove alike), the total over the single robot's (when the sweep has one), and the restricted completion time:\n");

@@ -862,3 +862,83 @@ fn included_rows_are_reported_beside_the_sweep_and_checked() {
     ]);
     assert!(err(&none).contains("no episodes.csv"));
 }
+
+/// The commit that `wall.json` records is this crate's, taken when the
+/// binary was built, wherever it runs: inside another git repository
+/// (whose HEAD it must not take) or in a folder outside any repository.
+/// The command is recorded as invoked.
+#[test]
+fn a_sweep_records_the_commit_of_this_crate_wherever_it_runs() {
+    let crate_head = Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let other = tempfile::tempdir().unwrap();
+    let git = |args: &[&str]| {
+        let status = Command::new("git")
+            .args([
+                "-c",
+                "user.name=t",
+                "-c",
+                "user.email=t@t",
+                "-c",
+                "commit.gpgsign=false",
+            ])
+            .args(args)
+            .current_dir(other.path())
+            .output()
+            .unwrap();
+        assert!(status.status.success(), "git {args:?}");
+        String::from_utf8_lossy(&status.stdout).trim().to_string()
+    };
+    git(&["init", "-q"]);
+    git(&["commit", "-q", "--allow-empty", "-m", "another project"]);
+    let others_head = git(&["rev-parse", "--short", "HEAD"]);
+    let plain = tempfile::tempdir().unwrap();
+    for here in [other.path(), plain.path()] {
+        let args = [
+            "table",
+            "--maps",
+            "1",
+            "--obstacles",
+            "1",
+            "--planners",
+            "greedy",
+            "--out",
+            "out",
+        ];
+        let out = Command::new(env!("CARGO_BIN_EXE_wtln"))
+            .args(args)
+            .current_dir(here)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let wall: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(here.join("out/wall.json")).unwrap())
+                .unwrap();
+        let run = &wall["runs"][0];
+        let commit = run["commit"].as_str().unwrap();
+        assert_eq!(commit, wtln::provenance::BUILD_COMMIT);
+        assert!(
+            !commit.starts_with(&others_head),
+            "{commit} is the other repository's"
+        );
+        if let Some(head) = &crate_head {
+            assert!(
+                commit.starts_with(head.as_str()),
+                "{commit} is not this crate's {head}"
+            );
+        }
+        assert_eq!(
+            run["command"].as_str().unwrap(),
+            format!("{} {}", env!("CARGO_BIN_EXE_wtln"), args.join(" "))
+        );
+    }
+}

@@ -303,3 +303,35 @@ fn anchors_follow_github() {
         "the-2021-sensor-window"
     );
 }
+
+/// Every number that a page quotes from a committed results folder is in a
+/// quote (`<!--wtln QUERY-->…<!--/wtln-->`) that `wtln report --docs`
+/// writes from the folder's rows: here each page's quotes are rewritten
+/// from the committed data and must come out as they stand.
+#[test]
+fn every_quoted_number_is_what_the_committed_data_say() {
+    let mut quotes = 0;
+    for page in pages() {
+        let text = std::fs::read_to_string(root().join(&page)).unwrap();
+        quotes += text.matches("<!--wtln ").count();
+        let rendered =
+            wtln::report::quotes::render(&text, root(), &page.display().to_string()).unwrap();
+        if rendered != text {
+            let (want, got): (Vec<&str>, Vec<&str>) =
+                (rendered.lines().collect(), text.lines().collect());
+            let line = want.iter().zip(&got).position(|(a, b)| a != b).unwrap_or(0);
+            panic!(
+                "{}:{}: a quote differs from the committed data (run `wtln report --docs {}`):\n  page: {}\n  data: {}",
+                page.display(),
+                line + 1,
+                page.display(),
+                got.get(line).unwrap_or(&""),
+                want.get(line).unwrap_or(&"")
+            );
+        }
+    }
+    assert!(
+        quotes > 20,
+        "the README and docs quote their numbers through quotes ({quotes} found)"
+    );
+}

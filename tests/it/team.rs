@@ -336,3 +336,41 @@ fn dec_mcts_is_deterministic_and_hears_nothing_when_every_message_is_lost() {
         references_of(&mcts, 2, 4)[..5]
     );
 }
+
+/// A planner's random stream comes from its algorithm, not its row's name:
+/// Dec-MCTS with one robot reproduces the committed `mcts` rows of the
+/// table's maps field by field (wall times aside).
+#[test]
+fn dec_mcts_alone_reproduces_the_committed_mcts_rows() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let committed = wtln::sweep::read_episodes(&repo.join("results")).unwrap();
+    let manifest = wtln::sweep::read_manifest(&repo.join("results"))
+        .unwrap()
+        .unwrap();
+    let s = &manifest.scenario;
+    let files = wtln::planners::PlannerFiles::built_in().unwrap();
+    let mut compared = 0;
+    for &n in &manifest.obstacle_counts {
+        for map in 0..4 {
+            let scene = generator::generate(&s.experiment, s.seed, n, map).unwrap();
+            let (mut record, _) = wtln::planners::run_episode(
+                "dec_mcts",
+                wtln::control::names::MPC,
+                &files,
+                &scene,
+                &s.experiment,
+                false,
+            )
+            .unwrap();
+            record.planner = "mcts".into();
+            let stored = committed
+                .iter()
+                .find(|r| r.planner == "mcts" && r.robots == 1 && r.obstacles == n && r.map == map)
+                .expect("the committed table has every mcts row");
+            let differs = wtln::sweep::differing_fields(stored, &record).unwrap();
+            assert!(differs.is_empty(), "n = {n}, map {map}: {differs:?}");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 12);
+}
