@@ -41,13 +41,7 @@ fn record_commit() {
     }
     let commit = own_repository(&dir)
         .and_then(|git_dir| {
-            // A commit moves the branch's ref (loose or packed) and HEAD.
-            for watched in ["HEAD", "packed-refs"] {
-                println!("cargo:rerun-if-changed={}", git_dir.join(watched).display());
-            }
-            if let Some(branch) = git(&dir, &["symbolic-ref", "-q", "HEAD"]) {
-                println!("cargo:rerun-if-changed={}", git_dir.join(branch).display());
-            }
+            watch_head(&dir, &git_dir);
             let commit = git(&dir, &["rev-parse", "--short", "HEAD"])?;
             let mut status = vec!["status", "--porcelain", "--untracked-files=normal", "--"];
             status.extend_from_slice(ROW_DEFINING_PATHS);
@@ -58,6 +52,29 @@ fn record_commit() {
         })
         .unwrap_or_else(|| "unknown (built outside git)".into());
     println!("cargo:rustc-env=WTLN_BUILD_COMMIT={commit}");
+}
+
+/// Reruns this script when HEAD moves: a commit, checkout or reset
+/// rewrites HEAD, its reflog or the branch's ref (loose, or packed in the
+/// common folder of a worktree). Only files that exist are watched: cargo
+/// reruns a script whose watched file is missing on every build.
+fn watch_head(dir: &Path, git_dir: &Path) {
+    let common = git(
+        dir,
+        &["rev-parse", "--path-format=absolute", "--git-common-dir"],
+    )
+    .map_or_else(|| git_dir.to_path_buf(), PathBuf::from);
+    let mut watched = vec![
+        git_dir.join("HEAD"),
+        git_dir.join("logs/HEAD"),
+        common.join("packed-refs"),
+    ];
+    if let Some(branch) = git(dir, &["symbolic-ref", "-q", "HEAD"]) {
+        watched.push(common.join(branch));
+    }
+    for path in watched.iter().filter(|p| p.exists()) {
+        println!("cargo:rerun-if-changed={}", path.display());
+    }
 }
 
 /// The git directory of the repository whose top is `dir`, if there is one.

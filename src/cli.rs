@@ -279,7 +279,7 @@ fn train(_args: TrainArgs) -> anyhow::Result<()> {
 }
 
 fn command_line() -> String {
-    provenance::invoked_command(std::env::args(), provenance::parent_is_cargo())
+    provenance::invoked_command(std::env::args())
 }
 
 fn table(args: TableArgs) -> anyhow::Result<()> {

@@ -147,46 +147,23 @@ impl Provenance {
 pub const BUILD_COMMIT: &str = env!("WTLN_BUILD_COMMIT");
 
 /// The command line as it was invoked, quoted for a shell: `args` (the
-/// program first) with the program as typed (relative to the current
-/// folder when inside it), or as `cargo run [--release] --` when
-/// `started_by_cargo` ([`parent_is_cargo`]).
-pub fn invoked_command(args: impl Iterator<Item = String>, started_by_cargo: bool) -> String {
+/// program first) with the program as typed, relative to the current
+/// folder when it lies inside it (`cargo run` runs `target/release/wtln`,
+/// and is recorded so).
+pub fn invoked_command(args: impl Iterator<Item = String>) -> String {
     let mut args = args;
     let program = args.next().unwrap_or_else(|| "wtln".into());
-    let program = if started_by_cargo {
-        let release = Path::new(&program)
-            .components()
-            .any(|c| c.as_os_str() == "release");
-        if release {
-            "cargo run --release --".to_string()
-        } else {
-            "cargo run --".to_string()
-        }
-    } else {
-        let relative = std::env::current_dir().ok().and_then(|here| {
-            Path::new(&program)
-                .strip_prefix(here)
-                .ok()
-                .map(Path::to_path_buf)
-        });
-        relative.map_or(program, |p| p.display().to_string())
-    };
+    let relative = std::env::current_dir().ok().and_then(|here| {
+        Path::new(&program)
+            .strip_prefix(here)
+            .ok()
+            .map(Path::to_path_buf)
+    });
+    let program = relative.map_or(program, |p| p.display().to_string());
     std::iter::once(program)
         .chain(args.map(|a| shell_quoted(&a)))
         .collect::<Vec<_>>()
         .join(" ")
-}
-
-/// Whether the parent process is cargo (`cargo run`), from `/proc`.
-pub fn parent_is_cargo() -> bool {
-    let parent = fs::read_to_string("/proc/self/stat").ok().and_then(|stat| {
-        // The fields after the command name's closing parenthesis: state, ppid, …
-        let rest = &stat[stat.rfind(')')? + 1..];
-        rest.split_whitespace().nth(1).map(str::to_string)
-    });
-    parent
-        .and_then(|ppid| fs::read_to_string(format!("/proc/{ppid}/comm")).ok())
-        .is_some_and(|comm| comm.trim() == "cargo")
 }
 
 /// `arg` as a shell reads it back: as it is when it holds only plain
@@ -228,13 +205,8 @@ mod tests {
             "mcts,greedy",
         ];
         assert_eq!(
-            invoked_command(args.iter().map(|a| a.to_string()), false),
+            invoked_command(args.iter().map(|a| a.to_string())),
             "/opt/bin/wtln table --out 'my results' --planners mcts,greedy"
-        );
-        let cargo = ["/src/target/release/wtln", "table", "--rerun"];
-        assert_eq!(
-            invoked_command(cargo.iter().map(|a| a.to_string()), true),
-            "cargo run --release -- table --rerun"
         );
         assert_eq!(shell_quoted("it's"), "'it'\\''s'");
     }
