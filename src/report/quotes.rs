@@ -13,14 +13,17 @@
 //!   `coordination`, `distances`, `safety`, `run` (who made the rows);
 //! - `value ROW STAT [n=N]` for one figure of a row: STAT is `reward`,
 //!   `reward_std`, `fail`, `completion` (the paper's rule), `restricted`
-//!   (failures at t_max), `runtime_ms`, `path_total` (m); without `n=`,
+//!   (failures at t_max), `runtime_ms`, `path_total` (m), and against the
+//!   paper's row: `reward_vs_paper` and `completion_vs_paper` (%, at one
+//!   count), `speed_vs_paper` (its runtime over ours); without `n=`,
 //!   every obstacle count pooled;
 //! - `paired STAT ROW BASE [n=N]`: the paired difference ROW − BASE of
 //!   `reward` or `restricted`, mean ± 95 % CI;
 //! - `speedup ROW` (a team row): the single robot's restricted completion
 //!   time over the team's, paired on the same maps;
 //! - `collisions`, `episodes`, `min_clearance`, `min_robot_clearance`,
-//!   `fallbacks`, `wall_s`, `commit`.
+//!   `fallbacks`, `wall_s`, `commit`, `made_by` (each run's command,
+//!   commit, machine, episodes and wall time).
 //!
 //! A team folder's rows are named `planner×k` in queries (`dec_mcts×3`).
 //! A trailing `.D` sets the decimals of a number.
@@ -163,6 +166,16 @@ fn count(words: &mut Vec<&str>) -> anyhow::Result<Option<usize>> {
     }
 }
 
+/// The paper's row that `row` reproduces and the index of obstacle count `n` in it.
+fn paper_row(row: &str, n: Option<usize>) -> anyhow::Result<(&'static super::PublishedRow, usize)> {
+    let paper = super::published(row).with_context(|| format!("the paper has no row {row}"))?;
+    let n = n.context("a comparison with the paper needs n=1, 2 or 3")?;
+    if !(1..=3).contains(&n) {
+        bail!("the paper has no obstacle count {n}");
+    }
+    Ok((paper, n - 1))
+}
+
 /// A figure of a folder: `value`, `paired`, `speedup` or a safety or run figure.
 fn figure(folder: &Folder, words: &[&str]) -> anyhow::Result<String> {
     let mut words = words.to_vec();
@@ -201,9 +214,31 @@ fn figure(folder: &Folder, words: &[&str]) -> anyhow::Result<String> {
                 "restricted" => mean(&|r| completion_or_t_max(r, t_max)),
                 "runtime_ms" => 1e3 * super::mean_call_runtime_s(&rows),
                 "path_total" => super::distances(&rows).total_m,
+                "reward_vs_paper" => {
+                    let (paper, i) = paper_row(&row, n)?;
+                    100.0 * (mean(&|r| r.reward) / paper.reward_mean[i] - 1.0)
+                }
+                "completion_vs_paper" => {
+                    let (paper, i) = paper_row(&row, n)?;
+                    let t: Vec<f64> = rows
+                        .iter()
+                        .filter_map(|r| r.outcome.completion_time_s())
+                        .collect();
+                    100.0
+                        * (t.iter().sum::<f64>() / t.len() as f64 / paper.completion_time_s[i]
+                            - 1.0)
+                }
+                "speed_vs_paper" => {
+                    let (paper, _) = paper_row(&row, Some(1))?;
+                    paper.runtime_s / super::mean_call_runtime_s(&rows)
+                }
                 _ => bail!("unknown statistic {stat:?}"),
             };
-            Ok(format!("{v:.d$}"))
+            if stat.ends_with("_vs_paper") && stat != "speed_vs_paper" {
+                Ok(format!("{v:+.d$}"))
+            } else {
+                Ok(format!("{v:.d$}"))
+            }
         }
         Some("paired") => {
             let d = decimals(&mut words, 1)?;
@@ -273,6 +308,18 @@ fn figure(folder: &Folder, words: &[&str]) -> anyhow::Result<String> {
                     format!("{:.d$}", c.context("no team rows")?)
                 }
                 "wall_s" => format!("{:.1}", folder.provenance.wall_s()),
+                "made_by" => {
+                    let runs: Vec<String> = runs
+                        .iter()
+                        .map(|r| {
+                            format!(
+                                "`{}` at commit {} on {} ({} threads): {} episodes in {:.1} s",
+                                r.command, r.commit, r.cpu, r.threads, r.episodes, r.wall_s
+                            )
+                        })
+                        .collect();
+                    runs.join("; ")
+                }
                 "commit" => {
                     let commits: Vec<&str> = runs.iter().map(|r| r.commit.as_str()).collect();
                     commits.join(", ")
@@ -283,6 +330,18 @@ fn figure(folder: &Folder, words: &[&str]) -> anyhow::Result<String> {
         None => bail!("an empty quote"),
     }
 }
+
+/// The figures of a folder that are one word (the other one-word queries are blocks).
+const FIGURES: [&str; 8] = [
+    "collisions",
+    "episodes",
+    "fallbacks",
+    "min_clearance",
+    "min_robot_clearance",
+    "wall_s",
+    "commit",
+    "made_by",
+];
 
 /// What a query writes, from the folders under `root` (read once each).
 fn answer(
@@ -299,20 +358,7 @@ fn answer(
     }
     let folder = &folders[spec];
     match what {
-        [one]
-            if !matches!(
-                *one,
-                "collisions"
-                    | "episodes"
-                    | "fallbacks"
-                    | "min_clearance"
-                    | "min_robot_clearance"
-                    | "wall_s"
-                    | "commit"
-            ) =>
-        {
-            block(folder, one)
-        }
+        [one] if !FIGURES.contains(one) => block(folder, one),
         _ => figure(folder, what),
     }
 }
