@@ -216,6 +216,8 @@ pub struct Summary {
     pub completion_time_mean_s: Option<f64>,
     /// Mean recommender call over all calls (of every robot), s.
     pub runtime_mean_s: f64,
+    /// Recommender calls (of every robot) that `runtime_mean_s` averages.
+    pub calls: usize,
     /// 95th percentile over episodes of the mean call, s.
     pub runtime_p95_s: f64,
     /// 95 % Wilson interval of the failure rate, %.
@@ -294,6 +296,7 @@ pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Sum
                 completion_time_mean_s: (!times.is_empty())
                     .then(|| times.iter().sum::<f64>() / times.len() as f64),
                 runtime_mean_s: mean_call_runtime_s(&rows),
+                calls: rows.iter().map(|r| calls_of(r)).sum(),
                 runtime_p95_s: quantile(&per_episode, 0.95),
                 failure_low_pct: failure_low,
                 failure_high_pct: failure_high,
@@ -330,10 +333,14 @@ fn failure_interval_pct(rows: &[&EpisodeRecord]) -> (f64, f64) {
     (100.0 * lo, 100.0 * hi)
 }
 
+/// The recommender calls of an episode: one per robot and policy step.
+fn calls_of(r: &EpisodeRecord) -> usize {
+    r.policy_steps * r.robots
+}
+
 /// Mean wall time of one recommender call over every call of `rows` (one
 /// per robot and policy step), s (0 without calls).
 fn mean_call_runtime_s(rows: &[&EpisodeRecord]) -> f64 {
-    let calls_of = |r: &EpisodeRecord| r.policy_steps * r.robots;
     let calls: usize = rows.iter().map(|r| calls_of(r)).sum();
     let total: f64 = rows
         .iter()
@@ -551,11 +558,12 @@ fn main_table(t: &mut String, manifest: &SweepManifest, summaries: &[Summary]) {
                 let _ = write!(line, " {ours}{theirs} |");
             }
         }
+        // The mean over every call of the row, as the compute table's.
         let rows: Vec<&Summary> = summaries.iter().filter(|s| &s.planner == p).collect();
-        let calls: f64 = rows.iter().map(|s| s.episodes as f64).sum();
+        let calls: f64 = rows.iter().map(|s| s.calls as f64).sum();
         let runtime = rows
             .iter()
-            .map(|s| s.runtime_mean_s * s.episodes as f64)
+            .map(|s| s.runtime_mean_s * s.calls as f64)
             .sum::<f64>()
             / calls.max(1.0);
         let theirs = pubrow.map_or(String::new(), |r| format!(" ({})", r.runtime_s));

@@ -3,7 +3,8 @@
 //! a page cannot drift from its data.
 //!
 //! A quote is the text between `<!--wtln QUERY-->` and `<!--/wtln-->`
-//! (invisible when the page is rendered). QUERY names a results folder,
+//! (invisible when the page is rendered); one written in inline code, a
+//! backtick before it, is text about quotes and left alone. QUERY names a results folder,
 //! relative to the repository's root (`results/team+results/team/dec_mcts`
 //! adds the rows of an included folder, as `table --include` does), and
 //! what to write from it:
@@ -370,6 +371,13 @@ pub fn render(text: &str, root: &Path, page: &str) -> anyhow::Result<String> {
     let mut out = String::with_capacity(text.len());
     let mut rest = text;
     while let Some(start) = rest.find(OPEN) {
+        // Written in inline code (`<!--wtln …`), it is text about quotes.
+        if rest[..start].ends_with('`') {
+            let skip = start + OPEN.len();
+            out.push_str(&rest[..skip]);
+            rest = &rest[skip..];
+            continue;
+        }
         let line = text[..text.len() - rest.len() + start]
             .matches('\n')
             .count()
