@@ -135,10 +135,13 @@ fn block(folder: &Folder, what: &str) -> anyhow::Result<String> {
         "distances" => team::distance_table(&mut t, swept, swept_records),
         _ => bail!("unknown quote {what:?}"),
     }
-    if t.trim().is_empty() {
+    // The page has its own headings.
+    let body: Vec<&str> = t.lines().filter(|l| !l.starts_with('#')).collect();
+    let body = body.join("\n");
+    if body.trim().is_empty() {
         bail!("the folder's report has no {what} section");
     }
-    Ok(format!("\n{}\n", t.trim()))
+    Ok(format!("\n{}\n", body.trim()))
 }
 
 /// The decimals of a query (`.D` as its last word) or `default`.
