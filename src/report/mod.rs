@@ -216,8 +216,6 @@ pub struct Summary {
     pub completion_time_mean_s: Option<f64>,
     /// Mean recommender call over all calls (of every robot), s.
     pub runtime_mean_s: f64,
-    /// Recommender calls (of every robot) that `runtime_mean_s` averages.
-    pub calls: usize,
     /// 95th percentile over episodes of the mean call, s.
     pub runtime_p95_s: f64,
     /// 95 % Wilson interval of the failure rate, %.
@@ -243,6 +241,8 @@ pub struct Summary {
     pub path_per_robot_m: f64,
     pub path_longest_m: f64,
     pub path_balance: f64,
+    /// Recommender calls (of every robot) that `runtime_mean_s` averages.
+    pub calls: usize,
 }
 
 /// The rows of planner `p`, team size `k` and obstacle count `n` (any

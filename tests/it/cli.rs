@@ -157,7 +157,7 @@ fn table_writes_the_contract_files_and_ignores_thread_count() {
         .to_string();
     assert_eq!(
         header,
-        "planner,robots,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_iterations_mean,mpc_fallbacks,entropy_ratio,min_clearance_m,min_robot_clearance_m,path_length_m"
+        "planner,robots,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_iterations_mean,mpc_fallbacks,entropy_ratio,min_clearance_m,min_robot_clearance_m,path_length_m,robot_path_lengths_m,coverage_90_s,coverage_99_s,coverage_curve,entropy_curve"
     );
     let summary = std::fs::read_to_string(one.join("summary.csv")).unwrap();
     assert!(summary.starts_with("planner,robots,obstacles,episodes,reward_mean,reward_std,reward_ci95,failure_pct,completion_time_mean_s,runtime_mean_s,runtime_p95_s"));
@@ -169,7 +169,14 @@ fn table_writes_the_contract_files_and_ignores_thread_count() {
     assert_eq!(rows[0][4], rows[1][4]);
     let table = std::fs::read_to_string(one.join("table.md")).unwrap();
     assert!(table.contains("| greedy |") && table.contains("(18.98 ± 2.25)"));
-    assert!(table.contains("Reward against compute"), "{table}");
+    assert!(
+        table.contains("Reward and restricted completion time against compute"),
+        "{table}"
+    );
+    assert!(
+        table.contains("restricted completion s n=1") && table.contains("Wilson"),
+        "{table}"
+    );
     for f in [
         "reward",
         "failure",
@@ -593,8 +600,24 @@ fn a_resumed_sweep_lists_every_run_that_made_it() {
         table.contains("| abc1234 | Old CPU | 1 | 1 | 0.5 |"),
         "{table}"
     );
-    let runs = table.lines().filter(|l| l.contains("| `cargo run")).count();
-    assert_eq!(runs, 2, "{table}");
+    // The old run and this one, recorded as the binary was invoked.
+    assert_eq!(
+        table.lines().filter(|l| l.contains("| `cargo run")).count(),
+        1,
+        "{table}"
+    );
+    let binary = Path::new(env!("CARGO_BIN_EXE_wtln"));
+    let invoked = binary
+        .strip_prefix(env!("CARGO_MANIFEST_DIR"))
+        .unwrap_or(binary)
+        .display()
+        .to_string();
+    let this_run = format!("| `{invoked} table");
+    assert_eq!(
+        table.lines().filter(|l| l.contains(&this_run)).count(),
+        1,
+        "{table}"
+    );
     assert!(
         table.contains(" | 2 | 3 | "),
         "the second run made 3 episodes: {table}"
