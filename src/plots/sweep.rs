@@ -1,26 +1,36 @@
-//! The charts of a sweep: reward, failures, completion time, runtime and
-//! reward against compute, each a [`Chart`] drawn on any plotters backend.
+//! What the sweep charts are drawn from, and the charts of one statistic
+//! per row and obstacle count: reward, failures and completion time, each
+//! row in its [`RowStyle`] at its slot in every count's group, the
+//! paper's values as × where it has them.
 
 use std::ops::Range;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{Axes, Chart, DrawResult, PALETTE};
+use super::axis::padded;
+use super::glyph::{marker, paper_cross};
+use super::layout::{
+    tick, titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX, TITLE_AREA_PX,
+};
+use super::legend::{Glyph, Legend};
+use super::style::{split_team, Dash, RowStyle, Styles};
+use super::{Axes, Chart, DrawResult};
 use crate::episode::EpisodeRecord;
-use crate::planners::planner_of;
-use crate::report::{published, quantile, ComputePoint, PublishedRow, Summary};
+use crate::report::{published, quantile, PublishedRow, Summary};
 use crate::sweep::SweepManifest;
 
-/// What the sweep charts are drawn from.
+/// What the sweep charts are drawn from: the rows in table order, their
+/// episodes and summaries, and each row's look.
 pub(super) struct SweepData<'a> {
     pub manifest: &'a SweepManifest,
     pub records: &'a [EpisodeRecord],
     pub summaries: &'a [Summary],
+    pub styles: Styles,
 }
 
 impl SweepData<'_> {
-    fn planners(&self) -> &[String] {
+    pub fn rows(&self) -> &[String] {
         &self.manifest.planners
     }
 
@@ -28,39 +38,84 @@ impl SweepData<'_> {
         &self.manifest.obstacle_counts
     }
 
-    fn summary(&self, planner: &str, obstacles: usize) -> Option<&Summary> {
-        self.summaries
-            .iter()
-            .find(|s| s.planner == planner && s.obstacles == obstacles)
+    pub fn style(&self, row: &str) -> RowStyle {
+        self.styles.of(row)
     }
 
-    /// Horizontal position of planner `j` in the group of obstacle count `i` (0-based).
+    /// The episode time limit, s: failures count as this in restricted times.
+    pub fn t_max_s(&self) -> f64 {
+        self.manifest.scenario.experiment.episode.t_max_s
+    }
+
+    fn summary(&self, row: &str, obstacles: usize) -> Option<&Summary> {
+        self.summaries
+            .iter()
+            .find(|s| s.planner == row && s.obstacles == obstacles)
+    }
+
+    /// Width of one row's slot in a count's group, x units (a group is 1).
+    fn slot_width(&self) -> f64 {
+        GROUP_WIDTH / self.rows().len().max(1) as f64
+    }
+
+    /// Horizontal position of row `j` in the group of obstacle count `i` (0-based).
     fn slot(&self, i: usize, j: usize) -> f64 {
-        let planners = self.planners().len() as f64;
-        let width = 0.7 / planners;
-        i as f64 + 1.0 + (j as f64 - (planners - 1.0) / 2.0) * width
+        let rows = self.rows().len() as f64;
+        i as f64 + 1.0 + (j as f64 - (rows - 1.0) / 2.0) * self.slot_width()
+    }
+
+    /// One legend entry per row, its glyph from its style.
+    pub fn row_entries(&self, legend: &mut Legend, glyph: fn(RowStyle) -> Glyph) {
+        for row in self.rows() {
+            legend.push(row.as_str(), glyph(self.style(row)));
+        }
+    }
+
+    /// The paper's value of `row` at obstacle count index `i`, if the
+    /// paper has one.
+    fn paper_at(&self, row: &str, i: usize, value: fn(&PublishedRow, usize) -> f64) -> Option<f64> {
+        let n = self.counts()[i];
+        let index = n.checked_sub(1).filter(|k| *k < PAPER_COUNTS)?;
+        paper(row).map(|p| value(p, index))
+    }
+
+    /// Every paper value the chart of `value` draws.
+    fn paper_values(&self, value: fn(&PublishedRow, usize) -> f64) -> Vec<f64> {
+        self.rows()
+            .iter()
+            .flat_map(|row| {
+                (0..self.counts().len()).filter_map(move |i| self.paper_at(row, i, value))
+            })
+            .collect()
+    }
+
+    /// Width of a per-count chart, px: wide enough for every row's slot.
+    fn plot_width_px(&self) -> u32 {
+        let slots = (self.counts().len() * self.rows().len()) as u32;
+        (slots * SLOT_PX + AXES_PX).max(PLOT_MIN_WIDTH_PX)
     }
 
     /// Axes with one group per obstacle count along x.
     fn count_axes<'a, DB: DrawingBackend>(
         &self,
-        root: &'a DrawingArea<DB, Shift>,
-        caption: &str,
+        plot: &'a DrawingArea<DB, Shift>,
         y: Range<f64>,
         y_desc: &str,
     ) -> Result<Axes<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
         let counts = self.counts();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(caption, ("sans-serif", 22))
+        let y_range = y.clone();
+        let mut chart = ChartBuilder::on(plot)
             .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(50)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
             .build_cartesian_2d(0.5..counts.len() as f64 + 0.5, y)?;
         let x_label = |x: &f64| {
             let i = x.round() as i64 - 1;
             if (x - x.round()).abs() < 1e-6 && i >= 0 && (i as usize) < counts.len() {
-                format!("{} obstacles", counts[i as usize])
+                match counts[i as usize] {
+                    1 => "1 obstacle".to_string(),
+                    n => format!("{n} obstacles"),
+                }
             } else {
                 String::new()
             }
@@ -68,387 +123,373 @@ impl SweepData<'_> {
         chart
             .configure_mesh()
             .disable_x_mesh()
+            // Twice the counts: plotters then ticks every half group, every group named.
             .x_labels(counts.len() * 2 + 1)
             .x_label_formatter(&x_label)
             .y_desc(y_desc)
+            .y_label_formatter(&tick)
+            .label_style(("sans-serif", LABEL_PX - 1))
+            .light_line_style(BLACK.mix(LIGHT_MESH))
+            .axis_desc_style(("sans-serif", LABEL_PX))
             .draw()?;
+        // Lines between the groups, so that a slot is read with its count.
+        chart.draw_series((1..counts.len()).map(|i| {
+            let x = i as f64 + 0.5;
+            PathElement::new(vec![(x, y_range.start), (x, y_range.end)], BLACK.mix(0.25))
+        }))?;
         Ok(chart)
     }
 }
 
-/// A planner's name in legends and on axes; a planner without a published
-/// row (frontier exploration, random) is marked as beyond the paper.
-fn label(planner: &str) -> String {
-    match published(planner) {
-        Some(_) => planner.to_string(),
-        None => format!("{planner} (not in paper)"),
+/// Share of a count's group that its slots take.
+const GROUP_WIDTH: f64 = 0.8;
+/// Width of one slot in a per-count chart, px, and what the axes take.
+const SLOT_PX: u32 = 16;
+const AXES_PX: u32 = 110;
+const PLOT_MIN_WIDTH_PX: u32 = 720;
+/// Height of the per-count charts, px.
+const HEIGHT_PX: u32 = 560;
+/// Obstacle counts in the paper's Table II (1, 2, 3).
+const PAPER_COUNTS: usize = 3;
+
+/// The paper's row of `row`: its shipped planner's published row, for the
+/// paper's single robot only (not a team row, not a variant with settings).
+pub(super) fn paper(row: &str) -> Option<&'static PublishedRow> {
+    match split_team(row) {
+        (base, None | Some(1)) => published(base),
+        _ => None,
     }
 }
 
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Axes<'a, DB>) -> DrawResult<DB> {
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-}
-
-fn legend_box(color: RGBColor) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
-    move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], color.filled())
-}
-
-/// How a per-count chart marks a planner's value.
+/// How a per-count chart marks a row's value.
 #[derive(Clone, Copy)]
 enum Mark {
-    /// Mean with a ± std error bar.
-    MeanAndSpread,
-    /// A bar from 0.
+    /// The row's marker with an error bar.
+    MarkerAndBar,
+    /// A bar from 0 in the row's colour, its marker on top, an error bar.
     Bar,
 }
 
-/// A chart of one statistic per planner and obstacle count, with the
-/// paper's value as a cross.
+/// What a [`PerCountChart`] draws.
+struct Statistic {
+    caption: &'static str,
+    y_desc: &'static str,
+    mark: Mark,
+    /// (low, value, high) of a row's summary: the error bar and the mark.
+    ours: fn(&Summary) -> (f64, f64, f64),
+    /// The paper's value at obstacle count index `i`.
+    theirs: fn(&PublishedRow, usize) -> f64,
+    /// The error bar's legend entry.
+    bar: &'static str,
+    /// The lowest the y axis may go.
+    floor: f64,
+}
+
+/// A chart of one statistic per row and obstacle count, with the paper's
+/// value as a × where it has one.
 pub(super) struct PerCountChart<'a> {
     data: &'a SweepData<'a>,
     caption: &'static str,
     y_desc: &'static str,
     y: Range<f64>,
     mark: Mark,
-    /// (low, value, high) of a planner's summary.
+    /// (low, value, high) of a row's summary: the error bar and the mark.
     ours: fn(&Summary) -> (f64, f64, f64),
     /// The paper's value at obstacle count index `i`.
     theirs: fn(&PublishedRow, usize) -> f64,
-    /// Colour of the paper's crosses (`None`: the planner's colour).
-    cross: Option<RGBColor>,
+    legend: Legend,
 }
 
 impl<'a> PerCountChart<'a> {
-    /// Reward: mean ± std.
-    pub(super) fn reward(data: &'a SweepData<'a>) -> Self {
-        let (lo, hi) =
-            data.summaries
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-                    (
-                        lo.min(s.reward_mean - s.reward_std),
-                        hi.max(s.reward_mean + s.reward_std),
-                    )
-                });
+    fn new(data: &'a SweepData<'a>, statistic: Statistic) -> Self {
+        let Statistic {
+            caption,
+            y_desc,
+            mark,
+            ours,
+            theirs,
+            bar,
+            floor,
+        } = statistic;
+        let values = data
+            .summaries
+            .iter()
+            .filter(|s| data.rows().contains(&s.planner))
+            .flat_map(|s| {
+                let (lo, _, hi) = ours(s);
+                [lo, hi]
+            })
+            .chain(data.paper_values(theirs))
+            .chain(matches!(mark, Mark::Bar).then_some(0.0));
+        let y = padded(values, 0.06, 0.5, floor, 0.0..1.0);
+        let mut legend = Legend::new(LEGEND_PX);
+        data.row_entries(&mut legend, Glyph::Marker);
+        legend.push(bar, Glyph::Line(BLACK, 1, Dash::Solid));
+        if !data.paper_values(theirs).is_empty() {
+            legend.push("paper (Table II)", Glyph::Cross(EXPLAIN));
+        }
         Self {
             data,
-            caption: "Episode reward (mean ± std; × = paper)",
-            y_desc: "reward",
-            y: lo.min(14.0).floor()..hi.max(22.0).ceil(),
-            mark: Mark::MeanAndSpread,
-            ours: |s| {
-                (
-                    s.reward_mean - s.reward_std,
-                    s.reward_mean,
-                    s.reward_mean + s.reward_std,
-                )
-            },
-            theirs: |r, i| r.reward_mean[i],
-            cross: None,
+            caption,
+            y_desc,
+            y,
+            mark,
+            ours,
+            theirs,
+            legend,
         }
     }
 
-    /// Failures, % of episodes.
-    pub(super) fn failures(data: &'a SweepData<'a>) -> Self {
-        let top = data
-            .summaries
-            .iter()
-            .map(|s| s.failure_pct)
-            .fold(10.0, f64::max);
-        Self {
+    /// Reward: mean ± std, as the paper reports it.
+    pub(super) fn reward(data: &'a SweepData<'a>) -> Self {
+        Self::new(
             data,
-            caption: "Failures (collision or timeout), %  (× = paper)",
-            y_desc: "% of episodes",
-            y: 0.0..top * 1.15,
-            mark: Mark::Bar,
-            ours: |s| (0.0, s.failure_pct, s.failure_pct),
-            theirs: |r, i| r.failure_pct[i],
-            cross: Some(BLACK),
-        }
+            Statistic {
+                caption: "Episode reward per obstacle count (mean ± std over episodes)",
+                y_desc: "episode reward (sum of normalised step rewards, no unit)",
+                mark: Mark::MarkerAndBar,
+                ours: |s| {
+                    (
+                        s.reward_mean - s.reward_std,
+                        s.reward_mean,
+                        s.reward_mean + s.reward_std,
+                    )
+                },
+                theirs: |r, i| r.reward_mean[i],
+                bar: "± std over episodes",
+                floor: f64::NEG_INFINITY,
+            },
+        )
+    }
+
+    /// Failures, % of episodes, with their 95 % Wilson intervals.
+    pub(super) fn failures(data: &'a SweepData<'a>) -> Self {
+        Self::new(
+            data,
+            Statistic {
+                caption: "Failures (collision or timeout) per obstacle count",
+                y_desc: "failures, % of episodes",
+                mark: Mark::Bar,
+                ours: |s| (s.failure_low_pct, s.failure_pct, s.failure_high_pct),
+                theirs: |r, i| r.failure_pct[i],
+                bar: "95 % Wilson interval",
+                floor: 0.0,
+            },
+        )
     }
 }
 
 impl Chart for PerCountChart<'_> {
+    fn size(&self) -> (u32, u32) {
+        let plot = self.data.plot_width_px();
+        (
+            plot + self.legend.width_px(HEIGHT_PX - TITLE_AREA_PX),
+            HEIGHT_PX,
+        )
+    }
+
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let data = self.data;
-        let mut chart = data.count_axes(root, self.caption, self.y.clone(), self.y_desc)?;
-        let half_width = 0.35 / data.planners().len() as f64;
-        for (j, p) in data.planners().iter().enumerate() {
-            let color = PALETTE[j % PALETTE.len()];
-            let values: Vec<(f64, (f64, f64, f64))> = data
-                .counts()
-                .iter()
-                .enumerate()
-                .filter_map(|(i, &n)| {
-                    data.summary(p, n)
+        let plot = self.legend.beside(&titled(root, self.caption)?)?;
+        let mut chart = data.count_axes(&plot, self.y.clone(), self.y_desc)?;
+        let half_width = 0.4 * data.slot_width();
+        for (j, row) in data.rows().iter().enumerate() {
+            let style = data.style(row);
+            let values: Vec<(f64, (f64, f64, f64))> = (0..data.counts().len())
+                .filter_map(|i| {
+                    data.summary(row, data.counts()[i])
                         .map(|s| (data.slot(i, j), (self.ours)(s)))
                 })
                 .collect();
-            let series = match self.mark {
-                Mark::MeanAndSpread => {
-                    chart.draw_series(values.iter().map(|&(x, (lo, mid, hi))| {
-                        ErrorBar::new_vertical(x, lo, mid, hi, color.filled(), 10)
-                    }))?
-                }
-                Mark::Bar => chart.draw_series(values.iter().map(|&(x, (lo, _, hi))| {
-                    Rectangle::new([(x - half_width, lo), (x + half_width, hi)], color.filled())
-                }))?,
-            };
-            series.label(label(p)).legend(legend_box(color));
-            if let Some(row) = published(p) {
-                let cross = self.cross.unwrap_or(color);
-                chart.draw_series(
-                    data.counts()
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, &n)| (1..=3).contains(&n))
-                        .map(|(i, &n)| {
-                            Cross::new(
-                                (data.slot(i, j), (self.theirs)(row, n - 1)),
-                                6,
-                                cross.stroke_width(2),
-                            )
-                        }),
-                )?;
+            if let Mark::Bar = self.mark {
+                let fill = if style.filled {
+                    style.color.mix(0.85)
+                } else {
+                    style.color.mix(0.3)
+                };
+                chart.draw_series(values.iter().map(|&(x, (_, mid, _))| {
+                    Rectangle::new(
+                        [(x - half_width, 0.0), (x + half_width, mid)],
+                        fill.filled(),
+                    )
+                }))?;
             }
+            let bar_color = match self.mark {
+                Mark::Bar => BLACK,
+                Mark::MarkerAndBar => style.color,
+            };
+            chart.draw_series(values.iter().map(|&(x, (lo, mid, hi))| {
+                ErrorBar::new_vertical(x, lo, mid, hi, bar_color.stroke_width(1), 8)
+            }))?;
+            chart.draw_series(
+                values
+                    .iter()
+                    .map(|&(x, (_, mid, _))| marker((x, mid), MARKER_PX, style)),
+            )?;
+            chart.draw_series((0..data.counts().len()).filter_map(|i| {
+                data.paper_at(row, i, self.theirs)
+                    .map(|v| paper_cross((data.slot(i, j), v), CROSS_PX, style.color))
+            }))?;
         }
-        legend(&mut chart)
+        Ok(())
     }
 }
 
-/// Completion time of the successful episodes: box (quartiles), median,
-/// whiskers to min and max.
-pub(super) struct CompletionChart<'a>(pub &'a SweepData<'a>);
+/// Completion time per obstacle count by both rules: the distribution of
+/// the successful episodes' times (box: quartiles, whiskers: range,
+/// black line: median), and the restricted mean (failures count as
+/// t_max) ± its 95 % CI as the row's marker; the paper's mean over
+/// successful episodes as ×.
+pub(super) struct CompletionChart<'a> {
+    data: &'a SweepData<'a>,
+    legend: Legend,
+}
 
-impl Chart for CompletionChart<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let data = self.0;
-        let t_max = data.manifest.scenario.experiment.episode.t_max_s;
-        let mut chart = data.count_axes(
-            root,
-            "Time to the coverage goal, successful episodes (s)",
-            0.0..t_max,
-            "simulated s",
-        )?;
-        let w = 0.3 / data.planners().len() as f64;
-        for (j, p) in data.planners().iter().enumerate() {
-            let color = PALETTE[j % PALETTE.len()];
-            let mut boxes = Vec::new();
-            for (i, &n) in data.counts().iter().enumerate() {
+impl<'a> CompletionChart<'a> {
+    pub(super) fn new(data: &'a SweepData<'a>) -> Self {
+        let mut legend = Legend::new(LEGEND_PX);
+        data.row_entries(&mut legend, Glyph::Marker);
+        legend.push(
+            "successful episodes: quartiles",
+            Glyph::Swatch(EXPLAIN, BOX_OPACITY),
+        );
+        legend.push(
+            "successful episodes: median",
+            Glyph::Line(BLACK, 2, Dash::Solid),
+        );
+        legend.push(
+            "successful episodes: range",
+            Glyph::Line(EXPLAIN, 1, Dash::Solid),
+        );
+        legend.push(
+            format!(
+                "restricted mean ± 95 % CI (failures at {} s)",
+                data.t_max_s()
+            ),
+            Glyph::Marker(RowStyle::neutral(EXPLAIN)),
+        );
+        if !data.paper_values(|r, i| r.completion_time_s[i]).is_empty() {
+            legend.push(
+                "paper (Table II): mean of successful episodes",
+                Glyph::Cross(EXPLAIN),
+            );
+        }
+        Self { data, legend }
+    }
+}
+
+/// Opacity of the completion boxes.
+const BOX_OPACITY: f64 = 0.4;
+/// The completion axis ends at most this share above t_max.
+const TOP_SHARE: f64 = 1.02;
+
+impl CompletionChart<'_> {
+    /// Per obstacle count index and row index: the successful episodes'
+    /// completion times, s, and the summary.
+    fn times(&self) -> impl Iterator<Item = (usize, usize, Vec<f64>, Option<&Summary>)> + '_ {
+        let data = self.data;
+        (0..data.counts().len()).flat_map(move |i| {
+            let n = data.counts()[i];
+            data.rows().iter().enumerate().map(move |(j, row)| {
                 let t: Vec<f64> = data
                     .records
                     .iter()
-                    .filter(|r| r.planner == *p && r.obstacles == n)
+                    .filter(|r| r.planner == *row && r.obstacles == n)
                     .filter_map(|r| r.outcome.completion_time_s())
                     .collect();
-                if t.is_empty() {
-                    continue;
-                }
-                let q = |f| quantile(&t, f);
-                boxes.push((data.slot(i, j), q(0.25), q(0.5), q(0.75), q(0.0), q(1.0)));
-            }
-            chart
-                .draw_series(boxes.iter().map(|&(x, q1, _, q3, _, _)| {
-                    Rectangle::new([(x - w, q1), (x + w, q3)], color.mix(0.5).filled())
-                }))?
-                .label(label(p))
-                .legend(legend_box(color));
-            chart.draw_series(boxes.iter().map(|&(x, _, q2, _, _, _)| {
-                PathElement::new(vec![(x - w, q2), (x + w, q2)], BLACK.stroke_width(2))
-            }))?;
-            chart.draw_series(boxes.iter().map(|&(x, _, _, _, min, max)| {
-                PathElement::new(vec![(x, min), (x, max)], color.stroke_width(1))
-            }))?;
-        }
-        legend(&mut chart)
+                (i, j, t, data.summary(row, n))
+            })
+        })
     }
 }
 
-/// Recommender runtime per call on a log axis; the paper's Python
-/// runtimes as crosses.
-pub(super) struct RuntimeChart<'a>(pub &'a SweepData<'a>);
+impl Chart for CompletionChart<'_> {
+    fn size(&self) -> (u32, u32) {
+        let plot = self.data.plot_width_px();
+        (
+            plot + self.legend.width_px(HEIGHT_PX - TITLE_AREA_PX),
+            HEIGHT_PX,
+        )
+    }
 
-/// Bottom of the runtime axis, s.
-const RUNTIME_FLOOR_S: f64 = 1e-7;
-
-impl Chart for RuntimeChart<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let data = self.0;
-        let planners = data.planners();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                "Recommender runtime per call, s (log; × = paper, Python)",
-                ("sans-serif", 22),
-            )
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(60)
-            .build_cartesian_2d(
-                0.5..planners.len() as f64 + 0.5,
-                (RUNTIME_FLOOR_S..10.0).log_scale(),
-            )?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(planners.len() * 2 + 1)
-            .x_label_formatter(&|x: &f64| {
-                let i = x.round() as i64 - 1;
-                if (x - x.round()).abs() < 1e-6 && i >= 0 && (i as usize) < planners.len() {
-                    label(&planners[i as usize])
-                } else {
-                    String::new()
-                }
-            })
-            .y_label_formatter(&|y: &f64| format!("{y:.0e}"))
-            .draw()?;
-        for (j, p) in planners.iter().enumerate() {
-            let color = PALETTE[j % PALETTE.len()];
-            let x = j as f64 + 1.0;
-            let rows: Vec<&Summary> = data.summaries.iter().filter(|s| s.planner == *p).collect();
-            let ours =
-                rows.iter().map(|s| s.runtime_mean_s).sum::<f64>() / rows.len().max(1) as f64;
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [
-                    (x - 0.2, RUNTIME_FLOOR_S),
-                    (x + 0.2, ours.max(RUNTIME_FLOOR_S)),
-                ],
-                color.filled(),
-            )))?;
-            if let Some(r) = published(p) {
-                chart.draw_series(std::iter::once(Cross::new(
-                    (x, r.runtime_s),
-                    8,
-                    BLACK.stroke_width(3),
-                )))?;
+        let data = self.data;
+        let t_max = data.t_max_s();
+        let caption = "Time to the coverage goal per obstacle count: successful episodes (boxes), restricted mean (markers)";
+        let plot = self.legend.beside(&titled(root, caption)?)?;
+        let y = padded(
+            self.times()
+                .flat_map(|(_, _, t, s)| {
+                    let restricted = s.map(|s| {
+                        [
+                            s.completion_restricted_s - s.completion_restricted_ci95_s,
+                            s.completion_restricted_s + s.completion_restricted_ci95_s,
+                        ]
+                    });
+                    t.into_iter().chain(restricted.into_iter().flatten())
+                })
+                .chain(data.paper_values(|r, i| r.completion_time_s[i]))
+                .chain([0.0]),
+            0.04,
+            1.0,
+            0.0,
+            0.0..t_max,
+        );
+        let y = y.start..y.end.min(t_max * TOP_SHARE);
+        let mut chart = data.count_axes(&plot, y, "simulated time, s")?;
+        // A slot holds the box (with the paper's value, a mean of the same
+        // episodes) at its left and the restricted mean at its right.
+        let slot = data.slot_width();
+        let (box_dx, mean_dx, w) = (-0.18 * slot, 0.25 * slot, 0.2 * slot);
+        for (i, j, times, summary) in self.times() {
+            let row = &data.rows()[j];
+            let style = data.style(row);
+            let x = data.slot(i, j);
+            draw_box(&mut chart, x + box_dx, w, &times, style.color)?;
+            if let Some(v) = data.paper_at(row, i, |r, i| r.completion_time_s[i]) {
+                chart.draw_series([paper_cross((x + box_dx, v), CROSS_PX, style.color)])?;
+            }
+            if let Some(s) = summary {
+                let (mid, ci) = (s.completion_restricted_s, s.completion_restricted_ci95_s);
+                let x = x + mean_dx;
+                chart.draw_series([ErrorBar::new_vertical(
+                    x,
+                    mid - ci,
+                    mid,
+                    (mid + ci).min(t_max),
+                    BLACK.stroke_width(1),
+                    6,
+                )])?;
+                chart.draw_series([marker((x, mid), MARKER_PX, style)])?;
             }
         }
         Ok(())
     }
 }
 
-/// Reward and failure rate of every row against its runtime per call (log
-/// x), each with its 95 % interval: what quality a planner buys with its
-/// compute. Rows of one planner (`mcts`, `mcts:iterations=25`, …) share a
-/// colour and are labelled by their settings.
-pub(super) struct ComputeChart(pub Vec<ComputePoint>);
-
-impl Chart for ComputeChart {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let (left, right) = root.split_horizontally(root.dim_in_pixel().0 / 2);
-        self.panel(
-            &left,
-            "Reward against runtime per call (± 95 % CI)",
-            "reward",
-            f64::NEG_INFINITY,
-            |c| {
-                (
-                    c.reward_mean - c.reward_ci95,
-                    c.reward_mean,
-                    c.reward_mean + c.reward_ci95,
-                )
-            },
-        )?;
-        self.panel(
-            &right,
-            "Failures against runtime per call (95 % Wilson interval)",
-            "failure %",
-            0.0,
-            |c| (c.failure_low_pct, c.failure_pct, c.failure_high_pct),
-        )
+/// A box of `times` at `x`, half-width `w`: quartiles, median (black),
+/// whiskers to the range; nothing for no times.
+fn draw_box<DB: DrawingBackend>(
+    chart: &mut Axes<'_, DB>,
+    x: f64,
+    w: f64,
+    times: &[f64],
+    color: RGBColor,
+) -> DrawResult<DB> {
+    if times.is_empty() {
+        return Ok(());
     }
-}
-
-impl ComputeChart {
-    fn panel<DB: DrawingBackend>(
-        &self,
-        area: &DrawingArea<DB, Shift>,
-        caption: &str,
-        y_desc: &str,
-        y_floor: f64,
-        value: fn(&ComputePoint) -> (f64, f64, f64),
-    ) -> DrawResult<DB> {
-        let points = &self.0;
-        let runtimes = points.iter().map(|c| c.runtime_mean_s.max(RUNTIME_FLOOR_S));
-        let (x_lo, x_hi) = runtimes.fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
-            (lo.min(x), hi.max(x))
-        });
-        let (y_lo, y_hi) = points
-            .iter()
-            .map(value)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (l, _, h)| {
-                (lo.min(l), hi.max(h))
-            });
-        let (x_lo, x_hi) = if x_lo <= x_hi {
-            (x_lo / 2.0, x_hi * 3.0)
-        } else {
-            (1e-6, 1.0)
-        };
-        let pad = ((y_hi - y_lo) * 0.08).max(0.5);
-        let y = if y_lo <= y_hi {
-            (y_lo - pad).max(y_floor)..(y_hi + pad)
-        } else {
-            0.0..1.0
-        };
-        let mut chart = ChartBuilder::on(area)
-            .caption(caption, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
-            .build_cartesian_2d((x_lo..x_hi).log_scale(), y)?;
-        chart
-            .configure_mesh()
-            .x_desc("runtime per recommender call, s (log)")
-            .y_desc(y_desc)
-            .x_label_formatter(&|x: &f64| format!("{x:.0e}"))
-            .draw()?;
-        let mut bases: Vec<&str> = Vec::new();
-        for c in points {
-            let base = planner_of(&c.planner);
-            if !bases.contains(&base) {
-                bases.push(base);
-            }
-            let color =
-                PALETTE[bases.iter().position(|b| *b == base).expect("pushed") % PALETTE.len()];
-            let x = c.runtime_mean_s.max(RUNTIME_FLOOR_S);
-            let (lo, mid, hi) = value(c);
-            chart.draw_series(std::iter::once(ErrorBar::new_vertical(
-                x,
-                lo,
-                mid,
-                hi,
-                color.filled(),
-                8,
-            )))?;
-            chart.draw_series(std::iter::once(Circle::new((x, mid), 4, color.filled())))?;
-            let text = c
-                .planner
-                .split_once(':')
-                .map_or(c.planner.as_str(), |(_, s)| s);
-            chart.draw_series(std::iter::once(Text::new(
-                text.to_string(),
-                (x * 1.08, mid),
-                ("sans-serif", 12).into_font().color(&color),
-            )))?;
-        }
-        // One legend entry per planner, however many rows it has.
-        for (k, base) in bases.iter().enumerate() {
-            let color = PALETTE[k % PALETTE.len()];
-            chart
-                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
-                .label(*base)
-                .legend(legend_box(color));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-    }
+    let q = |f| quantile(times, f);
+    chart.draw_series([PathElement::new(
+        vec![(x, q(0.0)), (x, q(1.0))],
+        color.stroke_width(1),
+    )])?;
+    let quartiles = [(x - w, q(0.25)), (x + w, q(0.75))];
+    chart.draw_series([Rectangle::new(quartiles, color.mix(BOX_OPACITY).filled())])?;
+    chart.draw_series([Rectangle::new(quartiles, color.stroke_width(1))])?;
+    chart.draw_series([PathElement::new(
+        vec![(x - w, q(0.5)), (x + w, q(0.5))],
+        BLACK.stroke_width(2),
+    )])?;
+    Ok(())
 }

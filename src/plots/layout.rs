@@ -1,0 +1,63 @@
+//! What every sweep chart shares: the title band, text and mark sizes,
+//! the mesh's light lines and tick labels.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+/// Text sizes, px: titles, axis descriptions and legends.
+pub(super) const TITLE_PX: u32 = 22;
+/// The smallest a title shrinks to on a narrow chart, and the room left beside it, px.
+const MIN_TITLE_PX: u32 = 13;
+const TITLE_MARGIN_PX: u32 = 20;
+pub(super) const LABEL_PX: u32 = 15;
+pub(super) const LEGEND_PX: u32 = 14;
+/// Radius of a row's marker, px.
+pub(super) const MARKER_PX: u32 = 5;
+/// Half-size of the paper's ×, px.
+pub(super) const CROSS_PX: i32 = 6;
+/// The neutral grey of legend entries that explain a mark rather than a row.
+pub(super) const EXPLAIN: RGBColor = RGBColor(110, 110, 110);
+
+/// Opacity of the mesh's light lines: there to read values by, not to be seen.
+pub(super) const LIGHT_MESH: f64 = 0.04;
+
+/// A tick of a linear axis: whole numbers without decimals, others with one.
+pub(super) fn tick(x: &f64) -> String {
+    if (x - x.round()).abs() < 1e-9 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.1}")
+    }
+}
+
+/// Height of the title band atop a chart, px.
+pub(super) const TITLE_AREA_PX: u32 = 40;
+
+/// Fills `root` white and writes the chart's title, centred over the
+/// whole figure, in a band of [`TITLE_AREA_PX`]; the rest of `root` below it.
+pub(super) fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    caption: &str,
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let (top, rest) = root.split_vertically(TITLE_AREA_PX);
+    let (w, h) = top.dim_in_pixel();
+    // A long title on a narrow chart takes a smaller font rather than being cut.
+    let fits = |px: u32| {
+        ("sans-serif", px)
+            .into_font()
+            .box_size(caption)
+            .is_ok_and(|(tw, _)| tw + TITLE_MARGIN_PX <= w)
+    };
+    let px = (MIN_TITLE_PX..=TITLE_PX)
+        .rev()
+        .find(|&px| fits(px))
+        .unwrap_or(MIN_TITLE_PX);
+    let font = ("sans-serif", px)
+        .into_font()
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Center, VPos::Center));
+    top.draw(&Text::new(caption, (w as i32 / 2, h as i32 / 2), font))?;
+    Ok(rest)
+}
