@@ -10,7 +10,7 @@ use crate::control;
 use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{self, Provenance};
-use crate::publish::{self, Drawings};
+use crate::publish::{self, Drawings, DrawnRows};
 use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
 use crate::{generator, mapfile, verify};
@@ -110,6 +110,10 @@ pub struct TableArgs {
     /// planners (table, intervals, paired differences, charts), not rerun.
     #[arg(long, value_delimiter = ',', value_name = "DIR")]
     pub include: Vec<PathBuf>,
+    /// Rows whose map-0 episodes are drawn (trajectory figures, GIFs):
+    /// `plain` the rows without settings (not `mcts:iterations=25`), `all`, or `none`.
+    #[arg(long, value_enum, default_value_t = DrawnRows::Plain)]
+    pub drawings: DrawnRows,
 }
 
 #[derive(Debug, Args)]
@@ -124,6 +128,10 @@ pub struct MergeArgs {
     /// planners/ as built into the binary).
     #[arg(long)]
     pub planners_dir: Option<PathBuf>,
+    /// Rows whose map-0 episodes are drawn (trajectory figures, GIFs):
+    /// `plain` the rows without settings (not `mcts:iterations=25`), `all`, or `none`.
+    #[arg(long, value_enum, default_value_t = DrawnRows::Plain)]
+    pub drawings: DrawnRows,
 }
 
 #[derive(Debug, Args)]
@@ -331,7 +339,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         }
         records.extend(included);
     }
-    publish::write_report(&args.out, &report, &records, &files)?;
+    publish::write_report(&args.out, &report, &records, &files, args.drawings)?;
     println!("{}", std::fs::read_to_string(table_path)?);
     Ok(())
 }
@@ -363,7 +371,7 @@ fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let writer = WriterLock::acquire(&args.out, &command_line())?;
     let (manifest, records) = sweep::merge(&args.shards, &args.out, &writer)?;
     let files = manifest.planner_files(args.planners_dir.as_deref())?;
-    publish::write_report(&args.out, &manifest, &records, &files)?;
+    publish::write_report(&args.out, &manifest, &records, &files, args.drawings)?;
     println!(
         "{}",
         std::fs::read_to_string(args.out.join(publish::TABLE))?

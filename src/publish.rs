@@ -1,6 +1,6 @@
 //! What a finished sweep leaves in its folder besides the rows: the
 //! summary, the table and the figures, with traced reruns of map 0 for the
-//! trajectory figures and animations.
+//! trajectory figures and animations of the rows [`DrawnRows`] picks.
 
 use std::path::Path;
 
@@ -24,6 +24,32 @@ pub const PLOTS: &str = "plots";
 pub struct Drawings<'a> {
     pub figure: Option<&'a Path>,
     pub animation: Option<&'a Path>,
+}
+
+/// Which rows of a sweep get trajectory figures and animations of map 0:
+/// a study of many variants of one planner would otherwise fill its
+/// folder with drawings nobody needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum DrawnRows {
+    /// Rows without settings: the shipped planners and policy files
+    /// (`mcts`, `greedy`, `mine`), not `mcts:iterations=25`.
+    #[default]
+    Plain,
+    /// Every row, variants included.
+    All,
+    /// No row: the charts only.
+    None,
+}
+
+impl DrawnRows {
+    /// Whether row `row` is drawn.
+    pub fn includes(self, row: &str) -> bool {
+        match self {
+            Self::Plain => planners::planner_of(row) == row,
+            Self::All => true,
+            Self::None => false,
+        }
+    }
 }
 
 /// Runs `planner` on `scene` with the MPC, tracing it, and draws it.
@@ -65,14 +91,15 @@ pub fn draw_episode(
 }
 
 /// Writes summary.csv, table.md and the figures of a finished sweep: the
-/// sweep charts, the trajectory of map 0 of every obstacle count and
-/// planner (as in the paper's figures), and an animation of map 0 of the
-/// highest obstacle count per planner (of those it can rerun).
+/// sweep charts, and for the rows `drawn` picks (of those it can rerun)
+/// the trajectory of map 0 of every obstacle count (as in the paper's
+/// figures) and an animation of map 0 of the highest obstacle count.
 pub fn write_report(
     dir: &Path,
     manifest: &SweepManifest,
     records: &[EpisodeRecord],
     files: &PlannerFiles,
+    drawn: DrawnRows,
 ) -> anyhow::Result<()> {
     let summaries = report::summarize(manifest, records);
     report::write_summary(&dir.join(SUMMARY), &summaries)?;
@@ -89,7 +116,7 @@ pub fn write_report(
         let table = report::team_table_markdown(manifest, records, flat, &provenance);
         write_atomic(&dir.join(TABLE), table.as_bytes())?;
         plots::sweep_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?;
-        return draw_team_episodes(&plots_dir, manifest, files);
+        return draw_team_episodes(&plots_dir, manifest, files, drawn);
     }
     write_atomic(
         &dir.join(TABLE),
@@ -99,13 +126,13 @@ pub fn write_report(
     let counts = &manifest.obstacle_counts;
     let animated = counts.iter().max().copied();
     let figures = counts.iter().map(|&n| (1, n, animated == Some(n)));
-    draw_map0(&plots_dir, manifest, files, figures, |p, _, n| {
+    draw_map0(&plots_dir, manifest, files, drawn, figures, |p, _, n| {
         format!("{p}_n{n}_map0")
     })
 }
 
-/// Reruns map 0 of every planner that can be rerun (rows included from
-/// elsewhere have no planner here) for each (team size, obstacle count,
+/// Reruns map 0 of every planner of `drawn` that can be rerun (rows
+/// included from elsewhere have no planner here) for each (team size, obstacle count,
 /// animated) of `which`, drawing its end (`trajectory_NAME.png`) and, where
 /// asked, its animation (`episode_NAME.gif`), NAME from `name(planner,
 /// robots, obstacles)`.
@@ -113,6 +140,7 @@ fn draw_map0(
     plots_dir: &Path,
     manifest: &SweepManifest,
     files: &PlannerFiles,
+    drawn: DrawnRows,
     which: impl Iterator<Item = (usize, usize, bool)>,
     name: impl Fn(&str, usize, usize) -> String,
 ) -> anyhow::Result<()> {
@@ -120,7 +148,11 @@ fn draw_map0(
     for (robots, n, animated) in which {
         let single = generator::generate(&s.experiment, s.seed, n, 0)?;
         let scene = generator::place_team(&s.experiment, single, robots)?;
-        for p in manifest.planners.iter().filter(|p| files.knows(p)) {
+        let rows = manifest
+            .planners
+            .iter()
+            .filter(|p| files.knows(p) && drawn.includes(p));
+        for p in rows {
             let stem = name(p, robots, n);
             let figure = plots_dir.join(format!("trajectory_{stem}.png"));
             let animation = plots_dir.join(format!("episode_{stem}.gif"));
@@ -141,13 +173,14 @@ fn draw_team_episodes(
     plots_dir: &Path,
     manifest: &SweepManifest,
     files: &PlannerFiles,
+    drawn: DrawnRows,
 ) -> anyhow::Result<()> {
     let Some(&n) = manifest.obstacle_counts.iter().max() else {
         return Ok(());
     };
     let largest = manifest.robots.iter().max().copied();
     let figures = manifest.robots.iter().map(|&k| (k, n, largest == Some(k)));
-    draw_map0(plots_dir, manifest, files, figures, |p, k, n| {
+    draw_map0(plots_dir, manifest, files, drawn, figures, |p, k, n| {
         format!("{p}_r{k}_n{n}_map0")
     })
 }
