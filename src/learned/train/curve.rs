@@ -129,7 +129,15 @@ fn draw_cloning_losses(
     chart
         .configure_mesh()
         .x_desc("epoch")
-        .y_desc("loss")
+        .y_desc("loss (no unit; BCE in nats)")
+        // Epochs are whole: a tick between two is left blank, not rounded to a repeat.
+        .x_label_formatter(&|x| {
+            if (x - x.round()).abs() < 1e-9 {
+                format!("{x:.0}")
+            } else {
+                String::new()
+            }
+        })
         .draw()?;
     for (name, color, f) in [
         (
@@ -190,7 +198,8 @@ fn draw_rewards(
     chart
         .configure_mesh()
         .x_desc("policy steps (expert demonstrations included)")
-        .y_desc("episode reward")
+        .y_desc("episode reward (no unit)")
+        .x_label_formatter(&|x| crate::plots::short_count(*x))
         .draw()?;
     chart
         .draw_series(LineSeries::new(
