@@ -158,23 +158,24 @@ fn paper_mean(row: &PublishedRow, value: fn(&PublishedRow, usize) -> f64) -> f64
 /// size) with a numeric VALUE, at least two of one KEY, whose runtimes
 /// grow with VALUE; with the planner's own row of that team size.
 fn budget_lines(data: &SweepData<'_>, points: &[ComputePoint]) -> Vec<BudgetLine> {
-    // (family, team, key) → (value, point index)
-    let mut groups: Vec<((&str, Option<usize>, &str), Vec<(f64, usize)>)> = Vec::new();
+    // (family, team, key) → (value, its text, point index)
+    type Members<'p> = Vec<(f64, &'p str, usize)>;
+    let mut groups: Vec<((&str, Option<usize>, &str), Members<'_>)> = Vec::new();
     for (i, c) in points.iter().enumerate() {
         let (base, team) = split_team(&c.planner);
         let Some((family, setting)) = base.split_once(':') else {
             continue;
         };
-        let Some((key, value)) = setting.split_once('=') else {
+        let Some((key, text)) = setting.split_once('=') else {
             continue;
         };
-        let Ok(value) = value.parse::<f64>() else {
+        let Ok(value) = text.parse::<f64>() else {
             continue;
         };
         let id = (family, team, key);
         match groups.iter_mut().find(|(g, _)| *g == id) {
-            Some((_, members)) => members.push((value, i)),
-            None => groups.push((id, vec![(value, i)])),
+            Some((_, members)) => members.push((value, text, i)),
+            None => groups.push((id, vec![(value, text, i)])),
         }
     }
     groups
@@ -184,7 +185,7 @@ fn budget_lines(data: &SweepData<'_>, points: &[ComputePoint]) -> Vec<BudgetLine
             let runtime = |i: usize| points[i].runtime_mean_s;
             let grows = members
                 .windows(2)
-                .all(|w| runtime(w[1].1) >= runtime(w[0].1) * (1.0 - BUDGET_NOISE));
+                .all(|w| runtime(w[1].2) >= runtime(w[0].2) * (1.0 - BUDGET_NOISE));
             if members.len() < 2 || !grows {
                 return None;
             }
@@ -194,11 +195,7 @@ fn budget_lines(data: &SweepData<'_>, points: &[ComputePoint]) -> Vec<BudgetLine
             });
             let mut line: Vec<(usize, String)> = members
                 .iter()
-                .map(|&(_, i)| {
-                    let value = points[i].planner.split_once('=').map_or("", |(_, v)| v);
-                    let value = split_team(value).0;
-                    (i, value.to_string())
-                })
+                .map(|&(_, text, i)| (i, text.to_string()))
                 .chain(own.map(|i| (i, points[i].planner.clone())))
                 .collect();
             line.sort_by(|a, b| runtime(a.0).total_cmp(&runtime(b.0)));

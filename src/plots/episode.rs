@@ -9,10 +9,10 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::gif::GifWriter;
 use super::glyph::{arrowhead, marker, paper_cross};
+use super::layout::titled_in;
 use super::legend::{Glyph, Legend};
 use super::style::{Dash, RowStyle, Shape};
 use super::{draw_on, register_font, write_png_and_svg, Axes, Chart, DrawResult};
@@ -51,6 +51,12 @@ const DISC_POINTS: usize = 24;
 const ARROW_EVERY_M: f64 = 2.5;
 /// Darkest grey of an uncertain cell (entropy 1 bit), as a share of white.
 const ENTROPY_SHADE: f64 = 0.6;
+/// Log-odds of the legend's cells: "uncertain" (p = 0.5) and "likely
+/// target" (p ≈ 0.99, a target seen a few times).
+const UNCERTAIN_LOGODDS: f64 = 0.0;
+const LIKELY_TARGET_LOGODDS: f64 = 4.6;
+/// Opacity of a robot's disc.
+const DISC_OPACITY: f64 = 0.6;
 
 /// Radii and sizes of the marks, px, at the figure's scale.
 #[derive(Clone, Copy)]
@@ -64,6 +70,8 @@ struct Scale {
     reference_px: u32,
     arrow_px: f64,
     target_px: i32,
+    /// Short legend labels, for the small frames.
+    compact: bool,
 }
 
 const FIGURE_SCALE: Scale = Scale {
@@ -76,6 +84,7 @@ const FIGURE_SCALE: Scale = Scale {
     reference_px: 7,
     arrow_px: 10.0,
     target_px: 6,
+    compact: false,
 };
 
 const FRAME_SCALE: Scale = Scale {
@@ -88,6 +97,7 @@ const FRAME_SCALE: Scale = Scale {
     reference_px: 6,
     arrow_px: 8.0,
     target_px: 5,
+    compact: true,
 };
 
 /// Height of the title band, over the title's text size.
@@ -127,39 +137,61 @@ struct EpisodeChart<'a> {
     view: EpisodeView<'a>,
     scale: Scale,
     legend: Legend,
-    /// Side of the square map area, px (the figure's height below the title).
-    height_px: u32,
+    /// Width and height of the picture, px.
+    size: (u32, u32),
 }
 
 impl<'a> EpisodeChart<'a> {
-    fn new(
-        scene: &'a Scene,
-        radius_m: f64,
-        view: EpisodeView<'a>,
-        scale: Scale,
-        height_px: u32,
-    ) -> Self {
+    /// An episode figure: a map of `map_px` square, the legend beside it.
+    fn figure(scene: &'a Scene, radius_m: f64, view: EpisodeView<'a>, map_px: u32) -> Self {
+        let scale = FIGURE_SCALE;
         let legend = legend(&view, scale);
+        let size = (
+            map_px + legend.width_px(map_px),
+            map_px + title_band_px(scale),
+        );
         Self {
             scene,
             radius_m,
             view,
             scale,
             legend,
-            height_px,
+            size,
         }
     }
 
-    fn title_band_px(&self) -> u32 {
-        (self.scale.title_px as f64 * TITLE_BAND_EM) as u32
+    /// An animation frame of [`ANIMATION_SIZE`]: the map as large as the
+    /// legend beside it leaves room for.
+    fn frame(scene: &'a Scene, radius_m: f64, view: EpisodeView<'a>) -> Self {
+        let scale = FRAME_SCALE;
+        Self {
+            scene,
+            radius_m,
+            legend: legend(&view, scale),
+            view,
+            scale,
+            size: ANIMATION_SIZE,
+        }
     }
+}
+
+/// Height of the title band at `scale`, px.
+fn title_band_px(scale: Scale) -> u32 {
+    (scale.title_px as f64 * TITLE_BAND_EM) as u32
 }
 
 /// The legend of an episode: a line per robot in its colour, then what
 /// each mark means (in the robot's colour for a single robot, in grey
-/// where every robot draws it in its own).
+/// where every robot draws it in its own); short labels where compact.
 fn legend(view: &EpisodeView<'_>, scale: Scale) -> Legend {
     let mut legend = Legend::new(scale.legend_px);
+    let text = |long: &'static str, short: &'static str| {
+        if scale.compact {
+            short
+        } else {
+            long
+        }
+    };
     let team = view.robots.len() > 1;
     let own = if team { EACH_ROBOT } else { robot_color(0) };
     if team {
@@ -177,34 +209,61 @@ fn legend(view: &EpisodeView<'_>, scale: Scale) -> Legend {
             ..RowStyle::neutral(own)
         })
     };
-    legend.push("path, direction of travel", Glyph::Arrow(own));
+    legend.push(text("path, direction of travel", "path"), Glyph::Arrow(own));
     legend.push("start", mark(Shape::Square, true));
-    legend.push("recommended viewpoints", mark(Shape::Circle, false));
+    if view.now.is_none() {
+        legend.push("end", mark(Shape::Circle, true));
+    }
+    legend.push(
+        text("recommended viewpoints", "viewpoints"),
+        mark(Shape::Circle, false),
+    );
     if view.now.is_some() {
-        legend.push("current reference", mark(Shape::Diamond, false));
+        legend.push(
+            text("current reference", "reference"),
+            mark(Shape::Diamond, false),
+        );
         legend.push("MPC plan", mark(Shape::Circle, true));
-        legend.push("robot and heading", Glyph::Swatch(own, 0.6));
-        legend.push("cells seen this step", Glyph::Swatch(SEEN_COLOR, 1.0));
+        legend.push(
+            text("robot and heading", "robot"),
+            Glyph::Swatch(own, DISC_OPACITY),
+        );
+        legend.push(
+            text("cells seen this step", "seen now"),
+            Glyph::Swatch(SEEN_COLOR, 1.0),
+        );
     }
     legend.push("targets", Glyph::Cross(TARGET_COLOR));
     if view.belief.is_some() {
-        legend.push("belief:", Glyph::Heading);
+        if !scale.compact {
+            legend.push("belief:", Glyph::Heading);
+        }
         legend.push(
-            "uncertain (grey)",
-            Glyph::Swatch(RGBColor(102, 102, 102), 1.0),
+            text("uncertain (grey)", "uncertain"),
+            Glyph::Swatch(belief_color(UNCERTAIN_LOGODDS), 1.0),
         );
         legend.push(
-            "likely target (red)",
-            Glyph::Swatch(RGBColor(255, 51, 51), 1.0),
+            text("likely target (red)", "likely target"),
+            Glyph::Swatch(belief_color(LIKELY_TARGET_LOGODDS), 1.0),
         );
     }
     legend
 }
 
+/// A belief cell's colour at log-odds `l`: grey as dark as its entropy,
+/// tinted red where a target is likely.
+fn belief_color(l: f64) -> RGBColor {
+    let shade = (255.0 * (1.0 - ENTROPY_SHADE * entropy_bits(l))) as u8;
+    if probability(l) > 0.5 {
+        RGBColor(255, shade / 2, shade / 2)
+    } else {
+        RGBColor(shade, shade, shade)
+    }
+}
+
 impl Chart for EpisodeChart<'_> {
     fn size(&self) -> (u32, u32) {
-        let map = self.height_px;
-        (map + self.legend.width_px(map), map + self.title_band_px())
+        self.size
     }
 
     /// The belief (entropy as grey, likely targets tinted red), obstacles,
@@ -213,19 +272,13 @@ impl Chart for EpisodeChart<'_> {
     /// seen at that step, the MPC's planned positions, the current
     /// references and the robot discs with their headings.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let (top, rest) = root.split_vertically(self.title_band_px());
-        let (w, h) = top.dim_in_pixel();
-        top.draw(&Text::new(
+        let rest = titled_in(
+            root,
             self.view.title,
-            (w as i32 / 2, h as i32 / 2),
-            ("sans-serif", self.scale.title_px)
-                .into_font()
-                .color(&BLACK)
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-        ))?;
-        let (map, panel) = rest.split_horizontally(rest.dim_in_pixel().1);
-        self.legend.draw(&panel)?;
+            title_band_px(self.scale),
+            self.scale.title_px,
+        )?;
+        let map = self.map_beside_legend(&rest)?;
         let half = self.scene.world.half_size();
         let label = ("sans-serif", self.scale.label_px);
         let mut chart = ChartBuilder::on(&map)
@@ -255,6 +308,27 @@ impl Chart for EpisodeChart<'_> {
 }
 
 impl EpisodeChart<'_> {
+    /// Draws the legend where it leaves the larger square for the map, at
+    /// the right of `area` or in columns below it, and returns the map's square.
+    fn map_beside_legend<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+    ) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+        let (w, h) = area.dim_in_pixel();
+        let right = h.min(w.saturating_sub(self.legend.width_px(h)));
+        let below = w.min(h.saturating_sub(self.legend.height_px(w)));
+        if below > right {
+            let (top, strip) = area.split_vertically(below);
+            self.legend.draw(&strip)?;
+            let (_, map) = top.split_horizontally((w - below) / 2);
+            Ok(map.split_horizontally(below).0)
+        } else {
+            let (map, panel) = area.split_horizontally(right);
+            self.legend.draw(&panel)?;
+            Ok(map.split_vertically(right).0)
+        }
+    }
+
     /// The belief's cells, and in a frame the cells seen at that step.
     fn draw_cells<DB: DrawingBackend>(&self, chart: &mut Axes<'_, DB>) -> DrawResult<DB> {
         let (scene, view) = (self.scene, &self.view);
@@ -265,14 +339,7 @@ impl EpisodeChart<'_> {
         };
         if let Some(belief) = view.belief {
             chart.draw_series((0..lattice.cells()).map(|c| {
-                let l = belief.logodds()[c];
-                let shade = (255.0 * (1.0 - ENTROPY_SHADE * entropy_bits(l))) as u8;
-                let color = if probability(l) > 0.5 {
-                    RGBColor(255, shade / 2, shade / 2)
-                } else {
-                    RGBColor(shade, shade, shade)
-                };
-                Rectangle::new(cell_rect(c), color.filled())
+                Rectangle::new(cell_rect(c), belief_color(belief.logodds()[c]).filled())
             }))?;
         }
         if let Some(frame) = view.now {
@@ -287,7 +354,7 @@ impl EpisodeChart<'_> {
     }
 
     /// Obstacles, each robot's path with arrowheads, its recommended
-    /// viewpoints and its start, and the targets.
+    /// viewpoints, its start and (at the episode's end) its end, and the targets.
     fn draw_trajectory<DB: DrawingBackend>(&self, chart: &mut Axes<'_, DB>) -> DrawResult<DB> {
         let (scene, view, scale) = (self.scene, &self.view, self.scale);
         let h = scene.world.half_size();
@@ -333,6 +400,16 @@ impl EpisodeChart<'_> {
             };
             chart.draw_series([marker((s.position.x, s.position.y), scale.start_px, start)])?;
         }
+        // A figure of the episode's end marks where each path ends; a
+        // frame has the robot's disc there.
+        if view.now.is_none() {
+            for (r, (path, _)) in view.robots.iter().enumerate() {
+                if let Some(end) = path.last() {
+                    let style = RowStyle::neutral(robot_color(r));
+                    chart.draw_series([marker((end.x, end.y), scale.start_px, style)])?;
+                }
+            }
+        }
         chart.draw_series(
             scene
                 .targets
@@ -372,7 +449,7 @@ impl EpisodeChart<'_> {
                 (p.x + radius_m * a.cos(), p.y + radius_m * a.sin())
             })
             .collect();
-        chart.draw_series([Polygon::new(disc, color.mix(0.6).filled())])?;
+        chart.draw_series([Polygon::new(disc, color.mix(DISC_OPACITY).filled())])?;
         let ahead = p + radius_m * Vec2::new(frame.state.heading.cos(), frame.state.heading.sin());
         chart.draw_series([PathElement::new(
             vec![(p.x, p.y), (ahead.x, ahead.y)],
@@ -423,18 +500,12 @@ pub fn episode_figure(
             .collect(),
         now: None,
     };
-    let chart = EpisodeChart::new(
-        scene,
-        robot.radius_m,
-        view,
-        FIGURE_SCALE,
-        EPISODE_FIGURE_MAP_PX,
-    );
+    let chart = EpisodeChart::figure(scene, robot.radius_m, view, EPISODE_FIGURE_MAP_PX);
     write_png_and_svg(stem, &chart)
 }
 
 /// Size of an animation frame, px: the map square at the left, the legend at its right.
-pub const ANIMATION_SIZE: (u32, u32) = (680, 480);
+pub const ANIMATION_SIZE: (u32, u32) = (480, 480);
 /// Display time of one frame, ms: a policy step (0.5 s) in 0.1 s.
 const ANIMATION_FRAME_MS: u32 = 100;
 
@@ -508,14 +579,7 @@ fn draw_frame(
         ),
         now,
     };
-    let title_band = (FRAME_SCALE.title_px as f64 * TITLE_BAND_EM) as u32;
-    let chart = EpisodeChart::new(
-        scene,
-        robot.radius_m,
-        view,
-        FRAME_SCALE,
-        ANIMATION_SIZE.1 - title_band,
-    );
+    let chart = EpisodeChart::frame(scene, robot.radius_m, view);
     let root = BitMapBackend::with_buffer(pixels, ANIMATION_SIZE).into_drawing_area();
     draw_on(root, &chart, path)
 }

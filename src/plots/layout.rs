@@ -40,8 +40,18 @@ pub(super) fn titled<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     caption: &str,
 ) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    titled_in(root, caption, TITLE_AREA_PX, TITLE_PX)
+}
+
+/// [`titled`] in a band of `band_px` with text of at most `max_px`.
+pub(super) fn titled_in<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    caption: &str,
+    band_px: u32,
+    max_px: u32,
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
-    let (top, rest) = root.split_vertically(TITLE_AREA_PX);
+    let (top, rest) = root.split_vertically(band_px);
     let (w, h) = top.dim_in_pixel();
     // A long title on a narrow chart takes a smaller font rather than being cut.
     let fits = |px: u32| {
@@ -50,10 +60,11 @@ pub(super) fn titled<DB: DrawingBackend>(
             .box_size(caption)
             .is_ok_and(|(tw, _)| tw + TITLE_MARGIN_PX <= w)
     };
-    let px = (MIN_TITLE_PX..=TITLE_PX)
+    let smallest = MIN_TITLE_PX.min(max_px);
+    let px = (smallest..=max_px)
         .rev()
         .find(|&px| fits(px))
-        .unwrap_or(MIN_TITLE_PX);
+        .unwrap_or(smallest);
     let font = ("sans-serif", px)
         .into_font()
         .color(&BLACK)

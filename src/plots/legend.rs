@@ -114,6 +114,17 @@ impl Legend {
         self.columns(height_px) as u32 * self.column_px() + 2 * PAD_PX
     }
 
+    /// Height of a strip `width_px` wide that holds the legend in as many
+    /// columns as fit, px.
+    pub fn height_px(&self, width_px: u32) -> u32 {
+        if self.entries.is_empty() {
+            return 0;
+        }
+        let columns = (width_px.saturating_sub(2 * PAD_PX) / self.column_px()).max(1) as usize;
+        let rows = self.entries.len().div_ceil(columns) as u32;
+        rows * self.line_px() + 2 * PAD_PX
+    }
+
     /// Splits `area` into the plot area and, at its right, the legend's
     /// panel, and draws the legend there.
     pub fn beside<DB: DrawingBackend>(
