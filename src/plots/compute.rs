@@ -13,7 +13,7 @@ use super::glyph::{marker, paper_cross};
 use super::layout::{tick, titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX};
 use super::legend::{Glyph, Legend};
 use super::style::{split_team, Dash, RowStyle};
-use super::sweep::{paper, SweepData};
+use super::sweep::{paper, SweepData, PAPER_COUNTS};
 use super::{Chart, DrawResult};
 use crate::report::{ComputePoint, PublishedRow, PUBLISHED};
 
@@ -30,6 +30,11 @@ const RUNTIME_FLOOR_S: f64 = 1e-7;
 const BUDGET_NOISE: f64 = 0.1;
 /// Text size of the labels at the points, px.
 const POINT_LABEL_PX: u32 = 12;
+/// Width of an error bar's caps, px.
+const CAP_PX: u32 = 8;
+/// Padding of a panel's y range: a share of its span, at least this much.
+const Y_PAD_SHARE: f64 = 0.08;
+const Y_MIN_PAD: f64 = 0.5;
 /// Share of black mixed into a label's colour, so light shades stay legible.
 const LABEL_DARKENING: f64 = 0.25;
 
@@ -150,8 +155,7 @@ fn paper_rows(data: &SweepData<'_>) -> Vec<&'static PublishedRow> {
 
 /// The paper's mean over its three obstacle counts.
 fn paper_mean(row: &PublishedRow, value: fn(&PublishedRow, usize) -> f64) -> f64 {
-    const COUNTS: usize = 3;
-    (0..COUNTS).map(|i| value(row, i)).sum::<f64>() / COUNTS as f64
+    (0..PAPER_COUNTS).map(|i| value(row, i)).sum::<f64>() / PAPER_COUNTS as f64
 }
 
 /// The budget lines among `points`: rows `PLANNER:KEY=VALUE` (of one team
@@ -269,8 +273,8 @@ impl ComputeChart<'_> {
                     [lo, hi]
                 })
                 .chain(papers.iter().map(|p| paper_mean(p, panel.theirs))),
-            0.08,
-            0.5,
+            Y_PAD_SHARE,
+            Y_MIN_PAD,
             panel.floor,
             0.0..1.0,
         );
@@ -316,7 +320,7 @@ impl ComputeChart<'_> {
                 mid,
                 hi,
                 style.color.stroke_width(1),
-                8,
+                CAP_PX,
             )])?;
             chart.draw_series([marker((x, mid), MARKER_PX, style)])?;
             let on_line = self
@@ -376,11 +380,13 @@ fn place_labels<DB: DrawingBackend>(
         .map(|l| (l.at.0 - r, l.at.1 - r, l.at.0 + r, l.at.1 + r))
         .collect();
     for label in labels {
-        let (w, h) = font
-            .box_size(&label.text)
-            .map_or((label.text.len() as i32 * 7, 14), |(w, h)| {
-                (w as i32, h as i32)
-            });
+        let (w, h) = font.box_size(&label.text).map_or(
+            (
+                label.text.len() as i32 * POINT_LABEL_PX as i32 * 3 / 5,
+                POINT_LABEL_PX as i32 + 2,
+            ),
+            |(w, h)| (w as i32, h as i32),
+        );
         let candidates = [
             (r, -h / 2),
             (-r - w, -h / 2),

@@ -29,6 +29,13 @@ const MARKER_EVERY: usize = 12;
 const PANEL_PX: (u32, u32) = (600, 540);
 /// The time axis ends at the last episode's end rounded up to this, s.
 const TIME_STEP_S: f64 = 10.0;
+/// Dash and gap of the coverage levels' lines, px.
+const LEVEL_DASH_PX: (u32, u32) = (6, 4);
+const LEVEL_DASH: Dash = Dash::Dashed(LEVEL_DASH_PX.0, LEVEL_DASH_PX.1);
+/// Offset of a level's label from the right end of its line, px.
+const LEVEL_LABEL_OFFSET_PX: (i32, i32) = (-4, 2);
+/// Top of the coverage axis, %: a little above 100 so that a full line shows.
+const TOP_PCT: f64 = 101.0;
 /// Coverage samples are per mille.
 const PER_MILLE_TO_PCT: f64 = 0.1;
 
@@ -105,10 +112,7 @@ impl<'a> CoverageChart<'a> {
             format!("{:.0}–{:.0} % of episodes", 100.0 * BAND.0, 100.0 * BAND.1),
             Glyph::Swatch(EXPLAIN, 3.0 * BAND_OPACITY),
         );
-        legend.push(
-            "coverage levels",
-            Glyph::Line(EXPLAIN, 1, Dash::Dashed(6, 4)),
-        );
+        legend.push("coverage levels", Glyph::Line(EXPLAIN, 1, LEVEL_DASH));
         Self {
             data,
             panels,
@@ -179,7 +183,7 @@ impl CoverageChart<'_> {
             .margin(14)
             .x_label_area_size(45)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..self.horizon_s, 0.0..101.0)?;
+            .build_cartesian_2d(0.0..self.horizon_s, 0.0..TOP_PCT)?;
         chart
             .configure_mesh()
             .x_desc("simulated time, s")
@@ -215,14 +219,14 @@ impl CoverageChart<'_> {
             let y = 100.0 * level;
             chart.draw_series(DashedLineSeries::new(
                 [(0.0, y), (self.horizon_s, y)],
-                6,
-                4,
+                LEVEL_DASH_PX.0,
+                LEVEL_DASH_PX.1,
                 EXPLAIN.stroke_width(1),
             ))?;
             chart.draw_series([EmptyElement::at((self.horizon_s, y))
                 + Text::new(
                     format!("{y:.0} %"),
-                    (-4, 2),
+                    LEVEL_LABEL_OFFSET_PX,
                     ("sans-serif", LABEL_PX - 2)
                         .into_font()
                         .color(&EXPLAIN)

@@ -42,8 +42,13 @@ const GLYPH_EM: f64 = 2.2;
 const LINE_EM: f64 = 1.5;
 /// Padding around the entries and between columns, px.
 const PAD_PX: u32 = 10;
-/// Share of a glyph's width that a marker's radius takes.
+/// A marker's radius and an arrowhead's length over the font size.
 const MARKER_EM: f64 = 0.4;
+const ARROW_EM: f64 = 0.8;
+/// Share of the glyph column a glyph takes (the rest is the gap to its label).
+const GLYPH_SHARE: f64 = 0.8;
+/// Opacity of the legend's frame.
+const FRAME_OPACITY: f64 = 0.4;
 
 impl Legend {
     pub fn new(font_px: u32) -> Self {
@@ -152,7 +157,7 @@ impl Legend {
                 (0, PAD_PX as i32 / 2),
                 (width as i32, (height + PAD_PX / 2) as i32),
             ],
-            BLACK.mix(0.4).stroke_width(1),
+            BLACK.mix(FRAME_OPACITY).stroke_width(1),
         ))?;
         let text = self
             .font()
@@ -178,7 +183,7 @@ impl Legend {
         glyph: Glyph,
         (x, y): (i32, i32),
     ) -> DrawResult<DB> {
-        let w = (self.glyph_px() as f64 * 0.8) as i32;
+        let w = (self.glyph_px() as f64 * GLYPH_SHARE) as i32;
         let centre = (x + w / 2, y);
         let radius = (self.font_px as f64 * MARKER_EM).round() as u32;
         let half = (self.font_px / 2) as i32;
@@ -200,7 +205,7 @@ impl Legend {
             Glyph::Arrow(color) => {
                 draw_segment(panel, [(x, y), (x + w, y)], color, 2, Dash::Solid)?;
                 let tip = (x + w, y);
-                match arrowhead(tip, (1.0, 0.0), self.font_px as f64 * 0.8, color) {
+                match arrowhead(tip, (1.0, 0.0), self.font_px as f64 * ARROW_EM, color) {
                     Some(head) => panel.draw(&head),
                     None => Ok(()),
                 }

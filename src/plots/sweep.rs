@@ -135,7 +135,10 @@ impl SweepData<'_> {
         // Lines between the groups, so that a slot is read with its count.
         chart.draw_series((1..counts.len()).map(|i| {
             let x = i as f64 + 0.5;
-            PathElement::new(vec![(x, y_range.start), (x, y_range.end)], BLACK.mix(0.25))
+            PathElement::new(
+                vec![(x, y_range.start), (x, y_range.end)],
+                BLACK.mix(SEPARATOR_OPACITY),
+            )
         }))?;
         Ok(chart)
     }
@@ -150,7 +153,19 @@ const PLOT_MIN_WIDTH_PX: u32 = 720;
 /// Height of the per-count charts, px.
 const HEIGHT_PX: u32 = 560;
 /// Obstacle counts in the paper's Table II (1, 2, 3).
-const PAPER_COUNTS: usize = 3;
+pub(super) const PAPER_COUNTS: usize = 3;
+/// Padding of a y range: a share of its span, at least this much.
+const Y_PAD_SHARE: f64 = 0.06;
+const Y_MIN_PAD: f64 = 0.5;
+/// Width of an error bar's caps, px.
+const CAP_PX: u32 = 8;
+/// Opacity of the lines between the counts' groups.
+const SEPARATOR_OPACITY: f64 = 0.25;
+/// Half-width of a bar over its slot's width, and the bars' opacity
+/// (filled rows, and open ones: a team's variants).
+const BAR_HALF_WIDTH: f64 = 0.4;
+const BAR_OPACITY: f64 = 0.85;
+const OPEN_BAR_OPACITY: f64 = 0.3;
 
 /// The paper's row of `row`: its shipped planner's published row, for the
 /// paper's single robot only (not a team row, not a variant with settings).
@@ -189,53 +204,34 @@ struct Statistic {
 /// value as a × where it has one.
 pub(super) struct PerCountChart<'a> {
     data: &'a SweepData<'a>,
-    caption: &'static str,
-    y_desc: &'static str,
+    stat: Statistic,
     y: Range<f64>,
-    mark: Mark,
-    /// (low, value, high) of a row's summary: the error bar and the mark.
-    ours: fn(&Summary) -> (f64, f64, f64),
-    /// The paper's value at obstacle count index `i`.
-    theirs: fn(&PublishedRow, usize) -> f64,
     legend: Legend,
 }
 
 impl<'a> PerCountChart<'a> {
-    fn new(data: &'a SweepData<'a>, statistic: Statistic) -> Self {
-        let Statistic {
-            caption,
-            y_desc,
-            mark,
-            ours,
-            theirs,
-            bar,
-            floor,
-        } = statistic;
+    fn new(data: &'a SweepData<'a>, stat: Statistic) -> Self {
         let values = data
             .summaries
             .iter()
             .filter(|s| data.rows().contains(&s.planner))
             .flat_map(|s| {
-                let (lo, _, hi) = ours(s);
+                let (lo, _, hi) = (stat.ours)(s);
                 [lo, hi]
             })
-            .chain(data.paper_values(theirs))
-            .chain(matches!(mark, Mark::Bar).then_some(0.0));
-        let y = padded(values, 0.06, 0.5, floor, 0.0..1.0);
+            .chain(data.paper_values(stat.theirs))
+            .chain(matches!(stat.mark, Mark::Bar).then_some(0.0));
+        let y = padded(values, Y_PAD_SHARE, Y_MIN_PAD, stat.floor, 0.0..1.0);
         let mut legend = Legend::new(LEGEND_PX);
         data.row_entries(&mut legend, Glyph::Marker);
-        legend.push(bar, Glyph::Line(BLACK, 1, Dash::Solid));
-        if !data.paper_values(theirs).is_empty() {
+        legend.push(stat.bar, Glyph::Line(BLACK, 1, Dash::Solid));
+        if !data.paper_values(stat.theirs).is_empty() {
             legend.push("paper (Table II)", Glyph::Cross(EXPLAIN));
         }
         Self {
             data,
-            caption,
-            y_desc,
+            stat,
             y,
-            mark,
-            ours,
-            theirs,
             legend,
         }
     }
@@ -290,22 +286,23 @@ impl Chart for PerCountChart<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let data = self.data;
-        let plot = self.legend.beside(&titled(root, self.caption)?)?;
-        let mut chart = data.count_axes(&plot, self.y.clone(), self.y_desc)?;
-        let half_width = 0.4 * data.slot_width();
+        let stat = &self.stat;
+        let plot = self.legend.beside(&titled(root, stat.caption)?)?;
+        let mut chart = data.count_axes(&plot, self.y.clone(), stat.y_desc)?;
+        let half_width = BAR_HALF_WIDTH * data.slot_width();
         for (j, row) in data.rows().iter().enumerate() {
             let style = data.style(row);
             let values: Vec<(f64, (f64, f64, f64))> = (0..data.counts().len())
                 .filter_map(|i| {
                     data.summary(row, data.counts()[i])
-                        .map(|s| (data.slot(i, j), (self.ours)(s)))
+                        .map(|s| (data.slot(i, j), (stat.ours)(s)))
                 })
                 .collect();
-            if let Mark::Bar = self.mark {
+            if let Mark::Bar = stat.mark {
                 let fill = if style.filled {
-                    style.color.mix(0.85)
+                    style.color.mix(BAR_OPACITY)
                 } else {
-                    style.color.mix(0.3)
+                    style.color.mix(OPEN_BAR_OPACITY)
                 };
                 chart.draw_series(values.iter().map(|&(x, (_, mid, _))| {
                     Rectangle::new(
@@ -314,12 +311,12 @@ impl Chart for PerCountChart<'_> {
                     )
                 }))?;
             }
-            let bar_color = match self.mark {
+            let bar_color = match stat.mark {
                 Mark::Bar => BLACK,
                 Mark::MarkerAndBar => style.color,
             };
             chart.draw_series(values.iter().map(|&(x, (lo, mid, hi))| {
-                ErrorBar::new_vertical(x, lo, mid, hi, bar_color.stroke_width(1), 8)
+                ErrorBar::new_vertical(x, lo, mid, hi, bar_color.stroke_width(1), CAP_PX)
             }))?;
             chart.draw_series(
                 values
@@ -327,7 +324,7 @@ impl Chart for PerCountChart<'_> {
                     .map(|&(x, (_, mid, _))| marker((x, mid), MARKER_PX, style)),
             )?;
             chart.draw_series((0..data.counts().len()).filter_map(|i| {
-                data.paper_at(row, i, self.theirs)
+                data.paper_at(row, i, stat.theirs)
                     .map(|v| paper_cross((data.slot(i, j), v), CROSS_PX, style.color))
             }))?;
         }
@@ -380,6 +377,11 @@ impl<'a> CompletionChart<'a> {
 
 /// Opacity of the completion boxes.
 const BOX_OPACITY: f64 = 0.4;
+/// Where in its slot a row's box and its restricted mean go, and the
+/// box's half-width, over the slot's width (0: its centre).
+const BOX_AT: f64 = -0.18;
+const MEAN_AT: f64 = 0.25;
+const BOX_HALF_WIDTH: f64 = 0.2;
 /// The completion axis ends at most this share above t_max.
 const TOP_SHARE: f64 = 1.02;
 
@@ -430,8 +432,8 @@ impl Chart for CompletionChart<'_> {
                 })
                 .chain(data.paper_values(|r, i| r.completion_time_s[i]))
                 .chain([0.0]),
-            0.04,
-            1.0,
+            Y_PAD_SHARE,
+            Y_MIN_PAD,
             0.0,
             0.0..t_max,
         );
@@ -440,7 +442,7 @@ impl Chart for CompletionChart<'_> {
         // A slot holds the box (with the paper's value, a mean of the same
         // episodes) at its left and the restricted mean at its right.
         let slot = data.slot_width();
-        let (box_dx, mean_dx, w) = (-0.18 * slot, 0.25 * slot, 0.2 * slot);
+        let (box_dx, mean_dx, w) = (BOX_AT * slot, MEAN_AT * slot, BOX_HALF_WIDTH * slot);
         for (i, j, times, summary) in self.times() {
             let row = &data.rows()[j];
             let style = data.style(row);
@@ -458,7 +460,7 @@ impl Chart for CompletionChart<'_> {
                     mid,
                     (mid + ci).min(t_max),
                     BLACK.stroke_width(1),
-                    6,
+                    CAP_PX,
                 )])?;
                 chart.draw_series([marker((x, mid), MARKER_PX, style)])?;
             }
