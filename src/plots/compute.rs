@@ -10,7 +10,9 @@ use plotters::prelude::*;
 
 use super::axis::{decade_axis, time_tick, DecadeAxis};
 use super::glyph::{marker, paper_cross};
-use super::layout::{tick, titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX};
+use super::layout::{
+    text_size_px, tick, titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX,
+};
 use super::legend::{Glyph, Legend};
 use super::style::{split_team, Dash, RowStyle};
 use super::sweep::{paper, SweepData, PAPER_COUNTS};
@@ -162,9 +164,10 @@ fn paper_mean(row: &PublishedRow, value: fn(&PublishedRow, usize) -> f64) -> f64
 /// size) with a numeric VALUE, at least two of one KEY, whose runtimes
 /// grow with VALUE; with the planner's own row of that team size.
 fn budget_lines(data: &SweepData<'_>, points: &[ComputePoint]) -> Vec<BudgetLine> {
-    // (family, team, key) → (value, its text, point index)
+    // (family, team, key) of a setting, and its rows: (value, its text, point index).
+    type Setting<'p> = (&'p str, Option<usize>, &'p str);
     type Members<'p> = Vec<(f64, &'p str, usize)>;
-    let mut groups: Vec<((&str, Option<usize>, &str), Members<'_>)> = Vec::new();
+    let mut groups: Vec<(Setting<'_>, Members<'_>)> = Vec::new();
     for (i, c) in points.iter().enumerate() {
         let (base, team) = split_team(&c.planner);
         let Some((family, setting)) = base.split_once(':') else {
@@ -380,13 +383,8 @@ fn place_labels<DB: DrawingBackend>(
         .map(|l| (l.at.0 - r, l.at.1 - r, l.at.0 + r, l.at.1 + r))
         .collect();
     for label in labels {
-        let (w, h) = font.box_size(&label.text).map_or(
-            (
-                label.text.len() as i32 * POINT_LABEL_PX as i32 * 3 / 5,
-                POINT_LABEL_PX as i32 + 2,
-            ),
-            |(w, h)| (w as i32, h as i32),
-        );
+        let (w, h) = text_size_px(&label.text, POINT_LABEL_PX);
+        let (w, h) = (w as i32, h as i32);
         let candidates = [
             (r, -h / 2),
             (-r - w, -h / 2),

@@ -31,6 +31,20 @@ pub(super) fn tick(x: &f64) -> String {
     }
 }
 
+/// Width and height of `text` in the sans-serif font at `font_px`, px: as
+/// the shipped font lays it out, or a generous estimate if it cannot.
+pub(super) fn text_size_px(text: &str, font_px: u32) -> (u32, u32) {
+    const EM_PER_CHAR: f64 = 0.62;
+    const LINE_EM: f64 = 1.2;
+    ("sans-serif", font_px)
+        .into_font()
+        .box_size(text)
+        .unwrap_or((
+            (text.chars().count() as f64 * font_px as f64 * EM_PER_CHAR) as u32,
+            (font_px as f64 * LINE_EM) as u32,
+        ))
+}
+
 /// Height of the title band atop a chart, px.
 pub(super) const TITLE_AREA_PX: u32 = 40;
 

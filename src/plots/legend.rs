@@ -8,6 +8,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::glyph::{arrowhead, marker, paper_cross};
+use super::layout::text_size_px;
 use super::style::{Dash, RowStyle};
 use super::DrawResult;
 
@@ -74,14 +75,9 @@ impl Legend {
         (self.font_px as f64 * GLYPH_EM).ceil() as u32
     }
 
-    /// Width of a label, px: as the shipped font lays it out, or a
-    /// generous estimate if it cannot.
+    /// Width of a label, px.
     fn text_px(&self, text: &str) -> u32 {
-        const EM_PER_CHAR: f64 = 0.62;
-        self.font().box_size(text).map_or(
-            (text.chars().count() as f64 * self.font_px as f64 * EM_PER_CHAR) as u32,
-            |(w, _)| w,
-        )
+        text_size_px(text, self.font_px).0
     }
 
     /// Columns the entries need to fit in `height_px`.
@@ -225,11 +221,8 @@ fn draw_segment<DB: DrawingBackend>(
     let style = color.stroke_width(width);
     match dash {
         Dash::Solid => panel.draw(&PathElement::new(ends.to_vec(), style)),
-        Dash::Dashed(on, off) => panel.draw(&DashedPathElement::new(
-            ends.into_iter(),
-            on as i32,
-            off as i32,
-            style,
-        )),
+        Dash::Dashed(on, off) => {
+            panel.draw(&DashedPathElement::new(ends, on as i32, off as i32, style))
+        }
     }
 }

@@ -8,7 +8,8 @@ use plotters::prelude::*;
 use super::axis::{decade_axis, time_tick};
 use super::glyph::{marker, paper_cross};
 use super::layout::{
-    titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX, TITLE_AREA_PX,
+    text_size_px, titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX,
+    TITLE_AREA_PX,
 };
 use super::legend::{Glyph, Legend};
 use super::style::{Dash, RowStyle};
@@ -88,18 +89,11 @@ impl<'a> RuntimeChart<'a> {
 
     /// Width of the row names on the y axis, px.
     fn names_px(&self) -> u32 {
-        const EM_PER_CHAR: f64 = 0.62;
         const GAP_PX: u32 = 16;
-        let font = ("sans-serif", LABEL_PX).into_font();
         self.data
             .rows()
             .iter()
-            .map(|r| {
-                font.box_size(r).map_or(
-                    (r.chars().count() as f64 * LABEL_PX as f64 * EM_PER_CHAR) as u32,
-                    |(w, _)| w,
-                )
-            })
+            .map(|r| text_size_px(r, LABEL_PX).0)
             .max()
             .unwrap_or(0)
             + GAP_PX
