@@ -7,6 +7,9 @@ use std::ops::Range;
 use plotters::coord::combinators::WithKeyPoints;
 use plotters::prelude::*;
 
+/// Lowest runtime drawn, s: a call too short to time sits here on the log axis.
+pub(super) const RUNTIME_FLOOR_S: f64 = 1e-7;
+
 /// A log axis over whole decades: every decade ticked (bold mesh) and
 /// 2…9 × each decade as light mesh lines.
 pub(super) type DecadeAxis = WithKeyPoints<LogCoord<f64>>;

@@ -8,7 +8,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::axis::{decade_axis, time_tick, DecadeAxis};
+use super::axis::{decade_axis, time_tick, DecadeAxis, RUNTIME_FLOOR_S};
 use super::glyph::{marker, paper_cross};
 use super::layout::{
     text_size_px, tick, titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX,
@@ -25,8 +25,6 @@ type PanelAxes<'a, DB> =
 
 /// Size of the figure: a 2 × 2 grid of panels (the legend in the fourth), px.
 const SIZE: (u32, u32) = (1400, 1000);
-/// Lowest runtime drawn, s.
-const RUNTIME_FLOOR_S: f64 = 1e-7;
 /// How much a budget's runtime may fall from one setting to the next
 /// larger one and still count as buying compute (timing noise).
 const BUDGET_NOISE: f64 = 0.1;

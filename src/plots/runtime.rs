@@ -5,7 +5,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::axis::{decade_axis, time_tick};
+use super::axis::{decade_axis, time_tick, RUNTIME_FLOOR_S};
 use super::glyph::{marker, paper_cross};
 use super::layout::{
     text_size_px, titled, CROSS_PX, EXPLAIN, LABEL_PX, LEGEND_PX, LIGHT_MESH, MARKER_PX,
@@ -17,8 +17,6 @@ use super::sweep::{paper, SweepData};
 use super::{Chart, DrawResult};
 use crate::report::quantile;
 
-/// Lowest runtime drawn, s: a call too short to time sits here on the log axis.
-const RUNTIME_FLOOR_S: f64 = 1e-7;
 /// Share of a row's episodes left out of its whisker at each end.
 const WHISKER_TAIL: f64 = 0.05;
 /// Height of one row, of the axes and title around them, and the least height, px.
