@@ -101,7 +101,7 @@ struct ScriptPolicy {
 
 /// The learned viewpoint policy as a recommender.
 pub struct LearnedRecommender {
-    /// The planner name of reports and seeds: `learned`, or the name a policy file was given.
+    /// The planner name of reports: `learned`, or the name a policy file was given.
     name: String,
     backend: Backend,
     /// The file the policy came from, named in every error.
