@@ -330,7 +330,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         command: command_line(),
     };
     let outcome = sweep::run(&manifest, &files, &args.out, &writer, &options)?;
-    let mut records = outcome.records;
+    let records = outcome.records;
     let table_path = args.out.join(publish::TABLE);
     if outcome.ran == 0
         && manifest.shard.is_none()
@@ -357,16 +357,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let mut report = manifest.clone();
-    for dir in &args.include {
-        let included = sweep::included_rows(dir, &manifest, &records)?;
-        for r in &included {
-            if !report.planners.contains(&r.planner) {
-                report.planners.push(r.planner.clone());
-            }
-        }
-        records.extend(included);
-    }
+    let (report, records) = sweep::with_included(&manifest, records, &args.include)?;
     publish::write_report(&args.out, &report, &records, &files, args.drawings)?;
     println!("{}", std::fs::read_to_string(table_path)?);
     Ok(())
@@ -451,23 +442,14 @@ fn report(args: ReportArgs) -> anyhow::Result<()> {
             bail!("the planner files differ from those that made the rows of {}: pass the sweep's with --planners-dir", dir.display());
         }
         let _writer = WriterLock::acquire(dir, &command_line())?;
-        let mut records = sweep::read_episodes(dir)?;
+        let records = sweep::read_episodes(dir)?;
         let done: std::collections::HashSet<sweep::Job> =
             records.iter().map(sweep::Job::of).collect();
         let missing = manifest.jobs().filter(|j| !done.contains(j)).count();
         if missing > 0 {
             bail!("{} lacks {missing} episodes of its sweep: finish it with the `table` command that made it (its wall.json names it)", dir.display());
         }
-        let mut report = manifest.clone();
-        for included in &args.include {
-            let rows = sweep::included_rows(included, &manifest, &records)?;
-            for r in &rows {
-                if !report.planners.contains(&r.planner) {
-                    report.planners.push(r.planner.clone());
-                }
-            }
-            records.extend(rows);
-        }
+        let (report, records) = sweep::with_included(&manifest, records, &args.include)?;
         publish::write_report(dir, &report, &records, &files, args.drawings)?;
         eprintln!(
             "{}: report rewritten from its {} rows",

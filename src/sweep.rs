@@ -283,6 +283,27 @@ pub fn included_rows(
     Ok(rows)
 }
 
+/// The sweep's rows with those of the `included` folders beside them
+/// ([`included_rows`], each checked against the sweep), and the manifest
+/// to report them by: the sweep's, with the included planners as rows.
+pub fn with_included(
+    manifest: &SweepManifest,
+    mut records: Vec<EpisodeRecord>,
+    included: &[PathBuf],
+) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>)> {
+    let mut report = manifest.clone();
+    for dir in included {
+        let rows = included_rows(dir, manifest, &records)?;
+        for r in &rows {
+            if !report.planners.contains(&r.planner) {
+                report.planners.push(r.planner.clone());
+            }
+        }
+        records.extend(rows);
+    }
+    Ok((report, records))
+}
+
 /// The text of `episodes.csv` up to its last complete row.
 fn complete_rows(text: &str) -> &str {
     &text[..text.rfind('\n').map_or(0, |i| i + 1)]

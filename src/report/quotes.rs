@@ -31,7 +31,7 @@
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
@@ -64,18 +64,11 @@ impl Folder {
     fn read(root: &Path, spec: &str) -> anyhow::Result<Self> {
         let mut dirs = spec.split('+');
         let dir = root.join(dirs.next().unwrap_or_default());
-        let mut manifest = sweep::read_manifest(&dir)?
+        let manifest = sweep::read_manifest(&dir)?
             .with_context(|| format!("{} holds no sweep (no sweep.json)", dir.display()))?;
-        let mut records = sweep::read_episodes(&dir)?;
-        for included in dirs {
-            let rows = sweep::included_rows(&root.join(included), &manifest, &records)?;
-            for r in &rows {
-                if !manifest.planners.contains(&r.planner) {
-                    manifest.planners.push(r.planner.clone());
-                }
-            }
-            records.extend(rows);
-        }
+        let included: Vec<PathBuf> = dirs.map(|d| root.join(d)).collect();
+        let (manifest, records) =
+            sweep::with_included(&manifest, sweep::read_episodes(&dir)?, &included)?;
         let provenance = Provenance::read(&dir)?;
         let (flat, flat_records, teams) = if team::is_team_sweep(&manifest) {
             let (flat, flat_records) = team::rows_per_team(&manifest, &records);
