@@ -68,6 +68,15 @@ pub struct TrainArgs {
     pub planners_dir: PathBuf,
 }
 
+/// Which rows' map-0 episodes a report draws (`table`, `merge`, `report`).
+#[derive(Debug, Args)]
+pub struct DrawingsArg {
+    /// Rows whose map-0 episodes are drawn (trajectory figures, GIFs):
+    /// `plain` the rows without settings (not `mcts:iterations=25`), `all`, or `none`.
+    #[arg(long, value_enum, default_value_t = DrawnRows::Plain)]
+    pub drawings: DrawnRows,
+}
+
 #[derive(Debug, Args)]
 pub struct TableArgs {
     /// Scenario file (default: scenarios/paper.toml, built into the binary).
@@ -113,10 +122,8 @@ pub struct TableArgs {
     /// planners (table, intervals, paired differences, charts), not rerun.
     #[arg(long, value_delimiter = ',', value_name = "DIR")]
     pub include: Vec<PathBuf>,
-    /// Rows whose map-0 episodes are drawn (trajectory figures, GIFs):
-    /// `plain` the rows without settings (not `mcts:iterations=25`), `all`, or `none`.
-    #[arg(long, value_enum, default_value_t = DrawnRows::Plain)]
-    pub drawings: DrawnRows,
+    #[command(flatten)]
+    pub drawings: DrawingsArg,
 }
 
 #[derive(Debug, Args)]
@@ -131,10 +138,8 @@ pub struct MergeArgs {
     /// planners/ as built into the binary).
     #[arg(long)]
     pub planners_dir: Option<PathBuf>,
-    /// Rows whose map-0 episodes are drawn (trajectory figures, GIFs):
-    /// `plain` the rows without settings (not `mcts:iterations=25`), `all`, or `none`.
-    #[arg(long, value_enum, default_value_t = DrawnRows::Plain)]
-    pub drawings: DrawnRows,
+    #[command(flatten)]
+    pub drawings: DrawingsArg,
 }
 
 #[derive(Debug, Args)]
@@ -196,10 +201,8 @@ pub struct ReportArgs {
     /// (default: the repository's planners/ as built into the binary).
     #[arg(long)]
     pub planners_dir: Option<PathBuf>,
-    /// Rows whose map-0 episodes are drawn (trajectory figures, GIFs):
-    /// `plain` the rows without settings (not `mcts:iterations=25`), `all`, or `none`.
-    #[arg(long, value_enum, default_value_t = DrawnRows::Plain)]
-    pub drawings: DrawnRows,
+    #[command(flatten)]
+    pub drawings: DrawingsArg,
 }
 
 /// Which map to run: a random map of the scenario or a map file.
@@ -358,7 +361,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let (report, records) = sweep::with_included(&manifest, records, &args.include)?;
-    publish::write_report(&args.out, &report, &records, &files, args.drawings)?;
+    publish::write_report(&args.out, &report, &records, &files, args.drawings.drawings)?;
     println!("{}", std::fs::read_to_string(table_path)?);
     Ok(())
 }
@@ -390,7 +393,13 @@ fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let writer = WriterLock::acquire(&args.out, &command_line())?;
     let (manifest, records) = sweep::merge(&args.shards, &args.out, &writer)?;
     let files = manifest.planner_files(args.planners_dir.as_deref())?;
-    publish::write_report(&args.out, &manifest, &records, &files, args.drawings)?;
+    publish::write_report(
+        &args.out,
+        &manifest,
+        &records,
+        &files,
+        args.drawings.drawings,
+    )?;
     println!(
         "{}",
         std::fs::read_to_string(args.out.join(publish::TABLE))?
@@ -450,7 +459,7 @@ fn report(args: ReportArgs) -> anyhow::Result<()> {
             bail!("{} lacks {missing} episodes of its sweep: finish it with the `table` command that made it (its wall.json names it)", dir.display());
         }
         let (report, records) = sweep::with_included(&manifest, records, &args.include)?;
-        publish::write_report(dir, &report, &records, &files, args.drawings)?;
+        publish::write_report(dir, &report, &records, &files, args.drawings.drawings)?;
         eprintln!(
             "{}: report rewritten from its {} rows",
             dir.display(),
