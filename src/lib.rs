@@ -18,6 +18,7 @@ pub mod geometry;
 #[cfg(feature = "learned")]
 pub mod learned;
 pub mod mapfile;
+pub mod maps;
 pub mod observation;
 pub mod planners;
 pub mod plots;

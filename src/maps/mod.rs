@@ -1,0 +1,6 @@
+//! Map sources that are not random boxes: occupancy grids and what reads
+//! or makes them.
+
+pub mod occupancy;
+
+pub use occupancy::{Occupancy, OccupancyGrid};
