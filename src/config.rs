@@ -211,12 +211,11 @@ impl WorldConfig {
         // In f64: a huge world saturates a usize, whose square overflows
         // (a 2.7e23 m world in a sweep.json: the manifest fuzz target).
         let belief_cells = self.size_m / self.belief_cell_m;
-        if belief_cells.round().powi(2) > crate::cells::MAX_CELLS as f64 {
+        if belief_cells > MAX_GRID_SIDE as f64 {
             return Err(Invalid::new(
                 "world.belief_cell_m",
                 format!(
-                    "at most {} belief cells are supported",
-                    crate::cells::MAX_CELLS
+                    "gives {belief_cells:.0} belief cells a side; at most {MAX_GRID_SIDE} are supported"
                 ),
             ));
         }

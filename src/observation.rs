@@ -249,7 +249,10 @@ impl PolicyObservation {
         if let Some(c) = robot_cell {
             position[c] = 1.0;
         }
-        let h = world.half_size();
+        // The robot's position relative to the world's centre, in half
+        // extents (the paper's world is centred on the origin).
+        let e = world.extent();
+        let (centre, half) = ((e.min + e.max) / 2.0, (e.max - e.min) / 2.0);
         Self {
             entropy: belief
                 .entropy_map()
@@ -268,8 +271,8 @@ impl PolicyObservation {
             blocked: Arc::clone(world.blocked_fraction()),
             local_grid: local_grid.occupied.clone(),
             state: [
-                (state.position.x / h) as f32,
-                (state.position.y / h) as f32,
+                ((state.position.x - centre.x) / half.x) as f32,
+                ((state.position.y - centre.y) / half.y) as f32,
                 state.heading.cos() as f32,
                 state.heading.sin() as f32,
                 (state.speed / robot.speed_max_mps) as f32,

@@ -1,10 +1,16 @@
 //! The range sensor: which belief cells are visible from a position, and
 //! which targets are detected.
 
+use smallvec::SmallVec;
+
 use crate::cells::CellSet;
 use crate::config::{SensorConfig, SensorWindow};
 use crate::geometry::{Aabb, Vec2};
 use crate::world::World;
+
+/// Blockers of one measurement held without a heap allocation: more than
+/// the paper's boxes and walls, about a room's worth of a building's.
+const INLINE_BLOCKERS: usize = 32;
 
 /// Belief cells visible from `p`: free, centre strictly closer than the
 /// range, and the segment from `p` to the centre crosses no obstacle or
@@ -18,20 +24,14 @@ pub fn visible_cells(world: &World, sensor: &SensorConfig, p: Vec2) -> CellSet {
         min: p - Vec2::new(r, r),
         max: p + Vec2::new(r, r),
     };
-    let mut blockers = [0usize; 32];
-    let mut n_blockers = 0;
     let shapes = world.shapes();
-    let mut overflow = false;
-    for (k, s) in shapes.iter().enumerate() {
-        if s.aabb().intersects(&reach) && s.aabb().distance(p) < r {
-            if n_blockers == blockers.len() {
-                overflow = true;
-                break;
-            }
-            blockers[n_blockers] = k;
-            n_blockers += 1;
-        }
-    }
+    let blockers: SmallVec<[usize; INLINE_BLOCKERS]> = world
+        .shapes_near(&reach)
+        .filter(|&k| {
+            let s = &shapes[k];
+            s.aabb().intersects(&reach) && s.aabb().distance(p) < r
+        })
+        .collect();
     let (cols, rows) = match sensor.window {
         SensorWindow::Disc => lattice.index_window(p, r),
         SensorWindow::Original2021 => lattice.original_window(p, r),
@@ -39,7 +39,7 @@ pub fn visible_cells(world: &World, sensor: &SensorConfig, p: Vec2) -> CellSet {
     let mut visible = CellSet::EMPTY;
     for j in rows {
         for i in cols.clone() {
-            let cell = j * lattice.side + i;
+            let cell = j * lattice.width + i;
             if !free.contains(cell) {
                 continue;
             }
@@ -47,13 +47,7 @@ pub fn visible_cells(world: &World, sensor: &SensorConfig, p: Vec2) -> CellSet {
             if (c - p).norm_squared() >= r * r {
                 continue;
             }
-            let blocked = if overflow {
-                !world.line_of_sight(p, c)
-            } else {
-                blockers[..n_blockers]
-                    .iter()
-                    .any(|&k| shapes[k].intersects_segment(p, c))
-            };
+            let blocked = blockers.iter().any(|&k| shapes[k].intersects_segment(p, c));
             if !blocked {
                 visible.insert(cell);
             }

@@ -80,8 +80,8 @@ impl OccupancyGrid {
 
     /// The square of cell `(i, j)`, m.
     pub fn cell_box(&self, i: usize, j: usize) -> Aabb {
-        let min = self.origin
-            + Vec2::new(i as f64 * self.resolution_m, j as f64 * self.resolution_m);
+        let min =
+            self.origin + Vec2::new(i as f64 * self.resolution_m, j as f64 * self.resolution_m);
         Aabb {
             min,
             max: min + Vec2::new(self.resolution_m, self.resolution_m),

@@ -279,13 +279,13 @@ impl Chart for EpisodeChart<'_> {
             self.scale.title_px,
         )?;
         let map = self.map_beside_legend(&rest)?;
-        let half = self.scene.world.half_size();
+        let e = *self.scene.world.extent();
         let label = ("sans-serif", self.scale.label_px);
         let mut chart = ChartBuilder::on(&map)
             .margin(6)
             .x_label_area_size(self.scale.label_px * 3)
             .y_label_area_size(self.scale.label_px * 4)
-            .build_cartesian_2d(-half..half, -half..half)?;
+            .build_cartesian_2d(e.min.x..e.max.x, e.min.y..e.max.y)?;
         chart
             .configure_mesh()
             .disable_mesh()
@@ -357,8 +357,8 @@ impl EpisodeChart<'_> {
     /// viewpoints, its start and (at the episode's end) its end, and the targets.
     fn draw_trajectory<DB: DrawingBackend>(&self, chart: &mut Axes<'_, DB>) -> DrawResult<DB> {
         let (scene, view, scale) = (self.scene, &self.view, self.scale);
-        let h = scene.world.half_size();
-        let clip = |v: &Vec2| (v.x.clamp(-h, h), v.y.clamp(-h, h));
+        let e = scene.world.extent();
+        let clip = |v: &Vec2| (v.x.clamp(e.min.x, e.max.x), v.y.clamp(e.min.y, e.max.y));
         chart.draw_series(scene.world.shapes().iter().map(|s| {
             Polygon::new(
                 s.vertices().iter().map(clip).collect::<Vec<_>>(),

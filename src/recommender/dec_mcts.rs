@@ -265,7 +265,7 @@ impl DecMctsRecommender {
             .map(|s| {
                 draws
                     .iter()
-                    .map(|o| s.difference(o).sum_over(ctx.information))
+                    .map(|o| s.sum_over_difference(o, ctx.information))
                     .sum::<f64>()
                     / draws.len() as f64
             })

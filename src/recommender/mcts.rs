@@ -372,7 +372,7 @@ impl MctsRecommender {
             let Some(end) = self.motion.apply(ctx.world, min_edf, self.tree[at].pose, k) else {
                 continue;
             };
-            let seen = self.tree[at].seen.union(self.cache.get(
+            let seen = self.tree[at].seen.clone().union(self.cache.get(
                 ctx.world,
                 &ctx.config.sensor,
                 end.position,
@@ -404,7 +404,7 @@ impl MctsRecommender {
         let min_edf = ctx.config.viewpoint_min_edf_m();
         let (leaf_pose, leaf_seen, leaf_depth) = {
             let leaf = &self.tree[from];
-            (leaf.pose, leaf.seen, leaf.depth)
+            (leaf.pose, leaf.seen.clone(), leaf.depth)
         };
         let mut rollout = std::mem::take(&mut self.rollout);
         let mut best_rollout = std::mem::take(&mut self.best_rollout);
@@ -416,7 +416,7 @@ impl MctsRecommender {
         let mut best_reward: Option<f64> = None;
         for _ in 0..self.cfg.rollouts {
             let mut pose = leaf_pose;
-            let mut seen = leaf_seen;
+            let mut seen = leaf_seen.clone();
             rollout.truncate(leaf_depth);
             for step in leaf_depth..self.cfg.horizon {
                 let k = self.rng.random_range(0..self.motion.primitives.len());
@@ -434,7 +434,7 @@ impl MctsRecommender {
             }
             let r = match others {
                 None => seen.sum_over(ctx.information),
-                Some(o) => seen.difference(o).sum_over(ctx.information),
+                Some(o) => seen.sum_over_difference(o, ctx.information),
             };
             total += r;
             if best_reward.is_none_or(|b| r > b) {

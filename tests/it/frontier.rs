@@ -136,12 +136,12 @@ fn passes_move_on_when_every_cell_is_explored() {
 /// independent Dijkstra; `None` where unreachable.
 fn distances(world: &World, clearance_m: f64, start: usize) -> Vec<Option<f64>> {
     let g = world.grid();
-    let side = g.lattice.side as isize;
+    let (side, rows) = (g.lattice.width as isize, g.lattice.height as isize);
     let passable = |i: isize, j: isize| {
         i >= 0
             && j >= 0
             && i < side
-            && j < side
+            && j < rows
             && g.edf_values()[(j * side + i) as usize] as f64 >= clearance_m
     };
     let mut dist = vec![None; g.lattice.cells()];
@@ -186,7 +186,7 @@ fn paths_are_shortest_and_stay_in_the_inflated_free_space() {
     for scene in &scenes {
         let world = &scene.world;
         let grid = world.grid();
-        let side = grid.lattice.side;
+        let side = grid.lattice.width;
         let mut goals = FrontierMap::new(world, c, &fcfg.explored_entropy_bits);
         let mut f = FrontierRecommender::new(fcfg.clone());
         f.reset(world, 0).unwrap();

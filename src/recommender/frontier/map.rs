@@ -89,21 +89,21 @@ impl FrontierMap {
         );
         let belief = *world.lattice();
         let grid = world.grid().lattice;
-        let free = *world.free_cells();
-        let side = belief.side as isize;
+        let free = world.free_cells();
+        let (width, height) = (belief.width as isize, belief.height as isize);
         let neighbours = (0..belief.cells())
             .map(|c| {
                 if !free.contains(c) {
                     return 0;
                 }
-                let (i, j) = ((c % belief.side) as isize, (c / belief.side) as isize);
+                let (i, j) = ((c % belief.width) as isize, (c / belief.width) as isize);
                 let mut mask = 0u8;
                 for (k, (di, dj)) in NEIGHBOURS.iter().enumerate() {
                     let (ni, nj) = (i + di, j + dj);
-                    if !(0..side).contains(&ni) || !(0..side).contains(&nj) {
+                    if !(0..width).contains(&ni) || !(0..height).contains(&nj) {
                         continue;
                     }
-                    let n = (nj * side + ni) as usize;
+                    let n = (nj * width + ni) as usize;
                     if free.contains(n) && world.line_of_sight(belief.center(c), belief.center(n)) {
                         mask |= 1 << k;
                     }
@@ -113,13 +113,15 @@ impl FrontierMap {
             .collect();
         let edf = world.grid().edf_values().to_vec();
         let passable: Vec<bool> = edf.iter().map(|&d| d as f64 >= clearance_m).collect();
-        let gside = grid.side as isize;
+        let (gwidth, gheight) = (grid.width as isize, grid.height as isize);
         let open = |a: isize, b: isize| {
-            (0..gside).contains(&a) && (0..gside).contains(&b) && passable[(b * gside + a) as usize]
+            (0..gwidth).contains(&a)
+                && (0..gheight).contains(&b)
+                && passable[(b * gwidth + a) as usize]
         };
         let moves = (0..grid.cells())
             .map(|g| {
-                let (i, j) = ((g % grid.side) as isize, (g / grid.side) as isize);
+                let (i, j) = ((g % grid.width) as isize, (g / grid.width) as isize);
                 let mut mask = 0u8;
                 if passable[g] {
                     for (k, (di, dj)) in GRID_STEPS.iter().enumerate() {
@@ -134,7 +136,7 @@ impl FrontierMap {
         Self {
             belief,
             grid,
-            free,
+            free: free.clone(),
             neighbours,
             passable,
             moves,
@@ -247,17 +249,17 @@ impl FrontierMap {
 
     /// The free neighbours of belief cell `c` that it sees.
     fn neighbours_of(&self, c: usize) -> impl Iterator<Item = usize> + '_ {
-        let side = self.belief.side as isize;
+        let width = self.belief.width as isize;
         let (i, j) = (
-            (c % self.belief.side) as isize,
-            (c / self.belief.side) as isize,
+            (c % self.belief.width) as isize,
+            (c / self.belief.width) as isize,
         );
         let mask = self.neighbours[c];
         NEIGHBOURS
             .iter()
             .enumerate()
             .filter(move |(k, _)| mask & (1 << k) != 0)
-            .map(move |(_, (di, dj))| ((j + dj) * side + i + di) as usize)
+            .map(move |(_, (di, dj))| ((j + dj) * width + i + di) as usize)
     }
 
     /// The passable grid cells from which the robot looks at belief cell
@@ -286,16 +288,16 @@ impl FrontierMap {
     /// `half_m` around `centre` and passes `keep`, in index order.
     fn grid_cells_near(&self, centre: Vec2, half_m: f64, keep: impl Fn(Vec2) -> bool) -> Vec<u32> {
         let g = &self.grid;
-        let range = |v: f64, origin: f64| {
+        let range = |v: f64, origin: f64, cells: usize| {
             let lo = ((v - half_m - origin) / g.cell_m).floor().max(0.0) as usize;
-            let hi = (((v + half_m - origin) / g.cell_m).ceil().max(0.0) as usize).min(g.side);
+            let hi = (((v + half_m - origin) / g.cell_m).ceil().max(0.0) as usize).min(cells);
             lo..hi
         };
-        let cols = range(centre.x, g.origin.x);
+        let cols = range(centre.x, g.origin.x, g.width);
         let mut out = Vec::new();
-        for j in range(centre.y, g.origin.y) {
+        for j in range(centre.y, g.origin.y, g.height) {
             for i in cols.clone() {
-                let k = j * g.side + i;
+                let k = j * g.width + i;
                 if self.passable[k] && keep(g.center(k)) {
                     out.push(k as u32);
                 }

@@ -52,7 +52,7 @@ impl Search {
         mut visit: impl FnMut(usize, f64) -> Visit,
     ) {
         let grid = map.grid();
-        let (side, cells) = (grid.side, grid.cells());
+        let (width, cells) = (grid.width, grid.cells());
         if self.reached.len() != cells {
             *self = Self {
                 reached: vec![0; cells],
@@ -93,7 +93,7 @@ impl Search {
             if visit(u, d as f64 * metres_per_unit) == Visit::Stop {
                 return;
             }
-            let (i, j) = ((u % side) as isize, (u / side) as isize);
+            let (i, j) = ((u % width) as isize, (u / width) as isize);
             let moves = if map.passable(u) {
                 map.moves(u)
             } else {
@@ -103,7 +103,7 @@ impl Search {
                 if moves & (1 << k) == 0 {
                     continue;
                 }
-                let v = ((j + dj) * side as isize + i + di) as usize;
+                let v = ((j + dj) * width as isize + i + di) as usize;
                 if self.settled[v] == call {
                     continue;
                 }
@@ -140,14 +140,14 @@ impl Search {
 /// The steps out of impassable cell `u`: to each neighbour inside the grid
 /// with a larger distance field.
 fn climb_out(map: &FrontierMap, u: usize) -> u8 {
-    let side = map.grid().side as isize;
-    let (i, j) = ((u as isize) % side, (u as isize) / side);
+    let (width, height) = (map.grid().width as isize, map.grid().height as isize);
+    let (i, j) = ((u as isize) % width, (u as isize) / width);
     let mut mask = 0u8;
     for (k, (di, dj)) in GRID_STEPS.iter().enumerate() {
         let (a, b) = (i + di, j + dj);
-        if (0..side).contains(&a)
-            && (0..side).contains(&b)
-            && map.edf((b * side + a) as usize) > map.edf(u)
+        if (0..width).contains(&a)
+            && (0..height).contains(&b)
+            && map.edf((b * width + a) as usize) > map.edf(u)
         {
             mask |= 1 << k;
         }

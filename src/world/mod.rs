@@ -1,211 +1,114 @@
 //! The world as the robot's planners know it: obstacles and walls as exact
-//! geometry, the 0.1 m occupancy grid with its Euclidean distance field,
-//! and the free cells of the belief lattice. Targets are not here: they
-//! belong to the [`Scene`], which planners never see.
+//! geometry over a rectangular extent, the 0.1 m occupancy grid with its
+//! Euclidean distance field, and the belief lattice's cells to cover.
+//! Targets are not here: they belong to the [`Scene`], which planners
+//! never see.
+//!
+//! Every map source (the paper's random boxes, hand-made TOML maps,
+//! occupancy maps) ends in [`World::build`].
+
+mod grid;
+mod index;
+mod scene;
 
 use std::sync::Arc;
 
-use crate::cells::{CellSet, Lattice, MAX_CELLS};
+pub use grid::{distance_transform, ObstacleGrid};
+pub use index::{Candidates, ShapeIndex};
+pub use scene::Scene;
+
+use crate::cells::{CellSet, Lattice};
 use crate::config::{RobotConfig, SensorConfig, WorldConfig};
 use crate::geometry::{segment_aabb, Aabb, ConvexPolygon, Vec2};
-use crate::robot::RobotState;
-use crate::util::Fnv1a;
 
 /// Shapes closer than this count as touching, m: a numerical tolerance for
 /// edges that lie on grid lines, so that 0.5 and −10 + 105 · 0.1 agree.
 const TOUCH_TOLERANCE_M: f64 = 1e-9;
 
-/// The 0.1 m occupancy grid and its Euclidean distance field.
-#[derive(Debug, Clone)]
-pub struct ObstacleGrid {
-    /// Where the cells are; row-major, y rows and x columns.
-    pub lattice: Lattice,
-    /// Some part of the cell lies in an obstacle or wall.
-    occupied: Vec<bool>,
-    /// Distance from the cell centre to the nearest occupied cell centre, m.
-    edf: Vec<f32>,
-}
-
-impl ObstacleGrid {
-    /// Rasterises conservatively, as the original environment does: a cell
-    /// is occupied when a shape covers any part of it, not only its centre.
-    /// A shape that merely touches a cell along an edge leaves it free, so
-    /// walls and obstacles whose edges lie on grid lines do not grow.
-    fn build(lattice: Lattice, shapes: &[ConvexPolygon]) -> Self {
-        let side = lattice.side;
-        let mut occupied = vec![false; lattice.cells()];
-        let index = |v: f64, origin: f64| {
-            (((v - origin) / lattice.cell_m).floor().max(0.0) as usize).min(side)
-        };
-        for shape in shapes {
-            let bb = shape.aabb();
-            let cols = index(bb.min.x, lattice.origin.x)..index(bb.max.x, lattice.origin.x) + 1;
-            let rows = index(bb.min.y, lattice.origin.y)..index(bb.max.y, lattice.origin.y) + 1;
-            for j in rows.start..rows.end.min(side) {
-                for i in cols.start..cols.end.min(side) {
-                    let k = j * side + i;
-                    if !occupied[k] && shape.overlaps_aabb(&lattice.cell_box(k), TOUCH_TOLERANCE_M)
-                    {
-                        occupied[k] = true;
-                    }
-                }
-            }
-        }
-        let edf = distance_transform(&occupied, side)
-            .into_iter()
-            .map(|d2| (d2.sqrt() * lattice.cell_m) as f32)
-            .collect();
-        Self {
-            lattice,
-            occupied,
-            edf,
-        }
-    }
-
-    /// The cell the original's image indexing picks for a point on grid
-    /// lines, such as a belief cell centre: x rounded down and y rounded up
-    /// (its image rows run from the top), i.e. the cell to the right of and
-    /// below `p`.
-    fn cell_below_right_of(&self, p: Vec2) -> Option<usize> {
-        let half = self.lattice.cell_m / 2.0;
-        self.cell_of(p + Vec2::new(half, -half))
-    }
-
-    /// Index of the cell containing `p`, `None` outside the grid.
-    pub fn cell_of(&self, p: Vec2) -> Option<usize> {
-        self.lattice.cell_of(p)
-    }
-
-    /// Occupancy at `p`; outside the grid counts as occupied.
-    pub fn is_occupied(&self, p: Vec2) -> bool {
-        self.cell_of(p).is_none_or(|k| self.occupied[k])
-    }
-
-    /// The distance field at `p` (nearest cell), 0 outside the grid, m.
-    pub fn edf(&self, p: Vec2) -> f64 {
-        self.cell_of(p).map_or(0.0, |k| self.edf[k] as f64)
-    }
-
-    pub fn edf_values(&self) -> &[f32] {
-        &self.edf
-    }
-
-    pub fn occupancy(&self) -> &[bool] {
-        &self.occupied
-    }
-}
-
-/// Exact squared Euclidean distance transform in cell units (Felzenszwalb
-/// and Huttenlocher's separable lower-envelope algorithm): for every cell,
-/// the squared distance to the nearest `true` cell.
-pub fn distance_transform(seeds: &[bool], side: usize) -> Vec<f64> {
-    const FAR: f64 = 1e20;
-    let mut d: Vec<f64> = seeds.iter().map(|&s| if s { 0.0 } else { FAR }).collect();
-    let mut line = vec![0.0; side];
-    let mut out = vec![0.0; side];
-    let mut v = vec![0usize; side];
-    let mut z = vec![0.0; side + 1];
-    let mut pass = |d: &mut Vec<f64>, index: &dyn Fn(usize, usize) -> usize| {
-        for a in 0..side {
-            for b in 0..side {
-                line[b] = d[index(a, b)];
-            }
-            lower_envelope(&line, &mut out, &mut v, &mut z);
-            for b in 0..side {
-                d[index(a, b)] = out[b];
-            }
-        }
-    };
-    pass(&mut d, &|row, col| row * side + col);
-    pass(&mut d, &|col, row| row * side + col);
-    d
-}
-
-fn lower_envelope(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
-    let n = f.len();
-    let mut k = 0;
-    v[0] = 0;
-    z[0] = f64::NEG_INFINITY;
-    z[1] = f64::INFINITY;
-    let sq = |q: usize| (q * q) as f64;
-    for q in 1..n {
-        loop {
-            let p = v[k];
-            let s = ((f[q] + sq(q)) - (f[p] + sq(p))) / (2.0 * (q as f64 - p as f64));
-            if s <= z[k] && k > 0 {
-                k -= 1;
-            } else {
-                k += 1;
-                v[k] = q;
-                z[k] = s;
-                z[k + 1] = f64::INFINITY;
-                break;
-            }
-        }
-    }
-    k = 0;
-    for (q, o) in out.iter_mut().enumerate() {
-        while z[k + 1] < q as f64 {
-            k += 1;
-        }
-        let p = v[k];
-        let dq = q as f64 - p as f64;
-        *o = dq * dq + f[p];
-    }
-}
-
 /// Obstacles, walls and the grids derived from them.
 #[derive(Debug, Clone)]
 pub struct World {
     config: WorldConfig,
+    /// The rectangle the world covers, m; the walls lie inside it.
+    extent: Aabb,
     obstacles: Vec<ConvexPolygon>,
     /// Obstacles followed by the four walls.
     shapes: Vec<ConvexPolygon>,
+    index: ShapeIndex,
     grid: ObstacleGrid,
     lattice: Lattice,
     free_cells: CellSet,
+    /// Free cells left out of [`Self::free_cells`] because no robot can
+    /// see them ([`Self::restrict_to_reachable`]).
+    excluded_cells: usize,
     /// Per belief cell, the fraction of its 0.1 m grid cells that are
     /// occupied; shared with every policy observation of this world.
     blocked_fraction: Arc<[f32]>,
 }
 
+/// The paper's world: the square of side `world.size_m` centred on the origin.
+pub fn paper_extent(config: &WorldConfig) -> Aabb {
+    let h = config.size_m / 2.0;
+    Aabb {
+        min: Vec2::new(-h, -h),
+        max: Vec2::new(h, h),
+    }
+}
+
+/// Cells of `cell_m` along a side of `length_m` (a whole number of them:
+/// extents are multiples of the belief cell, which the grid cell divides).
+fn cells_along(length_m: f64, cell_m: f64) -> usize {
+    (length_m / cell_m).round() as usize
+}
+
 impl World {
-    /// Builds the world from its obstacles; the walls are added here.
+    /// The paper's world ([`paper_extent`]) with these obstacles.
     pub fn new(config: &WorldConfig, obstacles: Vec<ConvexPolygon>) -> Self {
-        let h = config.size_m / 2.0;
+        Self::build(config, paper_extent(config), obstacles)
+    }
+
+    /// A world over `extent`, whose sides are whole multiples of the belief
+    /// cell (the map sources ensure it). The walls are added here: their
+    /// inner faces lie `wall_thickness_m` inside the extent.
+    pub fn build(config: &WorldConfig, extent: Aabb, obstacles: Vec<ConvexPolygon>) -> Self {
         let t = config.wall_thickness_m;
+        let size = extent.max - extent.min;
+        // Outwards the walls extend far beyond the extent, so that no point
+        // near the world is closer to a wall's outer face than to its inner one.
+        let far = size.x.max(size.y);
+        let (lo, hi) = (
+            extent.min - Vec2::new(far, far),
+            extent.max + Vec2::new(far, far),
+        );
         let wall = |min: (f64, f64), max: (f64, f64)| {
             ConvexPolygon::from_aabb(Aabb {
                 min: Vec2::new(min.0, min.1),
                 max: Vec2::new(max.0, max.1),
             })
         };
-        // The walls' inner faces lie `t` inside the world's edge; outwards
-        // they extend far beyond it, so that no point near the world is
-        // closer to a wall's outer face than to its inner one.
-        let o = h + config.size_m;
         let walls = [
-            wall((-o, -o), (-h + t, o)),
-            wall((h - t, -o), (o, o)),
-            wall((-o, -o), (o, -h + t)),
-            wall((-o, h - t), (o, o)),
+            wall((lo.x, lo.y), (extent.min.x + t, hi.y)),
+            wall((extent.max.x - t, lo.y), (hi.x, hi.y)),
+            wall((lo.x, lo.y), (hi.x, extent.min.y + t)),
+            wall((lo.x, extent.max.y - t), (hi.x, hi.y)),
         ];
         let shapes: Vec<ConvexPolygon> = obstacles.iter().cloned().chain(walls).collect();
-        let origin = Vec2::new(-h, -h);
+        let index = ShapeIndex::new(&extent, &shapes);
         let grid = ObstacleGrid::build(
             Lattice {
-                side: config.grid_side(),
+                width: cells_along(size.x, config.grid_cell_m),
+                height: cells_along(size.y, config.grid_cell_m),
                 cell_m: config.grid_cell_m,
-                origin,
+                origin: extent.min,
             },
             &shapes,
         );
         let lattice = Lattice {
-            side: config.belief_side(),
+            width: cells_along(size.x, config.belief_cell_m),
+            height: cells_along(size.y, config.belief_cell_m),
             cell_m: config.belief_cell_m,
-            origin,
+            origin: extent.min,
         };
-        assert!(lattice.cells() <= MAX_CELLS, "validated by WorldConfig");
         // One rule with visibility (exact segments to cell centres): a cell
         // is free when the grid cell at its centre is free (the experiment's EDF
         // test) and its centre lies strictly outside every shape, so no free
@@ -216,8 +119,7 @@ impl World {
             let grid_free = grid
                 .cell_below_right_of(centre)
                 .is_some_and(|k| grid.edf[k] as f64 >= config.free_cell_min_edf_m);
-            let clear = distance_to_shapes(&shapes, centre) > TOUCH_TOLERANCE_M;
-            if grid_free && clear {
+            if grid_free && nearest_distance(&shapes, &index, centre) > TOUCH_TOLERANCE_M {
                 free_cells.insert(c);
             }
         }
@@ -236,17 +138,25 @@ impl World {
         }
         Self {
             config: config.clone(),
+            extent,
             obstacles,
             shapes,
+            index,
             grid,
             lattice,
             free_cells,
+            excluded_cells: 0,
             blocked_fraction: blocked_fraction.into(),
         }
     }
 
     pub fn config(&self) -> &WorldConfig {
         &self.config
+    }
+
+    /// The rectangle the world covers, walls included, m.
+    pub fn extent(&self) -> &Aabb {
+        &self.extent
     }
 
     /// The obstacles, walls excluded.
@@ -259,6 +169,12 @@ impl World {
         &self.shapes
     }
 
+    /// Indices into [`Self::shapes`] of every shape whose bounding box may
+    /// meet `area`, ascending (a superset of those that do).
+    pub fn shapes_near(&self, area: &Aabb) -> Candidates {
+        self.index.near(area)
+    }
+
     pub fn grid(&self) -> &ObstacleGrid {
         &self.grid
     }
@@ -267,10 +183,17 @@ impl World {
         &self.lattice
     }
 
-    /// Belief cells whose centre lies strictly outside every obstacle and
-    /// wall and whose centre grid cell is free; only these count for coverage.
+    /// The cells to cover: belief cells whose centre lies strictly outside
+    /// every obstacle and wall and whose centre grid cell is free (and, in
+    /// a world restricted to what its robots can reach, that some
+    /// reachable pose sees).
     pub fn free_cells(&self) -> &CellSet {
         &self.free_cells
+    }
+
+    /// Free cells that [`Self::restrict_to_reachable`] left out.
+    pub fn excluded_cells(&self) -> usize {
+        self.excluded_cells
     }
 
     /// Per belief cell (row-major, as [`Self::lattice`]), the fraction of
@@ -280,14 +203,9 @@ impl World {
         &self.blocked_fraction
     }
 
-    pub fn half_size(&self) -> f64 {
-        self.config.size_m / 2.0
-    }
-
-    /// Whether `p` lies inside the world square.
+    /// Whether `p` lies inside the world's extent.
     pub fn contains(&self, p: Vec2) -> bool {
-        let h = self.half_size();
-        p.x.abs() <= h && p.y.abs() <= h
+        self.extent.contains(p)
     }
 
     /// The grid distance field at `p`, m (0 outside the world).
@@ -297,16 +215,16 @@ impl World {
 
     /// Exact distance from `p` to the nearest obstacle or wall, 0 inside one, m.
     pub fn distance_to_obstacles(&self, p: Vec2) -> f64 {
-        distance_to_shapes(&self.shapes, p)
+        nearest_distance(&self.shapes, &self.index, p)
     }
 
     /// Whether the segment from `a` to `b` crosses no obstacle or wall.
     pub fn line_of_sight(&self, a: Vec2, b: Vec2) -> bool {
         let bb = segment_aabb(a, b);
-        !self
-            .shapes
-            .iter()
-            .any(|s| s.aabb().intersects(&bb) && s.intersects_segment(a, b))
+        !self.index.near(&bb).any(|k| {
+            let s = &self.shapes[k];
+            s.aabb().intersects(&bb) && s.intersects_segment(a, b)
+        })
     }
 
     /// Whether `p` is inside the world and at least `min_edf_m` from every
@@ -325,25 +243,49 @@ impl World {
         self.clear_at(p, min_edf_m) && self.line_of_sight(from, p)
     }
 
-    /// The `k` obstacles or walls nearest to `p` as (shape index, distance), nearest first.
+    /// The `k` obstacles or walls nearest to `p` as (shape index, distance),
+    /// nearest first (ties by index).
     pub fn nearest_shapes(&self, p: Vec2, k: usize) -> Vec<(usize, f64)> {
-        let mut all: Vec<(usize, f64)> = self
-            .shapes
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (i, s.distance(p)))
-            .collect();
-        all.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-        all.truncate(k);
-        all
+        let ranked = |area: Option<&Aabb>| {
+            let candidates = match area {
+                Some(a) => self.index.near(a),
+                None => Candidates::All(0..self.shapes.len()),
+            };
+            let mut all: Vec<(usize, f64)> = candidates
+                .map(|i| (i, self.shapes[i].distance(p)))
+                .collect();
+            all.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            all
+        };
+        if self.index.scans_all() {
+            let mut all = ranked(None);
+            all.truncate(k);
+            return all;
+        }
+        // Every shape within `r` of p meets the box p ± r: once the k-th
+        // nearest found lies within r, no shape outside the box is nearer.
+        let mut r = self.index.bucket_m();
+        loop {
+            let area = Aabb {
+                min: p - Vec2::new(r, r),
+                max: p + Vec2::new(r, r),
+            };
+            let mut all = ranked(Some(&area));
+            let done = all.len() >= k && all[k.max(1) - 1].1 <= r;
+            if done || r >= self.index.covering_radius() {
+                all.truncate(k);
+                return all;
+            }
+            r *= 2.0;
+        }
     }
 
     /// Grid cells the robot disc can reach from `from` without touching an
     /// obstacle (4-connected flood fill over cells with EDF > radius).
     pub fn reachable_cells(&self, from: Vec2, radius_m: f64) -> Vec<bool> {
         let g = &self.grid;
-        let side = g.lattice.side;
-        let mut reached = vec![false; side * side];
+        let (width, height) = (g.lattice.width, g.lattice.height);
+        let mut reached = vec![false; g.lattice.cells()];
         let Some(start) = g.cell_of(from) else {
             return reached;
         };
@@ -351,12 +293,12 @@ impl World {
         let mut stack = vec![start];
         reached[start] = true;
         while let Some(k) = stack.pop() {
-            let (i, j) = (k % side, k / side);
+            let (i, j) = (k % width, k / width);
             let neighbours = [
                 (i > 0).then(|| k - 1),
-                (i + 1 < side).then(|| k + 1),
-                (j > 0).then(|| k - side),
-                (j + 1 < side).then(|| k + side),
+                (i + 1 < width).then(|| k + 1),
+                (j > 0).then(|| k - width),
+                (j + 1 < height).then(|| k + width),
             ];
             for n in neighbours.into_iter().flatten() {
                 if !reached[n] && passable(n) {
@@ -368,6 +310,33 @@ impl World {
         reached
     }
 
+    /// Whether some grid cell of `reached` sees the centre of belief cell
+    /// `cell` (in range and in line of sight).
+    fn observable_from(&self, reached: &[bool], cell: usize, sensor: &SensorConfig) -> bool {
+        let g = &self.grid.lattice;
+        let c = self.lattice.center(cell);
+        let r = sensor.range_m;
+        // Coarse lattice of viewpoints first (most cells are seen from
+        // nearby), then every reachable grid cell.
+        let span = |v: f64, origin: f64, cells: usize| {
+            let lo = ((v - r - origin) / g.cell_m).floor().max(0.0) as usize;
+            let hi = (((v + r - origin) / g.cell_m).ceil().max(0.0) as usize).min(cells);
+            lo..hi
+        };
+        let seen_from = |stride: usize| {
+            span(c.y, g.origin.y, g.height).step_by(stride).any(|j| {
+                span(c.x, g.origin.x, g.width).step_by(stride).any(|i| {
+                    let k = j * g.width + i;
+                    reached[k] && {
+                        let p = g.center(k);
+                        (p - c).norm() < r && self.line_of_sight(p, c)
+                    }
+                })
+            })
+        };
+        seen_from(5) || seen_from(1)
+    }
+
     /// The first free belief cell that no reachable pose can see, if any.
     /// A map is usable only when this is `None` (our decision on map rejection, docs/experiment.md).
     pub fn first_unobservable_cell(
@@ -377,103 +346,71 @@ impl World {
         sensor: &SensorConfig,
     ) -> Option<usize> {
         let reached = self.reachable_cells(start, robot.radius_m);
-        let g = &self.grid;
-        let r = sensor.range_m;
-        let free = self.free_cells;
-        let unobservable = free.iter().find(|&cell| {
-            let c = self.lattice.center(cell);
-            // Coarse lattice of viewpoints first (most cells are seen from
-            // nearby), then every reachable grid cell.
-            let span = |v: f64, origin: f64| {
-                let lo = ((v - r - origin) / g.lattice.cell_m).floor().max(0.0) as usize;
-                let hi = (((v + r - origin) / g.lattice.cell_m).ceil().max(0.0) as usize)
-                    .min(g.lattice.side);
-                lo..hi
-            };
-            let seen_from = |stride: usize| {
-                span(c.y, g.lattice.origin.y).step_by(stride).any(|j| {
-                    span(c.x, g.lattice.origin.x).step_by(stride).any(|i| {
-                        let k = j * g.lattice.side + i;
-                        reached[k] && {
-                            let p = g.lattice.center(k);
-                            (p - c).norm() < r && self.line_of_sight(p, c)
-                        }
-                    })
-                })
-            };
-            !(seen_from(5) || seen_from(1))
-        });
-        unobservable
+        self.free_cells
+            .iter()
+            .find(|&cell| !self.observable_from(&reached, cell, sensor))
+    }
+
+    /// Narrows the cells to cover to those that a robot starting at one of
+    /// `starts` can see, for occupancy maps, whose free pixels include
+    /// closed rooms and laser leaks outside the walls. Returns how many
+    /// free cells were left out (also [`Self::excluded_cells`]).
+    pub fn restrict_to_reachable(
+        &mut self,
+        starts: &[Vec2],
+        robot: &RobotConfig,
+        sensor: &SensorConfig,
+    ) -> usize {
+        let mut reached = vec![false; self.grid.lattice.cells()];
+        for &s in starts {
+            if reached.get(self.grid.cell_of(s).unwrap_or(usize::MAX)) == Some(&true) {
+                continue;
+            }
+            for (a, b) in reached
+                .iter_mut()
+                .zip(self.reachable_cells(s, robot.radius_m))
+            {
+                *a |= b;
+            }
+        }
+        let mut kept = CellSet::EMPTY;
+        for cell in self.free_cells.iter() {
+            if self.observable_from(&reached, cell, sensor) {
+                kept.insert(cell);
+            }
+        }
+        self.excluded_cells += self.free_cells.len() - kept.len();
+        self.free_cells = kept;
+        self.excluded_cells
     }
 }
 
 /// Exact distance from `p` to the nearest of `shapes`, 0 inside one, m.
-fn distance_to_shapes(shapes: &[ConvexPolygon], p: Vec2) -> f64 {
-    let mut best = f64::INFINITY;
-    for s in shapes {
-        if s.aabb().distance(p) < best {
-            best = best.min(s.distance(p));
-        }
-    }
-    best
-}
-
-/// One map of the experiment: the world plus the start and the hidden targets.
-#[derive(Debug, Clone)]
-pub struct Scene {
-    pub world: World,
-    /// Where each robot of the team starts; never empty. Robot 0's is the
-    /// start a single robot has on this map.
-    pub starts: Vec<RobotState>,
-    /// Target centres, m. Planners never see these.
-    pub targets: Vec<Vec2>,
-    /// Obstacle count the scene was drawn for (or the count in a map file).
-    pub obstacle_count: usize,
-    /// Index of the map within its obstacle count (0 for map files).
-    pub map_index: usize,
-    /// Human-readable origin, e.g. a file name.
-    pub label: String,
-}
-
-impl Scene {
-    /// Robot 0's start: a single robot's.
-    pub fn start(&self) -> &RobotState {
-        &self.starts[0]
-    }
-
-    /// How many robots start in the scene.
-    pub fn robots(&self) -> usize {
-        self.starts.len()
-    }
-
-    /// A stable 64-bit hash of the scene's content (obstacle vertices,
-    /// starts, targets), printed as 16 hex digits. Identical maps give
-    /// identical hashes on every platform; a single robot's scene hashes as
-    /// it did before teams existed (its teammates' starts come after the
-    /// targets).
-    pub fn content_hash(&self) -> String {
-        let mut h = Fnv1a::default();
-        for o in self.world.obstacles() {
-            h.write_u64(o.vertices().len() as u64);
-            for v in o.vertices() {
-                h.write_f64(v.x);
-                h.write_f64(v.y);
+fn nearest_distance(shapes: &[ConvexPolygon], index: &ShapeIndex, p: Vec2) -> f64 {
+    let nearest = |candidates: Candidates| {
+        let mut best = f64::INFINITY;
+        for k in candidates {
+            let s = &shapes[k];
+            if s.aabb().distance(p) < best {
+                best = best.min(s.distance(p));
             }
         }
-        let write_state = |h: &mut Fnv1a, s: &RobotState| {
-            for x in [s.position.x, s.position.y, s.heading, s.speed, s.yaw_rate] {
-                h.write_f64(x);
-            }
-        };
-        write_state(&mut h, self.start());
-        for t in &self.targets {
-            h.write_f64(t.x);
-            h.write_f64(t.y);
+        best
+    };
+    if index.scans_all() {
+        return nearest(Candidates::All(0..shapes.len()));
+    }
+    // Every shape within r of p meets the box p ± r.
+    let mut r = index.bucket_m();
+    loop {
+        let best = nearest(index.near(&Aabb {
+            min: p - Vec2::new(r, r),
+            max: p + Vec2::new(r, r),
+        }));
+        if best <= r || r >= index.covering_radius() {
+            return best;
         }
-        for s in &self.starts[1..] {
-            write_state(&mut h, s);
-        }
-        format!("{:016x}", h.0)
+        r *= 2.0;
     }
 }
 
@@ -498,33 +435,6 @@ mod tests {
         let edge = blocked[cell(-9.5, 3.5)];
         assert!(edge > 0.0 && edge < 1.0, "edge cell {edge}");
         assert_eq!(blocked[cell(-9.5, 3.5)], blocked[cell(9.5, 3.5)]);
-    }
-
-    #[test]
-    fn distance_transform_matches_brute_force() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        for side in [1usize, 7, 40] {
-            let seeds: Vec<bool> = (0..side * side).map(|_| rng.random_bool(0.03)).collect();
-            let d = distance_transform(&seeds, side);
-            for (k, &dk) in d.iter().enumerate() {
-                let (x, y) = ((k % side) as f64, (k / side) as f64);
-                let brute = (0..side * side)
-                    .filter(|&s| seeds[s])
-                    .map(|s| {
-                        let (sx, sy) = ((s % side) as f64, (s / side) as f64);
-                        (sx - x).powi(2) + (sy - y).powi(2)
-                    })
-                    .fold(f64::INFINITY, f64::min);
-                if brute.is_finite() {
-                    assert!(
-                        (dk - brute).abs() < 1e-9,
-                        "side {side} cell {k}: {dk} vs {brute}"
-                    );
-                } else {
-                    assert!(dk >= 1e19);
-                }
-            }
-        }
     }
 
     #[test]
