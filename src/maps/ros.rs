@@ -146,7 +146,7 @@ pub fn read(yaml_path: &Path) -> Result<RosMap, ConfigError> {
             Invalid::new(
                 "image",
                 format!(
-                    "cannot read {}: {error}; the path is relative to the YAML file's folder",
+                    "cannot read {}: {error} (a relative `image` is taken from the YAML file's folder)",
                     image.display()
                 ),
             )
@@ -227,6 +227,12 @@ pub fn write(yaml_path: &Path, grid: &OccupancyGrid) -> anyhow::Result<()> {
     };
     let image_name = format!("{stem}.pgm");
     let image_path = yaml_path.with_file_name(&image_name);
+    if image_path == yaml_path {
+        bail!(
+            "{}: the YAML path must not end in .pgm, the image's name",
+            cannot()
+        );
+    }
 
     let header = format!("P5\n{} {}\n{}\n", grid.width, grid.height, CHANNEL_MAX);
     let mut pgm = Vec::with_capacity(header.len() + grid.width * grid.height);

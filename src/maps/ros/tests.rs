@@ -478,6 +478,11 @@ fn write_refuses_a_grid_the_reader_would_refuse() {
     let nan = OccupancyGrid::filled(Vec2::new(f64::NAN, 0.0), 0.05, 2, 2, Free);
     assert!(write(&yaml_path, &nan).is_err());
     assert!(!yaml_path.exists());
+    let fine = OccupancyGrid::filled(Vec2::zeros(), 0.05, 2, 2, Free);
+    let message = write(&dir.path().join("map.pgm"), &fine)
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("must not end in .pgm"), "{message}");
 }
 
 /// A shipped nav2 map: file stem, pixels, resolution (m), origin (m), and
