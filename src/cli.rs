@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
-use crate::config::{check_team_size, scenario_or_built_in, Scenario};
+use crate::config::{check_team_size, scenario_or_buildings, scenario_or_built_in, Scenario};
 use crate::control;
 use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
@@ -13,7 +13,7 @@ use crate::provenance::{self, Provenance};
 use crate::publish::{self, Drawings, DrawnRows};
 use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
-use crate::{generator, mapfile, report, util, verify};
+use crate::{generator, maps, report, util, verify};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -209,38 +209,69 @@ pub struct ReportArgs {
 #[derive(Debug, Args)]
 pub struct MapArgs {
     /// Scenario file: seed and experiment settings (default:
-    /// scenarios/paper.toml, built into the binary).
+    /// scenarios/paper.toml, or scenarios/buildings.toml for an occupancy
+    /// map; both built into the binary).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
     /// Obstacle count of the random map.
     #[arg(long, default_value_t = 2)]
     pub obstacles: usize,
-    /// Index of the random map.
-    #[arg(long, default_value_t = 0)]
-    pub map: usize,
-    /// A hand-made map file instead of a random map (see scenarios/maps/).
+    /// The index of a random map, or a map file: a ROS `map_server` YAML
+    /// (.yaml, with its PGM or PNG image) or a hand-made TOML map (.toml,
+    /// see scenarios/maps/).
+    #[arg(long, default_value = "0")]
+    pub map: MapChoice,
+    /// A hand-made map file instead of a random map (as `--map FILE.toml`).
     #[arg(long)]
     pub map_file: Option<PathBuf>,
+    /// On an occupancy map, which seeded draw of starts and targets.
+    #[arg(long, default_value_t = 0)]
+    pub draw: usize,
     /// Robots in the team (default: the scenario's `team.robots`, 1 for the paper).
     #[arg(long)]
     pub robots: Option<usize>,
 }
 
+/// `--map`: an index or a file.
+#[derive(Debug, Clone)]
+pub enum MapChoice {
+    Index(usize),
+    File(PathBuf),
+}
+
+impl std::str::FromStr for MapChoice {
+    type Err = std::convert::Infallible;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(s.parse()
+            .map_or_else(|_| MapChoice::File(s.into()), MapChoice::Index))
+    }
+}
+
 impl MapArgs {
     pub fn load(&self) -> anyhow::Result<(Scenario, Scene)> {
-        let scenario = scenario_or_built_in(self.scenario.as_deref())?;
+        let occupancy_map = matches!(&self.map, MapChoice::File(p) if maps::is_occupancy_map(p));
+        let scenario = if occupancy_map {
+            scenario_or_buildings(self.scenario.as_deref())?
+        } else {
+            scenario_or_built_in(self.scenario.as_deref())?
+        };
         let robots = self.robots.unwrap_or(scenario.experiment.team.robots);
         check_team_size("--robots", robots)?;
-        let scene = match &self.map_file {
-            Some(path) => mapfile::load(path, &scenario.experiment)?,
-            None => generator::generate(
-                &scenario.experiment,
-                scenario.seed,
-                self.obstacles,
-                self.map,
-            )?,
+        let scene = match (&self.map_file, &self.map) {
+            (Some(path), _) | (None, MapChoice::File(path)) => {
+                maps::load_scene(path, &scenario.experiment, scenario.seed, robots, self.draw)?
+            }
+            (None, MapChoice::Index(index)) => {
+                let single = generator::generate(
+                    &scenario.experiment,
+                    scenario.seed,
+                    self.obstacles,
+                    *index,
+                )?;
+                generator::place_team(&scenario.experiment, single, robots)?
+            }
         };
-        let scene = generator::place_team(&scenario.experiment, scene, robots)?;
         Ok((scenario, scene))
     }
 }
@@ -549,7 +580,7 @@ fn episode(args: EpisodeArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&record)?);
     } else {
-        print!("{}", episode_summary(&record, &scene.label));
+        print!("{}", episode_summary(&record, &scene));
     }
     Ok(())
 }
@@ -564,10 +595,28 @@ fn first_repeated<T: PartialEq>(items: &[T]) -> Option<&T> {
 }
 
 /// A short human-readable account of one episode.
-fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
+fn episode_summary(r: &EpisodeRecord, scene: &Scene) -> String {
     let outcome = format!("{} ({} policy steps)", r.outcome_in_words(), r.policy_steps);
     let ms = |s: f64| s * 1e3;
-    let mut out = format!("{} on {label} (map hash {})\n", r.planner, r.map_hash);
+    let mut out = format!(
+        "{} on {} (map hash {})\n",
+        r.planner, scene.label, r.map_hash
+    );
+    let world = &scene.world;
+    let to_cover = world.free_cells().len();
+    let excluded = world.excluded_cells();
+    let coverage = format!(
+        "{:.1} % of the {to_cover} cells to cover{}",
+        r.coverage_curve.last().map_or(0.0, |&c| c as f64 / 10.0),
+        if excluded > 0 {
+            format!(
+                " ({excluded} free cells, {:.1} %, left out: no robot can see them)",
+                100.0 * excluded as f64 / (to_cover + excluded) as f64
+            )
+        } else {
+            String::new()
+        }
+    );
     for (what, value) in [
         ("outcome", outcome),
         ("reward", format!("{:.2}", r.reward)),
@@ -575,6 +624,7 @@ fn episode_summary(r: &EpisodeRecord, label: &str) -> String {
             "entropy left",
             format!("{:.1} % of the free cells' prior", 100.0 * r.entropy_ratio),
         ),
+        ("coverage", coverage),
         ("path length", format!("{:.1} m", r.path_length_m)),
         ("min clearance", format!("{:.3} m", r.min_clearance_m)),
     ]

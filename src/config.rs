@@ -427,6 +427,9 @@ pub struct EpisodeConfig {
     pub t_max_s: f64,
     /// Coverage goal: success when H(free) ≤ (1 − β)·H0(free).
     pub coverage_beta: f64,
+    /// And, for success, at least this share of the cells to cover seen
+    /// (0: the paper's entropy rule alone; buildings ask 0.99).
+    pub coverage_goal: f64,
     /// Recommended references lie in the robot position ± this square, m.
     pub action_half_extent_m: f64,
     /// A viewpoint is admissible when the distance field there is at least
@@ -441,6 +444,9 @@ pub struct EpisodeConfig {
     /// The coverage and entropy curves of an episode's record take one
     /// value every this many policy steps (2: every 1 s), and one at the start.
     pub curve_period_policy_steps: usize,
+    /// Worlds whose area to cover exceeds this get a timeout longer than
+    /// `t_max_s` in proportion (the paper's world, 20 m × 20 m, never does), m².
+    pub t_max_reference_area_m2: f64,
 }
 
 impl Default for EpisodeConfig {
@@ -449,11 +455,13 @@ impl Default for EpisodeConfig {
             policy_period_steps: 5,
             t_max_s: 128.0,
             coverage_beta: 0.9,
+            coverage_goal: 0.0,
             action_half_extent_m: 4.0,
             viewpoint_clearance_margin_m: 0.1,
             local_grid_cells: 40,
             local_grid_cell_m: 0.1,
             curve_period_policy_steps: 2,
+            t_max_reference_area_m2: 400.0,
         }
     }
 }
@@ -466,6 +474,12 @@ impl EpisodeConfig {
             return Err(Invalid::new(
                 "episode.coverage_beta",
                 format!("must be in [0, 1), got {}", self.coverage_beta),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.coverage_goal) {
+            return Err(Invalid::new(
+                "episode.coverage_goal",
+                format!("must be a share in [0, 1], got {}", self.coverage_goal),
             ));
         }
         check::positive("episode.action_half_extent_m", self.action_half_extent_m)?;
@@ -488,12 +502,23 @@ impl EpisodeConfig {
                 ),
             ));
         }
+        check::positive(
+            "episode.t_max_reference_area_m2",
+            self.t_max_reference_area_m2,
+        )?;
         check::positive("episode.local_grid_cell_m", self.local_grid_cell_m)
     }
 
-    /// Number of simulation steps before a timeout.
-    pub fn max_steps(&self, dt_s: f64) -> usize {
-        (self.t_max_s / dt_s).round() as usize
+    /// The timeout in a world with `area_m2` to cover, s: `t_max_s`, grown
+    /// in proportion to the area beyond `t_max_reference_area_m2`.
+    pub fn t_max_for(&self, area_m2: f64) -> f64 {
+        self.t_max_s * (area_m2 / self.t_max_reference_area_m2).max(1.0)
+    }
+
+    /// Number of simulation steps before a timeout in a world with
+    /// `area_m2` to cover.
+    pub fn max_steps(&self, dt_s: f64, area_m2: f64) -> usize {
+        (self.t_max_for(area_m2) / dt_s).round() as usize
     }
 }
 
@@ -512,6 +537,23 @@ pub struct TeamConfig {
     pub start_separation_m: f64,
     /// Draws per teammate start before placement gives up.
     pub max_start_draws: usize,
+    /// Where the teammates start: anywhere (`scattered`, the team table's
+    /// rule) or around robot 0's start (`depot`, as a team is deployed at
+    /// a building's entrance).
+    pub start_rule: StartRule,
+    /// Under the `depot` rule, teammates start within this distance of
+    /// robot 0's start (centre to centre), m.
+    pub depot_radius_m: f64,
+}
+
+/// How a team's starts are placed (robot 0's is the map's start either way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartRule {
+    /// Each teammate where a single robot could start.
+    Scattered,
+    /// Every teammate within `team.depot_radius_m` of robot 0's start.
+    Depot,
 }
 
 impl Default for TeamConfig {
@@ -520,6 +562,8 @@ impl Default for TeamConfig {
             robots: 1,
             start_separation_m: 1.5,
             max_start_draws: 1000,
+            start_rule: StartRule::Scattered,
+            depot_radius_m: 3.0,
         }
     }
 }
@@ -528,6 +572,7 @@ impl TeamConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
         check_team_size("team.robots", self.robots)?;
         check::non_negative("team.start_separation_m", self.start_separation_m)?;
+        check::positive("team.depot_radius_m", self.depot_radius_m)?;
         check::at_least("team.max_start_draws", self.max_start_draws, 1)
     }
 
@@ -592,7 +637,7 @@ pub struct Scenario {
     pub seed: u64,
     /// Maps per obstacle count.
     pub maps_per_count: usize,
-    /// Obstacle counts to sweep.
+    /// Obstacle counts to sweep (none in a scenario for map files).
     pub obstacle_counts: Vec<usize>,
     /// Experiment settings; omitted sections and keys take the paper's defaults.
     pub experiment: ExperimentConfig,
@@ -605,6 +650,7 @@ struct ScenarioFile {
     name: String,
     seed: u64,
     maps_per_count: usize,
+    #[serde(default)]
     obstacle_counts: Vec<usize>,
     #[serde(default)]
     world: WorldConfig,
@@ -671,12 +717,6 @@ impl Scenario {
 
     pub fn validate(&self) -> Result<(), Invalid> {
         check::at_least("maps_per_count", self.maps_per_count, 1)?;
-        if self.obstacle_counts.is_empty() {
-            return Err(Invalid::new(
-                "obstacle_counts",
-                "must list at least one count",
-            ));
-        }
         if let Some(&n) = self.obstacle_counts.iter().find(|&&n| n > 16) {
             return Err(Invalid::new(
                 "obstacle_counts",
@@ -698,11 +738,24 @@ pub const BUILT_IN_SCENARIO_NAME: &str = "scenarios/paper.toml (built in)";
 /// `scenarios/paper.toml` as it was when the binary was built.
 const BUILT_IN_SCENARIO: &str = include_str!("../scenarios/paper.toml");
 
+/// The scenario for buildings, `scenarios/buildings.toml`, built in: the
+/// default for occupancy map files.
+pub const BUILT_IN_BUILDINGS_NAME: &str = "scenarios/buildings.toml (built in)";
+const BUILT_IN_BUILDINGS: &str = include_str!("../scenarios/buildings.toml");
+
 /// A scenario file given on the command line, or the built-in one.
 pub fn scenario_or_built_in(path: Option<&Path>) -> Result<Scenario, ConfigError> {
     match path {
         Some(path) => Scenario::load(path),
         None => Scenario::built_in(),
+    }
+}
+
+/// The scenario file at `path`, or the built-in buildings scenario.
+pub fn scenario_or_buildings(path: Option<&Path>) -> Result<Scenario, ConfigError> {
+    match path {
+        Some(path) => Scenario::load(path),
+        None => Scenario::parse(BUILT_IN_BUILDINGS, Path::new(BUILT_IN_BUILDINGS_NAME)),
     }
 }
 

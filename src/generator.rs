@@ -5,7 +5,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::ExperimentConfig;
+use crate::config::{ExperimentConfig, StartRule};
 use crate::geometry::{ConvexPolygon, Vec2};
 use crate::robot::RobotState;
 use crate::util::mix_seed;
@@ -83,7 +83,8 @@ pub struct PlacementError {
 /// The scene with a team of `robots`: robot 0 keeps the scene's start, and
 /// each teammate is drawn as a start is (in the spawn square, clear of the
 /// obstacles, every cell observable from it, a random heading) at least
-/// `team.start_separation_m` from the robots placed before it. The draws
+/// `team.start_separation_m` from the robots placed before it; under the
+/// `depot` start rule, also within `team.depot_radius_m` of robot 0. The draws
 /// are seeded by the single-robot scene's content, so robot k starts in the
 /// same place in every team larger than k, on random maps and map files
 /// alike.
@@ -97,8 +98,12 @@ pub fn place_team(
     let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[single, TEAM_STREAM]));
     let team = &config.team;
     for robot in 1..robots {
+        let depot = scene.starts[0].position;
         let placed = (0..team.max_start_draws).find_map(|_| {
-            let p = draw_spawn(config, &scene.world, &mut rng)?;
+            let p = match team.start_rule {
+                StartRule::Scattered => draw_spawn(config, &scene.world, &mut rng)?,
+                StartRule::Depot => draw_near(config, &scene.world, depot, &mut rng)?,
+            };
             let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
             let apart = scene
                 .starts
@@ -148,6 +153,27 @@ fn draw_obstacle(config: &ExperimentConfig, rng: &mut ChaCha8Rng) -> ConvexPolyg
     ConvexPolygon::rectangle(Vec2::new(cx, cy), ex, ey, 0.0)
 }
 
+/// A depot start: uniform in the disc of `team.depot_radius_m` around
+/// `depot` and inside the spawn square, with the clearance of
+/// [`draw_spawn`]; `None` when this draw misses.
+fn draw_near(
+    config: &ExperimentConfig,
+    world: &World,
+    depot: Vec2,
+    rng: &mut ChaCha8Rng,
+) -> Option<Vec2> {
+    let r = config.team.depot_radius_m * rng.random::<f64>().sqrt();
+    let a = rng.random_range(0.0..std::f64::consts::TAU);
+    let p = depot + r * Vec2::new(a.cos(), a.sin());
+    let e = config.world.spawn_half_extent_m;
+    let grow = config.robot.radius_m + config.world.spawn_margin_m;
+    let blocked = world
+        .obstacles()
+        .iter()
+        .any(|o| o.aabb().grown(grow).contains(p));
+    (p.x.abs() <= e && p.y.abs() <= e && !blocked).then_some(p)
+}
+
 /// A start or target position: uniform in the spawn square, redrawn while
 /// inside an obstacle's bounding box grown by the robot radius plus margin.
 /// `None` when no position is found (the map is then redrawn).
@@ -168,6 +194,37 @@ fn draw_spawn(config: &ExperimentConfig, world: &World, rng: &mut ChaCha8Rng) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn depot_teams_start_around_robot_0_and_scattered_ones_do_not_move() {
+        let scattered = ExperimentConfig::default();
+        let mut depot = scattered.clone();
+        depot.team.start_rule = StartRule::Depot;
+        let mut spread = Vec::new();
+        for i in 0..10 {
+            let single = generate(&scattered, 2022, 2, i).unwrap();
+            let a = place_team(&depot, single.clone(), 5).unwrap();
+            let b = place_team(&scattered, single.clone(), 3).unwrap();
+            assert_eq!(a.starts[0], single.starts[0]);
+            for s in &a.starts {
+                let d = (s.position - a.starts[0].position).norm();
+                assert!(d <= depot.team.depot_radius_m + 1e-12, "map {i}: {d} m");
+            }
+            for (k, s) in a.starts.iter().enumerate() {
+                for t in &a.starts[k + 1..] {
+                    assert!((s.position - t.position).norm() >= depot.team.start_separation_m);
+                }
+            }
+            spread.push(
+                b.starts[1..]
+                    .iter()
+                    .map(|s| (s.position - b.starts[0].position).norm())
+                    .fold(0.0, f64::max),
+            );
+        }
+        // Scattered teammates are where they were before start rules existed: far apart.
+        assert!(spread.iter().any(|&d| d > 2.0 * depot.team.depot_radius_m));
+    }
 
     #[test]
     fn teams_keep_the_single_start_and_grow_by_one_robot_at_a_time() {

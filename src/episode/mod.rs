@@ -398,7 +398,9 @@ impl<'s> Episode<'s> {
         let references: Vec<Vec2> = (0..n)
             .map(|r| self.clamp_reference_of(r, references[r]))
             .collect();
-        let max_steps = cfg.episode.max_steps(cfg.robot.dt_s);
+        let cell_m = world.lattice().cell_m;
+        let area_m2 = world.free_cells().len() as f64 * cell_m * cell_m;
+        let max_steps = cfg.episode.max_steps(cfg.robot.dt_s, area_m2);
         let mut collided = false;
         let mut inputs = Vec::with_capacity(n);
         for _ in 0..cfg.episode.policy_period_steps {
@@ -472,7 +474,9 @@ impl<'s> Episode<'s> {
         let goal = (1.0 - cfg.episode.coverage_beta) * self.prior_entropy;
         self.status = if collided {
             Status::Ended(Outcome::Collided)
-        } else if self.belief.entropy_of(world.free_cells()) <= goal {
+        } else if self.belief.entropy_of(world.free_cells()) <= goal
+            && self.coverage() >= cfg.episode.coverage_goal
+        {
             Status::Ended(Outcome::Succeeded {
                 completion_time_s: time_s,
             })

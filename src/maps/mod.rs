@@ -1,12 +1,62 @@
-//! Map sources that are not random boxes: occupancy grids and what reads
-//! or makes them.
+//! Map sources that are not random boxes: occupancy grids, what reads or
+//! makes them, and the one door from a map file to a [`Scene`].
 //!
 //! - [`occupancy`]: the world-frame grid every source hands over, and its
 //!   conservative resampling onto another cell size.
 //! - [`ros`]: ROS `map_server` maps (a YAML file and a PGM or PNG image),
 //!   read as nav2 reads them, and written.
+//! - [`rectangles`]: a grid's blocked cells as the world's shapes.
+//! - [`scene`]: a grid as a [`World`](crate::world::World), and the starts
+//!   and targets placed on it.
 
 pub mod occupancy;
+pub mod rectangles;
 pub mod ros;
+pub mod scene;
+
+use std::path::Path;
 
 pub use occupancy::{Occupancy, OccupancyGrid};
+
+use crate::config::ExperimentConfig;
+use crate::world::Scene;
+use crate::{generator, mapfile};
+
+/// Whether `path` names an occupancy map (a ROS `map_server` YAML) by its extension.
+pub fn is_occupancy_map(path: &Path) -> bool {
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    matches!(extension.to_ascii_lowercase().as_str(), "yaml" | "yml")
+}
+
+/// A map file as a scene with a team of `robots`, by its extension: a ROS
+/// `map_server` YAML (`.yaml`, `.yml`) or a hand-made TOML map (`.toml`).
+/// On an occupancy map, `(seed, draw)` seed the starts and targets.
+pub fn load_scene(
+    path: &Path,
+    config: &ExperimentConfig,
+    seed: u64,
+    robots: usize,
+    draw: usize,
+) -> anyhow::Result<Scene> {
+    if is_occupancy_map(path) {
+        let map = ros::read(path)?;
+        let world = scene::world_of(config, &map.grid, "image").map_err(|e| e.in_file(path))?;
+        let label = path.file_stem().map_or_else(
+            || path.display().to_string(),
+            |s| s.to_string_lossy().into_owned(),
+        );
+        return Ok(
+            scene::place(config, world, None, robots, (seed, draw), label)
+                .map_err(|e| e.in_file(path))?,
+        );
+    }
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if extension.eq_ignore_ascii_case("toml") {
+        let single = mapfile::load(path, config)?;
+        return Ok(generator::place_team(config, single, robots)?);
+    }
+    anyhow::bail!(
+        "{}: unknown map format; give a ROS map_server file (.yaml, with its PGM or PNG image) or a hand-made map (.toml)",
+        path.display()
+    )
+}

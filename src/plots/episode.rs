@@ -317,16 +317,27 @@ impl EpisodeChart<'_> {
         let (w, h) = area.dim_in_pixel();
         let right = h.min(w.saturating_sub(self.legend.width_px(h)));
         let below = w.min(h.saturating_sub(self.legend.height_px(w)));
-        if below > right {
+        let square = if below > right {
             let (top, strip) = area.split_vertically(below);
             self.legend.draw(&strip)?;
             let (_, map) = top.split_horizontally((w - below) / 2);
-            Ok(map.split_horizontally(below).0)
+            map.split_horizontally(below).0
         } else {
             let (map, panel) = area.split_horizontally(right);
             self.legend.draw(&panel)?;
-            Ok(map.split_vertically(right).0)
-        }
+            map.split_vertically(right).0
+        };
+        // A world that is not square keeps its proportions in the square.
+        let e = self.scene.world.extent();
+        let aspect = (e.max.y - e.min.y) / (e.max.x - e.min.x);
+        let side = square.dim_in_pixel().0 as f64;
+        Ok(if aspect < 1.0 {
+            square.split_vertically((side * aspect).round() as u32).0
+        } else if aspect > 1.0 {
+            square.split_horizontally((side / aspect).round() as u32).0
+        } else {
+            square
+        })
     }
 
     /// The belief's cells, and in a frame the cells seen at that step.

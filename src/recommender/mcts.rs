@@ -690,15 +690,20 @@ impl ViewpointRecommender for MctsRecommender {
 
 /// Visible-cell sets per 0.1 m obstacle-grid cell of one map, computed on
 /// first use from the cell centre (so poses are quantised to the grid).
+/// The grid holds an index into the sets computed so far, not a set, so
+/// that a building's 1.3 million grid cells cost 5 MB before any is used.
 #[derive(Default)]
 pub struct VisibilityCache {
-    sets: Vec<Option<CellSet>>,
+    /// Per grid cell, 1 + the index of its set in `sets`, or 0.
+    slots: Vec<u32>,
+    sets: Vec<CellSet>,
 }
 
 impl VisibilityCache {
     pub fn reset(&mut self, world: &World) {
+        self.slots.clear();
+        self.slots.resize(world.grid().lattice.cells(), 0);
         self.sets.clear();
-        self.sets.resize(world.grid().lattice.cells(), None);
     }
 
     pub fn get(&mut self, world: &World, sensor: &SensorConfig, p: Vec2) -> &CellSet {
@@ -706,11 +711,15 @@ impl VisibilityCache {
         let Some(k) = world.grid().cell_of(p) else {
             return &NOTHING;
         };
-        if self.sets.len() != world.grid().lattice.cells() {
+        if self.slots.len() != world.grid().lattice.cells() {
             self.reset(world);
         }
-        self.sets[k].get_or_insert_with(|| {
-            sensing::visible_cells(world, sensor, world.grid().lattice.center(k))
-        })
+        if self.slots[k] == 0 {
+            let centre = world.grid().lattice.center(k);
+            self.sets
+                .push(sensing::visible_cells(world, sensor, centre));
+            self.slots[k] = self.sets.len() as u32;
+        }
+        &self.sets[self.slots[k] as usize - 1]
     }
 }
