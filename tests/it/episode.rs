@@ -300,10 +300,21 @@ fn the_shipped_scenarios_and_maps_load() {
         (window.seed, window.maps_per_count)
     );
     let cfg = ExperimentConfig::default();
-    for entry in std::fs::read_dir(root.join("maps")).unwrap() {
-        let path = entry.unwrap().path();
+    for path in shape_maps(&root.join("maps")) {
         mapfile::load(&path, &cfg).unwrap_or_else(|e| panic!("{e}"));
     }
+}
+
+/// The hand-made TOML maps of a folder (its `ros/` folder holds occupancy maps).
+fn shape_maps(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut maps: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    maps.sort();
+    assert!(!maps.is_empty(), "no maps in {}", dir.display());
+    maps
 }
 
 /// The structured maps are solvable: MCTS, greedy, the shipped learned
@@ -324,8 +335,7 @@ fn every_planner_covers_every_shipped_map() {
         &["mcts", "greedy", "frontier"]
     };
     const BEYOND_THE_PAPERS_PLANNERS: &str = "pocket.toml";
-    for entry in std::fs::read_dir(root).unwrap() {
-        let path = entry.unwrap().path();
+    for path in shape_maps(&root) {
         let scene = mapfile::load(&path, &cfg).unwrap();
         let only_frontier = path
             .file_name()

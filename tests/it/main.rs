@@ -9,6 +9,7 @@ mod episode;
 mod frontier;
 #[cfg(feature = "learned")]
 mod learned;
+mod maps;
 mod mpc;
 mod planners;
 mod reliability;

@@ -1,0 +1,120 @@
+//! Occupancy maps as worlds: the shipped nav2 maps explored end to end,
+//! and bad maps refused by file and key.
+
+use super::cli::{err, ok};
+
+/// The bar for a real map: a team of three with frontier
+/// exploration covers at least 99 % of the reachable area of nav2's depot
+/// without touching anything (the buildings scenario, built in, is the
+/// default for a ROS map).
+#[test]
+fn three_robots_cover_the_nav2_depot_without_touching_anything() {
+    let out = ok(&[
+        "episode",
+        "--map",
+        "scenarios/maps/ros/depot.yaml",
+        "--robots",
+        "3",
+        "--planner",
+        "frontier",
+        "--json",
+    ]);
+    let record: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(record["success"], true, "{record}");
+    let coverage = record["coverage_curve"]
+        .as_str()
+        .and_then(|c| c.split(' ').last())
+        .and_then(|c| c.parse::<f64>().ok())
+        .expect("a coverage curve");
+    assert!(coverage >= 990.0, "coverage {coverage} ‰");
+    assert!(
+        record["min_clearance_m"].as_f64().unwrap() > 0.0,
+        "{record}"
+    );
+    assert!(
+        record["min_robot_clearance_m"].as_f64().unwrap() > 0.0,
+        "{record}"
+    );
+}
+
+/// The summary says how much free space no robot can see (the depot's
+/// pixels outside its outer wall).
+#[test]
+fn the_summary_gives_the_coverage_and_what_was_left_out() {
+    let out = ok(&[
+        "episode",
+        "--map",
+        "scenarios/maps/ros/depot.yaml",
+        "--planner",
+        "greedy",
+    ]);
+    let line = out.lines().find(|l| l.contains("coverage:")).expect(&out);
+    assert!(
+        line.contains("cells to cover") && line.contains("left out"),
+        "{line}"
+    );
+}
+
+#[test]
+fn bad_map_files_are_refused_by_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let pgm = dir.path().join("m.pgm");
+    let mut image = b"P5\n4 4\n255\n".to_vec();
+    image.extend([254u8; 16]);
+    std::fs::write(&pgm, image).unwrap();
+    let cases = [
+        ("yaw.yaml", "origin: [0, 0, 0.5]", "origin"),
+        (
+            "resolution.yaml",
+            "origin: [0, 0, 0]\nresolution: 0",
+            "resolution",
+        ),
+    ];
+    for (name, lines, key) in cases {
+        let yaml = dir.path().join(name);
+        let resolution = if lines.contains("resolution") {
+            ""
+        } else {
+            "resolution: 0.05\n"
+        };
+        std::fs::write(
+            &yaml,
+            format!("image: m.pgm\n{resolution}{lines}\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"),
+        )
+        .unwrap();
+        let e = err(&[
+            "episode",
+            "--map",
+            yaml.to_str().unwrap(),
+            "--planner",
+            "greedy",
+        ]);
+        assert!(e.contains(name) && e.contains(key), "{name}: {e}");
+    }
+    // A map too small for the robot disc: nothing is reachable.
+    let yaml = dir.path().join("tiny.yaml");
+    std::fs::write(
+        &yaml,
+        "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    let e = err(&[
+        "episode",
+        "--map",
+        yaml.to_str().unwrap(),
+        "--planner",
+        "greedy",
+    ]);
+    assert!(
+        e.contains("tiny.yaml") && e.contains("nothing is reachable"),
+        "{e}"
+    );
+    let e = err(&[
+        "episode",
+        "--map",
+        "scenarios/maps/ros/README.md",
+        "--planner",
+        "greedy",
+    ]);
+    assert!(e.contains("unknown map format"), "{e}");
+}
