@@ -9,6 +9,7 @@
 //! - [`scene`]: a grid as a [`World`](crate::world::World), and the starts
 //!   and targets placed on it.
 
+pub mod floorplan;
 pub mod occupancy;
 pub mod rectangles;
 pub mod ros;
