@@ -15,18 +15,10 @@ use std::time::Instant;
 
 use anyhow::Context;
 use image::{Rgb, RgbImage};
-use serde::Deserialize;
+use wtln::config::Scenario;
 use wtln::geometry::Aabb;
-use wtln::maps::floorplan::{self, FloorPlan, FloorPlanConfig};
+use wtln::maps::floorplan::{self, FloorPlan};
 use wtln::maps::Occupancy;
-
-/// The part of a scenario family file this example needs.
-#[derive(Deserialize)]
-struct Family {
-    seed: u64,
-    #[serde(default)]
-    floorplan: FloorPlanConfig,
-}
 
 const WALL: Rgb<u8> = Rgb([25, 25, 25]);
 const FREE: Rgb<u8> = Rgb([255, 255, 255]);
@@ -43,13 +35,15 @@ fn main() -> anyhow::Result<()> {
         anyhow::bail!(usage);
     };
     let count: usize = count.parse().context(usage)?;
-    let text = std::fs::read_to_string(scenario).with_context(|| format!("reading {scenario}"))?;
-    let family: Family = toml::from_str(&text).with_context(|| format!("parsing {scenario}"))?;
+    let family = Scenario::load(scenario.as_ref())?;
+    let Some(plans) = &family.floorplan else {
+        anyhow::bail!("{scenario} has no [floorplan] table: not a floor-plan family");
+    };
     let out = PathBuf::from(out);
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     for index in 0..count {
         let started = Instant::now();
-        let plan = floorplan::generate(&family.floorplan, family.seed, index)?;
+        let plan = floorplan::generate(plans, family.seed, index)?;
         let took = started.elapsed();
         let path = out.join(format!("floorplan_{index:03}.png"));
         draw(&plan)

@@ -216,7 +216,8 @@ pub struct MapArgs {
     /// Obstacle count of the random map.
     #[arg(long, default_value_t = 2)]
     pub obstacles: usize,
-    /// The index of a random map, or a map file: a ROS `map_server` YAML
+    /// The index of a random map (or of a floor plan, with a floor-plan
+    /// scenario such as scenarios/floorplans.toml), or a map file: a ROS `map_server` YAML
     /// (.yaml, with its PGM or PNG image) or a hand-made TOML map (.toml,
     /// see scenarios/maps/).
     #[arg(long, default_value = "0")]
@@ -261,6 +262,9 @@ impl MapArgs {
         let scene = match (&self.map_file, &self.map) {
             (Some(path), _) | (None, MapChoice::File(path)) => {
                 maps::load_scene(path, &scenario.experiment, scenario.seed, robots, self.draw)?
+            }
+            (None, MapChoice::Index(index)) if scenario.floorplan.is_some() => {
+                maps::floorplan_scene(&scenario, *index, robots, self.draw)?
             }
             (None, MapChoice::Index(index)) => {
                 let single = generator::generate(

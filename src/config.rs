@@ -15,9 +15,11 @@ use serde::{Deserialize, Serialize};
 // The controllers' sections live in their own file; they are part of this
 // module's interface like every other section.
 mod control;
+pub mod floorplan;
 mod overrides;
 
 pub use control::{MpcConfig, PursuitConfig};
+pub use floorplan::FloorPlanConfig;
 pub use overrides::Overrides;
 
 /// A configuration or input file that could not be used.
@@ -641,6 +643,10 @@ pub struct Scenario {
     pub obstacle_counts: Vec<usize>,
     /// Experiment settings; omitted sections and keys take the paper's defaults.
     pub experiment: ExperimentConfig,
+    /// A family of generated floor plans (`maps_per_count` of them)
+    /// instead of random boxes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floorplan: Option<FloorPlanConfig>,
 }
 
 /// The on-disk form of a scenario: header keys and the experiment sections side by side.
@@ -666,6 +672,8 @@ struct ScenarioFile {
     mpc: MpcConfig,
     #[serde(default)]
     team: TeamConfig,
+    #[serde(default)]
+    floorplan: Option<FloorPlanConfig>,
 }
 
 impl Default for Scenario {
@@ -676,6 +684,7 @@ impl Default for Scenario {
             maps_per_count: 100,
             obstacle_counts: vec![1, 2, 3],
             experiment: ExperimentConfig::default(),
+            floorplan: None,
         }
     }
 }
@@ -710,6 +719,7 @@ impl Scenario {
                 mpc: file.mpc,
                 team: file.team,
             },
+            floorplan: file.floorplan,
         };
         scenario.validate().map_err(|e| e.in_file(path))?;
         Ok(scenario)
@@ -717,6 +727,16 @@ impl Scenario {
 
     pub fn validate(&self) -> Result<(), Invalid> {
         check::at_least("maps_per_count", self.maps_per_count, 1)?;
+        if let Some(plan) = &self.floorplan {
+            plan.validate()?;
+            let robot = self.experiment.robot.radius_m;
+            if plan.robot_radius_m < robot {
+                return Err(Invalid::new(
+                    "floorplan.robot_radius_m",
+                    format!("the plans must let the robot pass: at least robot.radius_m ({robot} m), got {} m", plan.robot_radius_m),
+                ));
+            }
+        }
         if let Some(&n) = self.obstacle_counts.iter().find(|&&n| n > 16) {
             return Err(Invalid::new(
                 "obstacle_counts",

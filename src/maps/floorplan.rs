@@ -13,7 +13,6 @@
 //! metres; the grid covers the building's rectangle exactly.
 
 mod clearance;
-mod config;
 mod furnish;
 mod layout;
 #[cfg(test)]
@@ -22,7 +21,9 @@ mod tests;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-pub use config::{FloorPlanConfig, MAX_BUILDING_SIDE_M, MAX_FURNITURE_PER_ROOM, MIN_GRID_CELL_M};
+pub use crate::config::floorplan::{
+    FloorPlanConfig, MAX_BUILDING_SIDE_M, MAX_FURNITURE_PER_ROOM, MIN_GRID_CELL_M,
+};
 
 use crate::config::Invalid;
 use crate::geometry::{Aabb, Vec2};

@@ -19,7 +19,7 @@ use std::path::Path;
 
 pub use occupancy::{Occupancy, OccupancyGrid};
 
-use crate::config::ExperimentConfig;
+use crate::config::{ExperimentConfig, Scenario};
 use crate::world::Scene;
 use crate::{generator, mapfile};
 
@@ -60,4 +60,31 @@ pub fn load_scene(
         "{}: unknown map format; give a ROS map_server file (.yaml, with its PGM or PNG image) or a hand-made map (.toml)",
         path.display()
     )
+}
+
+/// Plan `index` of a scenario's floor-plan family as a scene with a team
+/// of `robots`: robot 0 starts at the entrance, and `draw` seeds the
+/// teammates and targets.
+pub fn floorplan_scene(
+    scenario: &Scenario,
+    index: usize,
+    robots: usize,
+    draw: usize,
+) -> anyhow::Result<Scene> {
+    let Some(plans) = &scenario.floorplan else {
+        anyhow::bail!("scenario `{}` has no [floorplan] table", scenario.name);
+    };
+    let config = &scenario.experiment;
+    let plan = floorplan::generate(plans, scenario.seed, index)?;
+    let world = scene::world_of(config, &plan.grid, "floorplan")?;
+    let seed = floorplan::plan_seed(scenario.seed, index);
+    let label = format!("floor plan {index} of {}", scenario.name);
+    Ok(scene::place(
+        config,
+        world,
+        Some(plan.entrance),
+        robots,
+        (seed, draw),
+        label,
+    )?)
 }

@@ -86,10 +86,10 @@ pub fn place(
         |rng: &mut ChaCha8Rng| rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
     let first = match start {
         Some(p) => {
-            if !world.contains(p) || world.distance_to_obstacles(p) <= clearance {
+            if !world.contains(p) || world.distance_to_obstacles(p) <= radius {
                 return Err(Invalid::new(
                     "start",
-                    format!("the robot disc (radius {radius} m, margin {} m) at ({:.2}, {:.2}) touches an obstacle or lies outside the map", config.world.spawn_margin_m, p.x, p.y),
+                    format!("the robot disc (radius {radius} m) at ({:.2}, {:.2}) touches an obstacle or lies outside the map", p.x, p.y),
                 ));
             }
             p

@@ -5,8 +5,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::clearance::{Reach, Window};
-use super::config::Cells;
 use super::layout::{draw_in, Axis, Kind, Layout, Opening, Rect};
+use crate::config::floorplan::Cells;
 use crate::maps::{Occupancy, OccupancyGrid};
 
 /// Positions tried for one piece before it is skipped (the rules of

@@ -6,7 +6,7 @@ use rand::seq::{IndexedRandom, SliceRandom};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::config::{CellRange, Cells};
+use crate::config::floorplan::{CellRange, Cells};
 use crate::geometry::{Aabb, Vec2};
 
 /// A corridor lies in the middle third of the block it splits (1/3 to 2/3

@@ -367,11 +367,9 @@ fn a_130_by_100_m_building_generates() {
 
 /// The `[floorplan]` table of a scenario family file.
 fn scenario_table(text: &str) -> FloorPlanConfig {
-    #[derive(serde::Deserialize)]
-    struct Family {
-        floorplan: FloorPlanConfig,
-    }
-    toml::from_str::<Family>(text).unwrap().floorplan
+    let scenario =
+        crate::config::Scenario::parse(text, std::path::Path::new("scenario.toml")).unwrap();
+    scenario.floorplan.expect("a floor-plan family")
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{check, Invalid, MAX_GRID_SIDE};
+use super::{check, Invalid, MAX_GRID_SIDE};
 
 /// Largest building side accepted, m: a 200 m building is already a large
 /// office block; past it a mistyped size would only cost memory and time.
@@ -108,7 +108,7 @@ impl Default for FloorPlanConfig {
 
 /// A `[min, max]` range in whole cells.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) struct CellRange {
+pub struct CellRange {
     pub min: usize,
     pub max: usize,
 }
@@ -117,7 +117,7 @@ pub(super) struct CellRange {
 /// only made by [`FloorPlanConfig::cells`], so every value has passed
 /// validation.
 #[derive(Debug, Clone)]
-pub(super) struct Cells {
+pub struct Cells {
     pub cell_m: f64,
     pub width: CellRange,
     pub height: CellRange,
@@ -148,7 +148,7 @@ impl FloorPlanConfig {
     }
 
     /// The validated settings in cells.
-    pub(super) fn cells(&self) -> Result<Cells, Invalid> {
+    pub fn cells(&self) -> Result<Cells, Invalid> {
         for (key, len) in self.lengths() {
             check::positive(key, len)?;
         }
