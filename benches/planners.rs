@@ -11,10 +11,7 @@ use wtln::control::{Controller, MpcController, Teammate};
 use wtln::episode::Episode;
 use wtln::generator;
 use wtln::geometry::Vec2;
-use wtln::recommender::{
-    FrontierConfig, FrontierRecommender, GreedyConfig, GreedyRecommender, MctsConfig,
-    MctsRecommender, ViewpointRecommender,
-};
+use wtln::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
 use wtln::robot::RobotState;
 use wtln::world::Scene;
 
@@ -41,15 +38,7 @@ fn recommenders(c: &mut Criterion) {
                 )
             })
         });
-        // One planner per map, as in an episode: its visibility cache belongs to that map.
-        let mut trees: Vec<MctsRecommender> = scenes
-            .iter()
-            .map(|s| {
-                let mut m = MctsRecommender::new(MctsConfig::default());
-                m.reset(&s.world, 1).unwrap();
-                m
-            })
-            .collect();
+        let mut trees = common::trees(&scenes);
         c.bench_function(&format!("mcts/{n}_obstacles"), |b| {
             let mut k = 0;
             b.iter(|| {
@@ -58,18 +47,7 @@ fn recommenders(c: &mut Criterion) {
                 black_box(trees[i].recommend(&episodes[i].context()).unwrap())
             })
         });
-        // One planner per map too: its grid, sight lines and goal cells
-        // belong to that map (built at its first call, here before timing).
-        let mut explorers: Vec<FrontierRecommender> = scenes
-            .iter()
-            .zip(&episodes)
-            .map(|(s, e)| {
-                let mut f = FrontierRecommender::new(FrontierConfig::default());
-                f.reset(&s.world, 1).unwrap();
-                f.recommend(&e.context()).unwrap();
-                f
-            })
-            .collect();
+        let mut explorers = common::explorers(&scenes, &episodes);
         c.bench_function(&format!("frontier/{n}_obstacles"), |b| {
             let mut k = 0;
             b.iter(|| {

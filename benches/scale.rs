@@ -13,10 +13,7 @@ use wtln::belief::BeliefMap;
 use wtln::config::Scenario;
 use wtln::control::{Controller, MpcController};
 use wtln::geometry::Vec2;
-use wtln::recommender::{
-    FrontierConfig, FrontierRecommender, GreedyConfig, GreedyRecommender, MctsConfig,
-    MctsRecommender, ViewpointRecommender,
-};
+use wtln::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
 use wtln::robot::RobotState;
 use wtln::world::Scene;
 
@@ -98,17 +95,7 @@ fn scale(c: &mut Criterion) {
             })
         });
 
-        // One planner per map, as in an episode: MCTS's visibility cache
-        // and frontier's grid belong to that map (frontier's built at its
-        // first call, here before timing).
-        let mut trees: Vec<MctsRecommender> = scenes
-            .iter()
-            .map(|s| {
-                let mut m = MctsRecommender::new(MctsConfig::default());
-                m.reset(&s.world, 1).unwrap();
-                m
-            })
-            .collect();
+        let mut trees = common::trees(&scenes);
         c.bench_function(&format!("scale/mcts/{name}"), |b| {
             let mut k = 0;
             b.iter(|| {
@@ -117,16 +104,7 @@ fn scale(c: &mut Criterion) {
                 black_box(trees[i].recommend(&episodes[i].context()).unwrap())
             })
         });
-        let mut explorers: Vec<FrontierRecommender> = scenes
-            .iter()
-            .zip(&episodes)
-            .map(|(s, e)| {
-                let mut f = FrontierRecommender::new(FrontierConfig::default());
-                f.reset(&s.world, 1).unwrap();
-                f.recommend(&e.context()).unwrap();
-                f
-            })
-            .collect();
+        let mut explorers = common::explorers(&scenes, &episodes);
         c.bench_function(&format!("scale/frontier/{name}"), |b| {
             let mut k = 0;
             b.iter(|| {

@@ -214,6 +214,18 @@ impl Lattice {
         (cell % self.width, cell / self.width)
     }
 
+    /// The 4-connected neighbours of `cell` inside the lattice: left,
+    /// right, below, above.
+    pub fn neighbours4(&self, cell: usize) -> [Option<usize>; 4] {
+        let (i, j) = self.coords(cell);
+        [
+            (i > 0).then(|| cell - 1),
+            (i + 1 < self.width).then(|| cell + 1),
+            (j > 0).then(|| cell - self.width),
+            (j + 1 < self.height).then(|| cell + self.width),
+        ]
+    }
+
     /// The rectangle the lattice covers, m.
     pub fn extent(&self) -> Aabb {
         Aabb {

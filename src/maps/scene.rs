@@ -175,7 +175,7 @@ pub fn place(
 /// radius, as [`World::reachable_cells`]).
 fn largest_region(world: &World, radius_m: f64) -> Vec<usize> {
     let g = world.grid();
-    let (width, cells) = (g.lattice.width, g.lattice.cells());
+    let cells = g.lattice.cells();
     let passable = |k: usize| g.edf_values()[k] as f64 > radius_m;
     let mut labelled = vec![false; cells];
     let mut best: Vec<usize> = Vec::new();
@@ -188,14 +188,7 @@ fn largest_region(world: &World, radius_m: f64) -> Vec<usize> {
         labelled[seed] = true;
         stack.push(seed);
         while let Some(k) = stack.pop() {
-            let (i, j) = (k % width, k / width);
-            let neighbours = [
-                (i > 0).then(|| k - 1),
-                (i + 1 < width).then(|| k + 1),
-                (j > 0).then(|| k - width),
-                (k + width < cells).then(|| k + width),
-            ];
-            for n in neighbours.into_iter().flatten() {
+            for n in g.lattice.neighbours4(k).into_iter().flatten() {
                 if !labelled[n] && passable(n) {
                     labelled[n] = true;
                     region.push(n);

@@ -284,7 +284,6 @@ impl World {
     /// obstacle (4-connected flood fill over cells with EDF > radius).
     pub fn reachable_cells(&self, from: Vec2, radius_m: f64) -> Vec<bool> {
         let g = &self.grid;
-        let (width, height) = (g.lattice.width, g.lattice.height);
         let mut reached = vec![false; g.lattice.cells()];
         let Some(start) = g.cell_of(from) else {
             return reached;
@@ -293,14 +292,7 @@ impl World {
         let mut stack = vec![start];
         reached[start] = true;
         while let Some(k) = stack.pop() {
-            let (i, j) = (k % width, k / width);
-            let neighbours = [
-                (i > 0).then(|| k - 1),
-                (i + 1 < width).then(|| k + 1),
-                (j > 0).then(|| k - width),
-                (j + 1 < height).then(|| k + width),
-            ];
-            for n in neighbours.into_iter().flatten() {
+            for n in g.lattice.neighbours4(k).into_iter().flatten() {
                 if !reached[n] && passable(n) {
                     reached[n] = true;
                     stack.push(n);
