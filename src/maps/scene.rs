@@ -137,7 +137,7 @@ pub fn place(
             return Err(Invalid::new(
                 "team.start_separation_m",
                 format!(
-                    "cannot place robot {robot} of {robots} at least {} m from the others ({} start rule) in {} draws",
+                    "cannot place robot {robot} of {robots} at least {} m from the others ({} start rule) in {} draws; lower it, raise team.depot_radius_m (depot), or place fewer robots",
                     team.start_separation_m,
                     match team.start_rule {
                         StartRule::Scattered => "scattered",

@@ -118,3 +118,33 @@ fn bad_map_files_are_refused_by_file_and_key() {
     ]);
     assert!(e.contains("unknown map format"), "{e}");
 }
+
+/// Teams of up to eight are deployed at a floor plan's entrance: robot 0
+/// on it, every teammate within the depot radius, all apart, on every
+/// plan drawn here; and the same plan gives the same starts.
+#[test]
+fn eight_robots_start_at_the_entrance_of_every_floor_plan() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/floorplans.toml");
+    let scenario = wtln::config::Scenario::load(&path).unwrap();
+    let team = &scenario.experiment.team;
+    for index in 0..12 {
+        let scene = wtln::maps::floorplan_scene(&scenario, index, 8, 0).unwrap();
+        assert_eq!(scene.robots(), 8);
+        let depot = scene.starts[0].position;
+        for (k, s) in scene.starts.iter().enumerate() {
+            assert!(
+                (s.position - depot).norm() <= team.depot_radius_m,
+                "plan {index}"
+            );
+            assert!(
+                scene.world.distance_to_obstacles(s.position) > scenario.experiment.robot.radius_m
+            );
+            for t in &scene.starts[k + 1..] {
+                assert!((s.position - t.position).norm() >= team.start_separation_m);
+            }
+        }
+        let again = wtln::maps::floorplan_scene(&scenario, index, 8, 0).unwrap();
+        assert_eq!(again.starts, scene.starts);
+        assert_eq!(again.content_hash(), scene.content_hash());
+    }
+}
