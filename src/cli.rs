@@ -334,6 +334,12 @@ fn command_line() -> String {
 
 fn table(args: TableArgs) -> anyhow::Result<()> {
     let mut scenario = scenario_or_built_in(args.scenario.as_deref())?;
+    if scenario.floorplan.is_some() {
+        bail!(
+            "scenario `{}` is a floor-plan family, and `table` sweeps random maps only for now; run its plans one at a time with `wtln episode --scenario FILE --map K` (docs/buildings.md)",
+            scenario.name
+        );
+    }
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }

@@ -148,3 +148,22 @@ fn eight_robots_start_at_the_entrance_of_every_floor_plan() {
         assert_eq!(again.content_hash(), scene.content_hash());
     }
 }
+
+#[test]
+fn a_floor_plan_family_is_not_swept_as_random_maps() {
+    let e = err(&[
+        "table",
+        "--scenario",
+        "scenarios/floorplans.toml",
+        "--obstacles",
+        "1",
+        "--maps",
+        "1",
+        "--out",
+        "/nonexistent/never",
+    ]);
+    assert!(
+        e.contains("floor-plan family") && e.contains("wtln episode"),
+        "{e}"
+    );
+}
