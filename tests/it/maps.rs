@@ -58,30 +58,31 @@ fn the_summary_gives_the_coverage_and_what_was_left_out() {
 #[test]
 fn bad_map_files_are_refused_by_file_and_key() {
     let dir = tempfile::tempdir().unwrap();
-    let pgm = dir.path().join("m.pgm");
     let mut image = b"P5\n4 4\n255\n".to_vec();
     image.extend([254u8; 16]);
-    std::fs::write(&pgm, image).unwrap();
+    std::fs::write(dir.path().join("m.pgm"), image).unwrap();
+    let tail = "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
     let cases = [
-        ("yaw.yaml", "origin: [0, 0, 0.5]", "origin"),
+        (
+            "yaw.yaml",
+            "resolution: 0.05\norigin: [0, 0, 0.5]",
+            "origin",
+        ),
         (
             "resolution.yaml",
-            "origin: [0, 0, 0]\nresolution: 0",
+            "resolution: 0\norigin: [0, 0, 0]",
             "resolution",
         ),
+        // 20 cm of free space: too small for the robot disc.
+        (
+            "tiny.yaml",
+            "resolution: 0.05\norigin: [0, 0, 0]",
+            "nothing is reachable",
+        ),
     ];
-    for (name, lines, key) in cases {
+    for (name, lines, what) in cases {
         let yaml = dir.path().join(name);
-        let resolution = if lines.contains("resolution") {
-            ""
-        } else {
-            "resolution: 0.05\n"
-        };
-        std::fs::write(
-            &yaml,
-            format!("image: m.pgm\n{resolution}{lines}\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"),
-        )
-        .unwrap();
+        std::fs::write(&yaml, format!("image: m.pgm\n{lines}\n{tail}")).unwrap();
         let e = err(&[
             "episode",
             "--map",
@@ -89,26 +90,8 @@ fn bad_map_files_are_refused_by_file_and_key() {
             "--planner",
             "greedy",
         ]);
-        assert!(e.contains(name) && e.contains(key), "{name}: {e}");
+        assert!(e.contains(name) && e.contains(what), "{name}: {e}");
     }
-    // A map too small for the robot disc: nothing is reachable.
-    let yaml = dir.path().join("tiny.yaml");
-    std::fs::write(
-        &yaml,
-        "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
-    )
-    .unwrap();
-    let e = err(&[
-        "episode",
-        "--map",
-        yaml.to_str().unwrap(),
-        "--planner",
-        "greedy",
-    ]);
-    assert!(
-        e.contains("tiny.yaml") && e.contains("nothing is reachable"),
-        "{e}"
-    );
     let e = err(&[
         "episode",
         "--map",
