@@ -308,35 +308,35 @@ impl Chart for EpisodeChart<'_> {
 }
 
 impl EpisodeChart<'_> {
-    /// Draws the legend where it leaves the larger square for the map, at
-    /// the right of `area` or in columns below it, and returns the map's square.
+    /// Draws the legend where it leaves the larger map (in the world's
+    /// proportions: a square for the paper's), beside the map at its right
+    /// or in columns below it, and returns the map's area.
     fn map_beside_legend<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
     ) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
         let (w, h) = area.dim_in_pixel();
-        let right = h.min(w.saturating_sub(self.legend.width_px(h)));
-        let below = w.min(h.saturating_sub(self.legend.height_px(w)));
-        let square = if below > right {
-            let (top, strip) = area.split_vertically(below);
-            self.legend.draw(&strip)?;
-            let (_, map) = top.split_horizontally((w - below) / 2);
-            map.split_horizontally(below).0
-        } else {
-            let (map, panel) = area.split_horizontally(right);
-            self.legend.draw(&panel)?;
-            map.split_vertically(right).0
-        };
-        // A world that is not square keeps its proportions in the square.
+        // The map keeps the world's proportions (height over width).
         let e = self.scene.world.extent();
         let aspect = (e.max.y - e.min.y) / (e.max.x - e.min.x);
-        let side = square.dim_in_pixel().0 as f64;
-        Ok(if aspect < 1.0 {
-            square.split_vertically((side * aspect).round() as u32).0
-        } else if aspect > 1.0 {
-            square.split_horizontally((side / aspect).round() as u32).0
+        let fit = |width: u32, height: u32| {
+            if width as f64 * aspect <= height as f64 {
+                (width, (width as f64 * aspect).round() as u32)
+            } else {
+                ((height as f64 / aspect).round() as u32, height)
+            }
+        };
+        let right = fit(w.saturating_sub(self.legend.width_px(h)), h);
+        let below = fit(w, h.saturating_sub(self.legend.height_px(w)));
+        Ok(if below.0 * below.1 > right.0 * right.1 {
+            let (top, strip) = area.split_vertically(below.1);
+            self.legend.draw(&strip)?;
+            let (_, map) = top.split_horizontally((w - below.0) / 2);
+            map.split_horizontally(below.0).0
         } else {
-            square
+            let (map, panel) = area.split_horizontally(right.0);
+            self.legend.draw(&panel)?;
+            map.split_vertically(right.1).0
         })
     }
 
