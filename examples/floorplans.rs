@@ -1,4 +1,5 @@
-//! PNG previews of a floor-plan family's first plans (docs/floorplans.md).
+//! PNG previews of a floor-plan family's first plans, and the plans as ROS
+//! `map_server` files that other tools read (docs/floorplans.md).
 //!
 //! ```sh
 //! cargo run --release --example floorplans -- scenarios/floorplans.toml out/ 6
@@ -6,9 +7,10 @@
 //!
 //! writes `out/floorplan_000.png` … one pixel per grid cell, north up:
 //! walls black, furniture brown, free space white, doors green, the
-//! (shut) entrance door red and the team's depot a red square; and prints
-//! each plan's size and generation time. Only the file's `seed` and
-//! `[floorplan]` table are read.
+//! (shut) entrance door red and the team's depot a red square;
+//! `out/floorplan_000.yaml` with its `.pgm` (the same building, for nav2,
+//! `wtln episode --map` or any other tool); and prints each plan's size
+//! and generation time.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -18,7 +20,7 @@ use image::{Rgb, RgbImage};
 use wtln::config::Scenario;
 use wtln::geometry::Aabb;
 use wtln::maps::floorplan::{self, FloorPlan};
-use wtln::maps::Occupancy;
+use wtln::maps::{ros, Occupancy};
 
 const WALL: Rgb<u8> = Rgb([25, 25, 25]);
 const FREE: Rgb<u8> = Rgb([255, 255, 255]);
@@ -49,6 +51,7 @@ fn main() -> anyhow::Result<()> {
         draw(&plan)
             .save(&path)
             .with_context(|| format!("writing {}", path.display()))?;
+        ros::write(&path.with_extension("yaml"), &plan.grid)?;
         let e = plan.grid.extent();
         println!(
             "{}: {:.1} m × {:.1} m, {} rooms, {} corridors, {} doors, {} pieces of furniture, generated in {:.1} ms",

@@ -150,3 +150,25 @@ fn a_floor_plan_family_is_not_swept_as_random_maps() {
         "{e}"
     );
 }
+
+/// A floor plan written as a ROS map and read back is the same building:
+/// the same obstacle grid and the same cells to cover.
+#[test]
+fn a_floor_plan_written_as_a_ros_map_is_the_same_world() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/floorplans.toml");
+    let scenario = wtln::config::Scenario::load(&path).unwrap();
+    let plan =
+        wtln::maps::floorplan::generate(scenario.floorplan.as_ref().unwrap(), scenario.seed, 2)
+            .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let yaml = dir.path().join("plan.yaml");
+    wtln::maps::ros::write(&yaml, &plan.grid).unwrap();
+    let read = wtln::maps::ros::read(&yaml).unwrap();
+    assert_eq!(read.grid, plan.grid);
+    let config = &scenario.experiment;
+    let direct = wtln::maps::scene::world_of(config, &plan.grid, "floorplan").unwrap();
+    let via_ros = wtln::maps::scene::world_of(config, &read.grid, "image").unwrap();
+    assert_eq!(direct.grid().occupancy(), via_ros.grid().occupancy());
+    assert_eq!(direct.free_cells(), via_ros.free_cells());
+    assert_eq!(direct.extent(), via_ros.extent());
+}
