@@ -229,7 +229,9 @@ pub struct PolicyObservation {
     pub blocked: Arc<[f32]>,
     /// The egocentric obstacle grid (local side × local side).
     pub local_grid: Vec<f32>,
-    /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max, ω / ω_max].
+    /// [x / (world half size), y / (world half size), cos ψ, sin ψ, v / v_max,
+    /// ω / ω_max], x and y from the world's centre (in a building: the
+    /// window's, [`PolicyObservation::new`]).
     pub state: [f32; STATE_FEATURES],
     /// For a policy with an [`ActionGrid`]: the feasibility of each of its
     /// points ([`ActionGrid::feasibility`]); `None` for a policy without one.
@@ -244,15 +246,16 @@ impl PolicyObservation {
         belief: &BeliefMap,
         local_grid: &LocalGrid,
     ) -> Self {
+        let side = world.config().belief_side();
+        let lattice = world.lattice();
+        if (lattice.width, lattice.height) != (side, side) {
+            return Self::windowed(world, robot, state, belief, local_grid, side);
+        }
         let mut position = vec![0.0; belief.cells()];
-        let robot_cell = world.lattice().cell_of(state.position);
+        let robot_cell = lattice.cell_of(state.position);
         if let Some(c) = robot_cell {
             position[c] = 1.0;
         }
-        // The robot's position relative to the world's centre, in half
-        // extents (the paper's world is centred on the origin).
-        let e = world.extent();
-        let (centre, half) = ((e.min + e.max) / 2.0, (e.max - e.min) / 2.0);
         Self {
             entropy: belief
                 .entropy_map()
@@ -270,17 +273,98 @@ impl PolicyObservation {
             robot_cell,
             blocked: Arc::clone(world.blocked_fraction()),
             local_grid: local_grid.occupied.clone(),
-            state: [
-                ((state.position.x - centre.x) / half.x) as f32,
-                ((state.position.y - centre.y) / half.y) as f32,
-                state.heading.cos() as f32,
-                state.heading.sin() as f32,
-                (state.speed / robot.speed_max_mps) as f32,
-                (state.yaw_rate / robot.yaw_rate_max_radps) as f32,
-            ],
+            state: state_features(robot, state, world.extent().min, world.extent().max),
             feasible_actions: None,
         }
     }
+
+    /// In a world whose belief map is not the maps' `side` × `side` cells
+    /// (a building), the maps are a window of that size: centred on the
+    /// robot's cell and kept inside the world along an axis where the
+    /// world is larger, centred on the world where it is smaller. Cells of
+    /// the window outside the world are blocked, with no entropy. The
+    /// state's position is relative to the window, as it is to the world
+    /// in the paper's, so a policy trained there sees what it knows.
+    fn windowed(
+        world: &World,
+        robot: &RobotConfig,
+        state: &RobotState,
+        belief: &BeliefMap,
+        local_grid: &LocalGrid,
+        side: usize,
+    ) -> Self {
+        let lattice = world.lattice();
+        let q = (state.position - lattice.origin) / lattice.cell_m;
+        let start = |at: f64, cells: usize| -> isize {
+            let (cells, side) = (cells as isize, side as isize);
+            if cells >= side {
+                (at.floor() as isize - side / 2).clamp(0, cells - side)
+            } else {
+                -(side - cells) / 2
+            }
+        };
+        let (col0, row0) = (start(q.x, lattice.width), start(q.y, lattice.height));
+        let world_cell = |r: usize, c: usize| -> Option<usize> {
+            let (row, col) = (row0 + r as isize, col0 + c as isize);
+            let inside = (0..lattice.height as isize).contains(&row)
+                && (0..lattice.width as isize).contains(&col);
+            inside.then(|| row as usize * lattice.width + col as usize)
+        };
+        let here = lattice.cell_of(state.position);
+        let cells = side * side;
+        let (mut entropy, mut position, mut blocked) =
+            (vec![0.0; cells], vec![0.0; cells], vec![1.0; cells]);
+        let mut robot_cell = None;
+        for r in 0..side {
+            for c in 0..side {
+                let Some(w) = world_cell(r, c) else { continue };
+                let k = r * side + c;
+                if world.free_cells().contains(w) {
+                    entropy[k] = crate::belief::entropy_bits(belief.logodds()[w]) as f32;
+                }
+                blocked[k] = world.blocked_fraction()[w];
+                if here == Some(w) {
+                    position[k] = 1.0;
+                    robot_cell = Some(k);
+                }
+            }
+        }
+        let corner = |col: isize, row: isize| {
+            lattice.origin + Vec2::new(col as f64, row as f64) * lattice.cell_m
+        };
+        let (lo, hi) = (
+            corner(col0, row0),
+            corner(col0 + side as isize, row0 + side as isize),
+        );
+        Self {
+            entropy,
+            position,
+            robot_cell,
+            blocked: blocked.into(),
+            local_grid: local_grid.occupied.clone(),
+            state: state_features(robot, state, lo, hi),
+            feasible_actions: None,
+        }
+    }
+}
+
+/// [x, y in half extents of the rectangle `lo`–`hi` from its centre,
+/// cos ψ, sin ψ, v / v_max, ω / ω_max].
+fn state_features(
+    robot: &RobotConfig,
+    state: &RobotState,
+    lo: Vec2,
+    hi: Vec2,
+) -> [f32; STATE_FEATURES] {
+    let (centre, half) = ((lo + hi) / 2.0, (hi - lo) / 2.0);
+    [
+        ((state.position.x - centre.x) / half.x) as f32,
+        ((state.position.y - centre.y) / half.y) as f32,
+        state.heading.cos() as f32,
+        state.heading.sin() as f32,
+        (state.speed / robot.speed_max_mps) as f32,
+        (state.yaw_rate / robot.yaw_rate_max_radps) as f32,
+    ]
 }
 
 #[cfg(test)]
@@ -384,5 +468,69 @@ mod tests {
             assert_eq!(obs.entropy[c], want, "cell {c}");
         }
         assert_eq!(obs.entropy.iter().filter(|&&e| e == 0.0).count(), 8);
+    }
+
+    /// In a world larger than the maps, they are the paper's 20 × 20 cells
+    /// around the robot: the world's cells there, the robot in the window's
+    /// middle and the state's position from the window's centre; at the
+    /// world's edge the window stops at the edge; what lies outside a
+    /// world smaller than the window is blocked.
+    #[test]
+    fn a_building_is_seen_through_a_window_of_the_papers_size() {
+        let cfg = ExperimentConfig::default();
+        let side = cfg.world.belief_side();
+        let extent = crate::geometry::Aabb {
+            min: Vec2::new(-5.0, 3.0),
+            max: Vec2::new(75.0, 43.0),
+        };
+        let pillar = ConvexPolygon::rectangle(Vec2::new(30.5, 20.5), 1.0, 1.0, 0.0);
+        let world = World::build(&cfg.world, extent, vec![pillar]);
+        let belief = BeliefMap::prior(world.lattice().cells());
+        let observe = |x: f64, y: f64| {
+            let state = RobotState::at_rest(Vec2::new(x, y), 0.0);
+            let grid = LocalGrid::around(&world, &state, &cfg.episode);
+            PolicyObservation::new(&world, &cfg.robot, &state, &belief, &grid)
+        };
+        let obs = observe(30.2, 25.7);
+        assert_eq!(obs.entropy.len(), side * side);
+        assert_eq!(
+            obs.robot_cell,
+            Some(10 * side + 10),
+            "the robot in the middle"
+        );
+        // The pillar's cell, 5 rows below and at the robot's column.
+        let pillar_cell = 5 * side + 10;
+        assert_eq!(obs.blocked[pillar_cell], 1.0);
+        assert_eq!(obs.entropy[pillar_cell], 0.0);
+        assert_eq!(
+            obs.entropy[pillar_cell + side],
+            1.0,
+            "free, unseen: one bit"
+        );
+        let (x, y) = (obs.state[0] as f64, obs.state[1] as f64);
+        assert!(
+            (x - 0.02).abs() < 1e-6 && (y - 0.07).abs() < 1e-6,
+            "({x}, {y})"
+        );
+        // Near the lower-left corner the window keeps to the world.
+        let corner = observe(-4.5, 3.5);
+        assert_eq!(corner.robot_cell, Some(0));
+        assert!(
+            corner.blocked[0] > 0.0 && corner.blocked[0] < 1.0,
+            "a wall's part"
+        );
+        // A world narrower than the window is centred in it, and outside is blocked.
+        let narrow = crate::geometry::Aabb {
+            min: Vec2::new(0.0, 0.0),
+            max: Vec2::new(10.0, 40.0),
+        };
+        let world = World::build(&cfg.world, narrow, vec![]);
+        let belief = BeliefMap::prior(world.lattice().cells());
+        let state = RobotState::at_rest(Vec2::new(5.5, 20.5), 0.0);
+        let grid = LocalGrid::around(&world, &state, &cfg.episode);
+        let obs = PolicyObservation::new(&world, &cfg.robot, &state, &belief, &grid);
+        assert_eq!(obs.robot_cell, Some(10 * side + 10));
+        assert_eq!((obs.blocked[10 * side], obs.entropy[10 * side]), (1.0, 0.0));
+        assert_eq!(obs.blocked[10 * side + 19], 1.0);
     }
 }

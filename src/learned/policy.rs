@@ -431,20 +431,9 @@ impl ViewpointRecommender for LearnedRecommender {
         crate::recommender::names::LEARNED
     }
 
-    /// Refuses a world whose belief map is not the square the policy's
-    /// inputs were sized for (the paper's): its maps would not fit.
-    fn reset(&mut self, world: &World, _seed: u64) -> anyhow::Result<()> {
-        let side = self.shape.belief_side as usize;
-        let lattice = world.lattice();
-        if (lattice.width, lattice.height) != (side, side) {
-            anyhow::bail!(
-                "the learned policy `{}` sees a {side} × {side}-cell belief map, and this world's is {} × {}: \
-                 it runs on the paper's world only (its inputs are not yet a window around the robot)",
-                self.name,
-                lattice.width,
-                lattice.height
-            );
-        }
+    /// In any world: its maps are a window of the paper's size around the
+    /// robot where the world is larger ([`crate::observation::PolicyObservation::new`]).
+    fn reset(&mut self, _world: &World, _seed: u64) -> anyhow::Result<()> {
         self.reset_state()
     }
 
