@@ -486,7 +486,7 @@ impl<'s> Episode<'s> {
             Status::Running
         };
         let period = cfg.episode.curve_period_policy_steps;
-        if self.policy_steps % period == 0 || self.status != Status::Running {
+        if self.policy_steps.is_multiple_of(period) || self.status != Status::Running {
             self.sample_curves();
         }
         PolicyStepOutcome {

@@ -89,7 +89,7 @@ impl ShapeIndex {
         };
         let mut lists = vec![Vec::new(); b.cols * b.rows];
         for (k, s) in shapes.iter().enumerate() {
-            let (cols, rows) = b.span(&s.aabb());
+            let (cols, rows) = b.span(s.aabb());
             for j in rows {
                 for i in cols.clone() {
                     lists[j * b.cols + i].push(k as u32);

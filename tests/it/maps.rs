@@ -23,7 +23,7 @@ fn three_robots_cover_the_nav2_depot_without_touching_anything() {
     assert_eq!(record["success"], true, "{record}");
     let coverage = record["coverage_curve"]
         .as_str()
-        .and_then(|c| c.split(' ').last())
+        .and_then(|c| c.split(' ').next_back())
         .and_then(|c| c.parse::<f64>().ok())
         .expect("a coverage curve");
     assert!(coverage >= 990.0, "coverage {coverage} ‰");
