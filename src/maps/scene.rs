@@ -7,7 +7,7 @@
 //! outside the walls, which no robot could ever see. Robot 0 starts where
 //! the map says, or at a seeded draw in the largest region the robot disc
 //! can move in; teammates follow the team's start rule; the cells to cover
-//! are then those some reachable pose sees ([`World::restrict_to_reachable`]),
+//! are then those some reachable pose sees ([`World::restrict_to_seen_from`]),
 //! and the targets lie in the reachable space.
 
 use rand::{Rng, SeedableRng};
@@ -149,8 +149,8 @@ pub fn place(
         };
         starts.push(state);
     }
-    let positions: Vec<Vec2> = starts.iter().map(|s| s.position).collect();
-    world.restrict_to_reachable(&positions, &config.robot, &config.sensor);
+    // Every start lies in robot 0's region (checked as placed).
+    world.restrict_to_seen_from(&reached, &config.sensor);
     if world.free_cells().is_empty() {
         return Err(Invalid::new(
             "map",

@@ -39,7 +39,7 @@ pub struct World {
     lattice: Lattice,
     free_cells: CellSet,
     /// Free cells left out of [`Self::free_cells`] because no robot can
-    /// see them ([`Self::restrict_to_reachable`]).
+    /// see them ([`Self::restrict_to_seen_from`]).
     excluded_cells: usize,
     /// Per belief cell, the fraction of its 0.1 m grid cells that are
     /// occupied; shared with every policy observation of this world.
@@ -191,7 +191,7 @@ impl World {
         &self.free_cells
     }
 
-    /// Free cells that [`Self::restrict_to_reachable`] left out.
+    /// Free cells that [`Self::restrict_to_seen_from`] left out.
     pub fn excluded_cells(&self) -> usize {
         self.excluded_cells
     }
@@ -343,31 +343,15 @@ impl World {
             .find(|&cell| !self.observable_from(&reached, cell, sensor))
     }
 
-    /// Narrows the cells to cover to those that a robot starting at one of
-    /// `starts` can see, for occupancy maps, whose free pixels include
-    /// closed rooms and laser leaks outside the walls. Returns how many
-    /// free cells were left out (also [`Self::excluded_cells`]).
-    pub fn restrict_to_reachable(
-        &mut self,
-        starts: &[Vec2],
-        robot: &RobotConfig,
-        sensor: &SensorConfig,
-    ) -> usize {
-        let mut reached = vec![false; self.grid.lattice.cells()];
-        for &s in starts {
-            if reached.get(self.grid.cell_of(s).unwrap_or(usize::MAX)) == Some(&true) {
-                continue;
-            }
-            for (a, b) in reached
-                .iter_mut()
-                .zip(self.reachable_cells(s, robot.radius_m))
-            {
-                *a |= b;
-            }
-        }
+    /// Narrows the cells to cover to those seen from some grid cell of
+    /// `reached` (where the robots can go: [`Self::reachable_cells`] from
+    /// their starts), for occupancy maps, whose free pixels include closed
+    /// rooms and laser leaks outside the walls. Returns how many free cells
+    /// were left out (also [`Self::excluded_cells`]).
+    pub fn restrict_to_seen_from(&mut self, reached: &[bool], sensor: &SensorConfig) -> usize {
         let mut kept = CellSet::EMPTY;
         for cell in self.free_cells.iter() {
-            if self.observable_from(&reached, cell, sensor) {
+            if self.observable_from(reached, cell, sensor) {
                 kept.insert(cell);
             }
         }
