@@ -11,7 +11,7 @@ use crate::episode::EpisodeRecord;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{self, Provenance};
 use crate::publish::{self, Drawings, DrawnRows};
-use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
+use crate::sweep::{self, MapSource, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
 use crate::{generator, maps, report, util, verify};
 
@@ -82,9 +82,15 @@ pub struct TableArgs {
     /// Scenario file (default: scenarios/paper.toml, built into the binary).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Maps per obstacle count (default: the scenario's).
+    /// Maps per obstacle count, plans of a floor-plan family, or draws of
+    /// the starts and targets on `--map` (default: the scenario's).
     #[arg(long)]
     pub maps: Option<usize>,
+    /// Sweep one map file instead of random maps: a ROS `map_server` YAML
+    /// (with scenarios/buildings.toml as the default scenario) or a TOML map;
+    /// `--maps` seeded draws of the starts and targets on it.
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
     /// Obstacle counts, comma-separated (default: the scenario's).
     #[arg(long, value_delimiter = ',')]
     pub obstacles: Option<Vec<usize>>,
@@ -333,12 +339,30 @@ fn command_line() -> String {
 }
 
 fn table(args: TableArgs) -> anyhow::Result<()> {
-    let mut scenario = scenario_or_built_in(args.scenario.as_deref())?;
-    if scenario.floorplan.is_some() {
-        bail!(
-            "scenario `{}` is a floor-plan family, and `table` sweeps random maps only for now; run its plans one at a time with `wtln episode --scenario FILE --map K` (docs/buildings.md)",
+    let mut scenario = match &args.map {
+        Some(path) if maps::is_occupancy_map(path) => {
+            scenario_or_buildings(args.scenario.as_deref())?
+        }
+        _ => scenario_or_built_in(args.scenario.as_deref())?,
+    };
+    let source = match &args.map {
+        Some(_) if scenario.floorplan.is_some() => bail!(
+            "scenario `{}` is a floor-plan family: sweep its plans without --map, or give --map with another scenario",
             scenario.name
-        );
+        ),
+        Some(path) => MapSource::file(path)?,
+        None if scenario.floorplan.is_some() => MapSource::FloorPlans,
+        None => MapSource::Random,
+    };
+    if !source.is_random() {
+        if args.obstacles.is_some() {
+            bail!(
+                "--obstacles counts random boxes, and {} has none: leave it out",
+                source.family(&scenario)
+            );
+        }
+        // Every map of the family is one group of the table.
+        scenario.obstacle_counts = vec![0];
     }
     if let Some(seed) = args.seed {
         scenario.seed = seed;
@@ -363,6 +387,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         policy_files,
         shard: args.shard,
         scenario,
+        source,
     };
     let writer = WriterLock::acquire(&args.out, &command_line())?;
     if args.rerun {

@@ -12,7 +12,7 @@ use crate::provenance::Provenance;
 use crate::sweep::SweepManifest;
 use crate::util::write_atomic;
 use crate::world::Scene;
-use crate::{generator, plots, report};
+use crate::{plots, report};
 
 pub const SUMMARY: &str = "summary.csv";
 pub const TABLE: &str = "table.md";
@@ -105,6 +105,14 @@ pub fn write_report(
     report::write_summary(&dir.join(SUMMARY), &summaries)?;
     let provenance = Provenance::read(dir)?;
     let plots_dir = dir.join(PLOTS);
+    if report::is_family_sweep(manifest) {
+        let table = report::family_table_markdown(manifest, records, &provenance);
+        write_atomic(&dir.join(TABLE), table.as_bytes())?;
+        let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
+        let flat_summaries = report::summarize(&flat_manifest, &flat_records);
+        plots::family_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?;
+        return draw_family_episodes(&plots_dir, manifest, files, drawn);
+    }
     if report::is_team_sweep(manifest) {
         let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
         let flat_summaries = report::summarize(&flat_manifest, &flat_records);
@@ -146,8 +154,7 @@ fn draw_map0(
 ) -> anyhow::Result<()> {
     let s = &manifest.scenario;
     for (robots, n, animated) in which {
-        let single = generator::generate(&s.experiment, s.seed, n, 0)?;
-        let scene = generator::place_team(&s.experiment, single, robots)?;
+        let scene = manifest.source.scene(s, n, 0, robots)?;
         let rows = manifest
             .planners
             .iter()
@@ -182,5 +189,19 @@ fn draw_team_episodes(
     let figures = manifest.robots.iter().map(|&k| (k, n, largest == Some(k)));
     draw_map0(plots_dir, manifest, files, drawn, figures, |p, k, n| {
         format!("{p}_r{k}_n{n}_map0")
+    })
+}
+
+/// The drawings of a family sweep: map 0 with every team size, its end as
+/// a figure (an animation of a building is `render --animate`'s to make).
+fn draw_family_episodes(
+    plots_dir: &Path,
+    manifest: &SweepManifest,
+    files: &PlannerFiles,
+    drawn: DrawnRows,
+) -> anyhow::Result<()> {
+    let figures = manifest.robots.iter().map(|&k| (k, 0, false));
+    draw_map0(plots_dir, manifest, files, drawn, figures, |p, k, _| {
+        format!("{p}_r{k}_map0")
     })
 }

@@ -34,6 +34,20 @@ impl PursuitConfig {
     }
 }
 
+/// How the MPC picks the obstacles it constrains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleSelection {
+    /// The `constrained_obstacles` nearest shapes (the paper's rule).
+    Nearest,
+    /// The nearest shape in each of `constrained_obstacles` equal sectors
+    /// of bearing around the robot (by the bearing of its closest point),
+    /// as a laser scan sees them: where a map's walls are many small
+    /// rectangles, the nearest ones can all lie on one side and leave the
+    /// side the robot drives towards unconstrained.
+    Sectors,
+}
+
 /// The shared model-predictive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -55,12 +69,23 @@ pub struct MpcConfig {
     pub yaw_accel_weight: f64,
     /// Weight of ω², (rad/s)⁻².
     pub yaw_rate_weight: f64,
-    /// Obstacles (walls included) constrained at each step, nearest first.
+    /// Obstacles (walls included) constrained at each step, chosen by
+    /// `obstacle_selection`.
     pub constrained_obstacles: usize,
+    /// How the constrained obstacles are chosen among those within reach.
+    pub obstacle_selection: ObstacleSelection,
     /// Shapes farther from the robot than it can travel in the horizon
     /// (top speed × horizon) plus its clearance plus this get no
     /// constraint rows: they cannot bind before the next solve, m.
     pub constraint_reach_margin_m: f64,
+    /// Deceleration the speed bound assumes near obstacles, m/s²; 0: off
+    /// (the paper's top speed everywhere). With b > 0 each stage's speed is
+    /// at most √(2 b d), d the clearance of its nominal path beyond the
+    /// radius and the safety margin, so that the robot can stop before
+    /// what it drives towards. Not in the paper: among a map's many small
+    /// shapes, the half-planes linearised at top speed let a robot into
+    /// corners it cannot leave in time.
+    pub braking_deceleration_mps2: f64,
     /// Added to the robot radius in the collision constraints, m. Not in the
     /// paper: it absorbs the linearisation error of one step, so that a
     /// plan that grazes an obstacle never becomes contact.
@@ -113,7 +138,9 @@ impl Default for MpcConfig {
             yaw_accel_weight: 0.003,
             yaw_rate_weight: 0.001,
             constrained_obstacles: 4,
+            obstacle_selection: ObstacleSelection::Nearest,
             constraint_reach_margin_m: 1.0,
+            braking_deceleration_mps2: 0.0,
             safety_margin_m: 0.05,
             teammate_margin_m: 0.2,
             teammate_row_weight: 0.1,
@@ -162,6 +189,11 @@ impl MpcConfig {
             ("mpc.yaw_accel_weight", self.yaw_accel_weight, NonNegative),
             ("mpc.yaw_rate_weight", self.yaw_rate_weight, NonNegative),
             ("mpc.safety_margin_m", self.safety_margin_m, NonNegative),
+            (
+                "mpc.braking_deceleration_mps2",
+                self.braking_deceleration_mps2,
+                NonNegative,
+            ),
             ("mpc.teammate_margin_m", self.teammate_margin_m, NonNegative),
             ("mpc.slack_weight", self.slack_weight, Positive),
             ("mpc.slack_tolerance_m", self.slack_tolerance_m, NonNegative),

@@ -23,7 +23,7 @@ use crate::world::Scene;
 
 mod record;
 
-pub use record::{EpisodeRecord, Outcome, COVERAGE_LEVELS, WALL_TIME_FIELDS};
+pub use record::{EpisodeRecord, Outcome, COVERAGE_LEVELS, LATER_FIELDS, WALL_TIME_FIELDS};
 
 /// Where the episode is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,6 +143,8 @@ pub struct Episode<'s> {
     /// Belief cells some robot has seen.
     seen: CellSet,
     coverage_times_s: [Option<f64>; COVERAGE_LEVELS.len()],
+    /// The team's total distance driven when each level was reached, m.
+    coverage_paths_m: [Option<f64>; COVERAGE_LEVELS.len()],
     coverage_curve: Vec<u16>,
     entropy_curve: Vec<u16>,
     status: Status,
@@ -184,6 +186,7 @@ impl<'s> Episode<'s> {
             prior_entropy,
             seen: CellSet::EMPTY,
             coverage_times_s: [None; COVERAGE_LEVELS.len()],
+            coverage_paths_m: [None; COVERAGE_LEVELS.len()],
             coverage_curve: Vec::new(),
             entropy_curve: Vec::new(),
             status: Status::Running,
@@ -520,9 +523,16 @@ impl<'s> Episode<'s> {
         self.seen.union_with(&visible);
         let coverage = self.coverage();
         let time_s = self.time_s();
-        for (time, &level) in self.coverage_times_s.iter_mut().zip(&COVERAGE_LEVELS) {
+        let path_m: f64 = self.robots.iter().map(|r| r.path_length).sum();
+        for ((time, path), &level) in self
+            .coverage_times_s
+            .iter_mut()
+            .zip(&mut self.coverage_paths_m)
+            .zip(&COVERAGE_LEVELS)
+        {
             if time.is_none() && coverage >= level {
                 *time = Some(time_s);
+                *path = Some(path_m);
             }
         }
         self.belief.update(world, &cfg.sensor, &visible, &detected);
@@ -570,6 +580,7 @@ impl<'s> Episode<'s> {
             path_length_m: self.robots.iter().map(|r| r.path_length).sum(),
             robot_path_lengths_m: self.robots.iter().map(|r| r.path_length).collect(),
             coverage_times_s: self.coverage_times_s,
+            coverage_paths_m: self.coverage_paths_m,
             coverage_curve: self.coverage_curve.clone(),
             entropy_curve: self.entropy_curve.clone(),
         }

@@ -75,6 +75,9 @@ pub struct EpisodeRecord {
     /// reached each of [`COVERAGE_LEVELS`], s; `None` when it had not by
     /// the episode's end.
     pub coverage_times_s: [Option<f64>; COVERAGE_LEVELS.len()],
+    /// The team's total distance driven when each of [`COVERAGE_LEVELS`]
+    /// was reached, m; `None` exactly when its time is.
+    pub coverage_paths_m: [Option<f64>; COVERAGE_LEVELS.len()],
     /// The share of the free cells seen so far, per mille, at the start
     /// and then every `episode.curve_period_policy_steps` policy steps;
     /// the last value is the episode's end, at or before its nominal time
@@ -189,6 +192,10 @@ struct EpisodeRow {
     coverage_curve: SpaceSeparated<u16>,
     #[serde(default)]
     entropy_curve: SpaceSeparated<u16>,
+    #[serde(default)]
+    coverage_90_path_m: Option<f64>,
+    #[serde(default)]
+    coverage_99_path_m: Option<f64>,
 }
 
 /// A list in one CSV field, its values separated by spaces.
@@ -247,6 +254,8 @@ impl From<EpisodeRecord> for EpisodeRow {
             coverage_99_s: r.coverage_times_s[1],
             coverage_curve: SpaceSeparated(r.coverage_curve),
             entropy_curve: SpaceSeparated(r.entropy_curve),
+            coverage_90_path_m: r.coverage_paths_m[0],
+            coverage_99_path_m: r.coverage_paths_m[1],
         }
     }
 }
@@ -294,6 +303,7 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
             path_length_m: r.path_length_m,
             robot_path_lengths_m: r.robot_path_lengths_m.0,
             coverage_times_s: [r.coverage_90_s, r.coverage_99_s],
+            coverage_paths_m: [r.coverage_90_path_m, r.coverage_99_path_m],
             coverage_curve: r.coverage_curve.0,
             entropy_curve: r.entropy_curve.0,
         })
@@ -303,3 +313,8 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
 /// Columns of [`EpisodeRecord`] that measure wall time and so differ
 /// between runs of the same episode; everything else is reproducible.
 pub const WALL_TIME_FIELDS: &[&str] = &["runtime_mean_s", "runtime_max_s", "mpc_mean_s"];
+
+/// Columns added after committed sweeps were written: a stored row without
+/// them (empty) is not compared on them. Each is set exactly when another
+/// compared column is (a level's path with its time), so nothing goes unchecked.
+pub const LATER_FIELDS: &[&str] = &["coverage_90_path_m", "coverage_99_path_m"];

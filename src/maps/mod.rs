@@ -79,12 +79,17 @@ pub fn floorplan_scene(
     let world = scene::world_of(config, &plan.grid, "floorplan")?;
     let seed = floorplan::plan_seed(scenario.seed, index);
     let label = format!("floor plan {index} of {}", scenario.name);
-    Ok(scene::place(
+    let scene = scene::place(
         config,
         world,
         Some(plan.entrance),
         robots,
         (seed, draw),
         label,
-    )?)
+    )?;
+    // The plan is the map; the draw only seeds what is placed on it.
+    Ok(Scene {
+        map_index: index,
+        ..scene
+    })
 }

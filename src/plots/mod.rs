@@ -120,3 +120,25 @@ pub fn sweep_figures(
     write_png_and_svg(&dir.join("runtime"), &RuntimeChart::new(&data))?;
     write_png_and_svg(&dir.join("compute"), &ComputeChart::new(&data))
 }
+
+/// Writes the charts of a family sweep (rows per team size, as
+/// [`crate::report::rows_per_team`] makes them) into `dir`: coverage
+/// against time and runtime per call. The per-count charts have one
+/// count, and the report's table holds their numbers.
+pub fn family_figures(
+    dir: &Path,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+    summaries: &[Summary],
+) -> anyhow::Result<()> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    let data = SweepData {
+        manifest,
+        records,
+        summaries,
+        styles: Styles::new(&manifest.planners),
+    };
+    write_png_and_svg(&dir.join("coverage"), &CoverageChart::new(&data))?;
+    write_png_and_svg(&dir.join("runtime"), &RuntimeChart::new(&data))
+}

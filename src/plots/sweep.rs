@@ -42,9 +42,21 @@ impl SweepData<'_> {
         self.styles.of(row)
     }
 
-    /// The episode time limit, s: failures count as this in restricted times.
+    /// The episode time limit, s: failures count as this in restricted
+    /// times. On maps whose timeout grows with their area, the longest
+    /// episode's end.
     pub fn t_max_s(&self) -> f64 {
-        self.manifest.scenario.experiment.episode.t_max_s
+        let longest = self
+            .records
+            .iter()
+            .map(|r| r.sim_time_s)
+            .fold(0.0, f64::max);
+        self.manifest
+            .scenario
+            .experiment
+            .episode
+            .t_max_s
+            .max(longest)
     }
 
     fn summary(&self, row: &str, obstacles: usize) -> Option<&Summary> {

@@ -7,7 +7,8 @@
 //! episodes that reached it, and a censoring-aware figure: the restricted
 //! mean over [0, t_max], where an episode that failed counts as not
 //! reaching the event by t_max, and one that ended (at the coverage goal)
-//! before a coverage level is censored at its end (Kaplan–Meier).
+//! before a coverage level is censored at its end (Kaplan–Meier). A sweep
+//! over a family of buildings has a report of its own (`report/family.rs`).
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -21,11 +22,13 @@ use crate::recommender::names;
 use crate::sweep::SweepManifest;
 use crate::util::write_atomic;
 
+mod family;
 mod measures;
 pub mod quotes;
 mod stats;
 mod team;
 
+pub use family::{family_horizon_s, family_table_markdown, is_family_sweep};
 use measures::level_cell;
 pub use measures::{
     completion_or_t_max, coverage_event, distances, level_time, Distances, LevelTime,
@@ -703,7 +706,7 @@ fn run_section(t: &mut String, manifest: &SweepManifest, provenance: &Provenance
 mod tests {
     use super::*;
 
-    fn row(planner: &str, obstacles: usize, map: usize, reward: f64) -> EpisodeRecord {
+    pub(super) fn row(planner: &str, obstacles: usize, map: usize, reward: f64) -> EpisodeRecord {
         EpisodeRecord {
             planner: planner.into(),
             robots: 1,
@@ -727,6 +730,7 @@ mod tests {
             path_length_m: 10.0,
             robot_path_lengths_m: vec![10.0],
             coverage_times_s: [Some(40.0), None],
+            coverage_paths_m: [Some(30.0), None],
             coverage_curve: Vec::new(),
             entropy_curve: Vec::new(),
         }

@@ -25,18 +25,19 @@ use serde::{Deserialize, Serialize};
 use crate::config::Scenario;
 use crate::control;
 use crate::episode::EpisodeRecord;
-use crate::generator;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{Provenance, Run};
 use crate::util::{write_atomic, Fnv1a, Progress};
 
 mod rows;
+mod source;
 
 pub use rows::{
     differing_fields, episodes_csv, included_rows, parse_episodes, read_episodes, sort_canonically,
     with_included, FieldMismatch,
 };
 use rows::{has_current_header, repair_cut_row};
+pub use source::MapSource;
 
 /// One of N disjoint slices of a sweep (K counted from 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -88,6 +89,10 @@ pub struct SweepManifest {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub policy_files: BTreeMap<String, PathBuf>,
     pub shard: Option<Shard>,
+    /// Where the maps come from; left out of the file for the paper's
+    /// random maps, so that manifests written before read unchanged.
+    #[serde(default, skip_serializing_if = "MapSource::is_random")]
+    pub source: MapSource,
 }
 
 fn single_robot() -> Vec<usize> {
@@ -354,6 +359,7 @@ pub fn run(
 ) -> anyhow::Result<SweepOutcome> {
     let threads = options.threads.max(1);
     let path = dir.join(EPISODES);
+    manifest.source.check_unchanged()?;
     open_folder(manifest, files, dir)?;
     let stored = read_episodes(dir)?;
     check_fits(manifest, dir, stored.len())?;
@@ -547,8 +553,10 @@ pub fn run_job(
     job: &Job,
 ) -> anyhow::Result<EpisodeRecord> {
     let s = &manifest.scenario;
-    let scene = generator::generate(&s.experiment, s.seed, job.obstacles, job.map)?;
-    let scene = generator::place_team(&s.experiment, scene, job.robots)?;
+    let scene = manifest
+        .source
+        .scene(s, job.obstacles, job.map, job.robots)
+        .with_context(|| job.to_string())?;
     let (record, _) = planners::run_episode(
         &job.planner,
         control::names::MPC,

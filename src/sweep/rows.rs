@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 
 use super::{Job, SweepManifest, EPISODES};
-use crate::episode::{EpisodeRecord, WALL_TIME_FIELDS};
+use crate::episode::{EpisodeRecord, LATER_FIELDS, WALL_TIME_FIELDS};
 use crate::util::write_atomic;
 
 /// Reads the rows of `episodes.csv`. A last row cut off by a crash (no
@@ -145,7 +145,8 @@ pub(super) fn repair_cut_row(path: &Path) -> anyhow::Result<()> {
 }
 
 /// The fields that differ between two rows of one episode, wall-time
-/// columns aside, compared as written in `episodes.csv`.
+/// columns aside (and columns the stored row predates), compared as
+/// written in `episodes.csv`.
 pub fn differing_fields(
     stored: &EpisodeRecord,
     other: &EpisodeRecord,
@@ -154,6 +155,7 @@ pub fn differing_fields(
         .into_iter()
         .zip(csv_fields(other)?)
         .filter(|((field, _), _)| !WALL_TIME_FIELDS.contains(&field.as_str()))
+        .filter(|((field, a), _)| !(a.is_empty() && LATER_FIELDS.contains(&field.as_str())))
         .filter(|((_, a), (_, b))| a != b)
         .map(|((field, stored), (_, rerun))| FieldMismatch {
             field,

@@ -148,9 +148,16 @@ impl Stage {
         }
     }
 
-    /// The input, speed and yaw-rate bounds and the slack's sign, from row
-    /// `*row` on, which is advanced past them.
-    fn bound_rows(&self, robot: &RobotConfig, row: &mut usize, t: &mut Triplets, b: &mut [f64]) {
+    /// The input, speed (at most `speed_cap`) and yaw-rate bounds and the
+    /// slack's sign, from row `*row` on, which is advanced past them.
+    fn bound_rows(
+        &self,
+        robot: &RobotConfig,
+        speed_cap: f64,
+        row: &mut usize,
+        t: &mut Triplets,
+        b: &mut [f64],
+    ) {
         let (ua, ualpha) = self.inputs();
         let (v, om) = (self.end(SPEED), self.end(YAW_RATE));
         let bounds: [(usize, f64, f64); STAGE_BOUNDS] = [
@@ -158,7 +165,7 @@ impl Stage {
             (ua, -1.0, robot.accel_max_mps2),
             (ualpha, 1.0, robot.yaw_accel_max_radps2),
             (ualpha, -1.0, robot.yaw_accel_max_radps2),
-            (v, 1.0, robot.speed_max_mps),
+            (v, 1.0, speed_cap),
             (v, -1.0, -robot.speed_min_mps),
             (om, 1.0, robot.yaw_rate_max_radps),
             (om, -1.0, robot.yaw_rate_max_radps),
@@ -227,7 +234,8 @@ impl Stage {
 /// position is a [`PositionMap`] of the start state and input; the
 /// collision rows of a stage's inner steps use it directly, those of its
 /// last step the end-state variables. With one step per stage this is the
-/// step-by-step model exactly.
+/// step-by-step model exactly. `speed_caps` bounds each stage's end speed
+/// (the top speed, or less near obstacles).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn assemble_constraints(
     cfg: &MpcConfig,
@@ -236,6 +244,7 @@ pub(super) fn assemble_constraints(
     nominal: &[RobotState],
     half_planes: &[(Vec2, f64)],
     m: usize,
+    speed_caps: &[f64],
     t: &mut Triplets,
     b: &mut [f64],
 ) {
@@ -248,7 +257,7 @@ pub(super) fn assemble_constraints(
     for (k, &steps) in cfg.stage_steps.iter().enumerate() {
         let stage = Stage::new(k, x0, &nominal[step..step + steps], robot.dt_s);
         stage.dynamics_rows(robot.dt_s, t, b);
-        stage.bound_rows(robot, &mut inequality_row, t, b);
+        stage.bound_rows(robot, speed_caps[k], &mut inequality_row, t, b);
         stage.collision_rows(
             &half_planes[step * m..(step + steps) * m],
             m,
@@ -320,7 +329,18 @@ mod tests {
             let rows = n * (STAGE_EQ + STAGE_BOUNDS) + 15;
             let mut t = Triplets::new();
             let mut b = vec![0.0; rows];
-            assemble_constraints(&cfg, &robot, &x0, &nominal, &half_planes, 1, &mut t, &mut b);
+            let caps = vec![robot.speed_max_mps; n];
+            assemble_constraints(
+                &cfg,
+                &robot,
+                &x0,
+                &nominal,
+                &half_planes,
+                1,
+                &caps,
+                &mut t,
+                &mut b,
+            );
             let mut z = vec![0.0; n * STAGE_VARS];
             let mut end = 0;
             for (k, &l) in stage_steps.iter().enumerate() {

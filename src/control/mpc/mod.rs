@@ -55,8 +55,8 @@ use std::time::Instant;
 use clarabel::solver::SolverStatus;
 
 use super::{ControlStats, Controller, PursuitController, Teammate};
-use crate::config::{ExperimentConfig, MpcConfig, RobotConfig, MAX_ROBOTS};
-use crate::geometry::Vec2;
+use crate::config::{ExperimentConfig, MpcConfig, ObstacleSelection, RobotConfig, MAX_ROBOTS};
+use crate::geometry::{Aabb, Vec2};
 use crate::robot::{self, braking_input, Input, RobotState};
 use crate::world::World;
 
@@ -104,20 +104,25 @@ impl MpcController {
     }
 
     /// The shapes that can matter within the horizon, nearest first: at
-    /// most `constrained_obstacles`, and only those closer to the robot than
-    /// it can travel in the horizon plus its clearance and a margin.
+    /// most `constrained_obstacles`, chosen by `obstacle_selection`, and
+    /// only those closer to the robot than it can travel in the horizon
+    /// plus its clearance and a margin.
     fn relevant_shapes(&self, world: &World, state: &RobotState) -> Vec<usize> {
         let horizon_s = self.cfg.horizon_steps as f64 * self.robot.dt_s;
         let reach = self.robot.speed_max_mps * horizon_s
             + self.robot.radius_m
             + self.cfg.safety_margin_m
             + self.cfg.constraint_reach_margin_m;
-        world
-            .nearest_shapes(state.position, self.cfg.constrained_obstacles)
-            .into_iter()
-            .filter(|&(_, d)| d <= reach)
-            .map(|(k, _)| k)
-            .collect()
+        let k = self.cfg.constrained_obstacles;
+        match self.cfg.obstacle_selection {
+            ObstacleSelection::Nearest => world
+                .nearest_shapes(state.position, k)
+                .into_iter()
+                .filter(|&(_, d)| d <= reach)
+                .map(|(i, _)| i)
+                .collect(),
+            ObstacleSelection::Sectors => nearest_per_sector(world, state.position, reach, k),
+        }
     }
 
     /// The teammates that can matter within the horizon: those the two
@@ -193,12 +198,14 @@ impl MpcController {
         if self.qps[m].is_none() {
             self.qps[m] = StepQp::new(&self.cfg, &self.robot, m).ok();
         }
+        let speed_caps = self.speed_caps(world, state, nominal);
         let (sol, iterations) = self.qps[m].as_mut()?.solve(
             &self.cfg,
             &self.robot,
             state,
             nominal,
             &half_planes,
+            &speed_caps,
             reference,
         );
         self.stats.qp_solves += 1;
@@ -229,6 +236,37 @@ impl MpcController {
             .iter()
             .all(|u| u.accel.is_finite() && u.yaw_accel.is_finite())
             .then_some((inputs, slack_total))
+    }
+
+    /// Each stage's top speed: with `mpc.braking_deceleration_mps2` b > 0,
+    /// one from which the robot can stop within its nominal clearance d
+    /// (the least over the stage's steps, less the robot radius and the
+    /// safety margin), √(2 b d); never below what braking from the current
+    /// speed at full deceleration can reach by the stage's end (the QP
+    /// stays feasible), nor above the top speed. Without it, the top speed.
+    fn speed_caps(&self, world: &World, state: &RobotState, nominal: &[RobotState]) -> Vec<f64> {
+        let top = self.robot.speed_max_mps;
+        let b = self.cfg.braking_deceleration_mps2;
+        if b <= 0.0 {
+            return vec![top; self.cfg.stage_steps.len()];
+        }
+        let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
+        let mut end = 0;
+        self.cfg
+            .stage_steps
+            .iter()
+            .map(|&steps| {
+                let d = nominal[end..end + steps]
+                    .iter()
+                    .map(|s| world.distance_to_obstacles(s.position) - clearance)
+                    .fold(f64::INFINITY, f64::min)
+                    .max(0.0);
+                end += steps;
+                let reachable =
+                    state.speed - self.robot.accel_max_mps2 * self.robot.dt_s * end as f64;
+                (2.0 * b * d).sqrt().max(reachable).min(top)
+            })
+            .collect()
     }
 
     /// The nominal trajectory: the true dynamics rolled out from `state` under `inputs`.
@@ -426,6 +464,33 @@ struct KeepClear<'t> {
     /// Indices of the world's shapes, nearest first.
     shapes: Vec<usize>,
     teammates: Vec<Teammate<'t>>,
+}
+
+/// The nearest shape within `reach` of `p` in each of `sectors` equal
+/// sectors of bearing (that of the shape's closest point; a shape holding
+/// `p` counts in the first), nearest first (ties by index).
+fn nearest_per_sector(world: &World, p: Vec2, reach: f64, sectors: usize) -> Vec<usize> {
+    let area = Aabb {
+        min: p - Vec2::new(reach, reach),
+        max: p + Vec2::new(reach, reach),
+    };
+    let mut best: Vec<Option<(f64, usize)>> = vec![None; sectors];
+    for i in world.shapes_near(&area) {
+        let q = world.shapes()[i].closest_point(p);
+        let d = (q - p).norm();
+        if d > reach {
+            continue;
+        }
+        let bearing = (q.y - p.y).atan2(q.x - p.x) + std::f64::consts::PI;
+        let sector = ((bearing / std::f64::consts::TAU * sectors as f64) as usize).min(sectors - 1);
+        let sector = if d == 0.0 { 0 } else { sector };
+        if best[sector].is_none_or(|(bd, bi)| (d, i) < (bd, bi)) {
+            best[sector] = Some((d, i));
+        }
+    }
+    let mut chosen: Vec<(f64, usize)> = best.into_iter().flatten().collect();
+    chosen.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    chosen.into_iter().map(|(_, i)| i).collect()
 }
 
 #[cfg(test)]

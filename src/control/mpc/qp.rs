@@ -144,6 +144,7 @@ impl StepQp {
             &nominal,
             &dummy,
             rows,
+            &vec![robot.speed_max_mps; n],
             &mut triplets,
             &mut b,
         );
@@ -178,6 +179,7 @@ impl StepQp {
         state: &RobotState,
         nominal: &[RobotState],
         half_planes: &[(Vec2, f64)],
+        speed_caps: &[f64],
         reference: Vec2,
     ) -> (&DefaultSolution<f64>, u32) {
         let n = cfg.stage_steps.len();
@@ -189,6 +191,7 @@ impl StepQp {
             nominal,
             half_planes,
             self.rows,
+            speed_caps,
             &mut self.triplets,
             &mut self.b,
         );
