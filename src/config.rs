@@ -18,7 +18,7 @@ mod control;
 pub mod floorplan;
 mod overrides;
 
-pub use control::{MpcConfig, ObstacleSelection, PursuitConfig};
+pub use control::{MpcConfig, PursuitConfig};
 pub use floorplan::FloorPlanConfig;
 pub use overrides::Overrides;
 

@@ -34,20 +34,6 @@ impl PursuitConfig {
     }
 }
 
-/// How the MPC picks the obstacles it constrains.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ObstacleSelection {
-    /// The `constrained_obstacles` nearest shapes (the paper's rule).
-    Nearest,
-    /// The nearest shape in each of `constrained_obstacles` equal sectors
-    /// of bearing around the robot (by the bearing of its closest point),
-    /// as a laser scan sees them: where a map's walls are many small
-    /// rectangles, the nearest ones can all lie on one side and leave the
-    /// side the robot drives towards unconstrained.
-    Sectors,
-}
-
 /// The shared model-predictive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -69,11 +55,8 @@ pub struct MpcConfig {
     pub yaw_accel_weight: f64,
     /// Weight of ω², (rad/s)⁻².
     pub yaw_rate_weight: f64,
-    /// Obstacles (walls included) constrained at each step, chosen by
-    /// `obstacle_selection`.
+    /// Obstacles (walls included) constrained at each step, nearest first.
     pub constrained_obstacles: usize,
-    /// How the constrained obstacles are chosen among those within reach.
-    pub obstacle_selection: ObstacleSelection,
     /// Shapes farther from the robot than it can travel in the horizon
     /// (top speed × horizon) plus its clearance plus this get no
     /// constraint rows: they cannot bind before the next solve, m.
@@ -138,7 +121,6 @@ impl Default for MpcConfig {
             yaw_accel_weight: 0.003,
             yaw_rate_weight: 0.001,
             constrained_obstacles: 4,
-            obstacle_selection: ObstacleSelection::Nearest,
             constraint_reach_margin_m: 1.0,
             braking_deceleration_mps2: 0.0,
             safety_margin_m: 0.05,

@@ -55,8 +55,8 @@ use std::time::Instant;
 use clarabel::solver::SolverStatus;
 
 use super::{ControlStats, Controller, PursuitController, Teammate};
-use crate::config::{ExperimentConfig, MpcConfig, ObstacleSelection, RobotConfig, MAX_ROBOTS};
-use crate::geometry::{Aabb, Vec2};
+use crate::config::{ExperimentConfig, MpcConfig, RobotConfig, MAX_ROBOTS};
+use crate::geometry::Vec2;
 use crate::robot::{self, braking_input, Input, RobotState};
 use crate::world::World;
 
@@ -104,25 +104,20 @@ impl MpcController {
     }
 
     /// The shapes that can matter within the horizon, nearest first: at
-    /// most `constrained_obstacles`, chosen by `obstacle_selection`, and
-    /// only those closer to the robot than it can travel in the horizon
-    /// plus its clearance and a margin.
+    /// most `constrained_obstacles`, and only those closer to the robot than
+    /// it can travel in the horizon plus its clearance and a margin.
     fn relevant_shapes(&self, world: &World, state: &RobotState) -> Vec<usize> {
         let horizon_s = self.cfg.horizon_steps as f64 * self.robot.dt_s;
         let reach = self.robot.speed_max_mps * horizon_s
             + self.robot.radius_m
             + self.cfg.safety_margin_m
             + self.cfg.constraint_reach_margin_m;
-        let k = self.cfg.constrained_obstacles;
-        match self.cfg.obstacle_selection {
-            ObstacleSelection::Nearest => world
-                .nearest_shapes(state.position, k)
-                .into_iter()
-                .filter(|&(_, d)| d <= reach)
-                .map(|(i, _)| i)
-                .collect(),
-            ObstacleSelection::Sectors => nearest_per_sector(world, state.position, reach, k),
-        }
+        world
+            .nearest_shapes(state.position, self.cfg.constrained_obstacles)
+            .into_iter()
+            .filter(|&(_, d)| d <= reach)
+            .map(|(k, _)| k)
+            .collect()
     }
 
     /// The teammates that can matter within the horizon: those the two
@@ -464,33 +459,6 @@ struct KeepClear<'t> {
     /// Indices of the world's shapes, nearest first.
     shapes: Vec<usize>,
     teammates: Vec<Teammate<'t>>,
-}
-
-/// The nearest shape within `reach` of `p` in each of `sectors` equal
-/// sectors of bearing (that of the shape's closest point; a shape holding
-/// `p` counts in the first), nearest first (ties by index).
-fn nearest_per_sector(world: &World, p: Vec2, reach: f64, sectors: usize) -> Vec<usize> {
-    let area = Aabb {
-        min: p - Vec2::new(reach, reach),
-        max: p + Vec2::new(reach, reach),
-    };
-    let mut best: Vec<Option<(f64, usize)>> = vec![None; sectors];
-    for i in world.shapes_near(&area) {
-        let q = world.shapes()[i].closest_point(p);
-        let d = (q - p).norm();
-        if d > reach {
-            continue;
-        }
-        let bearing = (q.y - p.y).atan2(q.x - p.x) + std::f64::consts::PI;
-        let sector = ((bearing / std::f64::consts::TAU * sectors as f64) as usize).min(sectors - 1);
-        let sector = if d == 0.0 { 0 } else { sector };
-        if best[sector].is_none_or(|(bd, bi)| (d, i) < (bd, bi)) {
-            best[sector] = Some((d, i));
-        }
-    }
-    let mut chosen: Vec<(f64, usize)> = best.into_iter().flatten().collect();
-    chosen.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    chosen.into_iter().map(|(_, i)| i).collect()
 }
 
 #[cfg(test)]
