@@ -8,10 +8,11 @@ use clap::{Args, Parser, Subcommand};
 use crate::config::{check_team_size, scenario_or_buildings, scenario_or_built_in, Scenario};
 use crate::control;
 use crate::episode::EpisodeRecord;
+use crate::maps::MapSource;
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{self, Provenance};
 use crate::publish::{self, Drawings, DrawnRows};
-use crate::sweep::{self, MapSource, RunOptions, Shard, SweepManifest, WriterLock};
+use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
 use crate::{generator, maps, report, util, verify};
 
@@ -357,7 +358,7 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     if !source.is_random() {
         if args.obstacles.is_some() {
             bail!(
-                "--obstacles counts random boxes, and {} has none: leave it out",
+                "--obstacles counts random boxes, and {} has no random boxes: leave --obstacles out",
                 source.family(&scenario)
             );
         }

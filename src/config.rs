@@ -558,6 +558,16 @@ pub enum StartRule {
     Depot,
 }
 
+impl StartRule {
+    /// Its name in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            StartRule::Scattered => "scattered",
+            StartRule::Depot => "depot",
+        }
+    }
+}
+
 impl Default for TeamConfig {
     fn default() -> Self {
         Self {

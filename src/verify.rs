@@ -65,6 +65,7 @@ pub fn verify(
     })?;
     let files = manifest.planner_files(planners_dir)?;
     check_same_files(&manifest, &files)?;
+    manifest.source.check_unchanged()?;
     if draw.episodes == 0 {
         bail!("--episodes 0 would check nothing; give at least 1");
     }

@@ -23,6 +23,7 @@ use wtln::config::Scenario;
 use wtln::env::{
     ActionForm, Actions, BatchEnv, BatchOptions, ExpertFactory, ObservationBuffers, StepResult,
 };
+use wtln::maps::MapSource;
 use wtln::observation::{ActionGrid, MapFrame, MapLayout};
 use wtln::planners::PlannerFiles;
 
@@ -93,7 +94,7 @@ type Sizes = ((usize, usize, usize), (usize, usize), usize, usize, f64);
 #[pymethods]
 impl VecCore {
     #[new]
-    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames, robots=1))]
+    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames, robots=1, map_file=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -111,12 +112,33 @@ impl VecCore {
         planner_name: String,
         record_frames: bool,
         robots: usize,
+        map_file: Option<PathBuf>,
     ) -> PyResult<Self> {
-        let scenario = match &scenario {
-            Some(path) => {
+        let scenario = match (&scenario, &map_file) {
+            (Some(path), _) => {
                 Scenario::load(path).map_err(|e| value_error(format!("scenario: {e}")))?
             }
-            None => Scenario::default(),
+            // A ROS map takes the buildings' settings, as `wtln episode --map` does.
+            (None, Some(map)) if wtln::maps::is_occupancy_map(map) => {
+                wtln::config::scenario_or_buildings(None)
+                    .map_err(|e| value_error(format!("scenario: {e:#}")))?
+            }
+            (None, _) => Scenario::default(),
+        };
+        let source = match &map_file {
+            Some(path) => {
+                if obstacles.is_some() {
+                    return Err(value_error(
+                        "obstacles: a map file has no random boxes; leave `obstacles` out with `map`",
+                    ));
+                }
+                MapSource::file(path).map_err(|e| value_error(format!("map: {e:#}")))?
+            }
+            None => MapSource::Random,
+        };
+        let obstacles = match &source {
+            MapSource::Random => obstacles,
+            _ => Some(vec![0]),
         };
         let files = PlannerFiles::dir_or_built_in(planners_dir.as_deref())
             .map_err(|e| value_error(format!("planners_dir: {e:#}")))?;
@@ -152,6 +174,7 @@ impl VecCore {
             planner_name,
             record_frames,
             robots,
+            source,
         };
         let config = Arc::new(scenario.experiment);
         let experts = Arc::clone(&config);
@@ -204,7 +227,16 @@ impl VecCore {
         obstacles: Option<usize>,
         map: Option<usize>,
     ) -> PyResult<()> {
+        let mut guard = self.batch()?;
+        let map_file = !guard.options().source.is_random();
         let chosen = match (obstacles, map) {
+            // On a map file, `map` is a draw of the starts and targets.
+            (None, Some(k)) if map_file => Some((0, k)),
+            (Some(_), _) if map_file => {
+                return Err(value_error(
+                    "options: a map file has no random boxes; choose a draw with `map` alone",
+                ))
+            }
             (Some(n), Some(k)) => Some((n, k)),
             (None, None) => None,
             _ => {
@@ -213,7 +245,6 @@ impl VecCore {
                 ))
             }
         };
-        let mut guard = self.batch()?;
         let b: &mut BatchEnv = &mut guard;
         py.detach(|| guarded(|| b.reset(env, seed, chosen)))
     }

@@ -43,6 +43,7 @@ class VecCore:
         planner_name: str,
         record_frames: bool,
         robots: int = 1,
+        map_file: str | PathLike[str] | None = None,
     ) -> None: ...
     def sizes(self) -> _Sizes: ...
     def poses(self) -> npt.NDArray[np.float64]:

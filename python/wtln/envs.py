@@ -20,6 +20,7 @@ TRAINING_MAP_SEED = 7001
 TRAINING_MAPS_PER_COUNT = 200
 
 _OPTION_NAMES = (
+    "map",
     "scenario",
     "planners_dir",
     "obstacles",
@@ -86,6 +87,7 @@ def _core(
         str(options.get("planner_name", "python")),
         record_frames,
         robots,
+        None if options.get("map") is None else os.fspath(options["map"]),
     )
 
 
@@ -164,7 +166,10 @@ class ExploreEnv(gym.Env):
     the shared MPC drives the robot there for five 0.1 s steps, the robot
     measures, and the reward is the normalised mutual information gained.
     The episode terminates on the coverage goal or a collision and is
-    truncated at the timeout (128 s). At its end ``info["episode"]`` holds
+    truncated at the timeout (128 s on the paper's maps). With ``map=PATH``
+    (a ROS ``map_server`` YAML or a TOML map) every episode is on that map,
+    a seeded draw of the starts and targets (``reset(options={"map": K})``
+    picks draw K), under the buildings' settings unless ``scenario`` is given. At its end ``info["episode"]`` holds
     the same fields as a row of ``episodes.csv``. See ``docs/python.md``.
     """
 

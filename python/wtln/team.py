@@ -24,7 +24,8 @@ MAX_ROBOTS = 8
 
 def parallel_env(robots: int = 2, render_mode: str | None = None, **options: Any) -> "ExploreParallelEnv":
     """A team of ``robots`` exploring one map at a time; ``options`` are
-    those of ``wtln/Explore-v0`` (``action``, ``obstacles``, ``map_seed``, …)."""
+    those of ``wtln/Explore-v0`` (``action``, ``obstacles``, ``map_seed``,
+    ``map``: a map file, e.g. a ROS ``map_server`` YAML, …)."""
     return ExploreParallelEnv(robots=robots, render_mode=render_mode, **options)
 
 

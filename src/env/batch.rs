@@ -16,9 +16,10 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::{ExplorationEnv, MapCache};
-use crate::config::ExperimentConfig;
+use crate::config::{ExperimentConfig, Scenario};
 use crate::episode::{EpisodeRecord, Outcome};
 use crate::geometry::Vec2;
+use crate::maps::MapSource;
 use crate::observation::{ActionGrid, MapLayout, PolicyObservation, STATE_FEATURES};
 use crate::recommender::ViewpointRecommender;
 use crate::util::mix_seed;
@@ -50,6 +51,9 @@ pub struct BatchOptions {
     pub record_frames: bool,
     /// Robots per environment (1 to [`crate::config::MAX_ROBOTS`]).
     pub robots: usize,
+    /// Where the maps come from: random maps, or draws of the starts and
+    /// targets on a map file (`obstacle_counts` is then `[0]`).
+    pub source: MapSource,
 }
 
 /// Sizes of one environment's observation, in floats.
@@ -154,6 +158,12 @@ impl BatchEnv {
             !options.obstacle_counts.is_empty(),
             "obstacle_counts must list at least one count"
         );
+        if matches!(options.source, MapSource::FloorPlans) {
+            bail!("a floor-plan family is not served as an environment; give one of its plans as a map file (docs/floorplans.md)");
+        }
+        if !options.source.is_random() && options.obstacle_counts != [0] {
+            bail!("obstacle_counts: a map file has no random boxes; leave them out");
+        }
         if let Some(&n) = options.obstacle_counts.iter().find(|&&n| n > 16) {
             bail!("obstacle_counts: {n} obstacles do not fit a random map (at most 16)");
         }
@@ -169,9 +179,17 @@ impl BatchEnv {
             .num_threads(threads)
             .build()
             .context("cannot start the environment threads")?;
-        let maps = Arc::new(MapCache::for_team(
-            Arc::clone(&config),
-            options.map_seed,
+        let scenario = Scenario {
+            name: "environment".into(),
+            seed: options.map_seed,
+            maps_per_count: options.map_count,
+            obstacle_counts: options.obstacle_counts.clone(),
+            experiment: (*config).clone(),
+            floorplan: None,
+        };
+        let maps = Arc::new(MapCache::new(
+            scenario,
+            options.source.clone(),
             options.robots,
         ));
         let slots = pool.install(|| {

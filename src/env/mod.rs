@@ -24,10 +24,11 @@ use anyhow::Context;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::ExperimentConfig;
+use crate::config::{ExperimentConfig, Scenario};
 use crate::control::{Controller, MpcController};
 use crate::episode::{self, robot_seed, Episode, EpisodeRecord, Intent, Outcome, Status, TeamTalk};
 use crate::geometry::Vec2;
+use crate::maps::MapSource;
 use crate::observation::{ActionGrid, PolicyObservation};
 use crate::recommender::{PlanningContext, ViewpointRecommender};
 use crate::world::Scene;
@@ -77,48 +78,42 @@ impl MapPool {
     }
 }
 
-/// Maps made when first asked for and kept: map `index` with `obstacles`
-/// obstacles of the generator's `seed`, with a team of `robots` placed on
-/// it, shared by every environment that draws it. For environments whose
-/// map set is too large to draw up front.
+/// Maps made when first asked for and kept: map `index` (with `obstacles`
+/// obstacles, for random maps) of a [`MapSource`] under the scenario's
+/// seed, with a team of `robots` placed on it, shared by every environment
+/// that draws it. For environments whose map set is too large to draw up
+/// front.
 pub struct MapCache {
-    config: Arc<ExperimentConfig>,
-    seed: u64,
+    scenario: Scenario,
+    source: MapSource,
     robots: usize,
     scenes: Mutex<HashMap<(usize, usize), Arc<Scene>>>,
 }
 
 impl MapCache {
-    /// Maps for a single robot.
-    pub fn new(config: Arc<ExperimentConfig>, seed: u64) -> Self {
-        Self::for_team(config, seed, 1)
-    }
-
-    /// Maps for a team of `robots`.
-    pub fn for_team(config: Arc<ExperimentConfig>, seed: u64, robots: usize) -> Self {
+    /// Maps of `source` for a team of `robots`.
+    pub fn new(scenario: Scenario, source: MapSource, robots: usize) -> Self {
         Self {
-            config,
-            seed,
+            scenario,
+            source,
             robots,
             scenes: Mutex::new(HashMap::new()),
         }
     }
 
     /// The map, the same as `wtln episode --obstacles N --map K --robots R`
-    /// draws under this seed.
+    /// (or `--map FILE --draw K`) makes under this seed.
     pub fn get(&self, obstacles: usize, index: usize) -> anyhow::Result<Arc<Scene>> {
         let key = (obstacles, index);
         if let Some(s) = self.lock().get(&key) {
             return Ok(Arc::clone(s));
         }
-        // Generated outside the lock: two environments asking at once both
+        // Made outside the lock: two environments asking at once both
         // make the same (deterministic) map, and one copy is kept.
-        let single = crate::generator::generate(&self.config, self.seed, obstacles, index)?;
-        let scene = Arc::new(crate::generator::place_team(
-            &self.config,
-            single,
-            self.robots,
-        )?);
+        let scene = Arc::new(
+            self.source
+                .scene(&self.scenario, obstacles, index, self.robots)?,
+        );
         Ok(Arc::clone(self.lock().entry(key).or_insert(scene)))
     }
 

@@ -8,16 +8,20 @@
 //! - [`rectangles`]: a grid's blocked cells as the world's shapes.
 //! - [`scene`]: a grid as a [`World`](crate::world::World), and the starts
 //!   and targets placed on it.
+//! - [`MapSource`]: which of these (or the paper's random boxes) a sweep or
+//!   an environment draws its maps from.
 
 pub mod floorplan;
 pub mod occupancy;
 pub mod rectangles;
 pub mod ros;
 pub mod scene;
+mod source;
 
 use std::path::Path;
 
 pub use occupancy::{Occupancy, OccupancyGrid};
+pub use source::MapSource;
 
 use crate::config::{ExperimentConfig, Scenario};
 use crate::world::Scene;

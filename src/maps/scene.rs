@@ -139,10 +139,7 @@ pub fn place(
                 format!(
                     "cannot place robot {robot} of {robots} at least {} m from the others ({} start rule) in {} draws; lower it, raise team.depot_radius_m (depot), or place fewer robots",
                     team.start_separation_m,
-                    match team.start_rule {
-                        StartRule::Scattered => "scattered",
-                        StartRule::Depot => "depot",
-                    },
+                    team.start_rule.name(),
                     team.max_start_draws
                 ),
             ));

@@ -106,7 +106,7 @@ pub fn family_table_markdown(
     );
     let _ = writeln!(
         t,
-        "Row `planner ×k`: a team of k robots (docs/teams.md) started by the rule `{:?}`, on {}. \
+        "Row `planner ×k`: a team of k robots (docs/teams.md) started by the rule `{}`, on {}. \
          Success: the coverage goal ({goal_pct:.0} % of the cells that a reachable pose sees, and the paper's entropy rule) \
          before the map's timeout, which grows with the area to cover. \
          Failure: a collision or a timeout, with the 95 % Wilson interval. \
@@ -115,7 +115,7 @@ pub fn family_table_markdown(
          where fewer than half the episodes reached the level, the share that did. \
          Distance to 99 %: the team's total and per robot, m, Kaplan–Meier median (censored at the distance driven). \
          Reward: the sum of normalised step rewards, mean ± std. Planning: wall time of one recommender call of one robot, mean.\n",
-        s.experiment.team.start_rule,
+        s.experiment.team.start_rule.name(),
         family
     );
     let _ = writeln!(

@@ -511,7 +511,8 @@ fn paired_differences_to_baseline(
     };
     let t_max = manifest.scenario.experiment.episode.t_max_s;
     let counts = &manifest.obstacle_counts;
-    let tables: [(String, usize, Box<dyn Fn(&EpisodeRecord) -> Option<f64>>); 2] = [
+    type Value = Box<dyn Fn(&EpisodeRecord) -> Option<f64>>;
+    let tables: [(String, usize, Value); 2] = [
         (
             format!("Paired reward difference to `{base}` on the same maps (mean ± 95 % CI; positive: more reward than `{base}`):"),
             2,

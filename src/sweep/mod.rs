@@ -30,14 +30,13 @@ use crate::provenance::{Provenance, Run};
 use crate::util::{write_atomic, Fnv1a, Progress};
 
 mod rows;
-mod source;
 
+use crate::maps::MapSource;
 pub use rows::{
     differing_fields, episodes_csv, included_rows, parse_episodes, read_episodes, sort_canonically,
     with_included, FieldMismatch,
 };
 use rows::{has_current_header, repair_cut_row};
-pub use source::MapSource;
 
 /// One of N disjoint slices of a sweep (K counted from 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -359,7 +358,6 @@ pub fn run(
 ) -> anyhow::Result<SweepOutcome> {
     let threads = options.threads.max(1);
     let path = dir.join(EPISODES);
-    manifest.source.check_unchanged()?;
     open_folder(manifest, files, dir)?;
     let stored = read_episodes(dir)?;
     check_fits(manifest, dir, stored.len())?;
@@ -542,6 +540,9 @@ fn describe_difference(a: &SweepManifest, b: &SweepManifest) -> String {
     }
     if a.shard != b.shard {
         d.push("shard".into());
+    }
+    if a.source != b.source {
+        d.push(a.source.difference(&b.source));
     }
     d.join(", ")
 }

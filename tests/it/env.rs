@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use wtln::config::{ExperimentConfig, Scenario};
 use wtln::env::{ActionForm, Actions, BatchEnv, BatchOptions, ExpertFactory, ObservationBuffers};
+use wtln::maps::MapSource;
 use wtln::observation::{ActionGrid, MapFrame, MapLayout};
 use wtln::planners::{self, PlannerFiles};
 
@@ -27,6 +28,7 @@ fn batch(config: ExperimentConfig, actions: ActionForm, envs: usize, threads: us
         planner_name: "test".into(),
         record_frames: false,
         robots: 1,
+        source: MapSource::Random,
     };
     BatchEnv::new(config, make_expert, options, envs, threads).unwrap()
 }

@@ -1,7 +1,7 @@
 //! Occupancy maps as worlds: the shipped nav2 maps explored end to end,
 //! and bad maps refused by file and key.
 
-use super::cli::{err, ok};
+use super::cli::{err, ok, wtln};
 
 /// The bar for a real map: a team of three with frontier
 /// exploration covers at least 99 % of the reachable area of nav2's depot
@@ -132,23 +132,177 @@ fn eight_robots_start_at_the_entrance_of_every_floor_plan() {
     }
 }
 
+/// A floor-plan family sweeps its plans: random boxes make no sense there.
 #[test]
-fn a_floor_plan_family_is_not_swept_as_random_maps() {
-    let e = err(&[
+fn a_floor_plan_family_refuses_obstacle_counts_and_a_map_file() {
+    for extra in [
+        &["--obstacles", "1"][..],
+        &["--map", "scenarios/maps/ros/depot.yaml"],
+    ] {
+        let mut args = vec![
+            "table",
+            "--scenario",
+            "scenarios/floorplans.toml",
+            "--maps",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", "/nonexistent/never"]);
+        let e = err(&args);
+        assert!(
+            e.contains("no random boxes") || e.contains("is a floor-plan family"),
+            "{e}"
+        );
+    }
+}
+
+/// `table --map FILE` sweeps seeded draws of a map file: one row per
+/// planner, team and draw, the family's report with censored coverage
+/// times, every row rerun by `verify`, and a second call runs nothing.
+#[test]
+fn a_map_file_is_swept_reported_verified_and_resumed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sandbox");
+    let out_s = out.to_str().unwrap();
+    let args = [
+        "table",
+        "--map",
+        "scenarios/maps/ros/tb3_sandbox.yaml",
+        "--maps",
+        "2",
+        "--robots",
+        "1,3",
+        "--planners",
+        "frontier,greedy",
+        "--drawings",
+        "none",
+        "--out",
+        out_s,
+    ];
+    let table = ok(&args);
+    assert!(
+        table.contains("# Exploring tb3_sandbox: 2 maps, teams of [1, 3]"),
+        "{table}"
+    );
+    for row in ["frontier ×1", "frontier ×3", "greedy ×1", "greedy ×3"] {
+        assert!(table.contains(&format!("| {row} | 2 |")), "{row}: {table}");
+    }
+    assert!(table.contains("Kaplan–Meier"), "{table}");
+    let rows = wtln::sweep::read_episodes(&out).unwrap();
+    assert_eq!(rows.len(), 8);
+    assert!(rows.iter().all(|r| r.obstacles == 0 && r.map < 2));
+    // The team's distance at a level is recorded exactly when its time is.
+    for r in &rows {
+        for level in 0..2 {
+            assert_eq!(
+                r.coverage_times_s[level].is_some(),
+                r.coverage_paths_m[level].is_some()
+            );
+            if let Some(d) = r.coverage_paths_m[level] {
+                assert!(d <= r.path_length_m + 1e-9);
+            }
+        }
+    }
+    assert!(out.join("plots/coverage.png").exists());
+    let verified = ok(&["verify", out_s, "--episodes", "8"]);
+    assert!(verified.contains("every field matches"), "{verified}");
+    let again = wtln(&args);
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        again.status.success() && stderr.contains("nothing to run"),
+        "{stderr}"
+    );
+}
+
+/// An edited map file is not mixed into the rows made on the old one.
+#[test]
+fn a_sweep_refuses_to_resume_on_a_changed_map_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let maps = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/maps/ros");
+    for f in ["tb3_sandbox.yaml", "tb3_sandbox.pgm"] {
+        std::fs::copy(maps.join(f), dir.path().join(f)).unwrap();
+    }
+    let yaml = dir.path().join("tb3_sandbox.yaml");
+    let out = dir.path().join("out");
+    let args = [
+        "table",
+        "--map",
+        yaml.to_str().unwrap(),
+        "--maps",
+        "1",
+        "--planners",
+        "greedy",
+        "--drawings",
+        "none",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    ok(&args);
+    let pgm = dir.path().join("tb3_sandbox.pgm");
+    let mut bytes = std::fs::read(&pgm).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0xff;
+    std::fs::write(&pgm, bytes).unwrap();
+    let e = err(&args);
+    assert!(
+        e.contains("tb3_sandbox.yaml changed since the sweep was made"),
+        "{e}"
+    );
+}
+
+/// A floor-plan family is swept plan by plan, robot 0 at each entrance.
+#[test]
+fn a_floor_plan_family_is_swept_plan_by_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plans");
+    let table = ok(&[
         "table",
         "--scenario",
         "scenarios/floorplans.toml",
-        "--obstacles",
-        "1",
         "--maps",
         "1",
+        "--robots",
+        "8",
+        "--planners",
+        "frontier",
+        "--drawings",
+        "none",
         "--out",
-        "/nonexistent/never",
+        out.to_str().unwrap(),
     ]);
-    assert!(
-        e.contains("floor-plan family") && e.contains("wtln episode"),
-        "{e}"
-    );
+    assert!(table.contains("floor plans of `floorplans`"), "{table}");
+    let rows = wtln::sweep::read_episodes(&out).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert!(rows[0].outcome.succeeded(), "{:?}", rows[0]);
+    assert!(rows[0].min_clearance_m > 0.0 && rows[0].min_robot_clearance_m.unwrap() > 0.0);
+}
+
+/// Near obstacles the buildings' MPC keeps a speed it can stop from
+/// (`mpc.braking_deceleration_mps2`): a learned policy that points it at
+/// the depot's cluttered shelves at top speed drove into one without it.
+#[cfg(feature = "learned")]
+#[test]
+fn the_braking_bound_keeps_a_learned_team_off_the_depots_shelves() {
+    for draw in ["0", "1"] {
+        let out = ok(&[
+            "episode",
+            "--map",
+            "scenarios/maps/ros/depot.yaml",
+            "--robots",
+            "3",
+            "--planner",
+            "learned_paper",
+            "--draw",
+            draw,
+            "--json",
+        ]);
+        let record: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_ne!(record["failure"], "collision", "draw {draw}: {record}");
+        assert!(
+            record["min_clearance_m"].as_f64().unwrap() > 0.0,
+            "{record}"
+        );
+    }
 }
 
 /// A floor plan written as a ROS map and read back is the same building:

@@ -490,4 +490,46 @@ mod tests {
         let world = World::new(&WorldConfig::default(), crowded);
         assert_eq!(mpc.relevant_shapes(&world, &at(0.0, 0.0)).len(), 4);
     }
+
+    #[test]
+    fn near_obstacles_the_speed_is_one_the_robot_can_stop_from() {
+        let robot = RobotConfig::default();
+        let block = ConvexPolygon::rectangle(Vec2::new(3.0, 0.0), 1.0, 4.0, 0.0);
+        let world = World::new(&WorldConfig::default(), vec![block]);
+        // At top speed towards the block's face at x = 2.5, along the x axis.
+        let state = RobotState {
+            speed: robot.speed_max_mps,
+            ..RobotState::at_rest(Vec2::new(0.0, 0.0), 0.0)
+        };
+        let nominal: Vec<RobotState> = (1..=15)
+            .map(|i| RobotState {
+                position: Vec2::new(0.2 * i as f64, 0.0),
+                ..state
+            })
+            .collect();
+        let paper = MpcController::new(MpcConfig::default(), robot.clone()).unwrap();
+        assert!(paper
+            .speed_caps(&world, &state, &nominal)
+            .iter()
+            .all(|&v| v == robot.speed_max_mps));
+        let b = 2.0;
+        let cfg = MpcConfig {
+            braking_deceleration_mps2: b,
+            ..MpcConfig::default()
+        };
+        let mpc = MpcController::new(cfg.clone(), robot.clone()).unwrap();
+        let caps = mpc.speed_caps(&world, &state, &nominal);
+        let clearance = robot.radius_m + cfg.safety_margin_m;
+        let mut end = 0;
+        for (k, &steps) in cfg.stage_steps.iter().enumerate() {
+            end += steps;
+            let d = (2.5 - 0.2 * end as f64 - clearance).max(0.0);
+            let floor = robot.speed_max_mps - robot.accel_max_mps2 * robot.dt_s * end as f64;
+            let want = (2.0 * b * d).sqrt().max(floor).min(robot.speed_max_mps);
+            assert!((caps[k] - want).abs() < 1e-9, "stage {k}: {} vs {want}", caps[k]);
+        }
+        // The bound tightens towards the block, never below what braking reaches.
+        assert!(caps.windows(2).all(|w| w[1] <= w[0]));
+        assert!(caps[4] < robot.speed_max_mps);
+    }
 }

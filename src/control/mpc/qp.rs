@@ -172,6 +172,7 @@ impl StepQp {
     /// `state`, with `half_planes` as `assemble_constraints` takes them and
     /// the terminal cost towards `reference`, and solves it. Returns
     /// Clarabel's solution and its interior-point iterations.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn solve(
         &mut self,
         cfg: &MpcConfig,

@@ -10,9 +10,10 @@ use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Scenario;
+use crate::generator;
+use crate::maps;
 use crate::util::Fnv1a;
 use crate::world::Scene;
-use crate::{generator, maps};
 
 /// The maps of a sweep. Map `i` is a pure function of the scenario, the
 /// source and `i` (and the obstacle count for random maps).
@@ -85,21 +86,36 @@ impl MapSource {
 
     /// Checks that the map file is still the one the sweep was made on.
     pub fn check_unchanged(&self) -> anyhow::Result<()> {
-        if let MapSource::File {
-            path,
-            fingerprint: was,
-        } = self
-        {
-            let now = fingerprint(path)?;
-            if now != *was {
+        if let MapSource::File { path, .. } = self {
+            let now = MapSource::file(path)?;
+            if now != *self {
                 anyhow::bail!(
-                    "{} changed since the sweep was made on it (fingerprint {now}, the sweep's {was}); \
-                     restore it, or sweep it into another --out",
-                    path.display()
+                    "{}; restore it to rerun the sweep's episodes",
+                    self.difference(&now)
                 );
             }
         }
         Ok(())
+    }
+
+    /// How `self` (a sweep's) and `other` differ, in words.
+    pub fn difference(&self, other: &MapSource) -> String {
+        match (self, other) {
+            (
+                MapSource::File {
+                    path,
+                    fingerprint: was,
+                },
+                MapSource::File {
+                    path: now_path,
+                    fingerprint: now,
+                },
+            ) if path == now_path => format!(
+                "the map file {} changed since the sweep was made on it (fingerprint {now}, the sweep's {was})",
+                path.display()
+            ),
+            _ => format!("maps {self:?} vs {other:?}"),
+        }
     }
 }
 
