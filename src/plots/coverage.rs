@@ -51,6 +51,8 @@ struct RowCoverage {
 struct Panel {
     team: Option<usize>,
     rows: Vec<RowCoverage>,
+    /// End of the time axis, s.
+    horizon_s: f64,
 }
 
 pub(super) struct CoverageChart<'a> {
@@ -58,8 +60,6 @@ pub(super) struct CoverageChart<'a> {
     panels: Vec<Panel>,
     /// Time between samples, s.
     period_s: f64,
-    /// End of the time axis, s.
-    horizon_s: f64,
     legend: Legend,
 }
 
@@ -74,10 +74,18 @@ impl<'a> CoverageChart<'a> {
                 .iter()
                 .filter(|r| !r.coverage_curve.is_empty() && data.rows().contains(&r.planner))
         };
-        let end_s = drawn().map(|r| r.sim_time_s).fold(0.0, f64::max);
-        let horizon_s = ((end_s / TIME_STEP_S).ceil() * TIME_STEP_S)
-            .clamp(TIME_STEP_S, data.t_max_s().max(TIME_STEP_S));
-        let samples = (horizon_s / period_s).ceil() as usize + 1;
+        // The axis ends at the last episode's end: of the whole sweep, or
+        // of each panel's team size for a map family, whose teams of eight
+        // finish in a fraction of one robot's time.
+        let per_panel = !data.manifest.source.is_random();
+        let horizon_of = |team: Option<usize>| {
+            let end_s = drawn()
+                .filter(|r| !per_panel || split_team(&r.planner).1 == team)
+                .map(|r| r.sim_time_s)
+                .fold(0.0, f64::max);
+            ((end_s / TIME_STEP_S).ceil() * TIME_STEP_S)
+                .clamp(TIME_STEP_S, data.t_max_s().max(TIME_STEP_S))
+        };
         let mut teams: Vec<Option<usize>> = Vec::new();
         for row in data.rows() {
             let team = split_team(row).1;
@@ -88,20 +96,25 @@ impl<'a> CoverageChart<'a> {
         teams.sort();
         let panels = teams
             .into_iter()
-            .map(|team| Panel {
-                team,
-                rows: data
-                    .rows()
-                    .iter()
-                    .filter(|row| split_team(row).1 == team)
-                    .filter_map(|row| {
-                        let curves: Vec<&[u16]> = drawn()
-                            .filter(|r| r.planner == *row)
-                            .map(|r| r.coverage_curve.as_slice())
-                            .collect();
-                        row_coverage(row, &curves, samples)
-                    })
-                    .collect(),
+            .map(|team| {
+                let horizon_s = horizon_of(team);
+                let samples = (horizon_s / period_s).ceil() as usize + 1;
+                Panel {
+                    team,
+                    horizon_s,
+                    rows: data
+                        .rows()
+                        .iter()
+                        .filter(|row| split_team(row).1 == team)
+                        .filter_map(|row| {
+                            let curves: Vec<&[u16]> = drawn()
+                                .filter(|r| r.planner == *row)
+                                .map(|r| r.coverage_curve.as_slice())
+                                .collect();
+                            row_coverage(row, &curves, samples)
+                        })
+                        .collect(),
+                }
             })
             .collect();
         let mut legend = Legend::new(LEGEND_PX);
@@ -117,7 +130,6 @@ impl<'a> CoverageChart<'a> {
             data,
             panels,
             period_s,
-            horizon_s,
             legend,
         }
     }
@@ -156,8 +168,19 @@ impl Chart for CoverageChart<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let caption = "Coverage of the free cells against time, every obstacle count pooled";
-        let plot = self.legend.beside(&titled(root, caption)?)?;
+        let caption = if self.data.manifest.source.is_random() {
+            "Coverage of the free cells against time, every obstacle count pooled".to_string()
+        } else {
+            format!(
+                "Coverage of the cells to cover against time on {}, over its {} maps",
+                self.data
+                    .manifest
+                    .source
+                    .family(&self.data.manifest.scenario),
+                self.data.manifest.maps
+            )
+        };
+        let plot = self.legend.beside(&titled(root, &caption)?)?;
         let cells = plot.split_evenly((1, self.panels.len().max(1)));
         for (cell, panel) in cells.iter().zip(&self.panels) {
             self.panel(cell, panel)?;
@@ -183,7 +206,7 @@ impl CoverageChart<'_> {
             .margin(14)
             .x_label_area_size(45)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..self.horizon_s, 0.0..TOP_PCT)?;
+            .build_cartesian_2d(0.0..panel.horizon_s, 0.0..TOP_PCT)?;
         chart
             .configure_mesh()
             .x_desc("simulated time, s")
@@ -206,7 +229,7 @@ impl CoverageChart<'_> {
                 font,
             ));
         }
-        let t = |k: usize| (k as f64 * self.period_s).min(self.horizon_s);
+        let t = |k: usize| (k as f64 * self.period_s).min(panel.horizon_s);
         for c in &panel.rows {
             let color = self.data.style(&c.row).color;
             let band: Vec<(f64, f64)> = (0..c.high.len())
@@ -218,12 +241,12 @@ impl CoverageChart<'_> {
         for level in COVERAGE_LEVELS {
             let y = 100.0 * level;
             chart.draw_series(DashedLineSeries::new(
-                [(0.0, y), (self.horizon_s, y)],
+                [(0.0, y), (panel.horizon_s, y)],
                 LEVEL_DASH_PX.0,
                 LEVEL_DASH_PX.1,
                 EXPLAIN.stroke_width(1),
             ))?;
-            chart.draw_series([EmptyElement::at((self.horizon_s, y))
+            chart.draw_series([EmptyElement::at((panel.horizon_s, y))
                 + Text::new(
                     format!("{y:.0} %"),
                     LEVEL_LABEL_OFFSET_PX,

@@ -118,6 +118,19 @@ pub fn family_table_markdown(
         s.experiment.team.start_rule.name(),
         family
     );
+    family_table(&mut t, manifest, records);
+    let _ = writeln!(
+        t,
+        "\n`plots/coverage.png`: the share covered against time, per row, its mean and the 10–90 % band over the maps, one panel per team size."
+    );
+    safety_line(&mut t, records);
+    run_section(&mut t, manifest, provenance);
+    t
+}
+
+/// The family's table: a row per planner and team size.
+pub(super) fn family_table(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+    let horizon_s = family_horizon_s(records);
     let _ = writeln!(
         t,
         "| method | episodes | fail % | collisions | time to 90 % s | time to 99 % s | distance to 99 % m | reward | planning ms |"
@@ -162,13 +175,6 @@ pub fn family_table_markdown(
             );
         }
     }
-    let _ = writeln!(
-        t,
-        "\n`plots/coverage.png`: the share covered against time, per row, its mean and the 10–90 % band over the maps, one panel per team size."
-    );
-    safety_line(&mut t, records);
-    run_section(&mut t, manifest, provenance);
-    t
 }
 
 #[cfg(test)]

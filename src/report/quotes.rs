@@ -11,7 +11,8 @@
 //!
 //! - blocks, a section of the folder's report: `table` (the main table),
 //!   `intervals`, `paired`, `coverage`, `compute`, `speedups`,
-//!   `coordination`, `distances`, `safety`, `run` (who made the rows);
+//!   `coordination`, `distances`, `family` (a map family's table),
+//!   `safety`, `run` (who made the rows);
 //! - `value ROW STAT [n=N]` for one figure of a row: STAT is `reward`,
 //!   `reward_std`, `fail`, `completion` (the paper's rule), `restricted`
 //!   (failures at t_max), `runtime_ms`, `path_total` (m), and against the
@@ -36,7 +37,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 
 use super::{
-    against_compute, completion_or_t_max, coverage_times, intervals, main_table,
+    against_compute, completion_or_t_max, coverage_times, family, intervals, main_table,
     paired_differences, paired_differences_to_baseline, pairs_by_map, rows_of, run_section,
     safety_line, summarize, team, Summary,
 };
@@ -126,6 +127,7 @@ fn block(folder: &Folder, what: &str) -> anyhow::Result<String> {
         "speedups" => team::team_speedups(&mut t, swept, swept_records),
         "coordination" => team::coordination_gains(&mut t, swept, swept_records),
         "distances" => team::distance_table(&mut t, swept, swept_records),
+        "family" => family::family_table(&mut t, swept, swept_records),
         _ => bail!("unknown quote {what:?}"),
     }
     // The page has its own headings.

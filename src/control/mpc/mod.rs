@@ -526,7 +526,11 @@ mod tests {
             let d = (2.5 - 0.2 * end as f64 - clearance).max(0.0);
             let floor = robot.speed_max_mps - robot.accel_max_mps2 * robot.dt_s * end as f64;
             let want = (2.0 * b * d).sqrt().max(floor).min(robot.speed_max_mps);
-            assert!((caps[k] - want).abs() < 1e-9, "stage {k}: {} vs {want}", caps[k]);
+            assert!(
+                (caps[k] - want).abs() < 1e-9,
+                "stage {k}: {} vs {want}",
+                caps[k]
+            );
         }
         // The bound tightens towards the block, never below what braking reaches.
         assert!(caps.windows(2).all(|w| w[1] <= w[0]));
