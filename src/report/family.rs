@@ -79,12 +79,22 @@ fn level_of(events: &[TimeToEvent], horizon: f64) -> Option<LevelTime> {
     })
 }
 
-/// The Kaplan–Meier median distance to a level, total and per robot, m.
+/// The Kaplan–Meier median time to coverage level `level` of `rows`, s
+/// (censored as in the family's table); `None` when fewer than half
+/// reached it.
+pub(super) fn median_time_s(rows: &[&EpisodeRecord], level: usize, horizon_s: f64) -> Option<f64> {
+    let events: Vec<TimeToEvent> = rows.iter().map(|r| time_event(r, level, horizon_s)).collect();
+    level_of(&events, horizon_s)?.median_s
+}
+
+/// The Kaplan–Meier median distance to a level, total and per robot, m;
+/// left out, as the times are, when fewer than half reached the level.
 fn path_cell(rows: &[&EpisodeRecord], level: usize, robots: usize) -> String {
     let events: Vec<TimeToEvent> = rows.iter().map(|r| path_event(r, level)).collect();
+    let reached = events.iter().filter(|e| e.observed).count();
     match km_median(&events) {
-        Some(m) => format!("{m:.0} / {:.0}", m / robots as f64),
-        None => "–".into(),
+        Some(m) if 2 * reached >= events.len() => format!("{m:.0} / {:.0}", m / robots as f64),
+        _ => "–".into(),
     }
 }
 
@@ -210,5 +220,12 @@ mod tests {
         let rows = [row(90.0), row(120.0), row(150.0)];
         let refs: Vec<&EpisodeRecord> = rows.iter().collect();
         assert_eq!(path_cell(&refs, 1, 3), "120 / 40");
+        // Two of three never reached it: no median distance.
+        let unreached = EpisodeRecord {
+            coverage_paths_m: [None, None],
+            ..rows[0].clone()
+        };
+        let refs = [&rows[0], &unreached, &unreached];
+        assert_eq!(path_cell(&refs, 1, 3), "–");
     }
 }

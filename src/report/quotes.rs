@@ -15,7 +15,9 @@
 //!   `safety`, `run` (who made the rows);
 //! - `value ROW STAT [n=N]` for one figure of a row: STAT is `reward`,
 //!   `reward_std`, `fail`, `completion` (the paper's rule), `restricted`
-//!   (failures at t_max), `runtime_ms`, `path_total` (m), and against the
+//!   (failures at t_max), `runtime_ms`, `path_total` (m),
+//!   `coverage_90_median` and `coverage_99_median` (s, Kaplan–Meier, as a
+//!   family's table censors them), and against the
 //!   paper's row: `reward_vs_paper` and `completion_vs_paper` (%, at one
 //!   count), `speed_vs_paper` (its runtime over ours); without `n=`,
 //!   every obstacle count pooled;
@@ -213,6 +215,11 @@ fn figure(folder: &Folder, words: &[&str]) -> anyhow::Result<String> {
                 "restricted" => mean(&|r| completion_or_t_max(r, t_max)),
                 "runtime_ms" => 1e3 * super::mean_call_runtime_s(&rows),
                 "path_total" => super::distances(&rows).total_m,
+                "coverage_90_median" | "coverage_99_median" => {
+                    let level = usize::from(stat == "coverage_99_median");
+                    family::median_time_s(&rows, level, family::family_horizon_s(records))
+                        .with_context(|| format!("fewer than half of row {row}'s episodes reached the level"))?
+                }
                 "reward_vs_paper" => {
                     let (paper, i) = paper_row(&row, n)?;
                     100.0 * (mean(&|r| r.reward) / paper.reward_mean[i] - 1.0)
