@@ -83,7 +83,10 @@ fn level_of(events: &[TimeToEvent], horizon: f64) -> Option<LevelTime> {
 /// (censored as in the family's table); `None` when fewer than half
 /// reached it.
 pub(super) fn median_time_s(rows: &[&EpisodeRecord], level: usize, horizon_s: f64) -> Option<f64> {
-    let events: Vec<TimeToEvent> = rows.iter().map(|r| time_event(r, level, horizon_s)).collect();
+    let events: Vec<TimeToEvent> = rows
+        .iter()
+        .map(|r| time_event(r, level, horizon_s))
+        .collect();
     level_of(&events, horizon_s)?.median_s
 }
 

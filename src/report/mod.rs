@@ -675,17 +675,27 @@ fn safety_line(t: &mut String, records: &[EpisodeRecord]) {
 /// The scenario and every run that made the episodes.
 fn run_section(t: &mut String, manifest: &SweepManifest, provenance: &Provenance) {
     let s = &manifest.scenario;
+    let e = &s.experiment.episode;
     let _ = writeln!(t, "\n## Run\n");
-    let _ = writeln!(
-        t,
-        "- scenario: `{}`, seed {}, obstacle counts {:?}, {} maps each, t_max {} s, β {}",
-        s.name,
-        s.seed,
-        manifest.obstacle_counts,
-        manifest.maps,
-        s.experiment.episode.t_max_s,
-        s.experiment.episode.coverage_beta
-    );
+    if manifest.source.is_random() {
+        let _ = writeln!(
+            t,
+            "- scenario: `{}`, seed {}, obstacle counts {:?}, {} maps each, t_max {} s, β {}",
+            s.name, s.seed, manifest.obstacle_counts, manifest.maps, e.t_max_s, e.coverage_beta
+        );
+    } else {
+        let _ = writeln!(
+            t,
+            "- scenario: `{}`, seed {}, {} maps of {}, t_max {} s per {} m² to cover, β {}",
+            s.name,
+            s.seed,
+            manifest.maps,
+            manifest.source.family(s),
+            e.t_max_s,
+            e.t_max_reference_area_m2,
+            e.coverage_beta
+        );
+    }
     let _ = writeln!(
         t,
         "- episodes made by (a sweep resumed across commits or machines lists each run):\n"

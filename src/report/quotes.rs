@@ -218,7 +218,9 @@ fn figure(folder: &Folder, words: &[&str]) -> anyhow::Result<String> {
                 "coverage_90_median" | "coverage_99_median" => {
                     let level = usize::from(stat == "coverage_99_median");
                     family::median_time_s(&rows, level, family::family_horizon_s(records))
-                        .with_context(|| format!("fewer than half of row {row}'s episodes reached the level"))?
+                        .with_context(|| {
+                            format!("fewer than half of row {row}'s episodes reached the level")
+                        })?
                 }
                 "reward_vs_paper" => {
                     let (paper, i) = paper_row(&row, n)?;
