@@ -110,7 +110,7 @@ pub fn write_report(
         write_atomic(&dir.join(TABLE), table.as_bytes())?;
         let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
         let flat_summaries = report::summarize(&flat_manifest, &flat_records);
-        plots::family_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?;
+        plots::sweep_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?;
         return draw_family_episodes(&plots_dir, manifest, files, drawn);
     }
     if report::is_team_sweep(manifest) {

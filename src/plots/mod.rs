@@ -95,9 +95,10 @@ fn write_png_and_svg(stem: &Path, chart: &impl Chart) -> anyhow::Result<()> {
     draw_on(SVGBackend::new(&svg, size).into_drawing_area(), chart, &svg)
 }
 
-/// Writes the charts of a sweep into `dir`: reward, failures and
-/// completion time per obstacle count, coverage against time, runtime per
-/// call, and what compute buys.
+/// Writes the charts of a sweep into `dir`: coverage against time and
+/// runtime per call, and for random maps reward, failures and completion
+/// time per obstacle count and what compute buys (a map family is one
+/// group, whose numbers its table holds).
 pub fn sweep_figures(
     dir: &Path,
     manifest: &SweepManifest,
@@ -113,32 +114,13 @@ pub fn sweep_figures(
         summaries,
         styles: Styles::new(&manifest.planners),
     };
+    write_png_and_svg(&dir.join("coverage"), &CoverageChart::new(&data))?;
+    write_png_and_svg(&dir.join("runtime"), &RuntimeChart::new(&data))?;
+    if !manifest.source.is_random() {
+        return Ok(());
+    }
     write_png_and_svg(&dir.join("reward"), &PerCountChart::reward(&data))?;
     write_png_and_svg(&dir.join("failure"), &PerCountChart::failures(&data))?;
     write_png_and_svg(&dir.join("completion_time"), &CompletionChart::new(&data))?;
-    write_png_and_svg(&dir.join("coverage"), &CoverageChart::new(&data))?;
-    write_png_and_svg(&dir.join("runtime"), &RuntimeChart::new(&data))?;
     write_png_and_svg(&dir.join("compute"), &ComputeChart::new(&data))
-}
-
-/// Writes the charts of a family sweep (rows per team size, as
-/// [`crate::report::rows_per_team`] makes them) into `dir`: coverage
-/// against time and runtime per call. The per-count charts have one
-/// count, and the report's table holds their numbers.
-pub fn family_figures(
-    dir: &Path,
-    manifest: &SweepManifest,
-    records: &[EpisodeRecord],
-    summaries: &[Summary],
-) -> anyhow::Result<()> {
-    register_font();
-    std::fs::create_dir_all(dir)?;
-    let data = SweepData {
-        manifest,
-        records,
-        summaries,
-        styles: Styles::new(&manifest.planners),
-    };
-    write_png_and_svg(&dir.join("coverage"), &CoverageChart::new(&data))?;
-    write_png_and_svg(&dir.join("runtime"), &RuntimeChart::new(&data))
 }
