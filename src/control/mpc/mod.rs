@@ -63,6 +63,10 @@ use crate::world::World;
 mod constraints;
 mod qp;
 
+/// Each stage's top speed, m/s; on the stack for the default five stages,
+/// since every solve makes one.
+type SpeedCaps = smallvec::SmallVec<[f64; 8]>;
+
 use qp::{input_var, slack, StepQp, ACCEL, YAW_ACCEL};
 
 /// The MPC controller. Build it once; [`Controller::reset`] prepares it for an episode.
@@ -239,11 +243,11 @@ impl MpcController {
     /// safety margin), √(2 b d); never below what braking from the current
     /// speed at full deceleration can reach by the stage's end (the QP
     /// stays feasible), nor above the top speed. Without it, the top speed.
-    fn speed_caps(&self, world: &World, state: &RobotState, nominal: &[RobotState]) -> Vec<f64> {
+    fn speed_caps(&self, world: &World, state: &RobotState, nominal: &[RobotState]) -> SpeedCaps {
         let top = self.robot.speed_max_mps;
         let b = self.cfg.braking_deceleration_mps2;
         if b <= 0.0 {
-            return vec![top; self.cfg.stage_steps.len()];
+            return SpeedCaps::from_elem(top, self.cfg.stage_steps.len());
         }
         let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
         let mut end = 0;
