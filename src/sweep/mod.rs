@@ -382,17 +382,32 @@ pub fn run(
             write_atomic(&path, &episodes_csv(&stored)?)?;
         }
     }
-    let started = Instant::now();
-    let result = run_jobs(manifest, files, &path, pending(), done.len(), options);
-    let elapsed = started.elapsed().as_secs_f64();
-    // Rows written before a failure count too: they are in the file.
-    let mut records = read_episodes(dir)?;
-    let ran = records.len() - done.len();
+    // The run is on record before its first episode and after each, so
+    // that a run that is killed is still credited with the rows it wrote.
     let mut provenance = Provenance::read(dir)?;
     provenance
         .runs
-        .push(Run::here(options.command.clone(), threads, ran, elapsed));
-    let recorded = provenance.write(dir);
+        .push(Run::here(options.command.clone(), threads, 0, 0.0));
+    provenance.write(dir)?;
+    let started = Instant::now();
+    let mut record = RunRecord {
+        dir: dir.to_path_buf(),
+        provenance,
+        started,
+    };
+    let result = run_jobs(
+        manifest,
+        files,
+        &path,
+        pending(),
+        done.len(),
+        options,
+        &mut record,
+    );
+    // Rows written before a failure count too: they are in the file.
+    let mut records = read_episodes(dir)?;
+    let ran = records.len() - done.len();
+    let recorded = record.update(ran);
     // The episodes' failure (a full disk, say) is the news; recording the
     // run may fail for the same reason.
     result?;
@@ -436,6 +451,7 @@ fn run_jobs(
     jobs: impl Iterator<Item = Job> + Send,
     stored: usize,
     options: &RunOptions,
+    record: &mut RunRecord,
 ) -> anyhow::Result<()> {
     let total = manifest.job_count().unwrap_or(u64::MAX);
     let bar = if options.progress {
@@ -452,6 +468,8 @@ fn run_jobs(
     let writer = Mutex::new(RowWriter {
         file: out,
         needs_header,
+        record,
+        written: 0,
     });
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads.max(1))
@@ -489,12 +507,34 @@ fn check_planners_load(manifest: &SweepManifest, files: &PlannerFiles) -> anyhow
 }
 
 /// Appends rows to `episodes.csv`, whole or not at all.
-struct RowWriter {
+struct RowWriter<'r> {
     file: File,
     needs_header: bool,
+    /// The run's entry in `wall.json`, rewritten after every row.
+    record: &'r mut RunRecord,
+    /// Rows this run has appended.
+    written: usize,
 }
 
-impl RowWriter {
+/// This run's entry in a folder's `wall.json`: the last of `provenance`'s runs.
+struct RunRecord {
+    dir: PathBuf,
+    provenance: Provenance,
+    started: Instant,
+}
+
+impl RunRecord {
+    /// Credits the run with `episodes` episodes and its wall time so far.
+    fn update(&mut self, episodes: usize) -> anyhow::Result<()> {
+        if let Some(run) = self.provenance.runs.last_mut() {
+            run.episodes = episodes;
+            run.wall_s = self.started.elapsed().as_secs_f64();
+        }
+        self.provenance.write(&self.dir)
+    }
+}
+
+impl RowWriter<'_> {
     fn append(&mut self, record: &EpisodeRecord) -> anyhow::Result<()> {
         let mut text = csv::WriterBuilder::new()
             .has_headers(self.needs_header)
@@ -511,7 +551,10 @@ impl RowWriter {
             return Err(e.into());
         }
         self.needs_header = false;
-        Ok(())
+        self.written += 1;
+        self.record
+            .update(self.written)
+            .context("cannot record the run in wall.json")
     }
 }
 

@@ -965,3 +965,46 @@ fn a_sweep_records_the_commit_of_this_crate_wherever_it_runs() {
         );
     }
 }
+
+/// A sweep killed mid-run is on record with the rows it wrote (all but at
+/// most the one it was writing when killed): the run is recorded in
+/// `wall.json` before its first episode and after each.
+#[test]
+fn a_killed_sweep_is_credited_with_the_rows_it_wrote() {
+    let d = tmp();
+    let out = path(&d, "killed");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_wtln"))
+        .args([
+            "table",
+            "--maps",
+            "50",
+            "--obstacles",
+            "1",
+            "--planners",
+            "greedy",
+        ])
+        .args(["--threads", "1", "--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let rows = || {
+        std::fs::read_to_string(out.join("episodes.csv"))
+            .map_or(0, |t| t.lines().count().saturating_sub(1))
+    };
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while rows() < 3 && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let written = wtln::sweep::read_episodes(&out).unwrap().len();
+    assert!(written >= 3 && written < 50, "{written} rows");
+    let runs = wtln::provenance::Provenance::read(&out).unwrap().runs;
+    assert_eq!(runs.len(), 1);
+    assert!(
+        runs[0].episodes + 1 >= written && runs[0].episodes <= written,
+        "credited {} of {written} rows",
+        runs[0].episodes
+    );
+    assert!(runs[0].wall_s > 0.0 && runs[0].command.contains("table"));
+}

@@ -180,9 +180,10 @@ fn a_full_disk_stops_the_sweep_cleanly_and_the_resume_completes_it() {
     let failed = match &disk {
         Some(_) => {
             // Fill the disk but for a page each for the lock and the
-            // manifest and one for the rows (about 22 of the 30).
+            // manifest, two for the run's record and its rewrite, and one
+            // for the rows (about 22 of the 30).
             let filler = mount_point.join("filler");
-            let room = 12 * 1024;
+            let room = 20 * 1024;
             let free = fs4::available_space(&mount_point).unwrap();
             std::fs::write(&filler, vec![0u8; (free - room) as usize]).unwrap();
             let failed = wtln(&args);
