@@ -18,5 +18,11 @@ sweep_map() { # MAP TEAMS [ARGS]
 sweep_map depot 1,3,8 "$@"
 sweep_map tb3_sandbox 1,3 "$@"
 sweep_map warehouse 1,3,8 "$@"
-cargo run --release --quiet -- table --scenario scenarios/floorplans.toml \
-    --robots 1,3,8 --planners "$planners" --out results/buildings/floorplans "$@"
+# The 1,800 floor-plan episodes run as ten shards, each a folder that
+# finishes with its own record of runs, then merged.
+shards=results/buildings/floorplans-shards
+for k in $(seq 1 10); do
+    cargo run --release --quiet -- table --scenario scenarios/floorplans.toml \
+        --robots 1,3,8 --planners "$planners" --shard "$k/10" --out "$shards/$k" "$@"
+done
+cargo run --release --quiet -- merge $(seq -f "$shards/%g" 1 10) --out results/buildings/floorplans
