@@ -998,7 +998,7 @@ fn a_killed_sweep_is_credited_with_the_rows_it_wrote() {
     child.kill().unwrap();
     child.wait().unwrap();
     let written = wtln::sweep::read_episodes(&out).unwrap().len();
-    assert!(written >= 3 && written < 50, "{written} rows");
+    assert!((3..50).contains(&written), "{written} rows");
     let runs = wtln::provenance::Provenance::read(&out).unwrap().runs;
     assert_eq!(runs.len(), 1);
     assert!(
