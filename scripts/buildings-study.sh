@@ -3,9 +3,9 @@
 # and 8 started at a depot, on the three nav2 maps (10 seeded draws of the
 # starts and targets each) and on the 100 generated floor plans of
 # scenarios/floorplans.toml. tb3_sandbox, a 4 m arena, holds no eight robots
-# 1.5 m apart: it is swept with teams of 1 and 3. Each family is a sweep of its own folder, which
-# resumes where it stopped: run the script again to go on. Extra arguments go
-# to every `table` (e.g. --threads 1).
+# 1.5 m apart: it is swept with teams of 1 and 3. Each family is a sweep of
+# its own folder, which resumes where it stopped: run the script again to go
+# on. Extra arguments go to every `table` (e.g. --threads 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 planners=greedy,mcts,frontier,learned,learned_paper,dec_mcts
