@@ -17,10 +17,12 @@ use serde::{Deserialize, Serialize};
 mod control;
 pub mod floorplan;
 mod overrides;
+mod start_rule;
 
 pub use control::{MpcConfig, PursuitConfig};
 pub use floorplan::FloorPlanConfig;
 pub use overrides::Overrides;
+pub use start_rule::StartRule;
 
 /// A configuration or input file that could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -546,26 +548,6 @@ pub struct TeamConfig {
     /// Under the `depot` rule, teammates start within this distance of
     /// robot 0's start (centre to centre), m.
     pub depot_radius_m: f64,
-}
-
-/// How a team's starts are placed (robot 0's is the map's start either way).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StartRule {
-    /// Each teammate where a single robot could start.
-    Scattered,
-    /// Every teammate within `team.depot_radius_m` of robot 0's start.
-    Depot,
-}
-
-impl StartRule {
-    /// Its name in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            StartRule::Scattered => "scattered",
-            StartRule::Depot => "depot",
-        }
-    }
 }
 
 impl Default for TeamConfig {
