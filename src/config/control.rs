@@ -61,6 +61,12 @@ pub struct MpcConfig {
     /// (top speed × horizon) plus its clearance plus this get no
     /// constraint rows: they cannot bind before the next solve, m.
     pub constraint_reach_margin_m: f64,
+    /// Drop the rows of a shape that lies, at every step of the horizon,
+    /// wholly behind the half-plane of a nearer shape that keeps its rows:
+    /// that row already holds the robot the clearance away from it. Not in
+    /// the paper (its world has four shapes); a building's walls and
+    /// furniture hide one another, and every row costs the solver work.
+    pub drop_shadowed_shapes: bool,
     /// Deceleration the speed bound assumes near obstacles, m/s²; 0: off
     /// (the paper's top speed everywhere). With b > 0 each stage's speed is
     /// at most √(2 b d), d the clearance of its nominal path beyond the
@@ -122,6 +128,7 @@ impl Default for MpcConfig {
             yaw_rate_weight: 0.001,
             constrained_obstacles: 4,
             constraint_reach_margin_m: 1.0,
+            drop_shadowed_shapes: false,
             braking_deceleration_mps2: 0.0,
             safety_margin_m: 0.05,
             teammate_margin_m: 0.2,

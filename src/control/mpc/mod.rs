@@ -157,28 +157,20 @@ impl MpcController {
     ) -> Option<(Vec<Input>, f64)> {
         let n = self.cfg.stage_steps.len();
         let shapes = &keep_clear.shapes;
-        let m = shapes.len() + keep_clear.teammates.len();
+        let shape_planes = shape_half_planes(world, state, nominal, shapes);
+        let kept = if self.cfg.drop_shadowed_shapes {
+            unshadowed(world, shapes, &shape_planes, nominal.len())
+        } else {
+            vec![true; shapes.len()]
+        };
+        let m = kept.iter().filter(|&&k| k).count() + keep_clear.teammates.len();
         let mut half_planes = Vec::with_capacity(nominal.len() * m);
-        // Per shape, the last nominal point outside it (the robot to start with).
-        let mut last_outside = vec![state.position; shapes.len()];
         let w = self.cfg.teammate_row_weight;
         let (radius, teammate_margin) = (self.robot.radius_m, self.cfg.teammate_margin_m);
         let clearance = radius + self.cfg.safety_margin_m;
         for (step, s) in nominal.iter().enumerate() {
-            for (j, &k) in shapes.iter().enumerate() {
-                let shape = &world.shapes()[k];
-                // A nominal point inside an obstacle says little about
-                // which side to pass it on: take the face where the
-                // nominal path went in.
-                let anchor = if shape.contains(s.position) {
-                    last_outside[j]
-                } else {
-                    last_outside[j] = s.position;
-                    s.position
-                };
-                let h = shape.separating_half_plane(anchor);
-                half_planes.push((h.normal, h.normal.dot(&h.point)));
-            }
+            let planes = &shape_planes[step * shapes.len()..(step + 1) * shapes.len()];
+            half_planes.extend(planes.iter().zip(&kept).filter(|(_, &k)| k).map(|(h, _)| *h));
             for t in &keep_clear.teammates {
                 let centre = t.predicted(step + 1);
                 // Facing the nominal position; from the robot now if the
@@ -458,6 +450,56 @@ impl Controller for MpcController {
     }
 }
 
+/// The separating half-plane (n, nᵀc) of each shape at each nominal step,
+/// step-major: entry `step · shapes.len() + j` is shape `shapes[j]`'s at
+/// `nominal[step]`.
+fn shape_half_planes(
+    world: &World,
+    state: &RobotState,
+    nominal: &[RobotState],
+    shapes: &[usize],
+) -> Vec<(Vec2, f64)> {
+    let mut planes = Vec::with_capacity(nominal.len() * shapes.len());
+    // Per shape, the last nominal point outside it (the robot to start with).
+    let mut last_outside = vec![state.position; shapes.len()];
+    for s in nominal {
+        for (j, &k) in shapes.iter().enumerate() {
+            let shape = &world.shapes()[k];
+            // A nominal point inside an obstacle says little about which
+            // side to pass it on: take the face where the nominal path went in.
+            let anchor = if shape.contains(s.position) {
+                last_outside[j]
+            } else {
+                last_outside[j] = s.position;
+                s.position
+            };
+            let h = shape.separating_half_plane(anchor);
+            planes.push((h.normal, h.normal.dot(&h.point)));
+        }
+    }
+    planes
+}
+
+/// Which of the `shapes` (nearest first) keep their rows: a shape is
+/// dropped when at every step some nearer kept shape's half-plane
+/// nᵀp ≥ nᵀc has the whole of it on the far side. The kept row
+/// nᵀp ≥ nᵀc + clearance − s then holds the robot at least clearance − s
+/// from every point of the dropped shape, which is all its own row would.
+fn unshadowed(world: &World, shapes: &[usize], planes: &[(Vec2, f64)], steps: usize) -> Vec<bool> {
+    /// Rounding allowance for vertices on the plane itself (collinear wall pieces), m.
+    const ON_PLANE_M: f64 = 1e-9;
+    let m = shapes.len();
+    let mut kept = vec![true; m];
+    for j in 1..m {
+        let vertices = world.shapes()[shapes[j]].vertices();
+        let behind = |(n, c): (Vec2, f64)| vertices.iter().all(|v| n.dot(v) <= c + ON_PLANE_M);
+        kept[j] = !(0..steps).all(|step| {
+            (0..j).any(|i| kept[i] && behind(planes[step * m + i]))
+        });
+    }
+    kept
+}
+
 /// What a step's QPs keep the robot clear of.
 struct KeepClear<'t> {
     /// Indices of the world's shapes, nearest first.
@@ -539,5 +581,45 @@ mod tests {
         // The bound tightens towards the block, never below what braking reaches.
         assert!(caps.windows(2).all(|w| w[1] <= w[0]));
         assert!(caps[4] < robot.speed_max_mps);
+    }
+
+    #[test]
+    fn a_shape_hidden_behind_a_nearer_one_at_every_step_gets_no_rows() {
+        // A wall along y = 1 in two collinear pieces, a table behind it, and
+        // a box off to the side of the robot's path along the x axis.
+        let wall_near = ConvexPolygon::rectangle(Vec2::new(0.0, 1.1), 2.0, 0.2, 0.0);
+        let wall_far = ConvexPolygon::rectangle(Vec2::new(2.0, 1.1), 2.0, 0.2, 0.0);
+        let behind = ConvexPolygon::rectangle(Vec2::new(0.5, 2.0), 0.6, 0.6, 0.0);
+        let beside = ConvexPolygon::rectangle(Vec2::new(4.0, -1.0), 0.6, 0.6, 0.0);
+        let past_the_end = ConvexPolygon::rectangle(Vec2::new(1.8, 1.6), 0.6, 0.6, 0.0);
+        let world = World::new(
+            &WorldConfig::default(),
+            vec![wall_near, wall_far, behind, beside, past_the_end],
+        );
+        let state = RobotState::at_rest(Vec2::new(0.0, 0.0), 0.0);
+        let nominal: Vec<RobotState> = (1..=15)
+            .map(|i| RobotState::at_rest(Vec2::new(0.05 * i as f64, 0.0), 0.0))
+            .collect();
+        let shapes = [0, 1, 2, 3];
+        let planes = shape_half_planes(&world, &state, &nominal, &shapes);
+        // Along the wall the nearer piece's face hides its collinear
+        // neighbour and the table; the box beside the path is seen.
+        assert_eq!(
+            unshadowed(&world, &shapes, &planes, nominal.len()),
+            vec![true, false, false, true]
+        );
+        // Hidden at some steps only is not hidden: a shelf past the end of
+        // the near piece is behind its face from x < 1 but in the open from
+        // the far end of a path to x = 3.
+        let past: Vec<RobotState> = (1..=15)
+            .map(|i| RobotState::at_rest(Vec2::new(0.2 * i as f64, 0.0), 0.0))
+            .collect();
+        let planes = shape_half_planes(&world, &state, &past[..3], &[0, 4]);
+        assert_eq!(unshadowed(&world, &[0, 4], &planes, 3), vec![true, false]);
+        let planes = shape_half_planes(&world, &state, &past, &[0, 4]);
+        assert_eq!(unshadowed(&world, &[0, 4], &planes, past.len()), vec![true, true]);
+        // The nearest shape always keeps its rows, collinear twins included.
+        let planes = shape_half_planes(&world, &state, &nominal, &[1, 0]);
+        assert!(unshadowed(&world, &[1, 0], &planes, nominal.len())[0]);
     }
 }
