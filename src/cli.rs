@@ -9,6 +9,7 @@ use crate::config::{check_team_size, scenario_or_buildings, scenario_or_built_in
 use crate::control;
 use crate::episode::EpisodeRecord;
 use crate::maps::MapSource;
+use crate::outputs::{self, IncludedSource, ReportState};
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{self, Provenance};
 use crate::publish::{self, Drawings, DrawnRows};
@@ -141,6 +142,10 @@ pub struct MergeArgs {
     /// Output folder of the merged sweep.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// Replace what the tool wrote into --out when it holds another sweep
+    /// (a user's own files there are kept).
+    #[arg(long)]
+    pub replace: bool,
     /// Folder of planner configuration files (default: the repository's
     /// planners/ as built into the binary).
     #[arg(long)]
@@ -392,7 +397,8 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     };
     let writer = WriterLock::acquire(&args.out, &command_line())?;
     if args.rerun {
-        clear_results(&args.out)?;
+        outputs::remove_owned(&args.out)
+            .with_context(|| format!("--rerun: cannot clear {}", args.out.display()))?;
     }
     let options = RunOptions {
         threads: args.threads.unwrap_or_else(rayon::current_num_threads),
@@ -402,9 +408,10 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
     let outcome = sweep::run(&manifest, &files, &args.out, &writer, &options)?;
     let records = outcome.records;
     let table_path = args.out.join(publish::TABLE);
+    let report_state = outputs::state(&args.out)?;
     if outcome.ran == 0
         && manifest.shard.is_none()
-        && table_path.exists()
+        && report_state == ReportState::Current
         && args.include.is_empty()
     {
         eprintln!(
@@ -427,38 +434,37 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let (report, records) = sweep::with_included(&manifest, records, &args.include)?;
-    publish::write_report(&args.out, &report, &records, &files, args.drawings.drawings)?;
-    println!("{}", std::fs::read_to_string(table_path)?);
-    Ok(())
-}
-
-/// Deletes what `table` writes into `dir` (and nothing else there).
-fn clear_results(dir: &Path) -> anyhow::Result<()> {
-    for file in [
-        sweep::MANIFEST,
-        sweep::EPISODES,
-        Provenance::FILE,
-        publish::SUMMARY,
-        publish::TABLE,
-    ] {
-        let path = dir.join(file);
-        if path.exists() {
-            std::fs::remove_file(&path)
-                .with_context(|| format!("--rerun: cannot delete {}", path.display()))?;
+    if outcome.ran == 0 && args.include.is_empty() {
+        if let ReportState::Outdated(why) = &report_state {
+            eprintln!(
+                "all {} episodes are already in {}, but {why}: rebuilding the report from the rows (no episode is rerun)",
+                records.len(),
+                args.out.display()
+            );
         }
     }
-    let plots = dir.join(publish::PLOTS);
-    if plots.exists() {
-        std::fs::remove_dir_all(&plots)
-            .with_context(|| format!("--rerun: cannot delete {}", plots.display()))?;
-    }
+    let (report, records, lent) = sweep::with_included(&manifest, records, &args.include)?;
+    let included = lent
+        .iter()
+        .map(IncludedSource::of)
+        .collect::<anyhow::Result<_>>()?;
+    publish::write_report(
+        &args.out,
+        &report,
+        &records,
+        &files,
+        args.drawings.drawings,
+        included,
+    )?;
+    println!("{}", std::fs::read_to_string(table_path)?);
     Ok(())
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {
     let writer = WriterLock::acquire(&args.out, &command_line())?;
-    let (manifest, records) = sweep::merge(&args.shards, &args.out, &writer)?;
+    let merged = sweep::merge(&args.shards, &args.out, args.replace)?;
+    outputs::remove_owned(&args.out)?;
+    let (manifest, records) = sweep::write_merged(&args.out, &writer, merged)?;
     let files = manifest.planner_files(args.planners_dir.as_deref())?;
     publish::write_report(
         &args.out,
@@ -466,6 +472,7 @@ fn merge(args: MergeArgs) -> anyhow::Result<()> {
         &records,
         &files,
         args.drawings.drawings,
+        Vec::new(),
     )?;
     println!(
         "{}",
@@ -475,6 +482,7 @@ fn merge(args: MergeArgs) -> anyhow::Result<()> {
 }
 
 fn render(args: RenderArgs) -> anyhow::Result<()> {
+    check_render_paths(args.out.as_deref(), args.animate.as_deref())?;
     let (scenario, scene) = args.map.load()?;
     let files = PlannerFiles::dir_or_built_in(args.planners_dir.as_deref())?;
     let drawings = Drawings {
@@ -497,6 +505,41 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     }
     if let Some(gif) = &args.animate {
         println!("wrote {}", gif.display());
+    }
+    Ok(())
+}
+
+/// Refuses drawing paths that name no file of their own: a folder (`.`
+/// would make a hidden `..png`), or one path for both the figure and
+/// the animation, which would overwrite one with the other.
+fn check_render_paths(figure: Option<&Path>, animation: Option<&Path>) -> anyhow::Result<()> {
+    for (option, path) in [("--out", figure), ("--animate", animation)] {
+        let Some(path) = path else { continue };
+        let named = path
+            .file_stem()
+            .is_some_and(|stem| !stem.to_string_lossy().starts_with('.'));
+        if path.is_dir() || !named {
+            bail!(
+                "{option} {} is a folder, not a file to write: give a file name, e.g. {option} {}",
+                path.display(),
+                path.join(if option == "--out" {
+                    "episode.png"
+                } else {
+                    "episode.gif"
+                })
+                .display()
+            );
+        }
+    }
+    if let (Some(png), Some(gif)) = (figure, animation) {
+        if png.with_extension("png") == gif || png.with_extension("svg") == gif {
+            bail!(
+                "--out {} and --animate {} would write the same file: give the animation its own name (e.g. {})",
+                png.display(),
+                gif.display(),
+                gif.with_extension("gif").display()
+            );
+        }
     }
     Ok(())
 }
@@ -525,8 +568,19 @@ fn report(args: ReportArgs) -> anyhow::Result<()> {
         if missing > 0 {
             bail!("{} lacks {missing} episodes of its sweep: finish it with the `table` command that made it (its wall.json names it)", dir.display());
         }
-        let (report, records) = sweep::with_included(&manifest, records, &args.include)?;
-        publish::write_report(dir, &report, &records, &files, args.drawings.drawings)?;
+        let (report, records, lent) = sweep::with_included(&manifest, records, &args.include)?;
+        let included = lent
+            .iter()
+            .map(IncludedSource::of)
+            .collect::<anyhow::Result<_>>()?;
+        publish::write_report(
+            dir,
+            &report,
+            &records,
+            &files,
+            args.drawings.drawings,
+            included,
+        )?;
         eprintln!(
             "{}: report rewritten from its {} rows",
             dir.display(),
@@ -579,6 +633,21 @@ fn verify(args: VerifyArgs) -> anyhow::Result<()> {
         }
     }
     let checked = found.checked.len();
+    let rows = args.dir.join(sweep::EPISODES);
+    if let Some(bytes) = found.cut_off_bytes {
+        println!(
+            "note: the last row of {} is cut off ({bytes} bytes after the last whole row, left out): \
+             a run was interrupted; its `table` command, run again, repairs the file and reruns that episode",
+            rows.display()
+        );
+    }
+    if found.missing > 0 {
+        println!(
+            "note: {} lacks {} episodes of its sweep; its `table` command (wall.json names it) finishes it",
+            args.dir.display(),
+            found.missing
+        );
+    }
     let differing: Vec<_> = found.differing().collect();
     if differing.is_empty() {
         println!(

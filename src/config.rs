@@ -174,20 +174,55 @@ impl Default for WorldConfig {
 
 impl WorldConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
-        check::positive("world.size_m", self.size_m)?;
-        check::positive("world.wall_thickness_m", self.wall_thickness_m)?;
-        check::positive("world.grid_cell_m", self.grid_cell_m)?;
-        check::positive("world.belief_cell_m", self.belief_cell_m)?;
+        check::positive_within("world.size_m", self.size_m, 10_000.0, "ten kilometres")?;
+        let side = self.size_m;
+        check::positive_within(
+            "world.wall_thickness_m",
+            self.wall_thickness_m,
+            side / 2.0,
+            "half the world's side",
+        )?;
+        check::positive_within(
+            "world.belief_cell_m",
+            self.belief_cell_m,
+            side / 2.0,
+            "half the world's side",
+        )?;
+        // The grid's cells refine the belief's.
+        check::positive_within(
+            "world.grid_cell_m",
+            self.grid_cell_m,
+            self.belief_cell_m,
+            "world.belief_cell_m",
+        )?;
         check::non_negative("world.free_cell_min_edf_m", self.free_cell_min_edf_m)?;
         check::positive("world.spawn_half_extent_m", self.spawn_half_extent_m)?;
         check::non_negative("world.spawn_margin_m", self.spawn_margin_m)?;
-        check::positive("world.target_radius_m", self.target_radius_m)?;
-        check::at_least("world.max_map_draws", self.max_map_draws, 1)?;
-        if self.obstacle_width_min_m == 0 || self.obstacle_height_min_m == 0 {
+        if self.spawn_margin_m > side / 2.0 {
             return Err(Invalid::new(
-                "world.obstacle_width_min_m",
-                "obstacle sizes must be at least 1 m",
+                "world.spawn_margin_m",
+                format!(
+                    "must be at most half the world's side ({} m), got {}",
+                    side / 2.0,
+                    self.spawn_margin_m
+                ),
             ));
+        }
+        check::positive_within(
+            "world.target_radius_m",
+            self.target_radius_m,
+            side / 2.0,
+            "half the world's side",
+        )?;
+        check::count("world.targets", self.targets, 0, 10_000)?;
+        check::count("world.max_map_draws", self.max_map_draws, 1, 1_000_000)?;
+        for (key, v) in [
+            ("world.obstacle_width_min_m", self.obstacle_width_min_m),
+            ("world.obstacle_height_min_m", self.obstacle_height_min_m),
+        ] {
+            if v == 0 {
+                return Err(Invalid::new(key, "obstacle sizes must be at least 1 m"));
+            }
         }
         check::ordered(
             "world.obstacle_width_max_m",
@@ -313,10 +348,22 @@ impl SensorConfig {
         check::probability_open("sensor.p_false_positive", self.p_false_positive)?;
         check::positive("sensor.odds_occupied", self.odds_occupied)?;
         check::positive("sensor.odds_empty", self.odds_empty)?;
-        if self.odds_occupied <= 1.0 || self.odds_empty >= 1.0 {
+        if self.odds_occupied <= 1.0 {
             return Err(Invalid::new(
                 "sensor.odds_occupied",
-                "a positive measurement needs odds > 1 and a negative one odds < 1",
+                format!(
+                    "a positive measurement needs odds > 1, got {}",
+                    self.odds_occupied
+                ),
+            ));
+        }
+        if self.odds_empty >= 1.0 {
+            return Err(Invalid::new(
+                "sensor.odds_empty",
+                format!(
+                    "a negative measurement needs odds < 1, got {}",
+                    self.odds_empty
+                ),
             ));
         }
         check::positive("sensor.target_association_m", self.target_association_m)?;
@@ -410,8 +457,9 @@ impl RobotConfig {
             self.speed_min_mps,
             self.speed_max_mps,
         )?;
+        // No ground robot is wider than 20 m.
+        check::positive_within("robot.radius_m", self.radius_m, 10.0, "a 20 m wide robot")?;
         check::all_positive(&[
-            ("robot.radius_m", self.radius_m),
             ("robot.dt_s", self.dt_s),
             ("robot.speed_max_mps", self.speed_max_mps),
             ("robot.yaw_rate_max_radps", self.yaw_rate_max_radps),
@@ -472,8 +520,13 @@ impl Default for EpisodeConfig {
 
 impl EpisodeConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
-        check::at_least("episode.policy_period_steps", self.policy_period_steps, 1)?;
-        check::positive("episode.t_max_s", self.t_max_s)?;
+        check::count(
+            "episode.policy_period_steps",
+            self.policy_period_steps,
+            1,
+            10_000,
+        )?;
+        check::positive_within("episode.t_max_s", self.t_max_s, 1e7, "about four months")?;
         if !(self.coverage_beta >= 0.0 && self.coverage_beta < 1.0) {
             return Err(Invalid::new(
                 "episode.coverage_beta",
@@ -492,10 +545,11 @@ impl EpisodeConfig {
             self.viewpoint_clearance_margin_m,
         )?;
         check::at_least("episode.local_grid_cells", self.local_grid_cells, 1)?;
-        check::at_least(
+        check::count(
             "episode.curve_period_policy_steps",
             self.curve_period_policy_steps,
             1,
+            1_000_000,
         )?;
         if self.local_grid_cells > MAX_GRID_SIDE {
             return Err(Invalid::new(
@@ -567,7 +621,7 @@ impl TeamConfig {
         check_team_size("team.robots", self.robots)?;
         check::non_negative("team.start_separation_m", self.start_separation_m)?;
         check::positive("team.depot_radius_m", self.depot_radius_m)?;
-        check::at_least("team.max_start_draws", self.max_start_draws, 1)
+        check::count("team.max_start_draws", self.max_start_draws, 1, 1_000_000)
     }
 
     /// Whether this is the default (single-robot) team, which files omit.
@@ -612,7 +666,29 @@ impl ExperimentConfig {
         self.robot.validate()?;
         self.episode.validate()?;
         self.mpc.validate()?;
-        self.team.validate()
+        self.team.validate()?;
+        // Finite but absurd clocks: a decision period longer than the
+        // episode, or more control steps than an episode can be run for.
+        let period_s = self.robot.dt_s * self.episode.policy_period_steps as f64;
+        if period_s > self.episode.t_max_s {
+            return Err(Invalid::new(
+                "robot.dt_s",
+                format!(
+                    "a decision period of {period_s} s (robot.dt_s × episode.policy_period_steps) is longer than the episode (episode.t_max_s = {} s)",
+                    self.episode.t_max_s
+                ),
+            ));
+        }
+        if self.episode.t_max_s / self.robot.dt_s > 1e8 {
+            return Err(Invalid::new(
+                "robot.dt_s",
+                format!(
+                    "{} s steps make more than 10⁸ of them in an episode of {} s",
+                    self.robot.dt_s, self.episode.t_max_s
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The distance field an admissible viewpoint needs: robot radius plus
@@ -718,7 +794,7 @@ impl Scenario {
     }
 
     pub fn validate(&self) -> Result<(), Invalid> {
-        check::at_least("maps_per_count", self.maps_per_count, 1)?;
+        check::count("maps_per_count", self.maps_per_count, 1, 1_000_000)?;
         if let Some(plan) = &self.floorplan {
             plan.validate()?;
             let robot = self.experiment.robot.radius_m;
@@ -779,9 +855,15 @@ mod tests {
     /// 2.7e23 m world overflowed a usize square (a panic with overflow
     /// checks, a wrapped and passed check without).
     #[test]
-    fn a_huge_world_is_refused_by_its_belief_cell_count() {
+    fn a_huge_world_is_refused_by_its_size_or_its_belief_cell_count() {
+        // A 2.7e23 m world in a sweep.json: the manifest fuzz target.
         let world = WorldConfig {
             size_m: 2.666_666_666_666_666_7e23,
+            ..WorldConfig::default()
+        };
+        assert_eq!(world.validate().unwrap_err().key, "world.size_m");
+        let world = WorldConfig {
+            size_m: 9_000.0,
             ..WorldConfig::default()
         };
         let e = world.validate().unwrap_err();

@@ -20,6 +20,7 @@ pub mod learned;
 pub mod mapfile;
 pub mod maps;
 pub mod observation;
+pub mod outputs;
 pub mod planners;
 pub mod plots;
 pub mod provenance;

@@ -307,11 +307,22 @@ impl PlannerFiles {
         }
     }
 
-    /// How fingerprints name `path`: a file of the folder by the folder's
+    /// How messages name `path`: a file of the folder by the folder's
     /// name, any other file as given.
     pub fn shown(&self, path: &Path) -> PathBuf {
         match path.strip_prefix(&self.dir) {
             Ok(within) => self.name.join(within),
+            Err(_) => path.to_path_buf(),
+        }
+    }
+
+    /// How fingerprints name `path`: a file of the folder as
+    /// `planners/FILE` whatever the folder is called or however its path
+    /// was typed (`mypl`, `./mypl`, an absolute path or a copy are one
+    /// sweep: the bytes decide), any other file as given.
+    pub fn fingerprint_name(&self, path: &Path) -> PathBuf {
+        match path.strip_prefix(&self.dir) {
+            Ok(within) => Path::new(BUILT_IN_NAME).join(within),
             Err(_) => path.to_path_buf(),
         }
     }

@@ -2,11 +2,12 @@
 //! summary, the table and the figures, with traced reruns of map 0 for the
 //! trajectory figures and animations of the rows [`DrawnRows`] picks.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::config::ExperimentConfig;
 use crate::control;
 use crate::episode::EpisodeRecord;
+use crate::outputs::{self, IncludedSource};
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::Provenance;
 use crate::sweep::SweepManifest;
@@ -14,9 +15,7 @@ use crate::util::write_atomic;
 use crate::world::Scene;
 use crate::{plots, report};
 
-pub const SUMMARY: &str = "summary.csv";
-pub const TABLE: &str = "table.md";
-pub const PLOTS: &str = "plots";
+pub use crate::outputs::{PLOTS, SUMMARY, TABLE};
 
 /// Where a traced episode is drawn: a PNG (with an SVG beside it) of its
 /// end, a GIF of its policy steps, or both.
@@ -52,14 +51,15 @@ impl DrawnRows {
     }
 }
 
-/// Runs `planner` on `scene` with the MPC, tracing it, and draws it.
+/// Runs `planner` on `scene` with the MPC, tracing it, and draws it;
+/// returns its record and the files drawn.
 pub fn draw_episode(
     scene: &Scene,
     config: &ExperimentConfig,
     planner: &str,
     files: &PlannerFiles,
     drawings: Drawings<'_>,
-) -> anyhow::Result<EpisodeRecord> {
+) -> anyhow::Result<(EpisodeRecord, Vec<PathBuf>)> {
     let (record, trace) =
         planners::run_episode(planner, control::names::MPC, files, scene, config, true)?;
     let trace = trace.expect("the episode was traced");
@@ -74,33 +74,50 @@ pub fn draw_episode(
             std::fs::create_dir_all(parent)?;
         }
     }
+    let mut drawn = Vec::new();
     if let Some(png) = drawings.figure {
-        plots::episode_figure(
+        drawn.extend(plots::episode_figure(
             &png.with_extension(""),
             scene,
             &config.robot,
             &trace,
             &title,
-        )?;
+        )?);
     }
     if let Some(gif) = drawings.animation {
         let short = format!("{planner}, {}", scene.label);
         plots::episode_animation(gif, scene, &config.robot, &trace, &short)?;
+        drawn.push(gif.to_path_buf());
     }
-    Ok(record)
+    Ok((record, drawn))
 }
 
 /// Writes summary.csv, table.md and the figures of a finished sweep: the
 /// sweep charts, and for the rows `drawn` picks (of those it can rerun)
 /// the trajectory of map 0 of every obstacle count (as in the paper's
 /// figures) and an animation of map 0 of the highest obstacle count.
+/// Rows lent by the `included` folders get no drawings: their planner is
+/// not the one here. What it writes is recorded in `outputs.json`
+/// ([`outputs`]), and the figures of the report before are deleted first.
 pub fn write_report(
     dir: &Path,
     manifest: &SweepManifest,
     records: &[EpisodeRecord],
     files: &PlannerFiles,
     drawn: DrawnRows,
+    included: Vec<IncludedSource>,
 ) -> anyhow::Result<()> {
+    outputs::begin(dir)?;
+    let lent: Vec<&str> = included
+        .iter()
+        .flat_map(|s| s.planners.keys().map(String::as_str))
+        .collect();
+    let own = Own {
+        files,
+        drawn,
+        lent: &lent,
+    };
+    let mut written = vec![dir.join(SUMMARY), dir.join(TABLE)];
     let summaries = report::summarize(manifest, records);
     report::write_summary(&dir.join(SUMMARY), &summaries)?;
     let provenance = Provenance::read(dir)?;
@@ -110,10 +127,14 @@ pub fn write_report(
         write_atomic(&dir.join(TABLE), table.as_bytes())?;
         let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
         let flat_summaries = report::summarize(&flat_manifest, &flat_records);
-        plots::sweep_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?;
-        return draw_family_episodes(&plots_dir, manifest, files, drawn);
-    }
-    if report::is_team_sweep(manifest) {
+        written.extend(plots::sweep_figures(
+            &plots_dir,
+            &flat_manifest,
+            &flat_records,
+            &flat_summaries,
+        )?);
+        written.extend(draw_family_episodes(&plots_dir, manifest, &own)?);
+    } else if report::is_team_sweep(manifest) {
         let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
         let flat_summaries = report::summarize(&flat_manifest, &flat_records);
         let flat = (
@@ -123,42 +144,65 @@ pub fn write_report(
         );
         let table = report::team_table_markdown(manifest, records, flat, &provenance);
         write_atomic(&dir.join(TABLE), table.as_bytes())?;
-        plots::sweep_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?;
-        return draw_team_episodes(&plots_dir, manifest, files, drawn);
+        written.extend(plots::sweep_figures(
+            &plots_dir,
+            &flat_manifest,
+            &flat_records,
+            &flat_summaries,
+        )?);
+        written.extend(draw_team_episodes(&plots_dir, manifest, &own)?);
+    } else {
+        write_atomic(
+            &dir.join(TABLE),
+            report::table_markdown(manifest, records, &summaries, &provenance).as_bytes(),
+        )?;
+        written.extend(plots::sweep_figures(
+            &plots_dir, manifest, records, &summaries,
+        )?);
+        let counts = &manifest.obstacle_counts;
+        let animated = counts.iter().max().copied();
+        let figures = counts.iter().map(|&n| (1, n, animated == Some(n)));
+        written.extend(draw_map0(
+            &plots_dir,
+            manifest,
+            &own,
+            figures,
+            |p, _, n| format!("{p}_n{n}_map0"),
+        )?);
     }
-    write_atomic(
-        &dir.join(TABLE),
-        report::table_markdown(manifest, records, &summaries, &provenance).as_bytes(),
-    )?;
-    plots::sweep_figures(&plots_dir, manifest, records, &summaries)?;
-    let counts = &manifest.obstacle_counts;
-    let animated = counts.iter().max().copied();
-    let figures = counts.iter().map(|&n| (1, n, animated == Some(n)));
-    draw_map0(&plots_dir, manifest, files, drawn, figures, |p, _, n| {
-        format!("{p}_n{n}_map0")
-    })
+    outputs::finish(dir, &written, included)
 }
 
-/// Reruns map 0 of every planner of `drawn` that can be rerun (rows
-/// included from elsewhere have no planner here) for each (team size, obstacle count,
-/// animated) of `which`, drawing its end (`trajectory_NAME.png`) and, where
-/// asked, its animation (`episode_NAME.gif`), NAME from `name(planner,
-/// robots, obstacles)`.
+/// Which rows of a report get drawings: those `drawn` picks that the
+/// planner files here can rerun, and not the rows lent by another folder.
+struct Own<'a> {
+    files: &'a PlannerFiles,
+    drawn: DrawnRows,
+    lent: &'a [&'a str],
+}
+
+impl Own<'_> {
+    fn draws(&self, row: &str) -> bool {
+        self.files.knows(row) && self.drawn.includes(row) && !self.lent.contains(&row)
+    }
+}
+
+/// Reruns map 0 of every row `own` draws for each (team size, obstacle
+/// count, animated) of `which`, drawing its end (`trajectory_NAME.png`)
+/// and, where asked, its animation (`episode_NAME.gif`), NAME from
+/// `name(planner, robots, obstacles)`; returns the files drawn.
 fn draw_map0(
     plots_dir: &Path,
     manifest: &SweepManifest,
-    files: &PlannerFiles,
-    drawn: DrawnRows,
+    own: &Own<'_>,
     which: impl Iterator<Item = (usize, usize, bool)>,
     name: impl Fn(&str, usize, usize) -> String,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<PathBuf>> {
     let s = &manifest.scenario;
+    let mut written = Vec::new();
     for (robots, n, animated) in which {
         let scene = manifest.source.scene(s, n, 0, robots)?;
-        let rows = manifest
-            .planners
-            .iter()
-            .filter(|p| files.knows(p) && drawn.includes(p));
+        let rows = manifest.planners.iter().filter(|p| own.draws(p));
         for p in rows {
             let stem = name(p, robots, n);
             let figure = plots_dir.join(format!("trajectory_{stem}.png"));
@@ -167,10 +211,10 @@ fn draw_map0(
                 figure: Some(&figure),
                 animation: animated.then_some(animation.as_path()),
             };
-            draw_episode(&scene, &s.experiment, p, files, drawings)?;
+            written.extend(draw_episode(&scene, &s.experiment, p, own.files, drawings)?.1);
         }
     }
-    Ok(())
+    Ok(written)
 }
 
 /// The drawings of a team sweep: for every team size, map 0 of the
@@ -179,15 +223,14 @@ fn draw_map0(
 fn draw_team_episodes(
     plots_dir: &Path,
     manifest: &SweepManifest,
-    files: &PlannerFiles,
-    drawn: DrawnRows,
-) -> anyhow::Result<()> {
+    own: &Own<'_>,
+) -> anyhow::Result<Vec<PathBuf>> {
     let Some(&n) = manifest.obstacle_counts.iter().max() else {
-        return Ok(());
+        return Ok(Vec::new());
     };
     let largest = manifest.robots.iter().max().copied();
     let figures = manifest.robots.iter().map(|&k| (k, n, largest == Some(k)));
-    draw_map0(plots_dir, manifest, files, drawn, figures, |p, k, n| {
+    draw_map0(plots_dir, manifest, own, figures, |p, k, n| {
         format!("{p}_r{k}_n{n}_map0")
     })
 }
@@ -197,11 +240,10 @@ fn draw_team_episodes(
 fn draw_family_episodes(
     plots_dir: &Path,
     manifest: &SweepManifest,
-    files: &PlannerFiles,
-    drawn: DrawnRows,
-) -> anyhow::Result<()> {
+    own: &Own<'_>,
+) -> anyhow::Result<Vec<PathBuf>> {
     let figures = manifest.robots.iter().map(|&k| (k, 0, false));
-    draw_map0(plots_dir, manifest, files, drawn, figures, |p, k, _| {
+    draw_map0(plots_dir, manifest, own, figures, |p, k, _| {
         format!("{p}_r{k}_map0")
     })
 }

@@ -28,6 +28,10 @@ pub struct Verification {
     pub checked: Vec<Checked>,
     /// Rows in the folder.
     pub stored: usize,
+    /// Episodes of the sweep the folder lacks.
+    pub missing: usize,
+    /// Bytes of a last row cut off by an interruption, left out of the rows.
+    pub cut_off_bytes: Option<usize>,
 }
 
 impl Verification {
@@ -115,9 +119,12 @@ pub fn verify(
             })
             .collect::<anyhow::Result<Vec<_>>>()
     })?;
+    let done: std::collections::HashSet<Job> = stored.iter().map(Job::of).collect();
     Ok(Verification {
         checked,
         stored: stored.len(),
+        missing: manifest.jobs().filter(|j| !done.contains(j)).count(),
+        cut_off_bytes: sweep::cut_off_bytes(dir)?,
     })
 }
 

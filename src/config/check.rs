@@ -66,13 +66,45 @@ pub fn at_least(key: &str, v: usize, min: usize) -> Result<(), Invalid> {
     }
 }
 
+/// `lo` ≤ `hi`, for a pair of keys named alike (`…_min…`, `…_max…`):
+/// `key` is the maximum's, and the message names the minimum's too.
 pub fn ordered(key: &str, lo: f64, hi: f64) -> Result<(), Invalid> {
     if lo <= hi {
+        return Ok(());
+    }
+    let min_key = match key.rfind("max") {
+        Some(i) => format!("{}min{}", &key[..i], &key[i + 3..]),
+        None => key.to_string(),
+    };
+    Err(Invalid::new(
+        key,
+        format!("the minimum ({min_key} = {lo}) is larger than the maximum ({hi})"),
+    ))
+}
+
+/// An integer in [`min`, `max`]: every count, iteration limit and size has
+/// an upper bound, so that memory and time stay finite.
+pub fn count(key: &str, v: usize, min: usize, max: usize) -> Result<(), Invalid> {
+    if (min..=max).contains(&v) {
         Ok(())
     } else {
         Err(Invalid::new(
             key,
-            format!("minimum {lo} is larger than maximum {hi}"),
+            format!("must be in [{min}, {max}], got {v}"),
+        ))
+    }
+}
+
+/// A positive number no larger than `max`, whose meaning `what` names in
+/// the message (e.g. "the world's side").
+pub fn positive_within(key: &str, v: f64, max: f64, what: &str) -> Result<(), Invalid> {
+    positive(key, v)?;
+    if v <= max {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            key,
+            format!("must be at most {max} ({what}), got {v}"),
         ))
     }
 }

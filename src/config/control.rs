@@ -148,7 +148,15 @@ impl Default for MpcConfig {
 
 impl MpcConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
-        check::at_least("mpc.horizon_steps", self.horizon_steps, 1)?;
+        check::count("mpc.horizon_steps", self.horizon_steps, 1, 200)?;
+        // Every row costs the solver work at every step: a few hundred shapes is already slow.
+        check::count(
+            "mpc.constrained_obstacles",
+            self.constrained_obstacles,
+            0,
+            256,
+        )?;
+        check::count("mpc.margin_refinements", self.margin_refinements, 0, 100)?;
         self.warm_start_pursuit.validate("mpc.warm_start_pursuit")?;
         if self.stage_steps.is_empty() || self.stage_steps.contains(&0) {
             return Err(Invalid::new(
@@ -195,12 +203,13 @@ impl MpcConfig {
         ])?;
         check::non_negative("mpc.slack_weight_quadratic", self.slack_weight_quadratic)?;
         check::positive_at_most("mpc.teammate_row_weight", self.teammate_row_weight, 1.0)?;
-        check::at_least("mpc.sqp_iterations", self.sqp_iterations, 1)?;
+        check::count("mpc.sqp_iterations", self.sqp_iterations, 1, 100)?;
         check::probability_open("mpc.solver_tolerance", self.solver_tolerance)?;
-        check::at_least(
+        check::count(
             "mpc.max_solver_iterations",
             self.max_solver_iterations as usize,
             1,
+            10_000,
         )
     }
 }

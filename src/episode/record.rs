@@ -282,6 +282,7 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
                 ))
             }
         };
+        check_row_values(&r)?;
         Ok(Self {
             planner: r.planner,
             robots: r.robots,
@@ -308,6 +309,59 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
             entropy_curve: r.entropy_curve.0,
         })
     }
+}
+
+/// Refuses a row whose numbers no episode makes: a value that is not
+/// finite, or a time, distance, count of robots or mean that is negative.
+fn check_row_values(r: &EpisodeRow) -> Result<(), String> {
+    if r.robots == 0 {
+        return Err("robots is 0: a team has at least one robot".into());
+    }
+    let optional = [
+        ("completion_time_s", r.completion_time_s),
+        ("coverage_90_s", r.coverage_90_s),
+        ("coverage_99_s", r.coverage_99_s),
+        ("coverage_90_path_m", r.coverage_90_path_m),
+        ("coverage_99_path_m", r.coverage_99_path_m),
+    ];
+    let paths = r
+        .robot_path_lengths_m
+        .0
+        .iter()
+        .map(|&v| ("robot_path_lengths_m", v));
+    let non_negative = [
+        ("sim_time_s", r.sim_time_s),
+        ("runtime_mean_s", r.runtime_mean_s),
+        ("runtime_max_s", r.runtime_max_s),
+        ("mpc_mean_s", r.mpc_mean_s),
+        ("mpc_iterations_mean", r.mpc_iterations_mean),
+        ("entropy_ratio", r.entropy_ratio),
+        ("path_length_m", r.path_length_m),
+    ]
+    .into_iter()
+    .chain(paths)
+    .chain(optional.into_iter().filter_map(|(k, v)| v.map(|v| (k, v))));
+    for (key, value) in non_negative {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(format!(
+                "{key} is {value}: no episode makes a negative or non-finite one"
+            ));
+        }
+    }
+    let signed = [("reward", r.reward), ("min_clearance_m", r.min_clearance_m)]
+        .into_iter()
+        .chain(
+            r.min_robot_clearance_m
+                .map(|v| ("min_robot_clearance_m", v)),
+        );
+    for (key, value) in signed {
+        if !value.is_finite() {
+            return Err(format!(
+                "{key} is {value}: no episode makes a non-finite one"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Columns of [`EpisodeRecord`] that measure wall time and so differ

@@ -493,14 +493,14 @@ fn arrow_points(path: &[Vec2]) -> Vec<((f64, f64), (f64, f64))> {
 /// Height of an episode figure's map, px.
 const EPISODE_FIGURE_MAP_PX: u32 = 720;
 
-/// Draws one episode at its end into `stem.png` and `stem.svg`.
+/// Draws one episode at its end into `stem.png` and `stem.svg`; returns the two paths.
 pub fn episode_figure(
     stem: &Path,
     scene: &Scene,
     robot: &RobotConfig,
     trace: &Trace,
     title: &str,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
     let view = EpisodeView {
         title,
         belief: trace.final_belief.as_ref(),

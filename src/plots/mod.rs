@@ -4,7 +4,7 @@
 //! team size or variant), keeps its legend in a panel of its own beside
 //! the data ([`legend`]) and ticks log axes at every decade ([`axis`]).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use anyhow::anyhow;
@@ -74,8 +74,8 @@ fn draw_on<DB: DrawingBackend>(
         .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
 }
 
-/// Draws `chart` into `stem.png` and `stem.svg`.
-fn write_png_and_svg(stem: &Path, chart: &impl Chart) -> anyhow::Result<()> {
+/// Draws `chart` into `stem.png` and `stem.svg`; returns the two paths.
+fn write_png_and_svg(stem: &Path, chart: &impl Chart) -> anyhow::Result<Vec<PathBuf>> {
     let size = chart.size();
     register_font();
     // Appended, not `with_extension`: a row's name may hold a dot (`message_loss=0.5`).
@@ -92,19 +92,20 @@ fn write_png_and_svg(stem: &Path, chart: &impl Chart) -> anyhow::Result<()> {
         &png,
     )?;
     let svg = with("svg");
-    draw_on(SVGBackend::new(&svg, size).into_drawing_area(), chart, &svg)
+    draw_on(SVGBackend::new(&svg, size).into_drawing_area(), chart, &svg)?;
+    Ok(vec![png, svg])
 }
 
 /// Writes the charts of a sweep into `dir`: coverage against time and
 /// runtime per call, and for random maps reward, failures and completion
 /// time per obstacle count and what compute buys (a map family is one
-/// group, whose numbers its table holds).
+/// group, whose numbers its table holds). Returns the files written.
 pub fn sweep_figures(
     dir: &Path,
     manifest: &SweepManifest,
     records: &[EpisodeRecord],
     summaries: &[Summary],
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<PathBuf>> {
     // Legends are laid out with the shipped font's metrics.
     register_font();
     std::fs::create_dir_all(dir)?;
@@ -114,13 +115,29 @@ pub fn sweep_figures(
         summaries,
         styles: Styles::new(&manifest.planners),
     };
-    write_png_and_svg(&dir.join("coverage"), &CoverageChart::new(&data))?;
-    write_png_and_svg(&dir.join("runtime"), &RuntimeChart::new(&data))?;
+    let mut written = write_png_and_svg(&dir.join("coverage"), &CoverageChart::new(&data))?;
+    written.extend(write_png_and_svg(
+        &dir.join("runtime"),
+        &RuntimeChart::new(&data),
+    )?);
     if !manifest.source.is_random() {
-        return Ok(());
+        return Ok(written);
     }
-    write_png_and_svg(&dir.join("reward"), &PerCountChart::reward(&data))?;
-    write_png_and_svg(&dir.join("failure"), &PerCountChart::failures(&data))?;
-    write_png_and_svg(&dir.join("completion_time"), &CompletionChart::new(&data))?;
-    write_png_and_svg(&dir.join("compute"), &ComputeChart::new(&data))
+    written.extend(write_png_and_svg(
+        &dir.join("reward"),
+        &PerCountChart::reward(&data),
+    )?);
+    written.extend(write_png_and_svg(
+        &dir.join("failure"),
+        &PerCountChart::failures(&data),
+    )?);
+    written.extend(write_png_and_svg(
+        &dir.join("completion_time"),
+        &CompletionChart::new(&data),
+    )?);
+    written.extend(write_png_and_svg(
+        &dir.join("compute"),
+        &ComputeChart::new(&data),
+    )?);
+    Ok(written)
 }

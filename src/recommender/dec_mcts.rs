@@ -100,7 +100,7 @@ impl Validate for DecMctsConfig {
             key: format!("search.{}", e.key),
             ..e
         })?;
-        check::at_least("rounds", self.rounds, 1)?;
+        check::count("rounds", self.rounds, 1, 10_000)?;
         if self.rounds > self.search.iterations {
             return Err(Invalid::new(
                 "rounds",
@@ -119,7 +119,7 @@ impl Validate for DecMctsConfig {
         check::positive_at_most("step_size", self.step_size, 1.0)?;
         check::positive("temperature", self.temperature)?;
         check::positive_at_most("temperature_cooling", self.temperature_cooling, 1.0)?;
-        check::at_least("samples", self.samples, 1)
+        check::count("samples", self.samples, 1, 100_000)
     }
 }
 

@@ -73,7 +73,7 @@ impl GreedyConfig {
 
 impl Validate for GreedyConfig {
     fn validate(&self) -> Result<(), Invalid> {
-        check::at_least("samples", self.samples, 1)?;
+        check::count("samples", self.samples, 1, 1_000_000)?;
         check::positive("disc_radius_m", self.disc_radius_m)
     }
 }

@@ -78,9 +78,9 @@ impl MctsConfig {
 
 impl Validate for MctsConfig {
     fn validate(&self) -> Result<(), Invalid> {
-        check::at_least("iterations", self.iterations, 1)?;
-        check::at_least("rollouts", self.rollouts, 1)?;
-        check::at_least("horizon", self.horizon, 1)?;
+        check::count("iterations", self.iterations, 1, 1_000_000)?;
+        check::count("rollouts", self.rollouts, 1, 100_000)?;
+        check::count("horizon", self.horizon, 1, 1_000)?;
         if self.speeds_mps.is_empty() || self.yaw_rates_radps.is_empty() {
             return Err(Invalid::new(
                 "speeds_mps",
@@ -94,7 +94,7 @@ impl Validate for MctsConfig {
         check::positive("substep_s", self.substep_s)?;
         check::positive_at_most("discount", self.discount, 1.0)?;
         check::non_negative("exploration", self.exploration)?;
-        check::at_least("distribution_size", self.distribution_size, 1)
+        check::count("distribution_size", self.distribution_size, 1, 10_000)
     }
 }
 

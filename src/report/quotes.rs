@@ -70,7 +70,7 @@ impl Folder {
         let manifest = sweep::read_manifest(&dir)?
             .with_context(|| format!("{} holds no sweep (no sweep.json)", dir.display()))?;
         let included: Vec<PathBuf> = dirs.map(|d| root.join(d)).collect();
-        let (manifest, records) =
+        let (manifest, records, _) =
             sweep::with_included(&manifest, sweep::read_episodes(&dir)?, &included)?;
         let provenance = Provenance::read(&dir)?;
         let (flat, flat_records, teams) = if team::is_team_sweep(&manifest) {

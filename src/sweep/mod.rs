@@ -33,8 +33,8 @@ mod rows;
 
 use crate::maps::MapSource;
 pub use rows::{
-    differing_fields, episodes_csv, included_rows, parse_episodes, read_episodes, sort_canonically,
-    with_included, FieldMismatch,
+    cut_off_bytes, differing_fields, episodes_csv, included_rows, parse_episodes, read_episodes,
+    sort_canonically, with_included, FieldMismatch, Lent,
 };
 use rows::{has_current_header, repair_cut_row};
 
@@ -130,6 +130,19 @@ impl SweepManifest {
             })
     }
 
+    /// Whether `job` is one of [`SweepManifest::jobs`] (of this shard).
+    pub fn holds(&self, job: &Job) -> bool {
+        let Some(count_index) = self
+            .obstacle_counts
+            .iter()
+            .position(|&n| n == job.obstacles)
+        else {
+            return false;
+        };
+        let slot = count_index * self.maps + job.map;
+        belongs(self, job) && self.shard.is_none_or(|s| slot % s.count == s.index - 1)
+    }
+
     /// How many episodes [`SweepManifest::jobs`] makes; `None` when the
     /// count does not fit in 64 bits.
     pub fn job_count(&self) -> Option<u64> {
@@ -214,7 +227,7 @@ pub fn read_manifest(dir: &Path) -> anyhow::Result<Option<SweepManifest>> {
 pub fn parse_manifest(text: &str, path: &Path) -> anyhow::Result<SweepManifest> {
     let m: SweepManifest = serde_json::from_str(text).with_context(|| {
         format!(
-            "{} is not a sweep manifest; remove it or choose another --out",
+            "{} is not a sweep manifest (damaged, or not written by wtln): restore it, or start the folder over with `table --rerun`",
             path.display()
         )
     })?;
@@ -285,7 +298,7 @@ impl WriterLock {
                 };
                 bail!(
                     "{} is being written by {holder}; one process writes a results folder at a time. \
-                     Wait for it to end, or choose another --out (reading the folder, e.g. `wtln verify`, works meanwhile)",
+                     Wait for it to end, or write into another folder (reading the folder, e.g. `wtln verify`, works meanwhile)",
                     dir.display()
                 );
             }
@@ -360,6 +373,18 @@ pub fn run(
     let path = dir.join(EPISODES);
     open_folder(manifest, files, dir)?;
     let stored = read_episodes(dir)?;
+    if let Some(stray) = stored.iter().map(Job::of).find(|j| !manifest.holds(j)) {
+        bail!(
+            "{}: episode {stray} is not one of this sweep's ({} maps of counts {:?}, teams of {:?}, planners {:?}{}); \
+             delete that row, or rerun the sweep with --rerun",
+            path.display(),
+            manifest.maps,
+            manifest.obstacle_counts,
+            manifest.robots,
+            manifest.planners,
+            manifest.shard.map(|s| format!(", shard {s}")).unwrap_or_default()
+        );
+    }
     check_fits(manifest, dir, stored.len())?;
     let done: HashSet<Job> = stored.iter().map(Job::of).collect();
     let pending = || manifest.jobs().filter(|j| !done.contains(j));
@@ -614,8 +639,8 @@ pub fn run_job(
 }
 
 /// Fingerprints (FNV-1a of the bytes) of the files that define `planners`,
-/// for the manifest, named as [`PlannerFiles::shown`] names them: the
-/// built-in files as `planners/…`, like the repository's.
+/// for the manifest, named as [`PlannerFiles::fingerprint_name`] names
+/// them: a folder's files as `planners/…`, like the repository's.
 pub fn planner_configs(
     planner_names: &[String],
     files: &PlannerFiles,
@@ -629,7 +654,7 @@ pub fn planner_configs(
             let mut h = Fnv1a::default();
             h.write(&bytes);
             out.insert(
-                files.shown(&path).display().to_string(),
+                files.fingerprint_name(&path).display().to_string(),
                 format!("{:016x}", h.0),
             );
         }
@@ -637,14 +662,39 @@ pub fn planner_configs(
     Ok(out)
 }
 
-/// Combines shard folders into `out`, which the caller holds for writing:
-/// their rows, checked to form the whole sweep exactly once. Shards that
-/// overlap must agree on every row they share (wall-time columns aside).
-pub fn merge(
-    shards: &[PathBuf],
-    out: &Path,
-    _writer: &WriterLock,
-) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>)> {
+/// Shard folders combined, checked, not yet written.
+pub struct Merged {
+    manifest: SweepManifest,
+    records: Vec<EpisodeRecord>,
+    provenance: Provenance,
+}
+
+/// Combines shard folders for `out`: their rows, checked to form the whole
+/// sweep exactly once. Shards that overlap must agree on every row they
+/// share (wall-time columns aside), and the rows of one map on its hash.
+/// Refused: a folder given twice, `out` among the shards, and an `out`
+/// that holds another sweep unless `replace`.
+pub fn merge(shards: &[PathBuf], out: &Path, replace: bool) -> anyhow::Result<Merged> {
+    let same = |p: &Path| fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let out_path = same(out);
+    let mut seen: HashMap<PathBuf, &Path> = HashMap::new();
+    for dir in shards {
+        let path = same(dir);
+        if path == out_path {
+            bail!(
+                "--out {} is one of the shards: merge into another folder, so that no input is overwritten",
+                out.display()
+            );
+        }
+        if let Some(first) = seen.insert(path, dir) {
+            bail!(
+                "{} is given twice ({} and {}): name each shard once",
+                dir.display(),
+                first.display(),
+                dir.display()
+            );
+        }
+    }
     let mut manifest: Option<SweepManifest> = None;
     let mut records = Vec::new();
     let mut from: HashMap<Job, (usize, &Path)> = HashMap::new();
@@ -693,6 +743,7 @@ pub fn merge(
         provenance.runs.extend(Provenance::read(dir)?.runs);
     }
     let manifest = manifest.context("merge needs at least one folder")?;
+    check_map_hashes(&manifest, &records, |r| from[&Job::of(r)].1)?;
     let expected = manifest.job_count().unwrap_or(u64::MAX);
     if records.len() as u64 != expected {
         bail!(
@@ -700,6 +751,81 @@ pub fn merge(
             records.len(),
         );
     }
+    if !replace {
+        let held = match read_manifest(out)? {
+            Some(existing) if existing != manifest => Some(format!(
+                "a different sweep ({})",
+                describe_difference(&existing, &manifest)
+            )),
+            None if out.join(EPISODES).exists() => {
+                Some(format!("an {EPISODES} without a {MANIFEST}"))
+            }
+            _ => None,
+        };
+        if let Some(held) = held {
+            bail!(
+                "{} holds {held}; merge into an empty folder, or pass --replace to replace what the tool wrote there",
+                out.display()
+            );
+        }
+    }
+    Ok(Merged {
+        manifest,
+        records,
+        provenance,
+    })
+}
+
+/// Checks every row's map hash against the map the manifest makes: rows
+/// made on other maps (by another build, or from an edited map file) are
+/// refused, naming the folder `origin` gives for the row.
+fn check_map_hashes<'a>(
+    manifest: &SweepManifest,
+    records: &'a [EpisodeRecord],
+    origin: impl Fn(&'a EpisodeRecord) -> &'a Path,
+) -> anyhow::Result<()> {
+    // A team's map hash covers its starts: maps are told apart by team size too.
+    let mut first: BTreeMap<(usize, usize, usize), &EpisodeRecord> = BTreeMap::new();
+    for r in records {
+        first.entry((r.robots, r.obstacles, r.map)).or_insert(r);
+    }
+    let s = &manifest.scenario;
+    let hashes: Vec<String> = first
+        .par_iter()
+        .map(|(&(robots, obstacles, map), _)| {
+            Ok(manifest
+                .source
+                .scene(s, obstacles, map, robots)?
+                .content_hash())
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let made: BTreeMap<_, _> = first.keys().copied().zip(hashes).collect();
+    for r in records {
+        let hash = &made[&(r.robots, r.obstacles, r.map)];
+        if *hash != r.map_hash {
+            bail!(
+                "{}: episode {} has map hash {} where the sweep's map has {hash}: \
+                 made on other maps (another build, scenario or map file?); rerun that shard",
+                origin(r).join(EPISODES).display(),
+                Job::of(r),
+                r.map_hash
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Writes the merged sweep into `out`, which the caller holds for writing.
+pub fn write_merged(
+    out: &Path,
+    _writer: &WriterLock,
+    merged: Merged,
+) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>)> {
+    let Merged {
+        manifest,
+        mut records,
+        provenance,
+    } = merged;
     sort_canonically(&manifest, &mut records);
     fs::create_dir_all(out)?;
     write_atomic(

@@ -81,24 +81,59 @@ pub fn included_rows(
 }
 
 /// The sweep's rows with those of the `included` folders beside them
-/// ([`included_rows`], each checked against the sweep), and the manifest
-/// to report them by: the sweep's, with the included planners as rows.
+/// ([`included_rows`], each checked against the sweep), the manifest to
+/// report them by (the sweep's, with the included planners as rows), and
+/// the rows each folder lent, by planner. Rows are counted once: a folder
+/// given twice, or an episode that two folders hold, is refused.
 pub fn with_included(
     manifest: &SweepManifest,
     mut records: Vec<EpisodeRecord>,
     included: &[PathBuf],
-) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>)> {
+) -> anyhow::Result<(SweepManifest, Vec<EpisodeRecord>, Vec<Lent>)> {
     let mut report = manifest.clone();
+    let mut lent = Vec::new();
+    let mut folders: HashMap<PathBuf, &Path> = HashMap::new();
+    let mut lenders: HashMap<Job, &Path> = HashMap::new();
     for dir in included {
+        let same = fs::canonicalize(dir).unwrap_or_else(|_| dir.clone());
+        if let Some(first) = folders.insert(same, dir) {
+            bail!(
+                "--include names {} twice ({} and {}): each folder's rows count once",
+                dir.display(),
+                first.display(),
+                dir.display()
+            );
+        }
         let rows = included_rows(dir, manifest, &records)?;
+        let mut planners: BTreeMap<String, usize> = BTreeMap::new();
         for r in &rows {
+            let job = Job::of(r);
+            if let Some(other) = lenders.insert(job.clone(), dir) {
+                bail!(
+                    "episode {job} is in both {} and {}: include one of them (a copy of a folder counts its rows twice)",
+                    other.join(EPISODES).display(),
+                    dir.join(EPISODES).display()
+                );
+            }
+            *planners.entry(r.planner.clone()).or_default() += 1;
             if !report.planners.contains(&r.planner) {
                 report.planners.push(r.planner.clone());
             }
         }
+        lent.push(Lent {
+            dir: dir.clone(),
+            planners,
+        });
         records.extend(rows);
     }
-    Ok((report, records))
+    Ok((report, records, lent))
+}
+
+/// The rows one included folder lent a report, by planner.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Lent {
+    pub dir: PathBuf,
+    pub planners: BTreeMap<String, usize>,
 }
 
 /// The text of `episodes.csv` up to its last complete row.
@@ -128,6 +163,19 @@ pub fn parse_episodes(text: &str, path: &Path) -> anyhow::Result<Vec<EpisodeReco
         records.push(record);
     }
     Ok(records)
+}
+
+/// The bytes of a last row of `dir/episodes.csv` cut off by a crash (no
+/// final newline), which readers leave out; `None` when it ends whole.
+pub fn cut_off_bytes(dir: &Path) -> anyhow::Result<Option<usize>> {
+    let path = dir.join(EPISODES);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text =
+        fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let cut = text.len() - complete_rows(&text).len();
+    Ok((cut > 0).then_some(cut))
 }
 
 /// Drops a last row cut off by a crash (no final newline) from the file,

@@ -13,4 +13,6 @@ mod maps;
 mod mpc;
 mod planners;
 mod reliability;
+mod settings;
+mod store;
 mod team;

@@ -170,7 +170,13 @@ impl MpcController {
         let clearance = radius + self.cfg.safety_margin_m;
         for (step, s) in nominal.iter().enumerate() {
             let planes = &shape_planes[step * shapes.len()..(step + 1) * shapes.len()];
-            half_planes.extend(planes.iter().zip(&kept).filter(|(_, &k)| k).map(|(h, _)| *h));
+            half_planes.extend(
+                planes
+                    .iter()
+                    .zip(&kept)
+                    .filter(|(_, &k)| k)
+                    .map(|(h, _)| *h),
+            );
             for t in &keep_clear.teammates {
                 let centre = t.predicted(step + 1);
                 // Facing the nominal position; from the robot now if the
@@ -493,9 +499,7 @@ fn unshadowed(world: &World, shapes: &[usize], planes: &[(Vec2, f64)], steps: us
     for j in 1..m {
         let vertices = world.shapes()[shapes[j]].vertices();
         let behind = |(n, c): (Vec2, f64)| vertices.iter().all(|v| n.dot(v) <= c + ON_PLANE_M);
-        kept[j] = !(0..steps).all(|step| {
-            (0..j).any(|i| kept[i] && behind(planes[step * m + i]))
-        });
+        kept[j] = !(0..steps).all(|step| (0..j).any(|i| kept[i] && behind(planes[step * m + i])));
     }
     kept
 }
@@ -617,7 +621,10 @@ mod tests {
         let planes = shape_half_planes(&world, &state, &past[..3], &[0, 4]);
         assert_eq!(unshadowed(&world, &[0, 4], &planes, 3), vec![true, false]);
         let planes = shape_half_planes(&world, &state, &past, &[0, 4]);
-        assert_eq!(unshadowed(&world, &[0, 4], &planes, past.len()), vec![true, true]);
+        assert_eq!(
+            unshadowed(&world, &[0, 4], &planes, past.len()),
+            vec![true, true]
+        );
         // The nearest shape always keeps its rows, collinear twins included.
         let planes = shape_half_planes(&world, &state, &nominal, &[1, 0]);
         assert!(unshadowed(&world, &[1, 0], &planes, nominal.len())[0]);
