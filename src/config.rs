@@ -44,6 +44,18 @@ pub enum ConfigError {
     },
 }
 
+impl ConfigError {
+    /// The same error naming the file as `path` (the user's name for it,
+    /// not the cache copy that was read).
+    pub fn named(self, path: PathBuf) -> Self {
+        match self {
+            Self::Io { error, .. } => Self::Io { path, error },
+            Self::Parse { message, .. } => Self::Parse { path, message },
+            Self::Invalid { key, reason, .. } => Self::Invalid { path, key, reason },
+        }
+    }
+}
+
 /// A value that fails validation: the dotted key and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Invalid {

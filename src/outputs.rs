@@ -92,12 +92,30 @@ pub fn read(dir: &Path) -> anyhow::Result<Option<Outputs>> {
     }
     let text =
         fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).map(Some).with_context(|| {
+    parse(&text, &path).map(Some)
+}
+
+/// Parses the text of an `outputs.json`; `path` names it in errors. A
+/// listed file must lie inside the folder: the record says what
+/// `--rerun` may delete.
+pub fn parse(text: &str, path: &Path) -> anyhow::Result<Outputs> {
+    let damaged = || {
         format!(
             "{} is damaged; delete it and the next `table` rebuilds the report",
             path.display()
         )
-    })
+    };
+    let outputs: Outputs = serde_json::from_str(text).with_context(damaged)?;
+    let outside = |f: &String| {
+        f.is_empty()
+            || Path::new(f)
+                .components()
+                .any(|c| !matches!(c, std::path::Component::Normal(_)))
+    };
+    if let Some(f) = outputs.files.iter().find(|f| outside(f)) {
+        anyhow::bail!("{}: it lists `{f}`, which is not a file inside the folder", damaged());
+    }
+    Ok(outputs)
 }
 
 /// FNV-1a of `dir/episodes.csv` (hex); of nothing when there is none.
@@ -277,6 +295,18 @@ mod tests {
         assert!(matches!(state(d).unwrap(), ReportState::Outdated(why) if why.contains("older")));
         assert_eq!(remove_owned(d).unwrap(), 3);
         assert!(!d.join(PLOTS).exists() && d.join("notes.txt").exists());
+    }
+
+    #[test]
+    fn a_record_listing_files_outside_the_folder_is_refused() {
+        let path = Path::new("r/outputs.json");
+        for bad in ["../thesis.tex", "/etc/passwd", "plots/../../x", ""] {
+            let text = format!(r#"{{"rows": "", "complete": true, "files": ["{bad}"]}}"#);
+            let e = parse(&text, path).unwrap_err().to_string();
+            assert!(e.contains("r/outputs.json") && e.contains("not a file inside"), "{bad}: {e}");
+        }
+        let ok = r#"{"rows": "", "complete": true, "files": ["plots/a..b.png"]}"#;
+        assert!(parse(ok, path).is_ok());
     }
 
     #[test]

@@ -51,7 +51,7 @@ pub const PLANNERS: &[Planner] = &[
         config_file: Some(MCTS_TOML),
         in_table: true,
         build: |files, overrides, _| {
-            let cfg: MctsConfig = overrides.load(&files.path(MCTS_TOML))?;
+            let cfg: MctsConfig = files.load(MCTS_TOML, overrides)?;
             Ok(Box::new(MctsRecommender::new(cfg)))
         },
         named_files: |_, _| Ok(Vec::new()),
@@ -61,7 +61,7 @@ pub const PLANNERS: &[Planner] = &[
         config_file: Some(GREEDY_TOML),
         in_table: true,
         build: |files, overrides, _| {
-            let cfg: GreedyConfig = overrides.load(&files.path(GREEDY_TOML))?;
+            let cfg: GreedyConfig = files.load(GREEDY_TOML, overrides)?;
             Ok(Box::new(GreedyRecommender::new(cfg)))
         },
         named_files: |_, _| Ok(Vec::new()),
@@ -99,7 +99,7 @@ pub const PLANNERS: &[Planner] = &[
         // Beyond the paper's table: the classical baseline it lacks.
         in_table: true,
         build: |files, overrides, _| {
-            let cfg: FrontierConfig = overrides.load(&files.path(FRONTIER_TOML))?;
+            let cfg: FrontierConfig = files.load(FRONTIER_TOML, overrides)?;
             Ok(Box::new(FrontierRecommender::new(cfg)))
         },
         named_files: |_, _| Ok(Vec::new()),
@@ -110,7 +110,7 @@ pub const PLANNERS: &[Planner] = &[
         // A planner for teams, beyond the paper's single-robot table.
         in_table: false,
         build: |files, overrides, _| {
-            let cfg: DecMctsConfig = overrides.load(&files.path(DEC_MCTS_TOML))?;
+            let cfg: DecMctsConfig = files.load(DEC_MCTS_TOML, overrides)?;
             Ok(Box::new(DecMctsRecommender::new(cfg)))
         },
         named_files: |_, _| Ok(Vec::new()),
@@ -329,6 +329,17 @@ impl PlannerFiles {
 
     pub fn with_policies(self, policies: BTreeMap<String, PathBuf>) -> Self {
         Self { policies, ..self }
+    }
+
+    /// Reads the configuration `file` of the folder with `overrides` laid
+    /// over it; errors name the file as [`PlannerFiles::shown`] does.
+    pub fn load<T: serde::de::DeserializeOwned + crate::config::Validate>(
+        &self,
+        file: &str,
+        overrides: &Overrides,
+    ) -> Result<T, crate::config::ConfigError> {
+        let path = self.path(file);
+        overrides.load(&path).map_err(|e| e.named(self.shown(&path)))
     }
 
     pub fn path(&self, file: &str) -> PathBuf {

@@ -333,4 +333,7 @@ fn absurd_settings_are_refused_by_key() {
             "{section}.{key}: {e}"
         );
     }
+    // A planner setting names the shipped file, not the cache copy read.
+    let e = err(&["episode", "--planner", "mcts:iterations=99999999"]);
+    assert!(e.contains("planners/mcts.toml") && !e.contains(".cache"), "{e}");
 }
