@@ -561,7 +561,7 @@ fn report(args: ReportArgs) -> anyhow::Result<()> {
             bail!("the planner files differ from those that made the rows of {}: pass the sweep's with --planners-dir", dir.display());
         }
         let _writer = WriterLock::acquire(dir, &command_line())?;
-        let records = sweep::read_episodes(dir)?;
+        let records = sweep::read_sweep_rows(&manifest, dir)?;
         let done: std::collections::HashSet<sweep::Job> =
             records.iter().map(sweep::Job::of).collect();
         let missing = manifest.jobs().filter(|j| !done.contains(j)).count();

@@ -84,7 +84,7 @@ pub fn verify(
             manifest.planners.join(", ")
         );
     }
-    let stored = sweep::read_episodes(dir)?;
+    let stored = sweep::read_sweep_rows(&manifest, dir)?;
     let candidates: Vec<usize> = (0..stored.len())
         .filter(|&i| draw.planners.is_empty() || draw.planners.contains(&stored[i].planner))
         .collect();

@@ -372,19 +372,7 @@ pub fn run(
     let threads = options.threads.max(1);
     let path = dir.join(EPISODES);
     open_folder(manifest, files, dir)?;
-    let stored = read_episodes(dir)?;
-    if let Some(stray) = stored.iter().map(Job::of).find(|j| !manifest.holds(j)) {
-        bail!(
-            "{}: episode {stray} is not one of this sweep's ({} maps of counts {:?}, teams of {:?}, planners {:?}{}); \
-             delete that row, or rerun the sweep with --rerun",
-            path.display(),
-            manifest.maps,
-            manifest.obstacle_counts,
-            manifest.robots,
-            manifest.planners,
-            manifest.shard.map(|s| format!(", shard {s}")).unwrap_or_default()
-        );
-    }
+    let stored = read_sweep_rows(manifest, dir)?;
     check_fits(manifest, dir, stored.len())?;
     let done: HashSet<Job> = stored.iter().map(Job::of).collect();
     let pending = || manifest.jobs().filter(|j| !done.contains(j));
@@ -440,6 +428,26 @@ pub fn run(
     sort_canonically(manifest, &mut records);
     write_atomic(&path, &episodes_csv(&records)?)?;
     Ok(SweepOutcome { records, ran })
+}
+
+/// The rows of `dir`, each checked to be an episode of `manifest`: a row
+/// added by hand for a map, planner or team outside the sweep is refused
+/// rather than counted.
+pub fn read_sweep_rows(manifest: &SweepManifest, dir: &Path) -> anyhow::Result<Vec<EpisodeRecord>> {
+    let stored = read_episodes(dir)?;
+    if let Some(stray) = stored.iter().map(Job::of).find(|j| !manifest.holds(j)) {
+        bail!(
+            "{}: episode {stray} is not one of this sweep's ({} maps of counts {:?}, teams of {:?}, planners {:?}{}); \
+             delete that row, or rerun the sweep with --rerun",
+            dir.join(EPISODES).display(),
+            manifest.maps,
+            manifest.obstacle_counts,
+            manifest.robots,
+            manifest.planners,
+            manifest.shard.map(|s| format!(", shard {s}")).unwrap_or_default()
+        );
+    }
+    Ok(stored)
 }
 
 /// Creates `dir` with the sweep's manifest, or checks that the manifest it
