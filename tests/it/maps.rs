@@ -3,23 +3,31 @@
 
 use super::cli::{err, ok, wtln};
 
+/// The JSON record of a team of `robots` with `planner` on nav2's depot
+/// (draw `draw` of its starts and targets).
+fn depot_episode(planner: &str, robots: &str, draw: &str) -> serde_json::Value {
+    let out = ok(&[
+        "episode",
+        "--map",
+        "scenarios/maps/ros/depot.yaml",
+        "--robots",
+        robots,
+        "--planner",
+        planner,
+        "--draw",
+        draw,
+        "--json",
+    ]);
+    serde_json::from_str(&out).unwrap()
+}
+
 /// The bar for a real map: a team of three with frontier
 /// exploration covers at least 99 % of the reachable area of nav2's depot
 /// without touching anything (the buildings scenario, built in, is the
 /// default for a ROS map).
 #[test]
 fn three_robots_cover_the_nav2_depot_without_touching_anything() {
-    let out = ok(&[
-        "episode",
-        "--map",
-        "scenarios/maps/ros/depot.yaml",
-        "--robots",
-        "3",
-        "--planner",
-        "frontier",
-        "--json",
-    ]);
-    let record: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let record = depot_episode("frontier", "3", "0");
     assert_eq!(record["success"], true, "{record}");
     let coverage = record["coverage_curve"]
         .as_str()
@@ -284,19 +292,7 @@ fn a_floor_plan_family_is_swept_plan_by_plan() {
 #[test]
 fn the_braking_bound_keeps_a_learned_team_off_the_depots_shelves() {
     for draw in ["0", "1"] {
-        let out = ok(&[
-            "episode",
-            "--map",
-            "scenarios/maps/ros/depot.yaml",
-            "--robots",
-            "3",
-            "--planner",
-            "learned_paper",
-            "--draw",
-            draw,
-            "--json",
-        ]);
-        let record: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let record = depot_episode("learned_paper", "3", draw);
         assert_ne!(record["failure"], "collision", "draw {draw}: {record}");
         assert!(
             record["min_clearance_m"].as_f64().unwrap() > 0.0,
