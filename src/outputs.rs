@@ -113,7 +113,10 @@ pub fn parse(text: &str, path: &Path) -> anyhow::Result<Outputs> {
                 .any(|c| !matches!(c, std::path::Component::Normal(_)))
     };
     if let Some(f) = outputs.files.iter().find(|f| outside(f)) {
-        anyhow::bail!("{}: it lists `{f}`, which is not a file inside the folder", damaged());
+        anyhow::bail!(
+            "{}: it lists `{f}`, which is not a file inside the folder",
+            damaged()
+        );
     }
     Ok(outputs)
 }
@@ -303,7 +306,10 @@ mod tests {
         for bad in ["../thesis.tex", "/etc/passwd", "plots/../../x", ""] {
             let text = format!(r#"{{"rows": "", "complete": true, "files": ["{bad}"]}}"#);
             let e = parse(&text, path).unwrap_err().to_string();
-            assert!(e.contains("r/outputs.json") && e.contains("not a file inside"), "{bad}: {e}");
+            assert!(
+                e.contains("r/outputs.json") && e.contains("not a file inside"),
+                "{bad}: {e}"
+            );
         }
         let ok = r#"{"rows": "", "complete": true, "files": ["plots/a..b.png"]}"#;
         assert!(parse(ok, path).is_ok());

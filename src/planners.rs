@@ -339,7 +339,9 @@ impl PlannerFiles {
         overrides: &Overrides,
     ) -> Result<T, crate::config::ConfigError> {
         let path = self.path(file);
-        overrides.load(&path).map_err(|e| e.named(self.shown(&path)))
+        overrides
+            .load(&path)
+            .map_err(|e| e.named(self.shown(&path)))
     }
 
     pub fn path(&self, file: &str) -> PathBuf {

@@ -335,5 +335,26 @@ fn absurd_settings_are_refused_by_key() {
     }
     // A planner setting names the shipped file, not the cache copy read.
     let e = err(&["episode", "--planner", "mcts:iterations=99999999"]);
-    assert!(e.contains("planners/mcts.toml") && !e.contains(".cache"), "{e}");
+    assert!(
+        e.contains("planners/mcts.toml") && !e.contains(".cache"),
+        "{e}"
+    );
+}
+
+#[test]
+fn errors_name_only_options_the_command_has() {
+    let d = tmp();
+    let out = d.path().join("r");
+    ok(&table_args("1", "1", "random", &out));
+    std::fs::write(out.join("sweep.json"), "{ damaged").unwrap();
+    for args in [
+        vec!["verify".to_string(), s(&out)],
+        vec!["report".to_string(), s(&out)],
+    ] {
+        let e = err(&args);
+        assert!(
+            e.contains("sweep.json") && !e.contains("--out"),
+            "{args:?}: {e}"
+        );
+    }
 }
