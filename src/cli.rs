@@ -443,21 +443,34 @@ fn table(args: TableArgs) -> anyhow::Result<()> {
             );
         }
     }
-    let (report, records, lent) = sweep::with_included(&manifest, records, &args.include)?;
+    report_with_included(
+        &args.out,
+        &manifest,
+        records,
+        &files,
+        &args.include,
+        args.drawings.drawings,
+    )?;
+    println!("{}", std::fs::read_to_string(table_path)?);
+    Ok(())
+}
+
+/// Writes the report of the sweep in `dir` from its `records`, with the
+/// rows of the `include` folders beside them, each folder's loan on record.
+fn report_with_included(
+    dir: &Path,
+    manifest: &SweepManifest,
+    records: Vec<EpisodeRecord>,
+    files: &PlannerFiles,
+    include: &[PathBuf],
+    drawn: DrawnRows,
+) -> anyhow::Result<()> {
+    let (report, records, lent) = sweep::with_included(manifest, records, include)?;
     let included = lent
         .iter()
         .map(IncludedSource::of)
         .collect::<anyhow::Result<_>>()?;
-    publish::write_report(
-        &args.out,
-        &report,
-        &records,
-        &files,
-        args.drawings.drawings,
-        included,
-    )?;
-    println!("{}", std::fs::read_to_string(table_path)?);
-    Ok(())
+    publish::write_report(dir, &report, &records, files, drawn, included)
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {
@@ -568,24 +581,16 @@ fn report(args: ReportArgs) -> anyhow::Result<()> {
         if missing > 0 {
             bail!("{} lacks {missing} episodes of its sweep: finish it with the `table` command that made it (its wall.json names it)", dir.display());
         }
-        let (report, records, lent) = sweep::with_included(&manifest, records, &args.include)?;
-        let included = lent
-            .iter()
-            .map(IncludedSource::of)
-            .collect::<anyhow::Result<_>>()?;
-        publish::write_report(
+        let count = records.len();
+        report_with_included(
             dir,
-            &report,
-            &records,
+            &manifest,
+            records,
             &files,
+            &args.include,
             args.drawings.drawings,
-            included,
         )?;
-        eprintln!(
-            "{}: report rewritten from its {} rows",
-            dir.display(),
-            records.len()
-        );
+        eprintln!("{}: report rewritten from its {count} rows", dir.display());
     }
     let root = std::env::current_dir().context("cannot read the current folder")?;
     let mut stale = Vec::new();

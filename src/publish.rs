@@ -122,19 +122,9 @@ pub fn write_report(
     report::write_summary(&dir.join(SUMMARY), &summaries)?;
     let provenance = Provenance::read(dir)?;
     let plots_dir = dir.join(PLOTS);
-    if report::is_family_sweep(manifest) {
-        let table = report::family_table_markdown(manifest, records, &provenance);
-        write_atomic(&dir.join(TABLE), table.as_bytes())?;
-        let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
-        let flat_summaries = report::summarize(&flat_manifest, &flat_records);
-        written.extend(plots::sweep_figures(
-            &plots_dir,
-            &flat_manifest,
-            &flat_records,
-            &flat_summaries,
-        )?);
-        written.extend(draw_family_episodes(&plots_dir, manifest, &own)?);
-    } else if report::is_team_sweep(manifest) {
+    let family = report::is_family_sweep(manifest);
+    if family || report::is_team_sweep(manifest) {
+        // One row per planner and team size, for the charts and the team table.
         let (flat_manifest, flat_records) = report::rows_per_team(manifest, records);
         let flat_summaries = report::summarize(&flat_manifest, &flat_records);
         let flat = (
@@ -142,7 +132,11 @@ pub fn write_report(
             flat_records.as_slice(),
             flat_summaries.as_slice(),
         );
-        let table = report::team_table_markdown(manifest, records, flat, &provenance);
+        let table = if family {
+            report::family_table_markdown(manifest, records, &provenance)
+        } else {
+            report::team_table_markdown(manifest, records, flat, &provenance)
+        };
         write_atomic(&dir.join(TABLE), table.as_bytes())?;
         written.extend(plots::sweep_figures(
             &plots_dir,
@@ -150,7 +144,11 @@ pub fn write_report(
             &flat_records,
             &flat_summaries,
         )?);
-        written.extend(draw_team_episodes(&plots_dir, manifest, &own)?);
+        written.extend(if family {
+            draw_family_episodes(&plots_dir, manifest, &own)?
+        } else {
+            draw_team_episodes(&plots_dir, manifest, &own)?
+        });
     } else {
         write_atomic(
             &dir.join(TABLE),
