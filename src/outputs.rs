@@ -131,7 +131,7 @@ pub fn rows_digest(dir: &Path) -> anyhow::Result<String> {
     };
     let mut h = Fnv1a::default();
     h.write(&bytes);
-    Ok(format!("{:016x}", h.0))
+    Ok(h.hex())
 }
 
 /// Whether `dir`'s report was made, to its end, from the rows it holds

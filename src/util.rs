@@ -100,6 +100,11 @@ impl Fnv1a {
         self.write_u64(x.to_bits());
     }
 
+    /// The hash so far as 16 hex digits, as fingerprints are written.
+    pub fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+
     pub fn hash_str(s: &str) -> u64 {
         let mut h = Self::default();
         h.write(s.as_bytes());

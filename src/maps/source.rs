@@ -133,5 +133,5 @@ fn fingerprint(path: &Path) -> anyhow::Result<String> {
             )
         })?);
     }
-    Ok(format!("{:016x}", h.0))
+    Ok(h.hex())
 }

@@ -663,10 +663,7 @@ pub fn planner_configs(
             })?;
             let mut h = Fnv1a::default();
             h.write(&bytes);
-            out.insert(
-                files.fingerprint_name(&path).display().to_string(),
-                format!("{:016x}", h.0),
-            );
+            out.insert(files.fingerprint_name(&path).display().to_string(), h.hex());
         }
     }
     Ok(out)

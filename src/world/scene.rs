@@ -61,6 +61,6 @@ impl Scene {
         for s in &self.starts[1..] {
             write_state(&mut h, s);
         }
-        format!("{:016x}", h.0)
+        h.hex()
     }
 }
