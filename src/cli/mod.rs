@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
+mod render;
+
 use crate::config::{check_team_size, scenario_or_buildings, scenario_or_built_in, Scenario};
 use crate::control;
 use crate::episode::EpisodeRecord;
@@ -12,7 +14,7 @@ use crate::maps::MapSource;
 use crate::outputs::{self, IncludedSource, ReportState};
 use crate::planners::{self, PlannerFiles};
 use crate::provenance::{self, Provenance};
-use crate::publish::{self, Drawings, DrawnRows};
+use crate::publish::{self, DrawnRows};
 use crate::sweep::{self, RunOptions, Shard, SweepManifest, WriterLock};
 use crate::world::Scene;
 use crate::{generator, maps, report, util, verify};
@@ -316,7 +318,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Episode(args) => episode(args),
         Command::Table(args) => table(args),
         Command::Merge(args) => merge(args),
-        Command::Render(args) => render(args),
+        Command::Render(args) => render::render(args),
         Command::Verify(args) => verify(args),
         Command::Report(args) => report(args),
         Command::Train(args) => train(args),
@@ -491,69 +493,6 @@ fn merge(args: MergeArgs) -> anyhow::Result<()> {
         "{}",
         std::fs::read_to_string(args.out.join(publish::TABLE))?
     );
-    Ok(())
-}
-
-fn render(args: RenderArgs) -> anyhow::Result<()> {
-    check_render_paths(args.out.as_deref(), args.animate.as_deref())?;
-    let (scenario, scene) = args.map.load()?;
-    let files = PlannerFiles::dir_or_built_in(args.planners_dir.as_deref())?;
-    let drawings = Drawings {
-        figure: args.out.as_deref(),
-        animation: args.animate.as_deref(),
-    };
-    publish::draw_episode(
-        &scene,
-        &scenario.experiment,
-        &args.planner,
-        &files,
-        drawings,
-    )?;
-    if let Some(png) = &args.out {
-        println!(
-            "wrote {} and {}",
-            png.with_extension("png").display(),
-            png.with_extension("svg").display()
-        );
-    }
-    if let Some(gif) = &args.animate {
-        println!("wrote {}", gif.display());
-    }
-    Ok(())
-}
-
-/// Refuses drawing paths that name no file of their own: a folder (`.`
-/// would make a hidden `..png`), or one path for both the figure and
-/// the animation, which would overwrite one with the other.
-fn check_render_paths(figure: Option<&Path>, animation: Option<&Path>) -> anyhow::Result<()> {
-    for (option, path) in [("--out", figure), ("--animate", animation)] {
-        let Some(path) = path else { continue };
-        let named = path
-            .file_stem()
-            .is_some_and(|stem| !stem.to_string_lossy().starts_with('.'));
-        if path.is_dir() || !named {
-            bail!(
-                "{option} {} is a folder, not a file to write: give a file name, e.g. {option} {}",
-                path.display(),
-                path.join(if option == "--out" {
-                    "episode.png"
-                } else {
-                    "episode.gif"
-                })
-                .display()
-            );
-        }
-    }
-    if let (Some(png), Some(gif)) = (figure, animation) {
-        if png.with_extension("png") == gif || png.with_extension("svg") == gif {
-            bail!(
-                "--out {} and --animate {} would write the same file: give the animation its own name (e.g. {})",
-                png.display(),
-                gif.display(),
-                gif.with_extension("gif").display()
-            );
-        }
-    }
     Ok(())
 }
 
