@@ -277,7 +277,7 @@ fn team_decide(c: &mut Criterion) {
     let single = generator::generate(&cfg, 2022, 2, 1).unwrap();
     let scene = generator::place_team(&cfg, single, 3).unwrap();
     let files = wtln::planners::PlannerFiles::built_in().unwrap();
-    let episode = Episode::new(&scene, &cfg, false);
+    let mut episode = Episode::new(&scene, &cfg, false);
     for planner in ["mcts", "dec_mcts"] {
         let mut team: Vec<Box<dyn ViewpointRecommender>> = (0..3)
             .map(|_| wtln::planners::recommender(planner, &files, &cfg).unwrap())
@@ -292,7 +292,7 @@ fn team_decide(c: &mut Criterion) {
                     .iter_mut()
                     .map(|p| p.as_mut() as &mut dyn ViewpointRecommender)
                     .collect();
-                black_box(wtln::episode::decide(&episode, &mut robots, &mut talk).unwrap())
+                black_box(wtln::episode::decide(&mut episode, &mut robots, &mut talk).unwrap())
             })
         });
     }

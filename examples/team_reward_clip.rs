@@ -52,7 +52,7 @@ fn main() -> anyhow::Result<()> {
                     .iter_mut()
                     .map(|r| r.as_mut() as &mut dyn ViewpointRecommender)
                     .collect();
-                let (intents, _) = decide(&episode, &mut team, &mut talk)?;
+                let (intents, _) = decide(&mut episode, &mut team, &mut talk)?;
                 let deltas = episode.deltas_to(&intents);
                 let mut ctls: Vec<&mut dyn Controller> = controllers
                     .iter_mut()

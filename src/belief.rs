@@ -74,6 +74,12 @@ impl BeliefMap {
             .collect()
     }
 
+    /// Sets one cell's log-odds: for a belief kept as evidence counts
+    /// ([`crate::comms`]).
+    pub fn set_logodds(&mut self, cell: usize, logodds: f64) {
+        self.logodds[cell] = logodds;
+    }
+
     /// Measures the `visible` cells: positive where a detected target lies
     /// within the association distance of the cell centre, negative elsewhere.
     pub fn update(
@@ -86,14 +92,20 @@ impl BeliefMap {
         let (l_occ, l_emp) = (sensor.odds_occupied.ln(), sensor.odds_empty.ln());
         let clip = sensor.logodds_clip;
         for cell in visible.iter() {
-            let c = world.lattice().center(cell);
-            let hit = detected
-                .iter()
-                .any(|t| (*t - c).norm() <= sensor.target_association_m);
+            let hit = detects(world, sensor, cell, detected);
             let l = &mut self.logodds[cell];
             *l = (*l + if hit { l_occ } else { l_emp }).clamp(-clip, clip);
         }
     }
+}
+
+/// Whether a measurement with the `detected` targets is positive at
+/// `cell`: a target lies within the association distance of its centre.
+pub fn detects(world: &World, sensor: &SensorConfig, cell: usize, detected: &[&Vec2]) -> bool {
+    let c = world.lattice().center(cell);
+    detected
+        .iter()
+        .any(|t| (*t - c).norm() <= sensor.target_association_m)
 }
 
 #[cfg(test)]

@@ -14,12 +14,14 @@ use serde::{Deserialize, Serialize};
 
 // The controllers' sections live in their own file; they are part of this
 // module's interface like every other section.
+mod comms;
 mod control;
 pub mod floorplan;
 mod overrides;
 mod start_rule;
 mod world;
 
+pub use comms::{CommsConfig, CommsModel};
 pub use control::{MpcConfig, PursuitConfig};
 pub use floorplan::FloorPlanConfig;
 pub use overrides::Overrides;
@@ -290,6 +292,12 @@ impl Default for RobotConfig {
 }
 
 impl RobotConfig {
+    /// The distance in which the robot stops from top speed at full
+    /// deceleration, m.
+    pub fn stopping_distance_m(&self) -> f64 {
+        self.speed_max_mps * self.speed_max_mps / (2.0 * self.accel_max_mps2)
+    }
+
     pub fn validate(&self) -> Result<(), Invalid> {
         check::non_negative("robot.speed_min_mps", self.speed_min_mps)?;
         check::ordered(
@@ -442,6 +450,10 @@ pub struct TeamConfig {
     /// Under the `depot` rule, teammates start within this distance of
     /// robot 0's start (centre to centre), m.
     pub depot_radius_m: f64,
+    /// How the robots talk; left out of written files while it is the
+    /// perfect channel, so that records of earlier team sweeps read as before.
+    #[serde(skip_serializing_if = "CommsConfig::is_perfect")]
+    pub comms: CommsConfig,
 }
 
 impl Default for TeamConfig {
@@ -452,6 +464,7 @@ impl Default for TeamConfig {
             max_start_draws: 1000,
             start_rule: StartRule::Scattered,
             depot_radius_m: 3.0,
+            comms: CommsConfig::default(),
         }
     }
 }
@@ -507,6 +520,9 @@ impl ExperimentConfig {
         self.episode.validate()?;
         self.mpc.validate()?;
         self.team.validate()?;
+        self.team
+            .comms
+            .validate(self.robot.radius_m, self.robot.stopping_distance_m())?;
         // Finite but absurd clocks: a decision period longer than the
         // episode, or more control steps than an episode can be run for.
         let period_s = self.robot.dt_s * self.episode.policy_period_steps as f64;

@@ -9,6 +9,7 @@
 pub mod belief;
 pub mod cells;
 pub mod cli;
+pub mod comms;
 pub mod config;
 pub mod control;
 pub mod env;

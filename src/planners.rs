@@ -362,9 +362,51 @@ impl PlannerFiles {
     }
 }
 
-/// The planner of a row: `mcts` for both `mcts` and `mcts:iterations=25`.
+/// The planner of a row: `mcts` for `mcts`, `mcts:iterations=25` and
+/// `mcts@range_m=5`.
 pub fn planner_of(row: &str) -> &str {
-    row.split_once(':').map_or(row, |(planner, _)| planner)
+    row.split([':', '@']).next().unwrap_or(row)
+}
+
+/// A row without its channel: `greedy:candidates=9` for
+/// `greedy:candidates=9@range_m=5`.
+pub fn without_channel(row: &str) -> &str {
+    row.split_once(CHANNEL_MARK).map_or(row, |(rest, _)| rest)
+}
+
+/// What starts a row's channel.
+const CHANNEL_MARK: char = '@';
+
+/// The word for the ideal radio in a row: `greedy@radio`.
+const IDEAL_RADIO: &str = "radio";
+
+/// The experiment a row runs under: `experiment` itself, or with the
+/// row's channel ([`with_channel`]) after its `@`.
+pub fn row_experiment(row: &str, experiment: &ExperimentConfig) -> anyhow::Result<ExperimentConfig> {
+    match row.split_once(CHANNEL_MARK) {
+        None => Ok(experiment.clone()),
+        Some((_, channel)) => with_channel(experiment, channel).map_err(|e| anyhow::anyhow!("`{row}`: {e}")),
+    }
+}
+
+/// `experiment` under the radio `channel`: `radio` is the ideal radio (a
+/// belief per robot, every message arriving at once); `KEY=VALUE:…` lays
+/// those `[team.comms]` settings over it (`range_m=5:line_of_sight=true`).
+/// Validated.
+pub fn with_channel(experiment: &ExperimentConfig, channel: &str) -> anyhow::Result<ExperimentConfig> {
+    let mut out = experiment.clone();
+    out.team.comms.model = crate::config::CommsModel::Radio;
+    if channel != IDEAL_RADIO {
+        let overrides = Overrides::parse(channel).map_err(|e| {
+            anyhow::anyhow!("{e}; a channel is `radio` or `KEY=VALUE:…` of [team.comms]")
+        })?;
+        out.team.comms = overrides
+            .lay_over(&out.team.comms)
+            .map_err(|e| anyhow::anyhow!("the channel {e}"))?;
+        out.team.comms.model = crate::config::CommsModel::Radio;
+    }
+    out.validate()?;
+    Ok(out)
 }
 
 /// A row's planner and the settings it lays over that planner's
@@ -373,6 +415,7 @@ pub fn planner_of(row: &str) -> &str {
 /// its whole name in reports and file names, and its episodes take the
 /// planner's seeds, so rows of one planner differ only by their settings.
 pub fn split_row(row: &str) -> anyhow::Result<(&str, Overrides)> {
+    let row = without_channel(row);
     let Some((planner, settings)) = row.split_once(':') else {
         return Ok((row, Overrides::none()));
     };
@@ -401,7 +444,7 @@ pub fn parse_entries(
     for entry in entries {
         let Some((name, path)) = entry
             .split_once('=')
-            .filter(|(name, _)| !name.contains(':'))
+            .filter(|(name, _)| !name.contains([':', CHANNEL_MARK]))
         else {
             // A planner, or a planner with settings (`mcts:iterations=25`).
             split_row(entry)?;
@@ -547,6 +590,7 @@ pub fn run_episode(
     record_trace: bool,
 ) -> anyhow::Result<(EpisodeRecord, Option<Trace>)> {
     let robots = scene.robots();
+    let experiment = &row_experiment(planner, experiment)?;
     let mut recommenders = (0..robots)
         .map(|_| recommender(planner, files, experiment))
         .collect::<anyhow::Result<Vec<_>>>()?;

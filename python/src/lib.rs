@@ -94,7 +94,7 @@ type Sizes = ((usize, usize, usize), (usize, usize), usize, usize, f64);
 #[pymethods]
 impl VecCore {
     #[new]
-    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames, robots=1, map_file=None))]
+    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames, robots=1, map_file=None, comms=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -113,6 +113,7 @@ impl VecCore {
         record_frames: bool,
         robots: usize,
         map_file: Option<PathBuf>,
+        comms: Option<String>,
     ) -> PyResult<Self> {
         let scenario = match (&scenario, &map_file) {
             (Some(path), _) => {
@@ -176,7 +177,12 @@ impl VecCore {
             robots,
             source,
         };
-        let config = Arc::new(scenario.experiment);
+        let experiment = match &comms {
+            Some(channel) => wtln::planners::with_channel(&scenario.experiment, channel)
+                .map_err(|e| value_error(format!("comms: {e:#}")))?,
+            None => scenario.experiment,
+        };
+        let config = Arc::new(experiment);
         let experts = Arc::clone(&config);
         let make_expert: ExpertFactory =
             Box::new(move |name| wtln::planners::recommender(name, &files, &experts));
@@ -214,6 +220,34 @@ impl VecCore {
                 })
             })
             .collect();
+        PyArray2::from_vec2(py, &poses).map_err(value_error)
+    }
+
+    /// Robot `robot`'s teammates in environment `env` as it knows them,
+    /// (R − 1, 3) float64 in team order: x, y (m, world frame) and heading
+    /// (rad); under a radio channel, what their latest beacons said.
+    fn teammate_poses<'py>(
+        &self,
+        py: Python<'py>,
+        env: usize,
+        robot: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let b = self.batch()?;
+        let e = b
+            .envs()
+            .nth(env)
+            .ok_or_else(|| value_error(format!("env: no environment {env}")))?;
+        if robot >= e.robots() {
+            return Err(value_error(format!("robot: the team has {} robots, got {robot}", e.robots())));
+        }
+        let poses: Vec<Vec<f64>> = e
+            .known_teammates(robot)
+            .iter()
+            .map(|s| vec![s.position.x, s.position.y, s.heading])
+            .collect();
+        if poses.is_empty() {
+            return Ok(PyArray2::zeros(py, [0, 3], false));
+        }
         PyArray2::from_vec2(py, &poses).map_err(value_error)
     }
 

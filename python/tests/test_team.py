@@ -13,9 +13,11 @@ import wtln
 from conftest import REPO, run
 
 
-@pytest.mark.parametrize("action", ["delta", "grid"])
-def test_the_team_passes_pettingzoos_parallel_api_test(action):
-    env = wtln.parallel_env(robots=3, action=action)
+@pytest.mark.parametrize(
+    "action, comms", [("delta", None), ("grid", None), ("delta", "range_m=5:line_of_sight=true:loss=0.5")]
+)
+def test_the_team_passes_pettingzoos_parallel_api_test(action, comms):
+    env = wtln.parallel_env(robots=3, action=action, comms=comms)
     with warnings.catch_warnings():
         # The test resets with options of its own, which the env ignores with a warning.
         warnings.simplefilter("ignore", UserWarning)
@@ -48,6 +50,45 @@ def test_following_the_team_expert_repeats_wtln_episode(wtln_bin, planner, robot
         assert got[field] == want[field], field
     assert total == pytest.approx(want["reward"], abs=1e-9)
     assert steps == want["policy_steps"]
+
+
+def test_following_the_expert_over_a_radio_repeats_wtln_episode(wtln_bin):
+    channel = "range_m=5:line_of_sight=true:latency_periods=1"
+    cli = run(
+        [wtln_bin, "episode", "--planner", f"greedy@{channel}", "--robots", "3",
+         "--obstacles", "3", "--map", "2", "--json"],
+        cwd=REPO,
+    )
+    assert cli.returncode == 0, cli.stderr
+    want = json.loads(cli.stdout)
+    env = wtln.parallel_env(robots=3, map_seed=2022, planners_dir=REPO / "planners", comms=channel)
+    env.reset(options={"obstacles": 3, "map": 2})
+    while env.agents:
+        _, _, _, _, infos = env.step(env.expert("greedy"))
+    got = infos["robot_0"]["episode"]
+    for field in ("reward", "policy_steps", "failure", "min_robot_clearance_m", "robot_coverage"):
+        assert got[field] == want[field], field
+    assert len(got["robot_coverage"].split()) == 3
+
+
+def test_under_a_radio_each_robot_observes_what_it_knows():
+    # Robots 1.5 m apart or more that hear only within 0.5 m never hear each other.
+    env = wtln.parallel_env(robots=3, map_seed=2022, comms="range_m=0.5")
+    obs, _ = env.reset(options={"obstacles": 1, "map": 0})
+    starts = env.state()
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        obs, _, _, _, _ = env.step({a: rng.uniform(-3.0, 3.0, 2) for a in env.agents})
+        if not env.agents:
+            break
+    poses = env.state()
+    for i, agent in enumerate(env.possible_agents):
+        others = np.delete(starts, i, axis=0)
+        others[:, :2] -= poses[i, :2]
+        np.testing.assert_allclose(obs[agent]["teammates"], others, atol=1e-6)
+    assert not np.array_equal(obs["robot_0"]["maps"], obs["robot_1"]["maps"]), "each keeps its own belief"
+    with pytest.raises(ValueError, match="range_m"):
+        wtln.parallel_env(robots=2, comms="range_m=-1")
 
 
 def test_a_team_of_one_is_the_single_robot_env():

@@ -44,10 +44,14 @@ class VecCore:
         record_frames: bool,
         robots: int = 1,
         map_file: str | PathLike[str] | None = None,
+        comms: str | None = None,
     ) -> None: ...
     def sizes(self) -> _Sizes: ...
     def poses(self) -> npt.NDArray[np.float64]:
         """Every agent's pose, (agents, 3): x, y (m, world frame), heading (rad)."""
+        ...
+    def teammate_poses(self, env: int, robot: int) -> npt.NDArray[np.float64]:
+        """Robot ``robot``'s teammates in environment ``env`` as it knows them, (R - 1, 3)."""
         ...
     def reset(
         self, env: int, seed: int | None = None, obstacles: int | None = None, map: int | None = None

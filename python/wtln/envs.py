@@ -21,6 +21,7 @@ TRAINING_MAPS_PER_COUNT = 200
 
 _OPTION_NAMES = (
     "map",
+    "comms",
     "scenario",
     "planners_dir",
     "obstacles",
@@ -88,6 +89,7 @@ def _core(
         record_frames,
         robots,
         None if options.get("map") is None else os.fspath(options["map"]),
+        None if options.get("comms") is None else str(options["comms"]),
     )
 
 

@@ -2,7 +2,8 @@
 
 ``wtln.parallel_env(robots=3)`` makes one environment in which every robot
 of the team is an agent (``robot_0`` … ``robot_{R-1}``). The robots share
-one belief; each has its own MPC, which keeps it clear of the obstacles and
+one belief (or, with ``comms="range_m=5:line_of_sight=true"`` or any other
+radio channel, each keeps its own and they talk over the channel); each has its own MPC, which keeps it clear of the obstacles and
 of its teammates. It is the same core as ``wtln/Explore-v0``: a team of one
 is that environment. See ``docs/teams.md`` and ``docs/python.md``.
 """
@@ -25,7 +26,8 @@ MAX_ROBOTS = 8
 def parallel_env(robots: int = 2, render_mode: str | None = None, **options: Any) -> "ExploreParallelEnv":
     """A team of ``robots`` exploring one map at a time; ``options`` are
     those of ``wtln/Explore-v0`` (``action``, ``obstacles``, ``map_seed``,
-    ``map``: a map file, e.g. a ROS ``map_server`` YAML, …)."""
+    ``map``: a map file, e.g. a ROS ``map_server`` YAML; ``comms``: a radio
+    channel, ``"radio"`` or ``"KEY=VALUE:…"`` of ``[team.comms]``, …)."""
     return ExploreParallelEnv(robots=robots, render_mode=render_mode, **options)
 
 
@@ -48,7 +50,10 @@ class ExploreParallelEnv(ParallelEnv):
     on the shared belief (``maps``, ``local``, ``state`` and, for grid
     actions, ``feasible``), plus ``teammates``: one row per other robot in
     team order, its position relative to this robot (x, y in m, world
-    frame) and its heading (rad).
+    frame) and its heading (rad). Under a radio channel (``comms``) the
+    maps are the robot's own belief and ``teammates`` what their latest
+    beacons said, so that decentralised policies can be trained; the
+    reward is the team's, on everything the team measured.
     """
 
     metadata = {
@@ -131,7 +136,8 @@ class ExploreParallelEnv(ParallelEnv):
         out = {}
         for i, agent in enumerate(self.possible_agents):
             obs = self._batch.observation(copy=True, index=i)
-            others = np.delete(poses, i, axis=0)
+            # What robot i knows of the others: under a radio channel, their latest beacons.
+            others = self._core.teammate_poses(0, i)
             others[:, :2] -= poses[i, :2]
             obs["teammates"] = others.astype(np.float32)
             out[agent] = obs

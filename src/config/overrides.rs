@@ -7,6 +7,7 @@ use std::fmt;
 use std::path::Path;
 
 use serde::de::DeserializeOwned;
+use serde::Serialize;
 
 use super::{read_text, ConfigError, Validate};
 
@@ -62,6 +63,18 @@ impl Overrides {
             error
         })?;
         Ok(value)
+    }
+
+    /// `base` with these settings laid over it (not validated): for
+    /// settings that have no file, such as a row's channel.
+    pub fn lay_over<T: Serialize + DeserializeOwned>(&self, base: &T) -> Result<T, String> {
+        let mut table = toml::Table::try_from(base).map_err(|e| e.to_string())?;
+        for (key, value) in &self.0 {
+            set(&mut table, key, value.clone())?;
+        }
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("`{self}`: {}", e.to_string().trim_end()))
     }
 
     /// [`load`](Self::load) before validation.

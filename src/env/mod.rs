@@ -31,6 +31,7 @@ use crate::geometry::Vec2;
 use crate::maps::MapSource;
 use crate::observation::{ActionGrid, PolicyObservation};
 use crate::recommender::{PlanningContext, ViewpointRecommender};
+use crate::robot::RobotState;
 use crate::world::Scene;
 
 /// Maps drawn up front, per obstacle count (training's fixed map sets).
@@ -253,6 +254,17 @@ impl ExplorationEnv {
         self.with_context_of(0, &[], f)
     }
 
+    /// The states of robot `robot`'s teammates, in team order, as it knows
+    /// them: where they are under the perfect channel, what their latest
+    /// beacons said under the radio.
+    pub fn known_teammates(&self, robot: usize) -> Vec<RobotState> {
+        self.episode()
+            .teammates_of(robot, &[], &self.talk)
+            .into_iter()
+            .map(|t| t.state)
+            .collect()
+    }
+
     /// The policy input of robot 0 now, with the feasibility of `action_grid`'s points.
     pub fn observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
         self.observation_of(0, action_grid)
@@ -323,12 +335,12 @@ impl ExplorationEnv {
         &mut self,
         recommenders: &mut [&mut dyn ViewpointRecommender],
     ) -> anyhow::Result<Vec<Vec2>> {
-        let episode = self.episode.borrow_dependent();
-        let (intents, _) =
-            episode::decide(episode, recommenders, &mut self.talk).with_context(|| {
-                format!("`{}` on {}", recommenders[0].name(), episode.scene().label)
-            })?;
-        Ok(episode.deltas_to(&intents))
+        let talk = &mut self.talk;
+        let (intents, _) = self
+            .episode
+            .with_dependent_mut(|_, episode| episode::decide(episode, recommenders, talk))
+            .with_context(|| format!("`{}` on {}", recommenders[0].name(), self.scene().label))?;
+        Ok(self.episode().deltas_to(&intents))
     }
 
     /// Resets `recommender` for this episode with the seed `wtln` gives

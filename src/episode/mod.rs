@@ -5,16 +5,14 @@
 //! its start pose, before the first recommender call, and that measurement
 //! earns no reward (a correction to the original code's reward, docs/experiment.md).
 
-use std::sync::Arc;
-use std::time::Instant;
-
 use crate::belief::BeliefMap;
 use crate::cells::CellSet;
-use crate::config::ExperimentConfig;
-use crate::control::{ControlStats, Controller, Teammate};
+use crate::comms::{Measurement, Radio};
+use crate::config::{CommsModel, ExperimentConfig};
+use crate::control::{ControlStats, Controller};
 use crate::geometry::Vec2;
 use crate::observation::LocalGrid;
-use crate::recommender::{PlanMessage, PlanningContext, TeammateView, ViewpointRecommender};
+use crate::recommender::{PlanningContext, TeammateView, ViewpointRecommender};
 use crate::robot::{self, RobotState};
 use crate::sensing;
 use crate::util::mix_seed;
@@ -22,8 +20,10 @@ use crate::util::Fnv1a;
 use crate::world::Scene;
 
 mod record;
+mod team;
 
 pub use record::{EpisodeRecord, Outcome, COVERAGE_LEVELS, LATER_FIELDS, WALL_TIME_FIELDS};
+pub use team::{decide, Intent, TeamTalk};
 
 /// Where the episode is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,35 +104,20 @@ struct Member {
     path_length: f64,
 }
 
-/// What a robot's recommender decided at a policy step, for its teammates.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Intent {
-    /// The reference it asked for, world frame, m.
-    pub reference: Vec2,
-    /// Where it is heading beyond the reference, if it says
-    /// ([`ViewpointRecommender::goal`]).
-    pub goal: Option<Vec2>,
-}
-
-/// What the robots of a team have told each other so far: the intents of
-/// the latest policy step and each robot's latest plan message. Kept by
-/// whoever drives the episode ([`run_team_episode`], [`crate::env`]).
-#[derive(Debug, Clone, Default)]
-pub struct TeamTalk {
-    pub last_step: Vec<Intent>,
-    pub messages: Vec<Option<Arc<PlanMessage>>>,
-}
-
 /// A running episode on one scene: a team of one or more robots (one per
-/// start of the scene) sharing one belief. Drive it with
+/// start of the scene) sharing one belief, or under the radio each with its own. Drive it with
 /// [`Episode::advance_team`] (or [`Episode::advance`] for a single robot);
 /// the learned policy's training steps it this way too.
 pub struct Episode<'s> {
     scene: &'s Scene,
     config: &'s ExperimentConfig,
     robots: Vec<Member>,
+    /// The team's one belief (under the radio: the prior; the team's
+    /// knowledge is the radio's).
     belief: BeliefMap,
     information: Vec<f64>,
+    /// The channel and each robot's own belief, under `team.comms.model = "radio"`.
+    radio: Option<Radio>,
     steps: usize,
     policy_steps: usize,
     reward: f64,
@@ -179,6 +164,14 @@ impl<'s> Episode<'s> {
             robots,
             belief,
             information,
+            radio: (config.team.comms.model == CommsModel::Radio).then(|| {
+                Radio::new(
+                    &config.team.comms,
+                    world.lattice().cells(),
+                    scene.robots(),
+                    channel_seed(scene),
+                )
+            }),
             steps: 0,
             policy_steps: 0,
             reward: 0.0,
@@ -226,8 +219,17 @@ impl<'s> Episode<'s> {
         &self.robots[robot].state
     }
 
+    /// The team's belief: under the radio, of every measurement any robot made.
     pub fn belief(&self) -> &BeliefMap {
-        &self.belief
+        match &self.radio {
+            Some(radio) => radio.team_belief(),
+            None => &self.belief,
+        }
+    }
+
+    /// The channel and what each robot knows, under the radio.
+    pub fn radio(&self) -> Option<&Radio> {
+        self.radio.as_ref()
     }
 
     pub fn status(&self) -> Status {
@@ -240,7 +242,7 @@ impl<'s> Episode<'s> {
 
     /// Entropy of the free cells over their prior entropy.
     pub fn entropy_ratio(&self) -> f64 {
-        self.belief.entropy_of(self.scene.world.free_cells()) / self.prior_entropy
+        self.belief().entropy_of(self.scene.world.free_cells()) / self.prior_entropy
     }
 
     /// The share of the free cells that some robot has seen.
@@ -269,45 +271,22 @@ impl<'s> Episode<'s> {
         teammates: &'a [TeammateView],
     ) -> PlanningContext<'a> {
         let member = &self.robots[robot];
+        let (belief, information) = match &self.radio {
+            Some(radio) => (radio.belief_of(robot), radio.information_of(robot)),
+            None => (&self.belief, self.information.as_slice()),
+        };
         PlanningContext {
             world: &self.scene.world,
             config: self.config,
             state: &member.state,
-            belief: &self.belief,
-            information: &self.information,
+            belief,
+            information,
             local_grid: &member.local_grid,
             time_s: self.time_s(),
             policy_step: self.policy_steps,
             robot,
             teammates,
         }
-    }
-
-    /// Robot `robot`'s teammates as its recommender sees them: each one's
-    /// state, its intent of this policy step where it has decided
-    /// (`this_step[j]` for the robots before it in the fixed order), else
-    /// of the step before, and its latest plan message (`talk`).
-    pub fn teammates_of(
-        &self,
-        robot: usize,
-        this_step: &[Intent],
-        talk: &TeamTalk,
-    ) -> Vec<TeammateView> {
-        (0..self.robots.len())
-            .filter(|&j| j != robot)
-            .map(|j| {
-                let decided = this_step.get(j);
-                let intent = decided.or(talk.last_step.get(j));
-                TeammateView {
-                    robot: j,
-                    state: self.robots[j].state,
-                    reference: intent.map(|i| i.reference),
-                    goal: intent.and_then(|i| i.goal),
-                    decided_this_step: decided.is_some(),
-                    message: talk.messages.get(j).cloned().flatten(),
-                }
-            })
-            .collect()
     }
 
     /// The displacement from each robot to its intent's reference, m,
@@ -407,22 +386,18 @@ impl<'s> Episode<'s> {
         let mut collided = false;
         let mut inputs = Vec::with_capacity(n);
         for _ in 0..cfg.episode.policy_period_steps {
-            // The plans of the step before, fixed before anyone solves.
-            let plans: Vec<Vec<Vec2>> = if n > 1 {
-                controllers.iter().map(|c| c.plan().to_vec()).collect()
-            } else {
+            // The plans of the step before (under the radio: what sensing
+            // predicts), fixed before anyone solves.
+            let plans: Vec<Vec<Vec2>> = if n == 1 {
                 Vec::new()
+            } else if self.radio.is_some() {
+                self.sensed_plans()
+            } else {
+                controllers.iter().map(|c| c.plan().to_vec()).collect()
             };
             inputs.clear();
             for (r, controller) in controllers.iter_mut().enumerate() {
-                let teammates: Vec<Teammate<'_>> = (0..n)
-                    .filter(|&j| j != r)
-                    .map(|j| Teammate {
-                        position: self.robots[j].state.position,
-                        plan: &plans[j],
-                        radius_m: radius,
-                    })
-                    .collect();
+                let teammates = self.controller_teammates(r, &plans);
                 let state = &self.robots[r].state;
                 inputs.push(controller.control(world, state, references[r], &teammates));
             }
@@ -447,6 +422,7 @@ impl<'s> Episode<'s> {
                 break;
             }
         }
+        self.policy_steps += 1;
         let (information_nats, seen) = self.measure();
         let time_s = self.time_s();
         if let Some(t) = &mut self.trace {
@@ -467,17 +443,19 @@ impl<'s> Episode<'s> {
                     })
                     .collect(),
                 seen,
-                belief: self.belief.clone(),
+                belief: match &self.radio {
+                    Some(radio) => radio.team_belief().clone(),
+                    None => self.belief.clone(),
+                },
                 path_points: t.robots[0].positions.len(),
             });
         }
         let reward = cfg.reward.step_reward(information_nats, collided);
         self.reward += reward;
-        self.policy_steps += 1;
         let goal = (1.0 - cfg.episode.coverage_beta) * self.prior_entropy;
         self.status = if collided {
             Status::Ended(Outcome::Collided)
-        } else if self.belief.entropy_of(world.free_cells()) <= goal
+        } else if self.belief().entropy_of(world.free_cells()) <= goal
             && self.coverage() >= cfg.episode.coverage_goal
         {
             Status::Ended(Outcome::Succeeded {
@@ -510,16 +488,47 @@ impl<'s> Episode<'s> {
         let cfg = self.config;
         let scene = self.scene;
         let world = &scene.world;
-        let mut visible = sensing::visible_cells(world, &cfg.sensor, self.robots[0].state.position);
-        let mut detected = Vec::new();
-        for (r, member) in self.robots.iter().enumerate() {
-            let p = member.state.position;
-            if r > 0 {
-                visible.union_with(&sensing::visible_cells(world, &cfg.sensor, p));
+        let (information_nats, visible) = match &mut self.radio {
+            None => {
+                let mut visible =
+                    sensing::visible_cells(world, &cfg.sensor, self.robots[0].state.position);
+                let mut detected = Vec::new();
+                for (r, member) in self.robots.iter().enumerate() {
+                    let p = member.state.position;
+                    if r > 0 {
+                        visible.union_with(&sensing::visible_cells(world, &cfg.sensor, p));
+                    }
+                    detected.extend(sensing::detected_targets(&cfg.sensor, p, &scene.targets));
+                }
+                let information_nats = visible.sum_over(&self.information);
+                self.belief.update(world, &cfg.sensor, &visible, &detected);
+                self.information = self.belief.information_map(&cfg.sensor);
+                (information_nats, visible)
             }
-            detected.extend(sensing::detected_targets(&cfg.sensor, p, &scene.targets));
+            Some(radio) => {
+                let measurements: Vec<Measurement> = self
+                    .robots
+                    .iter()
+                    .map(|member| {
+                        let p = member.state.position;
+                        let detected = sensing::detected_targets(&cfg.sensor, p, &scene.targets);
+                        let seen = sensing::visible_cells(world, &cfg.sensor, p);
+                        Measurement::new(world, &cfg.sensor, seen, &detected)
+                    })
+                    .collect();
+                let mut visible = CellSet::EMPTY;
+                for m in &measurements {
+                    visible.union_with(&m.visible);
+                }
+                let information_nats = radio.measure(&cfg.sensor, measurements);
+                radio.deliver_due(&cfg.sensor, self.policy_steps);
+                (information_nats, visible)
+            }
+        };
+        // Under the radio every robot then tells what it knows, in team order.
+        for r in 0..self.robots.len() {
+            self.beacon(r);
         }
-        let information_nats = visible.sum_over(&self.information);
         self.seen.union_with(&visible);
         let coverage = self.coverage();
         let time_s = self.time_s();
@@ -535,12 +544,35 @@ impl<'s> Episode<'s> {
                 *path = Some(path_m);
             }
         }
-        self.belief.update(world, &cfg.sensor, &visible, &detected);
-        self.information = self.belief.information_map(&cfg.sensor);
         for member in &mut self.robots {
             member.local_grid = LocalGrid::around(world, &member.state, &cfg.episode);
         }
         (information_nats, visible)
+    }
+
+    /// Under the radio, robot `robot` sends a beacon with what it knows
+    /// now; nothing under the perfect channel.
+    fn beacon(&mut self, robot: usize) {
+        let Some(radio) = &mut self.radio else {
+            return;
+        };
+        let sensor = &self.config.sensor;
+        let states: Vec<RobotState> = self.robots.iter().map(|m| m.state).collect();
+        radio.broadcast(&self.scene.world, sensor, &states, robot, self.policy_steps);
+        radio.refresh(sensor);
+    }
+
+    /// Each robot's coverage by what it knows (the cells the measurements
+    /// it holds saw, over the free cells), under the radio; empty under
+    /// the perfect channel, where each knows what the team knows.
+    pub fn robot_coverage(&self) -> Vec<f64> {
+        let Some(radio) = &self.radio else {
+            return Vec::new();
+        };
+        let free = self.scene.world.free_cells();
+        (0..self.robots.len())
+            .map(|r| radio.seen_by(r).intersection_len(free) as f64 / free.len().max(1) as f64)
+            .collect()
     }
 
     /// The record of a finished (or abandoned) episode; `runtimes_s` holds
@@ -583,6 +615,7 @@ impl<'s> Episode<'s> {
             coverage_paths_m: self.coverage_paths_m,
             coverage_curve: self.coverage_curve.clone(),
             entropy_curve: self.entropy_curve.clone(),
+            robot_coverage: self.robot_coverage(),
         }
     }
 
@@ -594,7 +627,7 @@ impl<'s> Episode<'s> {
 
     /// The trace, with the final belief, if one was recorded.
     pub fn into_trace(self) -> Option<Trace> {
-        let belief = self.belief;
+        let belief = self.belief().clone();
         self.trace.map(|mut t| {
             t.final_belief = Some(belief);
             t
@@ -613,6 +646,16 @@ fn robot_clearance(robots: &[Member], radius_m: f64) -> Option<f64> {
                 .map(move |b| (a.state.position - b.state.position).norm() - 2.0 * radius_m)
         })
         .reduce(f64::min)
+}
+
+/// Mixed into the map's seed for the radio's stream of losses.
+const CHANNEL_STREAM: u64 = 0x0063_6861_6e6e_656c; // "channel"
+
+/// The seed of the radio's losses in an episode on `scene`: the same for
+/// every planner, so that rows meet the same channel draws where they send alike.
+fn channel_seed(scene: &Scene) -> u64 {
+    let map = u64::from_str_radix(&scene.content_hash(), 16).expect("hash is hex");
+    mix_seed(&[map, CHANNEL_STREAM])
 }
 
 /// The recommender's seed for an episode: a pure function of the map's
@@ -651,55 +694,6 @@ pub fn run_episode(
     )
 }
 
-/// The team's decisions of one policy step. First the rounds of plan
-/// exchange (as many as the recommender that asks most wants): in each,
-/// every robot that takes part plans with the messages of the round before
-/// and sends a new one. Then every recommender is asked for its reference
-/// in team order, each seeing what the robots before it decided. Returns
-/// the intents and the wall time each robot's recommender spent, s.
-pub fn decide(
-    episode: &Episode<'_>,
-    recommenders: &mut [&mut dyn ViewpointRecommender],
-    talk: &mut TeamTalk,
-) -> anyhow::Result<(Vec<Intent>, Vec<f64>)> {
-    let n = recommenders.len();
-    talk.messages.resize(n, None);
-    let mut spent = vec![0.0; n];
-    let rounds = recommenders
-        .iter()
-        .map(|r| r.exchange_rounds())
-        .max()
-        .unwrap_or(0);
-    for round in 0..rounds {
-        let mut sent = talk.messages.clone();
-        for (r, recommender) in recommenders.iter_mut().enumerate() {
-            if round >= recommender.exchange_rounds() {
-                continue;
-            }
-            let teammates = episode.teammates_of(r, &[], talk);
-            let started = Instant::now();
-            let message = recommender.exchange(&episode.context_of(r, &teammates), round)?;
-            spent[r] += started.elapsed().as_secs_f64();
-            if let Some(m) = message {
-                sent[r] = Some(Arc::new(m));
-            }
-        }
-        talk.messages = sent;
-    }
-    let mut this_step: Vec<Intent> = Vec::with_capacity(n);
-    for (r, recommender) in recommenders.iter_mut().enumerate() {
-        let teammates = episode.teammates_of(r, &this_step, talk);
-        let started = Instant::now();
-        let reference = recommender.recommend(&episode.context_of(r, &teammates))?;
-        spent[r] += started.elapsed().as_secs_f64();
-        this_step.push(Intent {
-            reference,
-            goal: recommender.goal(),
-        });
-    }
-    Ok((this_step, spent))
-}
-
 /// Runs a whole episode of the scene's team, robot i with `recommenders[i]`
 /// and `controllers[i]`: every policy step the team [`decide`]s, each
 /// robot's time counting as one recommender call. The record's control
@@ -732,7 +726,7 @@ pub fn run_team_episode(
     let mut runtimes = Vec::new();
     let mut talk = TeamTalk::default();
     while episode.status() == Status::Running {
-        let (intents, spent) = decide(&episode, recommenders, &mut talk)?;
+        let (intents, spent) = decide(&mut episode, recommenders, &mut talk)?;
         runtimes.extend(spent);
         let deltas = episode.deltas_to(&intents);
         episode.advance_team_by(&deltas, controllers);

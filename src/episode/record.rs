@@ -86,6 +86,11 @@ pub struct EpisodeRecord {
     /// The entropy of the free cells over its prior, per mille, at the
     /// times of `coverage_curve`.
     pub entropy_curve: Vec<u16>,
+    /// Under the radio, each robot's coverage at the end by what it knows
+    /// (the share of the free cells that the measurements it holds saw),
+    /// in team order; empty under the perfect channel, where every robot
+    /// knows what the team knows.
+    pub robot_coverage: Vec<f64>,
 }
 
 /// The levels of coverage (share of the free belief cells seen at least
@@ -196,6 +201,8 @@ struct EpisodeRow {
     coverage_90_path_m: Option<f64>,
     #[serde(default)]
     coverage_99_path_m: Option<f64>,
+    #[serde(default)]
+    robot_coverage: SpaceSeparated<f64>,
 }
 
 /// A list in one CSV field, its values separated by spaces.
@@ -256,6 +263,7 @@ impl From<EpisodeRecord> for EpisodeRow {
             entropy_curve: SpaceSeparated(r.entropy_curve),
             coverage_90_path_m: r.coverage_paths_m[0],
             coverage_99_path_m: r.coverage_paths_m[1],
+            robot_coverage: SpaceSeparated(r.robot_coverage),
         }
     }
 }
@@ -307,6 +315,7 @@ impl TryFrom<EpisodeRow> for EpisodeRecord {
             coverage_paths_m: [r.coverage_90_path_m, r.coverage_99_path_m],
             coverage_curve: r.coverage_curve.0,
             entropy_curve: r.entropy_curve.0,
+            robot_coverage: r.robot_coverage.0,
         })
     }
 }
@@ -340,6 +349,7 @@ fn check_row_values(r: &EpisodeRow) -> Result<(), String> {
     ]
     .into_iter()
     .chain(paths)
+    .chain(r.robot_coverage.0.iter().map(|&v| ("robot_coverage", v)))
     .chain(optional.into_iter().filter_map(|(k, v)| v.map(|v| (k, v))));
     for (key, value) in non_negative {
         if !(value.is_finite() && value >= 0.0) {

@@ -744,6 +744,7 @@ mod tests {
             coverage_paths_m: [Some(30.0), None],
             coverage_curve: Vec::new(),
             entropy_curve: Vec::new(),
+            robot_coverage: Vec::new(),
         }
     }
 

@@ -536,7 +536,8 @@ fn run_jobs(
 /// on episodes.
 fn check_planners_load(manifest: &SweepManifest, files: &PlannerFiles) -> anyhow::Result<()> {
     for p in &manifest.planners {
-        planners::recommender(p, files, &manifest.scenario.experiment)?;
+        let experiment = planners::row_experiment(p, &manifest.scenario.experiment)?;
+        planners::recommender(p, files, &experiment)?;
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 
 mod architecture;
 mod cli;
+mod comms;
 mod docs;
 mod env;
 mod episode;

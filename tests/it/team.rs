@@ -284,7 +284,7 @@ fn references_of(
             .iter_mut()
             .map(|p| p.as_mut() as &mut dyn ViewpointRecommender)
             .collect();
-        let (intents, _) = decide(&episode, &mut team, &mut talk).unwrap();
+        let (intents, _) = decide(&mut episode, &mut team, &mut talk).unwrap();
         out.push(intents[0].reference);
         let references: Vec<Vec2> = intents.iter().map(|i| i.reference).collect();
         let mut controllers: Vec<&mut dyn Controller> =
