@@ -22,6 +22,7 @@ use crate::recommender::names;
 use crate::sweep::SweepManifest;
 use crate::util::write_atomic;
 
+mod comms;
 mod family;
 mod measures;
 pub mod quotes;

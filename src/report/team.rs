@@ -75,6 +75,7 @@ pub fn team_table_markdown(
     main_table(&mut t, flat_manifest, flat_summaries);
     team_speedups(&mut t, manifest, records);
     coordination_gains(&mut t, manifest, records);
+    super::comms::channel_tables(&mut t, manifest, records);
     distance_table(&mut t, manifest, records);
     let _ = writeln!(t, "\n## Every row\n");
     intervals(&mut t, flat_manifest, flat_summaries);
@@ -148,12 +149,13 @@ pub(super) fn team_speedups(t: &mut String, manifest: &SweepManifest, records: &
 /// The pairs (uncoordinated row, coordinated row) of a sweep: every row
 /// that is another row with settings changed (an ablation, e.g.
 /// `frontier:assignment=none` against `frontier`), and independent MCTS
-/// against Dec-MCTS.
+/// against Dec-MCTS; rows under a radio are the channel tables' instead.
 fn coordination_pairs(manifest: &SweepManifest) -> Vec<(&str, &str)> {
     let has = |p: &str| manifest.planners.iter().any(|q| q == p);
     let ablations = manifest.planners.iter().filter_map(|row| {
         let base = crate::planners::planner_of(row);
-        (base != row && has(base)).then_some((row.as_str(), base))
+        let perfect = crate::planners::without_channel(row) == row;
+        (base != row && perfect && has(base)).then_some((row.as_str(), base))
     });
     let dec_mcts =
         (has(names::MCTS) && has(names::DEC_MCTS)).then_some((names::MCTS, names::DEC_MCTS));
