@@ -7,7 +7,7 @@
 # periods). One sweep, so that every row is paired on the same maps; it
 # resumes where it stopped: run the script again to go on. Extra
 # arguments go to `table` (e.g. --threads 1); MAPS=2 OUT=/tmp/trial makes
-# a trial run.
+# a trial run, and WTLN=path/to/wtln runs that binary instead of building.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 channels=()
@@ -36,5 +36,5 @@ for planner in dec_mcts greedy frontier mcts; do
         rows+=("$planner@$c")
     done
 done
-cargo run --release --quiet -- table --robots 3 --maps "${MAPS:-50}" \
+${WTLN:-cargo run --release --quiet --} table --robots 3 --maps "${MAPS:-50}" \
     --planners "$(IFS=,; echo "${rows[*]}")" --out "${OUT:-results/team/comms}" "$@"

@@ -138,12 +138,11 @@ pub fn write_report(
             report::team_table_markdown(manifest, records, flat, &provenance)
         };
         write_atomic(&dir.join(TABLE), table.as_bytes())?;
-        written.extend(plots::sweep_figures(
-            &plots_dir,
-            &flat_manifest,
-            &flat_records,
-            &flat_summaries,
-        )?);
+        written.extend(if report::is_channel_sweep(manifest) {
+            plots::channel_figures(&plots_dir, manifest, records)?
+        } else {
+            plots::sweep_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?
+        });
         written.extend(if family {
             draw_family_episodes(&plots_dir, manifest, &own)?
         } else {

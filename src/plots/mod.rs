@@ -14,6 +14,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 
 mod axis;
+mod channel;
 mod compute;
 mod coverage;
 mod episode;
@@ -28,6 +29,7 @@ mod sweep;
 pub use axis::short_count;
 pub use episode::{episode_animation, episode_figure, episode_frame, ANIMATION_SIZE};
 
+use channel::ChannelChart;
 use compute::ComputeChart;
 use coverage::CoverageChart;
 use runtime::RuntimeChart;
@@ -140,4 +142,18 @@ pub fn sweep_figures(
         &ComputeChart::new(&data),
     )?);
     Ok(written)
+}
+
+/// Writes the chart of a sweep whose rows name a radio
+/// ([`crate::report::is_channel_sweep`]): its rows are too many for the
+/// per-row charts, so one chart of time against the channel
+/// (`channel.png`, `.svg`) stands for them. Returns the files written.
+pub fn channel_figures(
+    dir: &Path,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+) -> anyhow::Result<Vec<PathBuf>> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    write_png_and_svg(&dir.join("channel"), &ChannelChart::new(manifest, records))
 }

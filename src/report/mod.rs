@@ -29,6 +29,7 @@ pub mod quotes;
 mod stats;
 mod team;
 
+pub use comms::is_channel_sweep;
 pub use family::{family_horizon_s, family_table_markdown, is_family_sweep};
 use measures::level_cell;
 pub use measures::{
