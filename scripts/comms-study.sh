@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The channel study, results/team/comms/: teams of three on the paper's
-# maps, every coordinated planner (Dec-MCTS, sequential greedy,
+# maps (30 per obstacle count), every coordinated planner (Dec-MCTS, sequential greedy,
 # coordinated frontier) and independent MCTS, under the perfect channel
 # and under the radio at every combination of range (∞, 10 m, 5 m), line
 # of sight (off, on), loss (0, 0.5, 0.9) and latency (0, 2 decision
@@ -36,5 +36,5 @@ for planner in dec_mcts greedy frontier mcts; do
         rows+=("$planner@$c")
     done
 done
-${WTLN:-cargo run --release --quiet --} table --robots 3 --maps "${MAPS:-50}" \
+${WTLN:-cargo run --release --quiet --} table --robots 3 --maps "${MAPS:-30}" \
     --planners "$(IFS=,; echo "${rows[*]}")" --out "${OUT:-results/team/comms}" "$@"

@@ -21,7 +21,7 @@ mod overrides;
 mod start_rule;
 mod world;
 
-pub use comms::{CommsConfig, CommsModel};
+pub use comms::{CommsConfig, CommsModel, SensedTeammates};
 pub use control::{MpcConfig, PursuitConfig};
 pub use floorplan::FloorPlanConfig;
 pub use overrides::Overrides;

@@ -32,6 +32,19 @@ pub struct CommsConfig {
     /// teammates directly, without the radio (ranging through walls, as
     /// UWB does), for its controller to keep clear of them, m.
     pub sensing_range_m: f64,
+    /// Under `radio`, how a robot's controller predicts a teammate it senses.
+    pub sensed_teammates: SensedTeammates,
+}
+
+/// How a controller predicts a teammate within `sensing_range_m`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensedTeammates {
+    /// Along its latest MPC plan, which nearby robots share over a
+    /// short-range link of their own, apart from the radio.
+    Plan,
+    /// On at its sensed speed and heading: nothing shared at all.
+    ConstantVelocity,
 }
 
 /// Which channel the team has.
@@ -52,6 +65,7 @@ impl Default for CommsConfig {
             loss: 0.0,
             relay: false,
             sensing_range_m: 3.5,
+            sensed_teammates: SensedTeammates::Plan,
         }
     }
 }
@@ -87,6 +101,7 @@ impl CommsConfig {
                 ("team.comms.loss", self.loss != d.loss),
                 ("team.comms.relay", self.relay != d.relay),
                 ("team.comms.sensing_range_m", self.sensing_range_m != d.sensing_range_m),
+                ("team.comms.sensed_teammates", self.sensed_teammates != d.sensed_teammates),
             ];
             if let Some((key, _)) = radio_keys.iter().find(|(_, set)| *set) {
                 return Err(Invalid::new(

@@ -8,7 +8,7 @@
 use crate::belief::BeliefMap;
 use crate::cells::CellSet;
 use crate::comms::{Measurement, Radio};
-use crate::config::{CommsModel, ExperimentConfig};
+use crate::config::{CommsModel, ExperimentConfig, SensedTeammates};
 use crate::control::{ControlStats, Controller};
 use crate::geometry::Vec2;
 use crate::observation::LocalGrid;
@@ -386,11 +386,13 @@ impl<'s> Episode<'s> {
         let mut collided = false;
         let mut inputs = Vec::with_capacity(n);
         for _ in 0..cfg.episode.policy_period_steps {
-            // The plans of the step before (under the radio: what sensing
-            // predicts), fixed before anyone solves.
+            // The plans of the step before (or what sensing predicts),
+            // fixed before anyone solves.
+            let constant_velocity = self.radio.is_some()
+                && cfg.team.comms.sensed_teammates == SensedTeammates::ConstantVelocity;
             let plans: Vec<Vec<Vec2>> = if n == 1 {
                 Vec::new()
-            } else if self.radio.is_some() {
+            } else if constant_velocity {
                 self.sensed_plans()
             } else {
                 controllers.iter().map(|c| c.plan().to_vec()).collect()

@@ -98,9 +98,11 @@ impl Episode<'_> {
     ///
     /// Under the perfect channel: every teammate, along its controller's
     /// latest plan. Under the radio: the teammates within
-    /// `team.comms.sensing_range_m`, sensed directly (whatever the radio
-    /// does), each predicted to go on at its speed and heading, as a
-    /// tracker would: `plans` holds that prediction.
+    /// `team.comms.sensing_range_m`, sensed directly whatever the radio
+    /// does, each along its latest plan, shared over a short-range link of
+    /// their own (`sensed_teammates = "plan"`), or on at its speed and
+    /// heading, as a tracker would predict it (`"constant_velocity"`):
+    /// `plans` holds the one or the other.
     pub(super) fn controller_teammates<'p>(
         &self,
         robot: usize,
@@ -123,9 +125,9 @@ impl Episode<'_> {
             .collect()
     }
 
-    /// Under the radio, each robot's predicted positions over the
-    /// controller's horizon from its sensed state: on at its speed and
-    /// heading, from now (index 0) on.
+    /// Each robot's predicted positions over the controller's horizon
+    /// from its sensed state: on at its speed and heading, from now
+    /// (index 0) on (`sensed_teammates = "constant_velocity"`).
     pub(super) fn sensed_plans(&self) -> Vec<Vec<Vec2>> {
         let dt = self.config.robot.dt_s;
         let steps = self.config.mpc.horizon_steps;

@@ -20,6 +20,9 @@ pub fn is_channel_sweep(manifest: &SweepManifest) -> bool {
     manifest.planners.iter().any(|p| channel_of(p).is_some())
 }
 
+/// How the `channel` quote names the perfect channel.
+const PERFECT: &str = "perfect";
+
 /// The channel of a row, the text after its `@`; `None` for the perfect channel.
 fn channel_of(row: &str) -> Option<&str> {
     row.split_once('@').map(|(_, c)| c)
@@ -33,8 +36,15 @@ fn independent_of(row: &str) -> String {
     }
 }
 
-/// The tables, one row per planner row and team size (single robots aside).
-pub(super) fn channel_tables(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
+/// The table, one row per planner row and team size (single robots
+/// aside); with `channels`, only the rows under those channels (the text
+/// after a row's `@`, or `perfect`).
+pub(super) fn channel_tables(
+    t: &mut String,
+    manifest: &SweepManifest,
+    records: &[EpisodeRecord],
+    channels: &[&str],
+) {
     if !is_channel_sweep(manifest) {
         return;
     }
@@ -50,7 +60,10 @@ pub(super) fn channel_tables(t: &mut String, manifest: &SweepManifest, records: 
         "| row | restricted completion s | cost of the channel s |{per_count} gain all | coverage team / robot % | fail % | closest m |"
     );
     let _ = writeln!(t, "|---|---|---|{}---|---|---|---|", "---|".repeat(counts.len()));
-    for row in &manifest.planners {
+    let picked = |row: &str| {
+        channels.is_empty() || channels.contains(&channel_of(row).unwrap_or(PERFECT))
+    };
+    for row in manifest.planners.iter().filter(|r| picked(r)) {
         for &k in manifest.robots.iter().filter(|&&k| k != 1) {
             let rows = rows_of(records, row, k, None);
             if rows.is_empty() {

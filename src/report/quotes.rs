@@ -114,7 +114,9 @@ impl Folder {
 }
 
 /// One block of a folder's report, as the report writes it.
-fn block(folder: &Folder, what: &str) -> anyhow::Result<String> {
+/// `channels` picks the rows of the `channel` block: those under the
+/// channels named (`perfect` for the perfect channel), or every row.
+fn block(folder: &Folder, what: &str, channels: &[&str]) -> anyhow::Result<String> {
     let (m, r, s) = (&folder.manifest, &folder.records, &folder.summaries);
     let (swept, swept_records) = folder.swept();
     let mut t = String::new();
@@ -130,6 +132,7 @@ fn block(folder: &Folder, what: &str) -> anyhow::Result<String> {
         "coordination" => team::coordination_gains(&mut t, swept, swept_records),
         "distances" => team::distance_table(&mut t, swept, swept_records),
         "family" => family::family_table(&mut t, swept, swept_records),
+        "channel" => super::comms::channel_tables(&mut t, swept, swept_records, channels),
         _ => bail!("unknown quote {what:?}"),
     }
     // The page has its own headings.
@@ -366,7 +369,8 @@ fn answer(
     }
     let folder = &folders[spec];
     match what {
-        [one] if !FIGURES.contains(one) => block(folder, one),
+        ["channel", channels @ ..] => block(folder, "channel", channels),
+        [one] if !FIGURES.contains(one) => block(folder, one, &[]),
         _ => figure(folder, what),
     }
 }

@@ -75,7 +75,7 @@ pub fn team_table_markdown(
     main_table(&mut t, flat_manifest, flat_summaries);
     team_speedups(&mut t, manifest, records);
     coordination_gains(&mut t, manifest, records);
-    super::comms::channel_tables(&mut t, manifest, records);
+    super::comms::channel_tables(&mut t, manifest, records, &[]);
     distance_table(&mut t, manifest, records);
     let _ = writeln!(t, "\n## Every row\n");
     intervals(&mut t, flat_manifest, flat_summaries);

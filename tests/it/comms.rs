@@ -233,3 +233,44 @@ fn bad_channels_are_refused_naming_the_key() {
     ]);
     assert!(fine.contains("coverage"), "{fine}");
 }
+
+#[test]
+fn a_channel_sweep_reports_its_table_and_chart_the_same_on_any_thread_count_and_verifies() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows = "greedy,greedy@range_m=5:line_of_sight=true,mcts@range_m=5:line_of_sight=true";
+    let sweep = |name: &str, threads: &str| {
+        let out = tmp.path().join(name);
+        ok(&[
+            "table", "--robots", "3", "--maps", "1", "--obstacles", "1,3", "--planners", rows,
+            "--out", out.to_str().unwrap(), "--threads", threads,
+        ]);
+        out
+    };
+    let two = sweep("two", "2");
+    let table = std::fs::read_to_string(two.join("table.md")).unwrap();
+    for wanted in ["## The channel", "| greedy@range_m=5:line_of_sight=true ×3 |", "cost of the channel"] {
+        assert!(table.contains(wanted), "no `{wanted}` in\n{table}");
+    }
+    assert!(two.join("plots/channel.png").is_file());
+    assert!(!two.join("plots/reward.png").exists(), "too many rows for the per-row charts");
+    let one = sweep("one", "1");
+    let reproducible = |dir: &std::path::Path| -> Vec<Vec<String>> {
+        let mut r = csv::Reader::from_path(dir.join("episodes.csv")).unwrap();
+        let header = r.headers().unwrap().clone();
+        let keep: Vec<usize> = (0..header.len())
+            .filter(|&i| !header[i].starts_with("runtime") && &header[i] != "mpc_mean_s")
+            .collect();
+        let mut rows: Vec<Vec<String>> = r
+            .records()
+            .map(|row| {
+                let row = row.unwrap();
+                keep.iter().map(|&i| row[i].to_string()).collect()
+            })
+            .collect();
+        rows.sort();
+        rows
+    };
+    assert_eq!(reproducible(&one), reproducible(&two));
+    let verified = ok(&["verify", two.to_str().unwrap(), "--episodes", "6"]);
+    assert!(verified.contains("every field matches"), "{verified}");
+}

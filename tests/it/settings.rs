@@ -7,16 +7,23 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use wtln::config::ExperimentConfig;
+use wtln::config::{CommsConfig, ExperimentConfig};
+
+/// What a case of the radio's settings is run with: a team of two that
+/// talks over the radio.
+const RADIO_TEAM: &str = "[team]\nrobots = 2\n[team.comms]\nmodel = \"radio\"\n";
 
 /// Wall time an accepted setting's episode may take: the paper's
 /// episodes take well under a second.
 const RUN_BOUND: Duration = Duration::from_secs(60);
 
-/// Every numeric leaf of the default experiment, as (section, key, is_float).
+/// Every numeric leaf of the default experiment, and of the radio's
+/// settings (which the perfect channel leaves out), as (section, key, is_float).
 fn numeric_keys() -> Vec<(String, String, bool)> {
+    let mut experiment = ExperimentConfig::default();
+    experiment.team.comms = CommsConfig::radio();
     let table: toml::Table =
-        toml::Table::try_from(ExperimentConfig::default()).expect("the settings serialise");
+        toml::Table::try_from(experiment).expect("the settings serialise");
     let mut out = Vec::new();
     for (section, value) in &table {
         let Some(keys) = value.as_table() else {
@@ -118,9 +125,14 @@ fn every_numeric_key_at_its_extremes_runs_or_is_refused_by_name() {
 fn check_cases(scenario: &Path, cases: &[(String, &str, &str)]) -> Vec<String> {
     let mut failures = Vec::new();
     for (section, key, value) in cases {
+        let setting = if section == "team.comms" {
+            format!("{RADIO_TEAM}{key} = {value}\n")
+        } else {
+            format!("[{section}]\n{key} = {value}\n")
+        };
         let text = format!(
-                "name = \"extreme\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1]\n[{section}]\n{key} = {value}\n"
-            );
+            "name = \"extreme\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1]\n{setting}"
+        );
         std::fs::write(scenario, &text).unwrap();
         let full_key = format!("{section}.{key}");
         match run_episode(scenario) {
