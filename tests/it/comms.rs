@@ -159,37 +159,8 @@ fn robots_that_cannot_talk_still_keep_their_distance() {
     // Out of range of each other's radio, sent through each other: what
     // keeps them apart is sensing, not messages.
     let cfg = radio(|c| c.range_m = 0.1);
-    let h = 3.0;
-    let scene = Scene {
-        world: World::new(&cfg.world, Vec::new()),
-        starts: vec![
-            RobotState::at_rest(Vec2::new(-h, 0.0), 0.0),
-            RobotState::at_rest(Vec2::new(h, 0.0), std::f64::consts::PI),
-        ],
-        targets: Vec::new(),
-        obstacle_count: 0,
-        map_index: 0,
-        label: "two robots facing each other".into(),
-    };
-    let mut mpcs: Vec<MpcController> = (0..2)
-        .map(|_| MpcController::for_experiment(&cfg).unwrap())
-        .collect();
-    for (c, s) in mpcs.iter_mut().zip(&scene.starts) {
-        c.reset(&scene.world, s);
-    }
-    let mut episode = Episode::new(&scene, &cfg, false);
-    let goals = [scene.starts[1].position, scene.starts[0].position];
-    for _ in 0..30 {
-        let mut controllers: Vec<&mut dyn Controller> =
-            mpcs.iter_mut().map(|c| c as &mut dyn Controller).collect();
-        let out = episode.advance_team(&goals, &mut controllers);
-        assert_ne!(out.status, Status::Ended(Outcome::Collided));
-        if out.status != Status::Running {
-            break;
-        }
-    }
-    assert!(episode.radio().unwrap().heard(0, 1).is_none(), "they never talked");
-    let record = episode.record("mpc", &[], Default::default());
+    let (record, heard) = crate::team::drive_through_each_other(&cfg, 6.0);
+    assert_eq!(heard, Some(false), "they never talked");
     let clearance = record.min_robot_clearance_m.unwrap();
     assert!(clearance >= 0.049, "robots came within {clearance} m");
     assert_eq!(record.robot_coverage.len(), 2);

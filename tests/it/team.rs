@@ -21,7 +21,7 @@ use wtln::world::{Scene, World};
 use crate::cli::{err, ok};
 
 /// Two robots in an empty world, `gap_m` apart on the x axis, facing each other.
-fn facing_pair(cfg: &ExperimentConfig, gap_m: f64) -> Scene {
+pub(crate) fn facing_pair(cfg: &ExperimentConfig, gap_m: f64) -> Scene {
     let h = gap_m / 2.0;
     Scene {
         world: World::new(&cfg.world, Vec::new()),
@@ -36,18 +36,22 @@ fn facing_pair(cfg: &ExperimentConfig, gap_m: f64) -> Scene {
     }
 }
 
-#[test]
-fn robots_sent_through_each_other_keep_their_distance() {
-    let cfg = ExperimentConfig::default();
-    let scene = facing_pair(&cfg, 6.0);
+/// Two robots `gap_m` apart under `cfg`, each sent to where the other
+/// started, through the other, for 30 policy steps or until the episode
+/// ends; asserts that they never collide. Returns the episode's record and
+/// whether robot 0 ever heard from robot 1 (`None` without a radio).
+pub(crate) fn drive_through_each_other(
+    cfg: &ExperimentConfig,
+    gap_m: f64,
+) -> (wtln::episode::EpisodeRecord, Option<bool>) {
+    let scene = facing_pair(cfg, gap_m);
     let mut mpcs: Vec<MpcController> = (0..2)
-        .map(|_| MpcController::for_experiment(&cfg).unwrap())
+        .map(|_| MpcController::for_experiment(cfg).unwrap())
         .collect();
     for (c, s) in mpcs.iter_mut().zip(&scene.starts) {
         c.reset(&scene.world, s);
     }
-    let mut episode = Episode::new(&scene, &cfg, false);
-    // Each robot is sent to where the other started, through the other.
+    let mut episode = Episode::new(&scene, cfg, false);
     let goals = [scene.starts[1].position, scene.starts[0].position];
     for _ in 0..30 {
         let mut controllers: Vec<&mut dyn Controller> =
@@ -58,10 +62,19 @@ fn robots_sent_through_each_other_keep_their_distance() {
             break;
         }
     }
-    let record = episode.record("mpc", &[], Default::default());
+    let heard = episode.radio().map(|r| r.heard(0, 1).is_some());
+    (episode.record("mpc", &[], Default::default()), heard)
+}
+
+#[test]
+fn robots_sent_through_each_other_keep_their_distance() {
+    let cfg = ExperimentConfig::default();
+    let (record, _) = drive_through_each_other(&cfg, 6.0);
     let clearance = record.min_robot_clearance_m.unwrap();
     // The safety margin is 0.05 m; the linearisation may eat a millimetre.
     assert!(clearance >= 0.049, "robots came within {clearance} m");
+    let scene = facing_pair(&cfg, 6.0);
+    let goals = [scene.starts[1].position, scene.starts[0].position];
     // They did try: without the teammate rows the same drive collides.
     let mut blind: Vec<MpcController> = (0..2)
         .map(|_| MpcController::for_experiment(&cfg).unwrap())
