@@ -382,10 +382,15 @@ const IDEAL_RADIO: &str = "radio";
 
 /// The experiment a row runs under: `experiment` itself, or with the
 /// row's channel ([`with_channel`]) after its `@`.
-pub fn row_experiment(row: &str, experiment: &ExperimentConfig) -> anyhow::Result<ExperimentConfig> {
+pub fn row_experiment(
+    row: &str,
+    experiment: &ExperimentConfig,
+) -> anyhow::Result<ExperimentConfig> {
     match row.split_once(CHANNEL_MARK) {
         None => Ok(experiment.clone()),
-        Some((_, channel)) => with_channel(experiment, channel).map_err(|e| anyhow::anyhow!("`{row}`: {e}")),
+        Some((_, channel)) => {
+            with_channel(experiment, channel).map_err(|e| anyhow::anyhow!("`{row}`: {e}"))
+        }
     }
 }
 
@@ -393,7 +398,10 @@ pub fn row_experiment(row: &str, experiment: &ExperimentConfig) -> anyhow::Resul
 /// belief per robot, every message arriving at once); `KEY=VALUE:…` lays
 /// those `[team.comms]` settings over it (`range_m=5:line_of_sight=true`).
 /// Validated.
-pub fn with_channel(experiment: &ExperimentConfig, channel: &str) -> anyhow::Result<ExperimentConfig> {
+pub fn with_channel(
+    experiment: &ExperimentConfig,
+    channel: &str,
+) -> anyhow::Result<ExperimentConfig> {
     let mut out = experiment.clone();
     out.team.comms.model = crate::config::CommsModel::Radio;
     if channel != IDEAL_RADIO {

@@ -238,7 +238,10 @@ impl VecCore {
             .nth(env)
             .ok_or_else(|| value_error(format!("env: no environment {env}")))?;
         if robot >= e.robots() {
-            return Err(value_error(format!("robot: the team has {} robots, got {robot}", e.robots())));
+            return Err(value_error(format!(
+                "robot: the team has {} robots, got {robot}",
+                e.robots()
+            )));
         }
         let poses: Vec<Vec<f64>> = e
             .known_teammates(robot)

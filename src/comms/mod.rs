@@ -210,7 +210,11 @@ impl Radio {
                 }
             }
         }
-        for (to, _) in reached.iter().enumerate().filter(|&(to, &r)| r && to != from) {
+        for (to, _) in reached
+            .iter()
+            .enumerate()
+            .filter(|&(to, &r)| r && to != from)
+        {
             if self.cfg.latency_periods == 0 {
                 self.receive(sensor, to, &beacon);
             } else {
@@ -353,7 +357,10 @@ mod tests {
         let states = [at(-6.0), at(0.0), at(6.0)];
         for (relay, far_hears) in [(false, false), (true, true)] {
             let mut r = radio(7.0, relay, 0);
-            let ms = states.iter().map(|st| measurement(&world, &s, st.position.x)).collect();
+            let ms = states
+                .iter()
+                .map(|st| measurement(&world, &s, st.position.x))
+                .collect();
             r.measure(&s, ms);
             r.broadcast(&world, &s, &states, 0, 0);
             assert!(r.heard(1, 0).is_some(), "the neighbour hears");

@@ -96,12 +96,24 @@ impl CommsConfig {
             let d = Self::default();
             let radio_keys = [
                 ("team.comms.range_m", self.range_m != d.range_m),
-                ("team.comms.line_of_sight", self.line_of_sight != d.line_of_sight),
-                ("team.comms.latency_periods", self.latency_periods != d.latency_periods),
+                (
+                    "team.comms.line_of_sight",
+                    self.line_of_sight != d.line_of_sight,
+                ),
+                (
+                    "team.comms.latency_periods",
+                    self.latency_periods != d.latency_periods,
+                ),
                 ("team.comms.loss", self.loss != d.loss),
                 ("team.comms.relay", self.relay != d.relay),
-                ("team.comms.sensing_range_m", self.sensing_range_m != d.sensing_range_m),
-                ("team.comms.sensed_teammates", self.sensed_teammates != d.sensed_teammates),
+                (
+                    "team.comms.sensing_range_m",
+                    self.sensing_range_m != d.sensing_range_m,
+                ),
+                (
+                    "team.comms.sensed_teammates",
+                    self.sensed_teammates != d.sensed_teammates,
+                ),
             ];
             if let Some((key, _)) = radio_keys.iter().find(|(_, set)| *set) {
                 return Err(Invalid::new(
@@ -113,7 +125,10 @@ impl CommsConfig {
         if self.range_m.is_nan() || self.range_m <= 0.0 {
             return Err(Invalid::new(
                 "team.comms.range_m",
-                format!("must be positive (inf for any distance), got {}", self.range_m),
+                format!(
+                    "must be positive (inf for any distance), got {}",
+                    self.range_m
+                ),
             ));
         }
         if !(0.0..=1.0).contains(&self.loss) {

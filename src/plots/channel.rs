@@ -109,7 +109,11 @@ impl ChannelChart {
             } else {
                 "any range".to_string()
             };
-            let walls = if c.line_of_sight { "walls block" } else { "through walls" };
+            let walls = if c.line_of_sight {
+                "walls block"
+            } else {
+                "through walls"
+            };
             panels.insert(panel, format!("{range}, {walls}"));
             slots.insert(slot, format!("{} / {}", tick(&c.loss), c.latency_periods));
             if let Some(p) = point(row) {
@@ -181,7 +185,9 @@ impl Chart for ChannelChart {
             let slot_label = |x: &f64| {
                 let k = x.round();
                 if (x - k).abs() < 1e-6 && k >= 0.0 {
-                    labels.get(k as usize).map_or(String::new(), |l| l.to_string())
+                    labels
+                        .get(k as usize)
+                        .map_or(String::new(), |l| l.to_string())
                 } else {
                     String::new()
                 }
@@ -243,10 +249,16 @@ mod tests {
         let (any, _) = keys(&at(f64::INFINITY, false, 0.0, 0));
         let (ten, _) = keys(&at(10.0, false, 0.0, 0));
         let (five, _) = keys(&at(5.0, false, 0.0, 0));
-        assert!(any < ten && ten < five, "any range first, then the longer ranges");
+        assert!(
+            any < ten && ten < five,
+            "any range first, then the longer ranges"
+        );
         let (_, a) = keys(&at(5.0, false, 0.5, 2));
         let (_, b) = keys(&at(5.0, false, 0.9, 0));
         assert!(a < b);
-        assert!(five < keys(&at(f64::INFINITY, true, 0.0, 0)).0, "walls block: the second row");
+        assert!(
+            five < keys(&at(f64::INFINITY, true, 0.0, 0)).0,
+            "walls block: the second row"
+        );
     }
 }

@@ -59,21 +59,31 @@ pub(super) fn channel_tables(
         t,
         "| row | restricted completion s | cost of the channel s |{per_count} gain all | coverage team / robot % | fail % | closest m |"
     );
-    let _ = writeln!(t, "|---|---|---|{}---|---|---|---|", "---|".repeat(counts.len()));
-    let picked = |row: &str| {
-        channels.is_empty() || channels.contains(&channel_of(row).unwrap_or(PERFECT))
-    };
+    let _ = writeln!(
+        t,
+        "|---|---|---|{}---|---|---|---|",
+        "---|".repeat(counts.len())
+    );
+    let picked =
+        |row: &str| channels.is_empty() || channels.contains(&channel_of(row).unwrap_or(PERFECT));
     for row in manifest.planners.iter().filter(|r| picked(r)) {
         for &k in manifest.robots.iter().filter(|&&k| k != 1) {
             let rows = rows_of(records, row, k, None);
             if rows.is_empty() {
                 continue;
             }
-            let restricted =
-                rows.iter().map(|r| completion_or_t_max(r, t_max)).sum::<f64>() / rows.len() as f64;
+            let restricted = rows
+                .iter()
+                .map(|r| completion_or_t_max(r, t_max))
+                .sum::<f64>()
+                / rows.len() as f64;
             let perfect = without_channel(row);
             let cost = if channel_of(row).is_some() && has(perfect) {
-                paired_cell(&paired_differences(records, (row, k), (perfect, k), None, value), 1, true)
+                paired_cell(
+                    &paired_differences(records, (row, k), (perfect, k), None, value),
+                    1,
+                    true,
+                )
             } else {
                 " – |".to_string()
             };
@@ -84,16 +94,23 @@ pub(super) fn channel_tables(
                     .map(Some)
                     .chain([None])
                     .map(|n| {
-                        let d = paired_differences(records, (&independent, k), (row, k), n.copied(), value);
+                        let d = paired_differences(
+                            records,
+                            (&independent, k),
+                            (row, k),
+                            n.copied(),
+                            value,
+                        );
                         paired_cell(&d, 1, true)
                     })
                     .collect()
             } else {
                 " – |".repeat(counts.len() + 1)
             };
-            let team_coverage = mean(rows.iter().map(|r| {
-                f64::from(r.coverage_curve.last().copied().unwrap_or(0)) / 10.0
-            }));
+            let team_coverage = mean(
+                rows.iter()
+                    .map(|r| f64::from(r.coverage_curve.last().copied().unwrap_or(0)) / 10.0),
+            );
             let known = rows
                 .iter()
                 .flat_map(|r| r.robot_coverage.iter().map(|c| 100.0 * c))

@@ -112,7 +112,10 @@ fn a_merge_never_counts_a_measurement_twice() {
         assert_eq!(radio.team_evidence(), &all);
     });
     assert!(merged > 0, "the robots never heard each other");
-    assert!(behind > 0, "the robots always knew everything: the channel was not tried");
+    assert!(
+        behind > 0,
+        "the robots always knew everything: the channel was not tried"
+    );
 }
 
 #[test]
@@ -149,7 +152,11 @@ fn walls_cut_the_link_under_line_of_sight() {
         let scene = scene(&cfg);
         let episode = Episode::new(&scene, &cfg, false);
         let radio = episode.radio().unwrap();
-        assert_eq!(radio.heard(1, 0).is_some(), hears, "line of sight {line_of_sight}");
+        assert_eq!(
+            radio.heard(1, 0).is_some(),
+            hears,
+            "line of sight {line_of_sight}"
+        );
         assert_eq!(radio.knows(1)[0], usize::from(hears));
     }
 }
@@ -188,19 +195,47 @@ fn bad_channels_are_refused_naming_the_key() {
     };
     for (file, comms, key) in [
         ("perfect.toml", "range_m = 5.0", "team.comms.range_m"),
-        ("loss.toml", "model = \"radio\"\nloss = 1.5", "team.comms.loss"),
-        ("blind.toml", "model = \"radio\"\nsensing_range_m = 1.0", "team.comms.sensing_range_m"),
+        (
+            "loss.toml",
+            "model = \"radio\"\nloss = 1.5",
+            "team.comms.loss",
+        ),
+        (
+            "blind.toml",
+            "model = \"radio\"\nsensing_range_m = 1.0",
+            "team.comms.sensing_range_m",
+        ),
     ] {
         let path = scenario(file, comms);
-        let e = err(&["episode", "--planner", "greedy", "--robots", "2", "--scenario", &path]);
+        let e = err(&[
+            "episode",
+            "--planner",
+            "greedy",
+            "--robots",
+            "2",
+            "--scenario",
+            &path,
+        ]);
         assert!(e.contains(key) && e.contains(file), "{e}");
     }
     let e = err(&["episode", "--planner", "greedy@rnage_m=5", "--robots", "2"]);
     assert!(e.contains("rnage_m") && e.contains("range_m"), "{e}");
-    let e = err(&["episode", "--planner", "greedy@latency_periods=-1", "--robots", "2"]);
+    let e = err(&[
+        "episode",
+        "--planner",
+        "greedy@latency_periods=-1",
+        "--robots",
+        "2",
+    ]);
     assert!(e.contains("latency_periods"), "{e}");
     let fine = ok(&[
-        "episode", "--planner", "greedy@range_m=5:line_of_sight=true", "--robots", "2", "--obstacles", "1",
+        "episode",
+        "--planner",
+        "greedy@range_m=5:line_of_sight=true",
+        "--robots",
+        "2",
+        "--obstacles",
+        "1",
     ]);
     assert!(fine.contains("coverage"), "{fine}");
 }
@@ -212,18 +247,36 @@ fn a_channel_sweep_reports_its_table_and_chart_the_same_on_any_thread_count_and_
     let sweep = |name: &str, threads: &str| {
         let out = tmp.path().join(name);
         ok(&[
-            "table", "--robots", "3", "--maps", "1", "--obstacles", "1,3", "--planners", rows,
-            "--out", out.to_str().unwrap(), "--threads", threads,
+            "table",
+            "--robots",
+            "3",
+            "--maps",
+            "1",
+            "--obstacles",
+            "1,3",
+            "--planners",
+            rows,
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            threads,
         ]);
         out
     };
     let two = sweep("two", "2");
     let table = std::fs::read_to_string(two.join("table.md")).unwrap();
-    for wanted in ["## The channel", "| greedy@range_m=5:line_of_sight=true ×3 |", "cost of the channel"] {
+    for wanted in [
+        "## The channel",
+        "| greedy@range_m=5:line_of_sight=true ×3 |",
+        "cost of the channel",
+    ] {
         assert!(table.contains(wanted), "no `{wanted}` in\n{table}");
     }
     assert!(two.join("plots/channel.png").is_file());
-    assert!(!two.join("plots/reward.png").exists(), "too many rows for the per-row charts");
+    assert!(
+        !two.join("plots/reward.png").exists(),
+        "too many rows for the per-row charts"
+    );
     let one = sweep("one", "1");
     let reproducible = |dir: &std::path::Path| -> Vec<Vec<String>> {
         let mut r = csv::Reader::from_path(dir.join("episodes.csv")).unwrap();

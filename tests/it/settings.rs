@@ -22,8 +22,7 @@ const RUN_BOUND: Duration = Duration::from_secs(60);
 fn numeric_keys() -> Vec<(String, String, bool)> {
     let mut experiment = ExperimentConfig::default();
     experiment.team.comms = CommsConfig::radio();
-    let table: toml::Table =
-        toml::Table::try_from(experiment).expect("the settings serialise");
+    let table: toml::Table = toml::Table::try_from(experiment).expect("the settings serialise");
     let mut out = Vec::new();
     for (section, value) in &table {
         let Some(keys) = value.as_table() else {
