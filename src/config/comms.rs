@@ -143,6 +143,9 @@ impl CommsConfig {
             0,
             MAX_LATENCY_PERIODS,
         )?;
+        if self.model == CommsModel::Perfect {
+            return Ok(());
+        }
         check::positive("team.comms.sensing_range_m", self.sensing_range_m)?;
         // Two robots closing head-on at top speed need both stopping
         // distances and both radii between them when they first sense each other.

@@ -157,7 +157,7 @@ fn table_writes_the_contract_files_and_ignores_thread_count() {
         .to_string();
     assert_eq!(
         header,
-        "planner,robots,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_iterations_mean,mpc_fallbacks,entropy_ratio,min_clearance_m,min_robot_clearance_m,path_length_m,robot_path_lengths_m,coverage_90_s,coverage_99_s,coverage_curve,entropy_curve,coverage_90_path_m,coverage_99_path_m"
+        "planner,robots,obstacles,map,map_hash,success,failure,reward,completion_time_s,sim_time_s,policy_steps,runtime_mean_s,runtime_max_s,mpc_mean_s,mpc_iterations_mean,mpc_fallbacks,entropy_ratio,min_clearance_m,min_robot_clearance_m,path_length_m,robot_path_lengths_m,coverage_90_s,coverage_99_s,coverage_curve,entropy_curve,coverage_90_path_m,coverage_99_path_m,robot_coverage"
     );
     let summary = std::fs::read_to_string(one.join("summary.csv")).unwrap();
     assert!(summary.starts_with("planner,robots,obstacles,episodes,reward_mean,reward_std,reward_ci95,failure_pct,completion_time_mean_s,runtime_mean_s,runtime_p95_s"));

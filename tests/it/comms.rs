@@ -185,13 +185,7 @@ fn the_perfect_channel_is_the_default_and_written_as_before() {
 fn bad_channels_are_refused_naming_the_key() {
     let tmp = tempfile::tempdir().unwrap();
     let scenario = |name: &str, comms: &str| {
-        let path = tmp.path().join(name);
-        std::fs::write(
-            &path,
-            format!("name = \"t\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1]\n[team.comms]\n{comms}\n"),
-        )
-        .unwrap();
-        path.display().to_string()
+        crate::team::team_scenario(tmp.path(), name, &format!("[team.comms]\n{comms}"))
     };
     for (file, comms, key) in [
         ("perfect.toml", "range_m = 5.0", "team.comms.range_m"),

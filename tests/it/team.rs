@@ -226,18 +226,24 @@ fn a_team_sweep_reports_what_teams_and_coordination_buy_and_verifies() {
     assert!(verified.contains("every field matches"), "{verified}");
 }
 
+/// A scenario file `name` in `dir` of one map per count, with `[team]`
+/// holding `team` (which may open `[team.comms]` after it); its path.
+pub(crate) fn team_scenario(dir: &Path, name: &str, team: &str) -> String {
+    let path = dir.join(name);
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"t\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1]\n[team]\n{team}\n"
+        ),
+    )
+    .unwrap();
+    path.display().to_string()
+}
+
 #[test]
 fn bad_team_settings_are_refused_naming_the_key() {
     let tmp = tempfile::tempdir().unwrap();
-    let scenario = |name: &str, team: &str| {
-        let path = tmp.path().join(name);
-        std::fs::write(
-            &path,
-            format!("name = \"t\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [1]\n[team]\n{team}\n"),
-        )
-        .unwrap();
-        path.display().to_string()
-    };
+    let scenario = |name: &str, team: &str| team_scenario(tmp.path(), name, team);
     let none = scenario("none.toml", "robots = 0");
     let e = err(&["episode", "--planner", "greedy", "--scenario", &none]);
     assert!(e.contains("team.robots") && e.contains("none.toml"), "{e}");
