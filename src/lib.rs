@@ -9,6 +9,7 @@
 pub mod belief;
 pub mod cells;
 pub mod cli;
+pub mod clock;
 pub mod comms;
 pub mod config;
 pub mod control;

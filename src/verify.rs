@@ -1,5 +1,5 @@
 //! Checking a results folder: rerun some of its episodes and compare them
-//! with the stored rows, field by field, wall-time columns aside.
+//! with the stored rows, field by field, runtime columns aside.
 
 use std::path::Path;
 

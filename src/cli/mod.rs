@@ -595,7 +595,7 @@ fn verify(args: VerifyArgs) -> anyhow::Result<()> {
     let differing: Vec<_> = found.differing().collect();
     if differing.is_empty() {
         println!(
-            "{checked} of {} episodes of {} rerun: every field matches its stored row (wall-time columns aside)",
+            "{checked} of {} episodes of {} rerun: every field matches its stored row (runtime columns aside)",
             found.stored,
             args.dir.display()
         );

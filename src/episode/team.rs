@@ -6,9 +6,9 @@
 //! controller.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use super::Episode;
+use crate::clock::CallTimer;
 use crate::control::Teammate;
 use crate::geometry::Vec2;
 use crate::recommender::{PlanMessage, TeammateView, ViewpointRecommender};
@@ -194,9 +194,9 @@ pub fn decide(
                 continue;
             }
             let teammates = episode.teammates_of(r, &[], talk);
-            let started = Instant::now();
+            let started = CallTimer::start();
             let message = recommender.exchange(&episode.context_of(r, &teammates), round)?;
-            spent[r] += started.elapsed().as_secs_f64();
+            spent[r] += started.elapsed_s();
             if let Some(m) = message {
                 let m = Arc::new(m);
                 sent[r] = Some(Arc::clone(&m));
@@ -209,9 +209,9 @@ pub fn decide(
     let mut this_step: Vec<Intent> = Vec::with_capacity(n);
     for (r, recommender) in recommenders.iter_mut().enumerate() {
         let teammates = episode.teammates_of(r, &this_step, talk);
-        let started = Instant::now();
+        let started = CallTimer::start();
         let reference = recommender.recommend(&episode.context_of(r, &teammates))?;
-        spent[r] += started.elapsed().as_secs_f64();
+        spent[r] += started.elapsed_s();
         let intent = Intent {
             reference,
             goal: recommender.goal(),

@@ -25,7 +25,7 @@ pub struct Merged {
 
 /// Combines shard folders for `out`: their rows, checked to form the whole
 /// sweep exactly once. Shards that overlap must agree on every row they
-/// share (wall-time columns aside), and the rows of one map on its hash.
+/// share (runtime columns aside), and the rows of one map on its hash.
 /// Refused: a folder given twice, `out` among the shards, and an `out`
 /// that holds another sweep unless `replace`.
 pub fn merge(shards: &[PathBuf], out: &Path, replace: bool) -> anyhow::Result<Merged> {

@@ -51,7 +51,7 @@ pub(crate) fn table_args(maps: &str, obstacles: &str, planners: &str, out: &Path
 
 const RUNTIME_COLUMNS: [&str; 3] = ["runtime_mean_s", "runtime_max_s", "mpc_mean_s"];
 
-/// episodes.csv with the wall-clock columns blanked.
+/// episodes.csv with the runtime columns blanked.
 fn rows_without_runtimes(dir: &Path) -> Vec<Vec<String>> {
     let mut r = csv::Reader::from_path(dir.join("episodes.csv")).unwrap();
     let header = r.headers().unwrap().clone();

@@ -37,7 +37,7 @@ fn rows(dir: &Path) -> Vec<String> {
         .collect()
 }
 
-/// The rows with the wall-clock columns blanked.
+/// The rows with the runtime columns blanked.
 fn rows_without_runtimes(dir: &Path) -> Vec<Vec<String>> {
     let mut r = csv::Reader::from_path(dir.join(EPISODES)).unwrap();
     let header = r.headers().unwrap().clone();
@@ -109,7 +109,7 @@ fn merge_takes_overlapping_shards_only_when_they_agree() {
     let (a, b, merged) = (dir("a"), dir("b"), dir("merged"));
     ok(&table("4", &a, &["--shard", "1/2"]));
     ok(&table("4", &b, &["--shard", "2/2"]));
-    // The same shard twice agrees with itself, wall-time columns aside.
+    // The same shard twice agrees with itself, runtime columns aside.
     let again = dir("a_again");
     ok(&table("4", &again, &["--shard", "1/2"]));
     ok(&["merge", s(&a), s(&b), s(&again), "--out", s(&merged)]);

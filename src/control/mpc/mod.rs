@@ -50,11 +50,10 @@
 //! the variable layout, the cost and the Clarabel problem of each row
 //! count, `constraints.rs` the rows.
 
-use std::time::Instant;
-
 use clarabel::solver::SolverStatus;
 
 use super::{ControlStats, Controller, PursuitController, Teammate};
+use crate::clock::CallTimer;
 use crate::config::{ExperimentConfig, MpcConfig, RobotConfig, MAX_ROBOTS};
 use crate::geometry::Vec2;
 use crate::robot::{self, braking_input, Input, RobotState};
@@ -378,7 +377,7 @@ impl Controller for MpcController {
         reference: Vec2,
         teammates: &[Teammate<'_>],
     ) -> Input {
-        let started = Instant::now();
+        let started = CallTimer::start();
         // Solve around the preferred guess; if the plan needs slack (the
         // linearisation thinks contact is unavoidable), try the other guess
         // and keep the plan with less violation.
@@ -443,7 +442,7 @@ impl Controller for MpcController {
                 }
             }
         };
-        self.stats.solve_time_s += started.elapsed().as_secs_f64();
+        self.stats.solve_time_s += started.elapsed_s();
         input.clipped(&self.robot)
     }
 
