@@ -221,6 +221,7 @@ fn mpc_team_step(c: &mut Criterion) {
                         position: *position,
                         plan,
                         radius_m,
+                        braking_mps2: 0.0,
                     })
                     .collect();
                 black_box(mpc.control(&scenes[*i].world, s, *r, &others))

@@ -34,6 +34,12 @@ pub struct CommsConfig {
     pub sensing_range_m: f64,
     /// Under `radio`, how a robot's controller predicts a teammate it senses.
     pub sensed_teammates: SensedTeammates,
+    /// Under `radio`, whether a robot's controller keeps, towards each
+    /// teammate it senses, a speed from which it stops at full braking
+    /// (`robot.accel_max_mps2`) within half their predicted gap, so that
+    /// two robots stop short of each other however stale the decisions
+    /// that sent them at each other.
+    pub brake_for_sensed: bool,
 }
 
 /// How a controller predicts a teammate within `sensing_range_m`.
@@ -66,6 +72,7 @@ impl Default for CommsConfig {
             relay: false,
             sensing_range_m: 3.5,
             sensed_teammates: SensedTeammates::Plan,
+            brake_for_sensed: true,
         }
     }
 }
@@ -113,6 +120,10 @@ impl CommsConfig {
                 (
                     "team.comms.sensed_teammates",
                     self.sensed_teammates != d.sensed_teammates,
+                ),
+                (
+                    "team.comms.brake_for_sensed",
+                    self.brake_for_sensed != d.brake_for_sensed,
                 ),
             ];
             if let Some((key, _)) = radio_keys.iter().find(|(_, set)| *set) {

@@ -62,6 +62,12 @@ pub struct Teammate<'a> {
     pub plan: &'a [Vec2],
     /// Its disc's radius, m.
     pub radius_m: f64,
+    /// Deceleration at which the robot keeps able to stop short of it,
+    /// m/s²: at each stage of the horizon a speed from which it stops
+    /// within half the predicted gap, the other half being the teammate's
+    /// to brake in, so that the two stop short of each other whatever
+    /// either planned. 0: none, its plan is trusted.
+    pub braking_mps2: f64,
 }
 
 impl Teammate<'_> {

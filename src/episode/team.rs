@@ -102,7 +102,8 @@ impl Episode<'_> {
     /// does, each along its latest plan, shared over a short-range link of
     /// their own (`sensed_teammates = "plan"`), or on at its speed and
     /// heading, as a tracker would predict it (`"constant_velocity"`):
-    /// `plans` holds the one or the other.
+    /// `plans` holds the one or the other; with `brake_for_sensed`, the
+    /// controller keeps able to stop short of each within half the gap.
     pub(super) fn controller_teammates<'p>(
         &self,
         robot: usize,
@@ -110,9 +111,13 @@ impl Episode<'_> {
     ) -> Vec<Teammate<'p>> {
         let radius_m = self.config.robot.radius_m;
         let here = self.robots[robot].state.position;
-        let sensing = match &self.radio {
-            Some(_) => self.config.team.comms.sensing_range_m,
-            None => f64::INFINITY,
+        let comms = &self.config.team.comms;
+        let (sensing, braking_mps2) = match &self.radio {
+            Some(_) if comms.brake_for_sensed => {
+                (comms.sensing_range_m, self.config.robot.accel_max_mps2)
+            }
+            Some(_) => (comms.sensing_range_m, 0.0),
+            None => (f64::INFINITY, 0.0),
         };
         (0..self.robots.len())
             .filter(|&j| j != robot)
@@ -121,6 +126,7 @@ impl Episode<'_> {
                 position: self.robots[j].state.position,
                 plan: &plans[j],
                 radius_m,
+                braking_mps2,
             })
             .collect()
     }

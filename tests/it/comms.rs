@@ -174,6 +174,42 @@ fn robots_that_cannot_talk_still_keep_their_distance() {
 }
 
 #[test]
+fn robots_sent_at_each_other_on_stale_decisions_stop_short_of_each_other() {
+    // The study's worst case (2 m/s each, head-on beside a wall): with a
+    // 5 m radio two periods late, Dec-MCTS sends two robots through each
+    // other, and controllers that trust each other's last plan swerve the
+    // same way. Braking for a sensed teammate within half the gap holds
+    // them apart.
+    let run = |channel: &str| {
+        let planner = format!("dec_mcts@range_m=5:latency_periods=2{channel}");
+        let out = ok(&[
+            "episode",
+            "--planner",
+            &planner,
+            "--robots",
+            "3",
+            "--obstacles",
+            "3",
+            "--map",
+            "20",
+            "--json",
+        ]);
+        let record: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let clearance = record["min_robot_clearance_m"].as_f64().unwrap();
+        (record["failure"].as_str().unwrap().to_string(), clearance)
+    };
+    let (failure, clearance) = run(":brake_for_sensed=false");
+    assert_eq!(
+        failure, "collision",
+        "the case no longer sends them at each other"
+    );
+    assert!(clearance < 0.0);
+    let (failure, clearance) = run("");
+    assert_ne!(failure, "collision");
+    assert!(clearance >= 0.049, "robots came within {clearance} m");
+}
+
+#[test]
 fn the_perfect_channel_is_the_default_and_written_as_before() {
     let cfg = ExperimentConfig::default();
     assert_eq!(cfg.team.comms.model, CommsModel::Perfect);

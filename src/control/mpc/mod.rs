@@ -194,7 +194,7 @@ impl MpcController {
         if self.qps[m].is_none() {
             self.qps[m] = StepQp::new(&self.cfg, &self.robot, m).ok();
         }
-        let speed_caps = self.speed_caps(world, state, nominal);
+        let speed_caps = self.speed_caps(world, state, nominal, &keep_clear.teammates);
         let (sol, iterations) = self.qps[m].as_mut()?.solve(
             &self.cfg,
             &self.robot,
@@ -237,13 +237,25 @@ impl MpcController {
     /// Each stage's top speed: with `mpc.braking_deceleration_mps2` b > 0,
     /// one from which the robot can stop within its nominal clearance d
     /// (the least over the stage's steps, less the robot radius and the
-    /// safety margin), √(2 b d); never below what braking from the current
-    /// speed at full deceleration can reach by the stage's end (the QP
-    /// stays feasible), nor above the top speed. Without it, the top speed.
-    fn speed_caps(&self, world: &World, state: &RobotState, nominal: &[RobotState]) -> SpeedCaps {
+    /// safety margin), √(2 b d); towards each teammate with a braking
+    /// deceleration b_j > 0 ([`Teammate::braking_mps2`]), one from which it
+    /// stops within half their predicted gap g (the least over the stage's
+    /// steps, less both radii and the teammate margin), √(b_j g); never
+    /// below what braking from the current speed at full deceleration can
+    /// reach by the stage's end (the QP stays feasible), nor above the top
+    /// speed. Without either, the top speed.
+    fn speed_caps(
+        &self,
+        world: &World,
+        state: &RobotState,
+        nominal: &[RobotState],
+        teammates: &[Teammate<'_>],
+    ) -> SpeedCaps {
         let top = self.robot.speed_max_mps;
         let b = self.cfg.braking_deceleration_mps2;
-        if b <= 0.0 {
+        let braking_for: Vec<&Teammate<'_>> =
+            teammates.iter().filter(|t| t.braking_mps2 > 0.0).collect();
+        if b <= 0.0 && braking_for.is_empty() {
             return SpeedCaps::from_elem(top, self.cfg.stage_steps.len());
         }
         let clearance = self.robot.radius_m + self.cfg.safety_margin_m;
@@ -252,15 +264,30 @@ impl MpcController {
             .stage_steps
             .iter()
             .map(|&steps| {
-                let d = nominal[end..end + steps]
-                    .iter()
-                    .map(|s| world.distance_to_obstacles(s.position) - clearance)
-                    .fold(f64::INFINITY, f64::min)
-                    .max(0.0);
+                let stage = end..end + steps;
+                let mut cap = top;
+                if b > 0.0 {
+                    let d = nominal[stage.clone()]
+                        .iter()
+                        .map(|s| world.distance_to_obstacles(s.position) - clearance)
+                        .fold(f64::INFINITY, f64::min)
+                        .max(0.0);
+                    cap = cap.min((2.0 * b * d).sqrt());
+                }
+                for t in &braking_for {
+                    let apart = t.radius_m + self.robot.radius_m + self.cfg.teammate_margin_m;
+                    let gap = stage
+                        .clone()
+                        .map(|k| (nominal[k].position - t.predicted(k + 1)).norm() - apart)
+                        .fold(f64::INFINITY, f64::min)
+                        .max(0.0);
+                    // √(2 b_j · g/2): its half of the gap.
+                    cap = cap.min((t.braking_mps2 * gap).sqrt());
+                }
                 end += steps;
                 let reachable =
                     state.speed - self.robot.accel_max_mps2 * self.robot.dt_s * end as f64;
-                (2.0 * b * d).sqrt().max(reachable).min(top)
+                cap.max(reachable).min(top)
             })
             .collect()
     }
@@ -558,7 +585,7 @@ mod tests {
             .collect();
         let paper = MpcController::new(MpcConfig::default(), robot.clone()).unwrap();
         assert!(paper
-            .speed_caps(&world, &state, &nominal)
+            .speed_caps(&world, &state, &nominal, &[])
             .iter()
             .all(|&v| v == robot.speed_max_mps));
         let b = 2.0;
@@ -567,7 +594,7 @@ mod tests {
             ..MpcConfig::default()
         };
         let mpc = MpcController::new(cfg.clone(), robot.clone()).unwrap();
-        let caps = mpc.speed_caps(&world, &state, &nominal);
+        let caps = mpc.speed_caps(&world, &state, &nominal, &[]);
         let clearance = robot.radius_m + cfg.safety_margin_m;
         let mut end = 0;
         for (k, &steps) in cfg.stage_steps.iter().enumerate() {
@@ -583,6 +610,53 @@ mod tests {
         }
         // The bound tightens towards the block, never below what braking reaches.
         assert!(caps.windows(2).all(|w| w[1] <= w[0]));
+        assert!(caps[4] < robot.speed_max_mps);
+    }
+
+    #[test]
+    fn towards_a_teammate_it_brakes_for_the_speed_is_one_it_stops_from_in_half_the_gap() {
+        let robot = RobotConfig::default();
+        let cfg = MpcConfig::default();
+        let world = World::new(&WorldConfig::default(), vec![]);
+        let mpc = MpcController::new(cfg.clone(), robot.clone()).unwrap();
+        // At top speed along x towards a teammate standing 3 m ahead.
+        let state = RobotState {
+            speed: robot.speed_max_mps,
+            ..RobotState::at_rest(Vec2::new(0.0, 0.0), 0.0)
+        };
+        let nominal: Vec<RobotState> = (1..=15)
+            .map(|i| RobotState {
+                position: Vec2::new(0.2 * i as f64, 0.0),
+                ..state
+            })
+            .collect();
+        let ahead = [Vec2::new(3.0, 0.0)];
+        let teammate = |braking_mps2| Teammate {
+            position: ahead[0],
+            plan: &ahead,
+            radius_m: robot.radius_m,
+            braking_mps2,
+        };
+        let trusted = mpc.speed_caps(&world, &state, &nominal, &[teammate(0.0)]);
+        assert!(trusted.iter().all(|&v| v == robot.speed_max_mps));
+        let b = robot.accel_max_mps2;
+        let caps = mpc.speed_caps(&world, &state, &nominal, &[teammate(b)]);
+        let apart = 2.0 * robot.radius_m + cfg.teammate_margin_m;
+        let mut end = 0;
+        for (k, &steps) in cfg.stage_steps.iter().enumerate() {
+            end += steps;
+            let gap = ((3.0 - 0.2 * end as f64).abs() - apart).max(0.0);
+            let floor = robot.speed_max_mps - robot.accel_max_mps2 * robot.dt_s * end as f64;
+            let want = (2.0 * b * gap / 2.0)
+                .sqrt()
+                .max(floor)
+                .min(robot.speed_max_mps);
+            assert!(
+                (caps[k] - want).abs() < 1e-9,
+                "stage {k}: {} vs {want}",
+                caps[k]
+            );
+        }
         assert!(caps[4] < robot.speed_max_mps);
     }
 
