@@ -138,11 +138,20 @@ pub fn write_report(
             report::team_table_markdown(manifest, records, flat, &provenance)
         };
         write_atomic(&dir.join(TABLE), table.as_bytes())?;
-        written.extend(if report::is_channel_sweep(manifest) {
-            plots::channel_figures(&plots_dir, manifest, records)?
-        } else {
-            plots::sweep_figures(&plots_dir, &flat_manifest, &flat_records, &flat_summaries)?
-        });
+        // A channel sweep's chart replaces the per-row charts, except the
+        // coverage curves of a family of buildings.
+        let channel = report::is_channel_sweep(manifest);
+        if channel {
+            written.extend(plots::channel_figures(&plots_dir, manifest, records)?);
+        }
+        if family || !channel {
+            written.extend(plots::sweep_figures(
+                &plots_dir,
+                &flat_manifest,
+                &flat_records,
+                &flat_summaries,
+            )?);
+        }
         written.extend(if family {
             draw_family_episodes(&plots_dir, manifest, &own)?
         } else {

@@ -28,12 +28,12 @@ pub struct ControlStats {
     pub qp_solves: usize,
     /// Interior-point iterations over all quadratic programs.
     pub solver_iterations: usize,
-    /// Wall time spent solving, s.
+    /// CPU time spent solving (`crate::clock`), s.
     pub solve_time_s: f64,
 }
 
 impl ControlStats {
-    /// Mean wall time of one solve, s (0 without solves).
+    /// Mean CPU time of one solve, s (0 without solves).
     pub fn mean_solve_s(&self) -> f64 {
         if self.solves == 0 {
             0.0

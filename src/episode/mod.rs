@@ -578,7 +578,7 @@ impl<'s> Episode<'s> {
     }
 
     /// The record of a finished (or abandoned) episode; `runtimes_s` holds
-    /// the wall time of every recommender call of every robot.
+    /// the CPU time of every recommender call of every robot.
     pub fn record(
         &self,
         planner: &str,

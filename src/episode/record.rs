@@ -50,10 +50,10 @@ pub struct EpisodeRecord {
     /// Simulated time when the episode ended, s.
     pub sim_time_s: f64,
     pub policy_steps: usize,
-    /// Wall time of one recommender call, mean and max, s.
+    /// CPU time of one recommender call (`crate::clock`), mean and max, s.
     pub runtime_mean_s: f64,
     pub runtime_max_s: f64,
-    /// Mean wall time of one controller solve, s (0 for non-optimising controllers).
+    /// Mean CPU time of one controller solve, s (0 for non-optimising controllers).
     pub mpc_mean_s: f64,
     /// Mean interior-point iterations per controller QP (0 for non-optimising controllers).
     pub mpc_iterations_mean: f64,

@@ -177,7 +177,7 @@ impl Episode<'_> {
 /// every robot that takes part plans with the messages of the round before
 /// and sends a new one. Then every recommender is asked for its reference
 /// in team order, each seeing what the robots before it decided (under the
-/// radio: what reached it). Returns the intents and the wall time each
+/// radio: what reached it). Returns the intents and the CPU time each
 /// robot's recommender spent, s.
 pub fn decide(
     episode: &mut Episode<'_>,

@@ -69,7 +69,7 @@ pub(super) struct ChannelChart {
 impl ChannelChart {
     /// The chart of `manifest`'s team rows (one team size: the largest).
     pub(super) fn new(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Self {
-        let t_max = manifest.scenario.experiment.episode.t_max_s;
+        let t_max = crate::report::time_limit_s(manifest, records);
         let robots = manifest.robots.iter().copied().max().unwrap_or(1);
         let point = |row: &str| {
             let times: Vec<f64> = records

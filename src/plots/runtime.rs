@@ -143,7 +143,7 @@ impl Chart for RuntimeChart<'_> {
             .x_label_formatter(&time_tick)
             .label_style(("sans-serif", LABEL_PX))
             .light_line_style(BLACK.mix(LIGHT_MESH))
-            .x_desc("wall time of one recommender call (log scale)")
+            .x_desc("time of one recommender call (log scale)")
             .axis_desc_style(("sans-serif", LABEL_PX))
             .draw()?;
         for (j, (row, runtime)) in rows.iter().zip(&self.runtimes).enumerate() {

@@ -46,17 +46,7 @@ impl SweepData<'_> {
     /// times. On maps whose timeout grows with their area, the longest
     /// episode's end.
     pub fn t_max_s(&self) -> f64 {
-        let longest = self
-            .records
-            .iter()
-            .map(|r| r.sim_time_s)
-            .fold(0.0, f64::max);
-        self.manifest
-            .scenario
-            .experiment
-            .episode
-            .t_max_s
-            .max(longest)
+        crate::report::time_limit_s(self.manifest, self.records)
     }
 
     fn summary(&self, row: &str, obstacles: usize) -> Option<&Summary> {

@@ -48,12 +48,22 @@ pub(super) fn channel_tables(
     if !is_channel_sweep(manifest) {
         return;
     }
-    let t_max = manifest.scenario.experiment.episode.t_max_s;
+    let t_max = crate::report::time_limit_s(manifest, records);
     let value = move |r: &EpisodeRecord| Some(completion_or_t_max(r, t_max));
-    let counts = &manifest.obstacle_counts;
+    // A family of buildings has no obstacle counts to split the gains by.
+    let counts: &[usize] = if super::is_family_sweep(manifest) {
+        &[]
+    } else {
+        &manifest.obstacle_counts
+    };
     let has = |p: &str| manifest.planners.iter().any(|q| q == p);
+    let limit = if super::is_family_sweep(manifest) {
+        format!("the family's longest episode, {t_max:.0} s")
+    } else {
+        "t_max".to_string()
+    };
     let _ = writeln!(t, "\n## The channel\n");
-    let _ = writeln!(t, "Rows `planner@channel` run under the radio (docs/teams.md, \"The channel\"): each robot keeps its own belief and hears a teammate only over a link that stands (within `range_m`, not cut by a wall under `line_of_sight`), each beacon lost with probability `loss` and arriving `latency_periods` decision periods late; `radio` alone is the ideal radio, where everything arrives at once. Restricted completion: simulated seconds to the coverage goal, a failed episode counting at t_max (mean). *Cost of the channel*: the row's restricted completion minus its planner's under the perfect channel, s, paired on the same maps (mean ± 95 % CI, pairs; positive: the channel costs time). *Coordination gain*: independent MCTS's restricted completion under the same channel minus the row's, s, paired, per obstacle count and all (positive: coordinating is sooner). Coverage: the share of the free cells the team had seen at the end, and the share each robot knew of (its own and what it heard), means. Closest: the smallest distance between two robots' discs in any episode, m.\n");
+    let _ = writeln!(t, "Rows `planner@channel` run under the radio (docs/teams.md, \"The channel\"): each robot keeps its own belief and hears a teammate only over a link that stands (within `range_m`, not cut by a wall under `line_of_sight`), each beacon lost with probability `loss` and arriving `latency_periods` decision periods late; `radio` alone is the ideal radio, where everything arrives at once. Restricted completion: simulated seconds to the coverage goal, a failed episode counting at {limit} (mean). *Cost of the channel*: the row's restricted completion minus its planner's under the perfect channel, s, paired on the same maps (mean ± 95 % CI, pairs; positive: the channel costs time). *Coordination gain*: independent MCTS's restricted completion under the same channel minus the row's, s, paired, per obstacle count (random maps) and all (positive: coordinating is sooner). Coverage: the share of the free cells the team had seen at the end, and the share each robot knew of (its own and what it heard), means. Closest: the smallest distance between two robots' discs in any episode, m.\n");
     let per_count: String = counts.iter().map(|n| format!(" gain n={n} |")).collect();
     let _ = writeln!(
         t,

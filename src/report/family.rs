@@ -127,11 +127,12 @@ pub fn family_table_markdown(
          with the median in parentheses; an episode that timed out first is censored at its timeout, one that collided counts as never covering more; \
          where fewer than half the episodes reached the level, the share that did. \
          Distance to 99 %: the team's total and per robot, m, Kaplan–Meier median (censored at the distance driven). \
-         Reward: the sum of normalised step rewards, mean ± std. Planning: wall time of one recommender call of one robot, mean.\n",
+         Reward: the sum of normalised step rewards, mean ± std. Planning: time of one recommender call of one robot, mean: the calling thread's CPU time (wall time in rows made before commit 5efa88c).\n",
         s.experiment.team.start_rule.name(),
         family
     );
     family_table(&mut t, manifest, records);
+    super::comms::channel_tables(&mut t, manifest, records, &[]);
     let _ = writeln!(
         t,
         "\n`plots/coverage.png`: the share covered against time, per row, its mean and the 10–90 % band over the maps, one panel per team size."

@@ -6,6 +6,16 @@ use serde::Serialize;
 
 use super::stats::{km_median, restricted_mean, TimeToEvent};
 use crate::episode::EpisodeRecord;
+use crate::sweep::SweepManifest;
+
+/// The time a failed episode counts at in restricted times, s: the
+/// scenario's t_max, or, on maps whose timeout grows with the area to
+/// cover (a family of buildings), the longest episode's end, so that every
+/// row is measured over one interval.
+pub fn time_limit_s(manifest: &SweepManifest, records: &[EpisodeRecord]) -> f64 {
+    let longest = records.iter().map(|r| r.sim_time_s).fold(0.0, f64::max);
+    manifest.scenario.experiment.episode.t_max_s.max(longest)
+}
 
 /// The restricted completion time of an episode, s: its time to the
 /// coverage goal, or `t_max_s` when it failed (collision or timeout).

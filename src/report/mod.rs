@@ -33,7 +33,7 @@ pub use comms::is_channel_sweep;
 pub use family::{family_horizon_s, family_table_markdown, is_family_sweep};
 use measures::level_cell;
 pub use measures::{
-    completion_or_t_max, coverage_event, distances, level_time, Distances, LevelTime,
+    completion_or_t_max, coverage_event, distances, level_time, time_limit_s, Distances, LevelTime,
 };
 pub use stats::{
     kaplan_meier, km_median, mean_std_ci, quantile, restricted_mean, wilson_interval, TimeToEvent,
@@ -154,7 +154,7 @@ fn rows_of<'r>(
 }
 
 pub fn summarize(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<Summary> {
-    let t_max = manifest.scenario.experiment.episode.t_max_s;
+    let t_max = time_limit_s(manifest, records);
     let mut out = Vec::new();
     for p in &manifest.planners {
         for (&k, &n) in manifest
@@ -232,7 +232,7 @@ fn calls_of(r: &EpisodeRecord) -> usize {
     r.policy_steps * r.robots
 }
 
-/// Mean wall time of one recommender call over every call of `rows` (one
+/// Mean time of one recommender call over every call of `rows` (one
 /// per robot and policy step), s (0 without calls).
 fn mean_call_runtime_s(rows: &[&EpisodeRecord]) -> f64 {
     let calls: usize = rows.iter().map(|r| calls_of(r)).sum();
@@ -352,7 +352,7 @@ const COLUMN_GROUPS: [ColumnGroup; 4] = [
 ];
 
 /// What the columns of the main table mean, for the line under its title.
-const MAIN_TABLE_LEGEND: &str = "Reward: sum of normalised step rewards, mean ± std. Failure: collision or no coverage goal by t_max. Completion: simulated seconds to the coverage goal, the paper's rule: mean over the successful episodes only. Restricted completion: the same time with every failed episode counted at t_max, a mean that a planner cannot improve by failing (the paper gives none). Runtime: wall time of one recommender call (MPC excluded), mean.";
+const MAIN_TABLE_LEGEND: &str = "Reward: sum of normalised step rewards, mean ± std. Failure: collision or no coverage goal by t_max. Completion: simulated seconds to the coverage goal, the paper's rule: mean over the successful episodes only. Restricted completion: the same time with every failed episode counted at t_max, a mean that a planner cannot improve by failing (the paper gives none). Runtime: time of one recommender call (MPC excluded), mean: the calling thread's CPU time (wall time in rows made before commit 5efa88c).";
 
 /// The summary of planner `p` at obstacle count `n`.
 fn summary_of<'s>(summaries: &'s [Summary], p: &str, n: usize) -> Option<&'s Summary> {
@@ -511,7 +511,7 @@ fn paired_differences_to_baseline(
     else {
         return;
     };
-    let t_max = manifest.scenario.experiment.episode.t_max_s;
+    let t_max = time_limit_s(manifest, records);
     let counts = &manifest.obstacle_counts;
     type Value = Box<dyn Fn(&EpisodeRecord) -> Option<f64>>;
     let tables: [(String, usize, Value); 2] = [
@@ -576,12 +576,12 @@ fn coverage_times(t: &mut String, manifest: &SweepManifest, summaries: &[Summary
 }
 
 /// What a row buys with its compute: its quality over all its episodes
-/// (every obstacle count) against the wall time of its recommender calls.
+/// (every obstacle count) against the time of its recommender calls.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ComputePoint {
     pub planner: String,
     pub episodes: usize,
-    /// Mean wall time of one recommender call, over all calls, s.
+    /// Mean time of one recommender call, over all calls, s.
     pub runtime_mean_s: f64,
     pub reward_mean: f64,
     /// 95 % half-width of the mean reward (normal approximation).
@@ -598,7 +598,7 @@ pub struct ComputePoint {
 
 /// One [`ComputePoint`] per row of the sweep that has episodes, in table order.
 pub fn compute_points(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Vec<ComputePoint> {
-    let t_max = manifest.scenario.experiment.episode.t_max_s;
+    let t_max = time_limit_s(manifest, records);
     manifest
         .planners
         .iter()
@@ -629,7 +629,7 @@ pub fn compute_points(manifest: &SweepManifest, records: &[EpisodeRecord]) -> Ve
 }
 
 fn against_compute(t: &mut String, manifest: &SweepManifest, records: &[EpisodeRecord]) {
-    let _ = writeln!(t, "\nReward and restricted completion time against compute, every obstacle count pooled (runtime: mean wall time of one recommender call; reward and completion ± 95 % CI; failure [95 % Wilson interval]; `plots/compute.png`):\n");
+    let _ = writeln!(t, "\nReward and restricted completion time against compute, every obstacle count pooled (runtime: mean time of one recommender call, the calling thread's CPU time (wall time in rows made before commit 5efa88c); reward and completion ± 95 % CI; failure [95 % Wilson interval]; `plots/compute.png`):\n");
     let _ = writeln!(
         t,
         "| method | episodes | runtime per call s | reward | restricted completion s | failure % |"

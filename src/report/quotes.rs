@@ -89,7 +89,7 @@ impl Folder {
     }
 
     fn t_max_s(&self) -> f64 {
-        self.manifest.scenario.experiment.episode.t_max_s
+        super::time_limit_s(&self.manifest, &self.records)
     }
 
     /// The folder as swept: its team rows, or its rows.

@@ -71,7 +71,7 @@ pub fn team_table_markdown(
         "# Teams of robots: {} maps per obstacle count, teams of {:?}\n",
         manifest.maps, manifest.robots
     );
-    let _ = writeln!(t, "Row `planner ×k`: a team of k robots, each with its own recommender and MPC, sharing one belief (docs/teams.md). Reward: the team's, the sum of normalised step rewards of the union of the robots' views (each step's information clipped as a single robot's), mean ± std. Failure: a collision (with an obstacle, a wall or a teammate) or no coverage goal by t_max. Completion: simulated seconds until the team reaches the coverage goal, mean over the successful episodes (the paper's rule). Restricted completion: the same with every failed episode counted at t_max. Runtime: wall time of one recommender call of one robot, mean.\n");
+    let _ = writeln!(t, "Row `planner ×k`: a team of k robots, each with its own recommender and MPC, sharing one belief (docs/teams.md). Reward: the team's, the sum of normalised step rewards of the union of the robots' views (each step's information clipped as a single robot's), mean ± std. Failure: a collision (with an obstacle, a wall or a teammate) or no coverage goal by t_max. Completion: simulated seconds until the team reaches the coverage goal, mean over the successful episodes (the paper's rule). Restricted completion: the same with every failed episode counted at t_max. Runtime: time of one recommender call of one robot, mean: the calling thread's CPU time (wall time in rows made before commit 5efa88c).\n");
     main_table(&mut t, flat_manifest, flat_summaries);
     team_speedups(&mut t, manifest, records);
     coordination_gains(&mut t, manifest, records);

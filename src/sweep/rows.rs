@@ -192,7 +192,7 @@ pub(super) fn repair_cut_row(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The fields that differ between two rows of one episode, wall-time
+/// The fields that differ between two rows of one episode, runtime
 /// columns aside (and columns the stored row predates), compared as
 /// written in `episodes.csv`.
 pub fn differing_fields(
