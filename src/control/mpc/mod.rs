@@ -567,22 +567,29 @@ mod tests {
         assert_eq!(mpc.relevant_shapes(&world, &at(0.0, 0.0)).len(), 4);
     }
 
+    /// A robot at the origin at top speed along x, and a nominal path on
+    /// at 0.2 m a step over the 15 steps of the horizon.
+    fn at_top_speed_along_x(robot: &RobotConfig) -> (RobotState, Vec<RobotState>) {
+        let state = RobotState {
+            speed: robot.speed_max_mps,
+            ..RobotState::at_rest(Vec2::new(0.0, 0.0), 0.0)
+        };
+        let nominal = (1..=15)
+            .map(|i| RobotState {
+                position: Vec2::new(0.2 * i as f64, 0.0),
+                ..state
+            })
+            .collect();
+        (state, nominal)
+    }
+
     #[test]
     fn near_obstacles_the_speed_is_one_the_robot_can_stop_from() {
         let robot = RobotConfig::default();
         let block = ConvexPolygon::rectangle(Vec2::new(3.0, 0.0), 1.0, 4.0, 0.0);
         let world = World::new(&WorldConfig::default(), vec![block]);
         // At top speed towards the block's face at x = 2.5, along the x axis.
-        let state = RobotState {
-            speed: robot.speed_max_mps,
-            ..RobotState::at_rest(Vec2::new(0.0, 0.0), 0.0)
-        };
-        let nominal: Vec<RobotState> = (1..=15)
-            .map(|i| RobotState {
-                position: Vec2::new(0.2 * i as f64, 0.0),
-                ..state
-            })
-            .collect();
+        let (state, nominal) = at_top_speed_along_x(&robot);
         let paper = MpcController::new(MpcConfig::default(), robot.clone()).unwrap();
         assert!(paper
             .speed_caps(&world, &state, &nominal, &[])
@@ -620,16 +627,7 @@ mod tests {
         let world = World::new(&WorldConfig::default(), vec![]);
         let mpc = MpcController::new(cfg.clone(), robot.clone()).unwrap();
         // At top speed along x towards a teammate standing 3 m ahead.
-        let state = RobotState {
-            speed: robot.speed_max_mps,
-            ..RobotState::at_rest(Vec2::new(0.0, 0.0), 0.0)
-        };
-        let nominal: Vec<RobotState> = (1..=15)
-            .map(|i| RobotState {
-                position: Vec2::new(0.2 * i as f64, 0.0),
-                ..state
-            })
-            .collect();
+        let (state, nominal) = at_top_speed_along_x(&robot);
         let ahead = [Vec2::new(3.0, 0.0)];
         let teammate = |braking_mps2| Teammate {
             position: ahead[0],
