@@ -238,9 +238,10 @@ impl MpcController {
     /// one from which the robot can stop within its nominal clearance d
     /// (the least over the stage's steps, less the robot radius and the
     /// safety margin), √(2 b d); towards each teammate with a braking
-    /// deceleration b_j > 0 ([`Teammate::braking_mps2`]), one from which it
-    /// stops within half their predicted gap g (the least over the stage's
-    /// steps, less both radii and the teammate margin), √(b_j g); never
+    /// deceleration b_j > 0 ([`Teammate::braking_mps2`]) that it closes in
+    /// on, one from which it stops within half their predicted gap g (the
+    /// least over the stage's steps, less both radii and the teammate
+    /// margin, when less than the gap now), √(b_j g); never
     /// below what braking from the current speed at full deceleration can
     /// reach by the stage's end (the QP stays feasible), nor above the top
     /// speed. Without either, the top speed.
@@ -279,10 +280,13 @@ impl MpcController {
                     let gap = stage
                         .clone()
                         .map(|k| (nominal[k].position - t.predicted(k + 1)).norm() - apart)
-                        .fold(f64::INFINITY, f64::min)
-                        .max(0.0);
-                    // √(2 b_j · g/2): its half of the gap.
-                    cap = cap.min((t.braking_mps2 * gap).sqrt());
+                        .fold(f64::INFINITY, f64::min);
+                    // Only while closing in: robots passing side by side
+                    // or parting keep their speed.
+                    if gap < (state.position - t.position).norm() - apart {
+                        // √(2 b_j · g/2): its half of the gap.
+                        cap = cap.min((t.braking_mps2 * gap.max(0.0)).sqrt());
+                    }
                 }
                 end += steps;
                 let reachable =
@@ -621,7 +625,7 @@ mod tests {
     }
 
     #[test]
-    fn towards_a_teammate_it_brakes_for_the_speed_is_one_it_stops_from_in_half_the_gap() {
+    fn closing_in_on_a_teammate_it_brakes_for_the_speed_is_one_it_stops_from_in_half_the_gap() {
         let robot = RobotConfig::default();
         let cfg = MpcConfig::default();
         let world = World::new(&WorldConfig::default(), vec![]);
@@ -656,6 +660,15 @@ mod tests {
             );
         }
         assert!(caps[4] < robot.speed_max_mps);
+        // One just behind, which it drives away from, does not slow it.
+        let behind = [Vec2::new(-1.5, 0.0)];
+        let parting = Teammate {
+            plan: &behind,
+            position: behind[0],
+            ..teammate(b)
+        };
+        let caps = mpc.speed_caps(&world, &state, &nominal, &[parting]);
+        assert!(caps.iter().all(|&v| v == robot.speed_max_mps));
     }
 
     #[test]
