@@ -75,6 +75,16 @@ pub struct MpcConfig {
     /// shapes, the half-planes linearised at top speed let a robot into
     /// corners it cannot leave in time.
     pub braking_deceleration_mps2: f64,
+    /// Deceleration the speed bound assumes towards teammates, m/s²; 0: off
+    /// (the paper's formulation, with one robot). With b > 0 each stage's
+    /// speed is at most √(b g) towards a teammate it closes in on, g their
+    /// predicted gap less both radii and `teammate_margin_m`: a speed from
+    /// which it stops within half the gap, the other half being the
+    /// teammate's. Not in the paper: two controllers that each trust the
+    /// other's last plan can swerve to the same side, and robots that
+    /// keep the bound stop short of each other whatever they planned. Under
+    /// a radio, `team.comms.brake_for_sensed` applies it at full braking.
+    pub teammate_braking_deceleration_mps2: f64,
     /// Added to the robot radius in the collision constraints, m. Not in the
     /// paper: it absorbs the linearisation error of one step, so that a
     /// plan that grazes an obstacle never becomes contact.
@@ -130,6 +140,7 @@ impl Default for MpcConfig {
             constraint_reach_margin_m: 1.0,
             drop_shadowed_shapes: false,
             braking_deceleration_mps2: 0.0,
+            teammate_braking_deceleration_mps2: 0.0,
             safety_margin_m: 0.05,
             teammate_margin_m: 0.2,
             teammate_row_weight: 0.1,
@@ -189,6 +200,11 @@ impl MpcConfig {
             (
                 "mpc.braking_deceleration_mps2",
                 self.braking_deceleration_mps2,
+                NonNegative,
+            ),
+            (
+                "mpc.teammate_braking_deceleration_mps2",
+                self.teammate_braking_deceleration_mps2,
                 NonNegative,
             ),
             ("mpc.teammate_margin_m", self.teammate_margin_m, NonNegative),

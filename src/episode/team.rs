@@ -102,8 +102,10 @@ impl Episode<'_> {
     /// does, each along its latest plan, shared over a short-range link of
     /// their own (`sensed_teammates = "plan"`), or on at its speed and
     /// heading, as a tracker would predict it (`"constant_velocity"`):
-    /// `plans` holds the one or the other; with `brake_for_sensed`, the
-    /// controller keeps able to stop short of each within half the gap.
+    /// `plans` holds the one or the other. The controller keeps able to
+    /// stop short of each within half the gap at
+    /// `mpc.teammate_braking_deceleration_mps2`, or at full braking under
+    /// the radio with `brake_for_sensed`.
     pub(super) fn controller_teammates<'p>(
         &self,
         robot: usize,
@@ -112,12 +114,13 @@ impl Episode<'_> {
         let radius_m = self.config.robot.radius_m;
         let here = self.robots[robot].state.position;
         let comms = &self.config.team.comms;
+        let planned = self.config.mpc.teammate_braking_deceleration_mps2;
         let (sensing, braking_mps2) = match &self.radio {
             Some(_) if comms.brake_for_sensed => {
                 (comms.sensing_range_m, self.config.robot.accel_max_mps2)
             }
-            Some(_) => (comms.sensing_range_m, 0.0),
-            None => (f64::INFINITY, 0.0),
+            Some(_) => (comms.sensing_range_m, planned),
+            None => (f64::INFINITY, planned),
         };
         (0..self.robots.len())
             .filter(|&j| j != robot)

@@ -301,6 +301,53 @@ fn the_braking_bound_keeps_a_learned_team_off_the_depots_shelves() {
     }
 }
 
+/// Closing in on a teammate, the buildings' MPC keeps a speed it can stop
+/// from in half the gap (`mpc.teammate_braking_deceleration_mps2`): on the
+/// first floor plan, two of a learned team of three drove into each other
+/// without it.
+#[cfg(feature = "learned")]
+#[test]
+fn braking_for_teammates_keeps_a_learned_team_apart_in_a_floor_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/floorplans.toml");
+    let text = std::fs::read_to_string(shipped).unwrap();
+    let without: String = text
+        .lines()
+        .filter(|l| !l.starts_with("teammate_braking_deceleration_mps2"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(without, text, "the scenario brakes for teammates");
+    let variant = dir.path().join("no-teammate-braking.toml");
+    std::fs::write(&variant, without).unwrap();
+    let run = |scenario: &str| {
+        let out = ok(&[
+            "episode",
+            "--scenario",
+            scenario,
+            "--map",
+            "0",
+            "--planner",
+            "learned",
+            "--robots",
+            "3",
+            "--json",
+        ]);
+        let record: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let apart = record["min_robot_clearance_m"].as_f64().unwrap();
+        (record["failure"].as_str().unwrap().to_string(), apart)
+    };
+    let (failure, apart) = run(variant.to_str().unwrap());
+    assert_eq!(
+        failure, "collision",
+        "the case no longer drives them together"
+    );
+    assert!(apart < 0.0);
+    let (failure, apart) = run("scenarios/floorplans.toml");
+    assert_ne!(failure, "collision");
+    assert!(apart > 0.0, "robots came within {apart} m");
+}
+
 /// A floor plan written as a ROS map and read back is the same building:
 /// the same obstacle grid and the same cells to cover.
 #[test]
