@@ -12,6 +12,20 @@ pub(crate) fn wtln<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> O
         .expect("binary runs")
 }
 
+/// `wtln episode ARGS --json`: how the episode failed ("none" if it did
+/// not) and the closest two robots came, m.
+pub(crate) fn team_episode_outcome(args: &[&str]) -> (String, f64) {
+    let args: Vec<&str> = ["episode"]
+        .iter()
+        .chain(args)
+        .chain(&["--json"])
+        .copied()
+        .collect();
+    let record: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+    let apart = record["min_robot_clearance_m"].as_f64().unwrap();
+    (record["failure"].as_str().unwrap().to_string(), apart)
+}
+
 /// Its stdout, asserting success.
 pub(crate) fn ok<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
     let out = wtln(args);

@@ -182,8 +182,7 @@ fn robots_sent_at_each_other_on_stale_decisions_stop_short_of_each_other() {
     // them apart.
     let run = |channel: &str| {
         let planner = format!("dec_mcts@range_m=5:latency_periods=2{channel}");
-        let out = ok(&[
-            "episode",
+        crate::cli::team_episode_outcome(&[
             "--planner",
             &planner,
             "--robots",
@@ -192,11 +191,7 @@ fn robots_sent_at_each_other_on_stale_decisions_stop_short_of_each_other() {
             "3",
             "--map",
             "20",
-            "--json",
-        ]);
-        let record: serde_json::Value = serde_json::from_str(&out).unwrap();
-        let clearance = record["min_robot_clearance_m"].as_f64().unwrap();
-        (record["failure"].as_str().unwrap().to_string(), clearance)
+        ])
     };
     let (failure, clearance) = run(":brake_for_sensed=false");
     assert_eq!(

@@ -321,8 +321,7 @@ fn braking_for_teammates_keeps_a_learned_team_apart_in_a_floor_plan() {
     let variant = dir.path().join("no-teammate-braking.toml");
     std::fs::write(&variant, without).unwrap();
     let run = |scenario: &str| {
-        let out = ok(&[
-            "episode",
+        super::cli::team_episode_outcome(&[
             "--scenario",
             scenario,
             "--map",
@@ -331,11 +330,7 @@ fn braking_for_teammates_keeps_a_learned_team_apart_in_a_floor_plan() {
             "learned",
             "--robots",
             "3",
-            "--json",
-        ]);
-        let record: serde_json::Value = serde_json::from_str(&out).unwrap();
-        let apart = record["min_robot_clearance_m"].as_f64().unwrap();
-        (record["failure"].as_str().unwrap().to_string(), apart)
+        ])
     };
     let (failure, apart) = run(variant.to_str().unwrap());
     assert_eq!(
