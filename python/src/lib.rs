@@ -24,7 +24,7 @@ use wtln::env::{
     ActionForm, Actions, BatchEnv, BatchOptions, ExpertFactory, ObservationBuffers, StepResult,
 };
 use wtln::maps::MapSource;
-use wtln::observation::{ActionGrid, MapFrame, MapLayout};
+use wtln::observation::{ActionGrid, MapExtras, MapFrame, MapLayout};
 use wtln::planners::PlannerFiles;
 
 /// Runs `f`, turning an error into a `ValueError` and a panic into a `RuntimeError`.
@@ -171,6 +171,8 @@ impl VecCore {
             layout: MapLayout {
                 frame,
                 obstacle_channel: obstacle_map,
+                // The coarse scale and frontier's path are the Rust trainer's for now.
+                extras: MapExtras::default(),
             },
             planner_name,
             record_frames,

@@ -12,8 +12,8 @@ use crate::control::{ControlStats, Controller, MpcController, Teammate};
 use crate::env::{ExplorationEnv, MapPool};
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
-use crate::observation::{ActionGrid, PolicyObservation};
-use crate::recommender::ViewpointRecommender;
+use crate::observation::{ActionGrid, MapExtras, PolicyObservation};
+use crate::recommender::{PolicyObserver, ViewpointRecommender};
 use crate::robot::{Input, RobotState};
 use crate::world::{Scene, World};
 
@@ -82,6 +82,8 @@ pub struct EpisodeEnd {
 /// from the pool, starting a new episode as soon as one ends.
 pub struct TrainEnv {
     env: ExplorationEnv,
+    /// Builds the network's observations.
+    observer: PolicyObserver,
     rng: ChaCha8Rng,
 }
 
@@ -95,20 +97,25 @@ pub struct EnvStep {
 }
 
 impl TrainEnv {
+    /// An environment whose observations `observer` builds.
     pub fn new(
         config: Arc<ExperimentConfig>,
         scene: Arc<Scene>,
+        mut observer: PolicyObserver,
         rng: ChaCha8Rng,
     ) -> anyhow::Result<Self> {
+        observer.reset(&scene.world)?;
         Ok(Self {
             env: ExplorationEnv::new(config, scene, false)?,
+            observer,
             rng,
         })
     }
 
-    /// The policy input now (with the feasibility of `action_grid`'s points).
-    pub fn observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
-        self.env.observation(action_grid)
+    /// The policy input now.
+    pub fn observation(&mut self) -> anyhow::Result<PolicyObservation> {
+        let observer = &mut self.observer;
+        self.env.with_context(|ctx| observer.observe(ctx))
     }
 
     /// Moves towards robot position + `delta` (m, world frame) for one
@@ -127,6 +134,7 @@ impl TrainEnv {
         });
         if ended.is_some() {
             let scene = pool.draw(allowed, &mut self.rng)?;
+            self.observer.reset(&scene.world)?;
             self.env.restart(scene);
         }
         Ok(EnvStep {
@@ -218,6 +226,8 @@ pub struct Labelling {
     pub alternatives: bool,
     /// The action grid of the policy the observations are for.
     pub action_grid: Option<ActionGrid>,
+    /// The channels beyond the paper's maps that its network sees.
+    pub extras: MapExtras,
 }
 
 impl Labelling {
@@ -253,14 +263,15 @@ pub fn demonstrate(
     let mut controller = PlanEndRecorder::new(config)?;
     controller.reset(&scene.world, scene.start());
     expert.reset(&scene.world, planner_seed(scene, expert.family()))?;
+    let mut observer = PolicyObserver::new(labelling.extras, labelling.action_grid);
+    observer.reset(&scene.world)?;
     let mut episode = Episode::new(scene, config, false);
     let mut demo = Demonstration::default();
     let half_extent = config.episode.action_half_extent_m;
     while episode.status() == Status::Running {
         let ctx = episode.context();
         let position = ctx.state.position;
-        demo.observations
-            .push(ctx.policy_observation(labelling.action_grid.as_ref()));
+        demo.observations.push(observer.observe(&ctx)?);
         let reference = expert
             .recommend(&ctx)
             .with_context(|| format!("expert `{}` on {}", expert.name(), scene.label))?;

@@ -16,7 +16,7 @@ use crate::config::{
 };
 use crate::geometry::Vec2;
 use crate::observation::PolicyObservation;
-use crate::recommender::{names, PlanningContext, ViewpointRecommender};
+use crate::recommender::{names, PlanningContext, PolicyObserver, ViewpointRecommender};
 use crate::world::World;
 
 /// `planners/learned.toml`.
@@ -107,6 +107,8 @@ pub struct LearnedRecommender {
     /// The file the policy came from, named in every error.
     path: PathBuf,
     shape: ObservationShape,
+    /// Builds the observations `shape` asks for, through an episode.
+    observer: PolicyObserver,
     action_half_extent_m: f64,
 }
 
@@ -193,6 +195,7 @@ impl LearnedRecommender {
             backend,
             path: path.to_path_buf(),
             shape,
+            observer: PolicyObserver::new(shape.extras, shape.action_grid),
             action_half_extent_m,
         };
         let Backend::Script(script) = &mut policy.backend else {
@@ -209,6 +212,7 @@ impl LearnedRecommender {
             // A module of the five-input contract: it sees no mask.
             script.takes_feasibility = false;
             policy.shape.action_grid = None;
+            policy.observer = PolicyObserver::new(policy.shape.extras, None);
             script
                 .probe(policy.shape, &policy.path)
                 .map_err(|without| {
@@ -433,13 +437,14 @@ impl ViewpointRecommender for LearnedRecommender {
 
     /// In any world: its maps are a window of the paper's size around the
     /// robot where the world is larger ([`crate::observation::PolicyObservation::new`]).
-    fn reset(&mut self, _world: &World, _seed: u64) -> anyhow::Result<()> {
+    fn reset(&mut self, world: &World, _seed: u64) -> anyhow::Result<()> {
+        self.observer.reset(world)?;
         self.reset_state()
     }
 
     /// The robot position plus the heads' mode (deterministic at evaluation).
     fn recommend(&mut self, ctx: &PlanningContext<'_>) -> anyhow::Result<Vec2> {
-        let observation = ctx.policy_observation(self.shape.action_grid.as_ref());
+        let observation = self.observer.observe(ctx)?;
         Ok(ctx.state.position + self.action(&observation)?)
     }
 }

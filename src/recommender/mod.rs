@@ -5,12 +5,14 @@ pub mod dec_mcts;
 pub mod frontier;
 pub mod greedy;
 pub mod mcts;
+mod observer;
 mod random;
 
 pub use dec_mcts::{DecMctsConfig, DecMctsRecommender};
 pub use frontier::{FrontierConfig, FrontierRecommender};
 pub use greedy::{GreedyConfig, GreedyRecommender};
 pub use mcts::{MctsConfig, MctsRecommender};
+pub use observer::PolicyObserver;
 pub use random::RandomRecommender;
 
 /// Names of the recommenders the harness ships: on the command line, in

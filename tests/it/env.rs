@@ -7,7 +7,7 @@ use std::sync::Arc;
 use wtln::config::{ExperimentConfig, Scenario};
 use wtln::env::{ActionForm, Actions, BatchEnv, BatchOptions, ExpertFactory, ObservationBuffers};
 use wtln::maps::MapSource;
-use wtln::observation::{ActionGrid, MapFrame, MapLayout};
+use wtln::observation::{ActionGrid, MapExtras, MapFrame, MapLayout};
 use wtln::planners::{self, PlannerFiles};
 
 fn batch(config: ExperimentConfig, actions: ActionForm, envs: usize, threads: usize) -> BatchEnv {
@@ -24,6 +24,7 @@ fn batch(config: ExperimentConfig, actions: ActionForm, envs: usize, threads: us
         layout: MapLayout {
             frame: MapFrame::World,
             obstacle_channel: false,
+            extras: MapExtras::default(),
         },
         planner_name: "test".into(),
         record_frames: false,

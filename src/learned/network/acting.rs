@@ -586,6 +586,9 @@ mod tests {
                     .map(|_| f32::from(rng.random_bool(0.6)))
                     .collect()
             }),
+            extra_maps: (0..shape.extras.channels() * cells)
+                .map(|_| rng.random_range(0.0..1.0))
+                .collect(),
         }
     }
 
@@ -596,19 +599,26 @@ mod tests {
         });
         let gaussian = NetworkConfig::default().action_head;
         let exp = ExperimentConfig::default();
-        for (action_head, obstacle_map, map_frame) in [
-            (gaussian, false, MapFrame::World),
-            (grid, false, MapFrame::World),
-            (grid, true, MapFrame::Robot),
+        // The last: the coarse scale and frontier's path, four channels more.
+        for (action_head, obstacle_map, map_frame, context_cells) in [
+            (gaussian, false, MapFrame::World, None),
+            (grid, false, MapFrame::World, None),
+            (grid, true, MapFrame::Robot, None),
+            (grid, true, MapFrame::World, Some(4)),
         ] {
             tch::manual_seed(11);
             let cfg = NetworkConfig {
                 action_head,
                 obstacle_map,
                 map_frame,
+                context_cells,
+                frontier_path: context_cells.is_some(),
                 ..NetworkConfig::default()
             };
             let shape = ObservationShape::of(&exp, &cfg);
+            let paper_channels = 2 + i64::from(obstacle_map);
+            let extra = if context_cells.is_some() { 4 } else { 0 };
+            assert_eq!(shape.map_channels, paper_channels + extra);
             let vs = nn::VarStore::new(Device::Cpu);
             let net = PolicyNet::new(&vs.root(), &cfg, shape, 4.0);
             // Spread the actor so that its outputs differ well beyond rounding.

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{check, Invalid};
-use crate::observation::{ActionGrid, MapFrame};
+use crate::observation::{ActionGrid, MapExtras, MapFrame, MapLayout};
 
 /// Sizes of the network. The shipped weights use the defaults; a weights
 /// file is checked against these shapes before it is used.
@@ -36,6 +36,14 @@ pub struct NetworkConfig {
     pub obstacle_map: bool,
     /// Where the maps are centred: the world (the paper) or the robot's cell.
     pub map_frame: MapFrame,
+    /// A coarser scale of the maps, each of its cells this many cells of
+    /// the maps per side (4: 4 m on the paper's 1 m lattice), as extra
+    /// channels ([`crate::observation::context`]); `None` for the paper's
+    /// single scale.
+    pub context_cells: Option<usize>,
+    /// Frontier's shortest path to its goal as a channel at every scale
+    /// ([`crate::recommender::frontier::guide`]).
+    pub frontier_path: bool,
     /// What the actor outputs.
     pub action_head: ActionHead,
 }
@@ -80,6 +88,8 @@ impl Default for NetworkConfig {
             lstm_hidden: 128,
             obstacle_map: false,
             map_frame: MapFrame::World,
+            context_cells: None,
+            frontier_path: false,
             action_head: ActionHead::Gaussian(GaussianHead::default()),
         }
     }
@@ -91,6 +101,23 @@ impl NetworkConfig {
         match self.action_head {
             ActionHead::Grid(grid) => Some(grid),
             ActionHead::Gaussian(_) => None,
+        }
+    }
+
+    /// How the maps are laid out as the network's channels.
+    pub fn layout(&self) -> MapLayout {
+        MapLayout {
+            frame: self.map_frame,
+            obstacle_channel: self.obstacle_map,
+            extras: self.map_extras(),
+        }
+    }
+
+    /// The channels beyond the paper's maps.
+    pub fn map_extras(&self) -> MapExtras {
+        MapExtras {
+            context_factor: self.context_cells,
+            frontier_path: self.frontier_path,
         }
     }
 
@@ -109,6 +136,15 @@ impl NetworkConfig {
         check::at_least("network.conv_stride", self.conv_stride.max(0) as usize, 1)?;
         check::at_least("network.latent", self.latent.max(0) as usize, 1)?;
         check::at_least("network.lstm_hidden", self.lstm_hidden.max(0) as usize, 1)?;
+        if let Some(k) = self.context_cells {
+            check::at_least("network.context_cells", k, 2)?;
+        }
+        if self.map_extras() != MapExtras::default() && self.map_frame != MapFrame::World {
+            return Err(Invalid::new(
+                "network.map_frame",
+                "is \"robot\"; the coarse scale (context_cells) and frontier_path are laid over the world frame's maps: use map_frame = \"world\"",
+            ));
+        }
         match &self.action_head {
             ActionHead::Gaussian(g) => {
                 check::ordered("network.log_std_max", g.log_std_min, g.log_std_max)?;
@@ -151,6 +187,10 @@ struct NetworkToml {
     obstacle_map: bool,
     map_frame: MapFrame,
     #[serde(skip_serializing_if = "Option::is_none")]
+    context_cells: Option<usize>,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    frontier_path: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
     action_grid: Option<ActionGrid>,
 }
 
@@ -170,6 +210,8 @@ impl Default for NetworkToml {
             initial_std_m: None,
             obstacle_map: d.obstacle_map,
             map_frame: d.map_frame,
+            context_cells: d.context_cells,
+            frontier_path: d.frontier_path,
             action_grid: None,
         }
     }
@@ -212,6 +254,8 @@ impl TryFrom<NetworkToml> for NetworkConfig {
             lstm_hidden: t.lstm_hidden,
             obstacle_map: t.obstacle_map,
             map_frame: t.map_frame,
+            context_cells: t.context_cells,
+            frontier_path: t.frontier_path,
             action_head,
         })
     }
@@ -236,6 +280,8 @@ impl From<NetworkConfig> for NetworkToml {
             initial_std_m: gaussian.map(|g| g.initial_std_m),
             obstacle_map: c.obstacle_map,
             map_frame: c.map_frame,
+            context_cells: c.context_cells,
+            frontier_path: c.frontier_path,
             action_grid,
         }
     }

@@ -5,7 +5,7 @@ use anyhow::bail;
 
 use super::config::NetworkConfig;
 use crate::config::ExperimentConfig;
-use crate::observation::{ActionGrid, MapFrame, MapLayout, PolicyObservation};
+use crate::observation::{ActionGrid, MapExtras, MapFrame, MapLayout, PolicyObservation};
 
 /// Sizes of the observation the network is built for: map sides from the
 /// experiment, map channels and frame from the network.
@@ -14,13 +14,18 @@ pub struct ObservationShape {
     /// Cells per side of the maps the network sees: the belief lattice's
     /// side in the world frame, 2·side − 1 in the robot frame.
     pub map_side: i64,
-    /// 2 (entropy, robot cell or world mask) or 3 (and the obstacle map).
+    /// 2 (entropy, robot cell or world mask) or 3 (and the obstacle map),
+    /// plus the extras'.
     pub map_channels: i64,
     /// Cells per side of the egocentric obstacle grid.
     pub local_side: i64,
     /// Cells per side of the belief lattice the observation's maps cover.
     pub belief_side: i64,
     pub map_frame: MapFrame,
+    /// Whether the obstacle map is a channel.
+    pub obstacle_channel: bool,
+    /// The channels beyond the paper's.
+    pub extras: MapExtras,
     /// The points of a categorical actor, whose feasibility the observation carries.
     pub action_grid: Option<ActionGrid>,
 }
@@ -33,11 +38,22 @@ impl ObservationShape {
                 MapFrame::World => belief_side,
                 MapFrame::Robot => 2 * belief_side - 1,
             },
-            map_channels: if network.obstacle_map { 3 } else { 2 },
+            map_channels: network.layout().channels() as i64,
             local_side: config.episode.local_grid_cells as i64,
             belief_side,
             map_frame: network.map_frame,
+            obstacle_channel: network.obstacle_map,
+            extras: network.map_extras(),
             action_grid: network.action_grid(),
+        }
+    }
+
+    /// How the maps are laid out as channels.
+    pub fn layout(&self) -> MapLayout {
+        MapLayout {
+            frame: self.map_frame,
+            obstacle_channel: self.obstacle_channel,
+            extras: self.extras,
         }
     }
 
@@ -54,13 +70,17 @@ impl ObservationShape {
             .iter()
             .any(|&cells| cells != m)
             || obs.local_grid.len() != l
+            || obs.extra_maps.len() != self.extras.channels() * m
         {
             bail!(
-                "observation has maps of {}, {}, {} and {} cells; the network expects {m}, {m}, {m} and {l}",
+                "observation has maps of {}, {}, {} and {} cells and {} extra values; the network expects {m}, {m}, {m} and {l} cells and {} ({} extra channels)",
                 obs.entropy.len(),
                 obs.position.len(),
                 obs.blocked.len(),
-                obs.local_grid.len()
+                obs.local_grid.len(),
+                obs.extra_maps.len(),
+                self.extras.channels() * m,
+                self.extras.channels(),
             );
         }
         match (&obs.feasible_actions, self.action_grid) {
@@ -91,10 +111,7 @@ impl ObservationShape {
         if self.map_frame == MapFrame::Robot && obs.robot_cell.is_none() {
             bail!("observation has the robot outside the belief lattice; robot-frame maps need its cell");
         }
-        let layout = MapLayout {
-            frame: self.map_frame,
-            obstacle_channel: self.map_channels == 3,
-        };
+        let layout = self.layout();
         let belief_side = self.belief_side as usize;
         let start = out.len();
         out.resize(start + layout.len(belief_side), 0.0);

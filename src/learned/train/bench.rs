@@ -74,7 +74,7 @@ impl PpoBench<'_> {
     /// (the environments stay where they are).
     pub fn policy_forward(&mut self) -> anyhow::Result<()> {
         self.trainer
-            .act(&self.envs, &self.lstm, &self.keep)
+            .act(&mut self.envs, &self.lstm, &self.keep)
             .map(|_| ())
     }
 

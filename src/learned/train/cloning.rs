@@ -239,6 +239,7 @@ impl<'a> Trainer<'a> {
             label: self.recipe.cloning.label,
             alternatives: self.recipe.cloning.expert_alternatives,
             action_grid: self.shape.action_grid,
+            extras: self.shape.extras,
         }
     }
 

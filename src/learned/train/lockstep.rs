@@ -15,7 +15,7 @@ use crate::geometry::Vec2;
 use crate::learned::env::{Alternatives, CloningLabel, Labelling, PlanEndRecorder};
 use crate::learned::network::{Heads, LstmState, ObservationBatch, PolicyNet};
 use crate::observation::PolicyObservation;
-use crate::recommender::ViewpointRecommender;
+use crate::recommender::{PolicyObserver, ViewpointRecommender};
 use crate::world::Scene;
 
 /// The expert of an aggregation round: its factory, the label kind, and
@@ -30,6 +30,8 @@ pub(super) struct Labeller<'f> {
 pub(super) struct Run<'s> {
     pub(super) episode: Episode<'s>,
     pub(super) mpc: MpcController,
+    /// Builds the network's observations.
+    observer: PolicyObserver,
     pub(super) reward: f64,
     /// The expert and a shadow MPC that plans for the expert's reference
     /// (for the plan-end label), when the run is labelled.
@@ -164,6 +166,7 @@ pub(super) fn lockstep<'s>(
     scenes: &[&'s Scene],
     labeller: Option<&Labeller<'_>>,
 ) -> anyhow::Result<Vec<Run<'s>>> {
+    let shape = net.shape();
     let mut runs: Vec<Run<'s>> = scenes
         .iter()
         .map(|s| {
@@ -179,9 +182,12 @@ pub(super) fn lockstep<'s>(
                 }
                 None => None,
             };
+            let mut observer = PolicyObserver::new(shape.extras, shape.action_grid);
+            observer.reset(&s.world)?;
             Ok(Run {
                 episode: Episode::new(s, config, false),
                 mpc,
+                observer,
                 reward: 0.0,
                 demonstration: expert.as_ref().map(|_| StoredEpisode::default()),
                 expert,
@@ -194,12 +200,11 @@ pub(super) fn lockstep<'s>(
     let mut lstm = LstmState::zeros(n, net.config().lstm_hidden);
     let scale = net.action_half_extent_m();
     let takeover = labeller.and_then(|l| l.takeover);
-    let grid = net.shape().action_grid;
     while runs.iter().any(|r| r.episode.status() == Status::Running) {
         let observations: Vec<PolicyObservation> = runs
             .par_iter_mut()
-            .map(|r| r.episode.context().policy_observation(grid.as_ref()))
-            .collect();
+            .map(|r| r.observer.observe(&r.episode.context()))
+            .collect::<anyhow::Result<_>>()?;
         let (_, heads, next) = policy_step(net, &observations, &lstm)?;
         lstm = next;
         let deltas = displacements(&heads.mode, scale)?;

@@ -17,6 +17,7 @@ use super::{Phase, Trainer};
 use crate::learned::env::{EnvStep, TrainEnv};
 use crate::learned::network::{Heads, LstmState, ObservationBatch};
 use crate::observation::PolicyObservation;
+use crate::recommender::PolicyObserver;
 use crate::util::mix_seed;
 use crate::util::Progress;
 
@@ -133,7 +134,8 @@ impl<'a> Trainer<'a> {
                     e as u64,
                 ]));
                 let scene = self.train_pool.draw(allowed, &mut rng)?;
-                TrainEnv::new(Arc::clone(&config), scene, rng)
+                let observer = PolicyObserver::new(self.shape.extras, self.shape.action_grid);
+                TrainEnv::new(Arc::clone(&config), scene, observer, rng)
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
         let lstm = LstmState::zeros(envs.len() as i64, self.recipe.network.lstm_hidden);
@@ -145,13 +147,14 @@ impl<'a> Trainer<'a> {
     /// `lstm`, zeroed where `keep` is 0.0: the batch, the heads and the next state.
     pub(super) fn act(
         &self,
-        envs: &[TrainEnv],
+        envs: &mut [TrainEnv],
         lstm: &LstmState,
         keep: &[f32],
     ) -> anyhow::Result<(ObservationBatch, Heads, LstmState)> {
-        let grid = self.shape.action_grid.as_ref();
-        let observations: Vec<PolicyObservation> =
-            envs.par_iter().map(|env| env.observation(grid)).collect();
+        let observations: Vec<PolicyObservation> = envs
+            .par_iter_mut()
+            .map(TrainEnv::observation)
+            .collect::<anyhow::Result<_>>()?;
         policy_step(
             &self.net,
             &observations,

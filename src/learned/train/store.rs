@@ -64,6 +64,8 @@ pub(super) struct PackedObservation {
     local_grid: Bits,
     state: [f32; STATE_FEATURES],
     feasible_actions: Option<Bits>,
+    /// Empty for the paper's networks.
+    extra_maps: Box<[f32]>,
 }
 
 impl PackedObservation {
@@ -76,12 +78,14 @@ impl PackedObservation {
             local_grid: Bits::new(&obs.local_grid),
             state: obs.state,
             feasible_actions: obs.feasible_actions.as_deref().map(Bits::new),
+            extra_maps: obs.extra_maps.clone().into_boxed_slice(),
         }
     }
 
     fn heap_bytes(&self) -> usize {
         std::mem::size_of::<Self>()
             + self.entropy.len() * 4
+            + self.extra_maps.len() * 4
             + self.local_grid.words.len() * 8
             + self
                 .feasible_actions
@@ -103,6 +107,7 @@ impl PackedObservation {
             local_grid: self.local_grid.values(),
             state: self.state,
             feasible_actions: self.feasible_actions.as_ref().map(Bits::values),
+            extra_maps: self.extra_maps.to_vec(),
         }
     }
 }
@@ -156,6 +161,7 @@ mod tests {
             local_grid: local,
             state: [0.1, -0.2, 0.3, -0.4, 0.5, -0.6],
             feasible_actions: Some((0..25).map(|i| (i % 2) as f32).collect()),
+            extra_maps: (0..2 * cells).map(|i| i as f32 * 0.1).collect(),
         };
         assert_eq!(PackedObservation::new(&obs).unpack(), obs);
         let outside = PolicyObservation {

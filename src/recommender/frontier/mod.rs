@@ -34,6 +34,7 @@
 //! The planner draws no random numbers: its answers depend on the map, the
 //! belief and the teammates' goals only.
 
+pub mod guide;
 pub mod map;
 mod search;
 

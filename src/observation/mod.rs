@@ -1,6 +1,8 @@
 //! What the learned policy sees: the entropy map, the robot-cell map, the
 //! global obstacle map, the egocentric obstacle grid and the robot state.
 
+pub mod context;
+
 use std::sync::Arc;
 
 use crate::belief::BeliefMap;
@@ -130,16 +132,40 @@ pub struct MapLayout {
     pub frame: MapFrame,
     /// Whether the global obstacle map ([`PolicyObservation::blocked`]) is a third channel.
     pub obstacle_channel: bool,
+    /// Channels beyond those (world frame only).
+    pub extras: MapExtras,
+}
+
+/// Channels a network may see beyond the paper's maps, each as many cells
+/// as they (world frame), after them in this order: the coarse scale's
+/// entropy and obstacle maps, then frontier's path at the maps' scale and
+/// at the coarse one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MapExtras {
+    /// A coarser scale of `k` × `k` belief cells per cell, as many cells
+    /// per side as the maps and centred on them (`context.rs`).
+    pub context_factor: Option<usize>,
+    /// Frontier's shortest path to its goal, at every scale (`FrontierGuide`).
+    pub frontier_path: bool,
+}
+
+impl MapExtras {
+    /// How many scales the maps have: 1, or 2 with the coarse one.
+    pub fn scales(&self) -> usize {
+        1 + usize::from(self.context_factor.is_some())
+    }
+
+    /// Channels beyond the paper's.
+    pub fn channels(&self) -> usize {
+        let coarse = 2 * usize::from(self.context_factor.is_some());
+        coarse + usize::from(self.frontier_path) * self.scales()
+    }
 }
 
 impl MapLayout {
-    /// 2, or 3 with the obstacle channel.
+    /// 2, or 3 with the obstacle channel, plus the extras.
     pub fn channels(&self) -> usize {
-        if self.obstacle_channel {
-            3
-        } else {
-            2
-        }
+        2 + usize::from(self.obstacle_channel) + self.extras.channels()
     }
 
     /// Cells per side of the maps for a belief lattice of `belief_side`:
@@ -167,9 +193,13 @@ impl MapLayout {
             MapFrame::World => {
                 out[..cells].copy_from_slice(&obs.entropy);
                 out[cells..2 * cells].copy_from_slice(&obs.position);
+                let mut at = 2 * cells;
                 if self.obstacle_channel {
-                    out[2 * cells..3 * cells].copy_from_slice(&obs.blocked);
+                    out[at..at + cells].copy_from_slice(&obs.blocked);
+                    at += cells;
                 }
+                let extra = self.extras.channels() * cells;
+                out[at..at + extra].copy_from_slice(&obs.extra_maps);
             }
             MapFrame::Robot => {
                 let side = belief_side;
@@ -236,6 +266,9 @@ pub struct PolicyObservation {
     /// For a policy with an [`ActionGrid`]: the feasibility of each of its
     /// points ([`ActionGrid::feasibility`]); `None` for a policy without one.
     pub feasible_actions: Option<Vec<f32>>,
+    /// The channels of [`MapExtras`] beyond the paper's, side × side
+    /// cells each, in [`MapExtras`]' order; empty for the paper's networks.
+    pub extra_maps: Vec<f32>,
 }
 
 impl PolicyObservation {
@@ -275,16 +308,16 @@ impl PolicyObservation {
             local_grid: local_grid.occupied.clone(),
             state: state_features(robot, state, world.extent().min, world.extent().max),
             feasible_actions: None,
+            extra_maps: Vec::new(),
         }
     }
 
     /// In a world whose belief map is not the maps' `side` × `side` cells
-    /// (a building), the maps are a window of that size: centred on the
-    /// robot's cell and kept inside the world along an axis where the
-    /// world is larger, centred on the world where it is smaller. Cells of
-    /// the window outside the world are blocked, with no entropy. The
-    /// state's position is relative to the window, as it is to the world
-    /// in the paper's, so a policy trained there sees what it knows.
+    /// (a building), the maps are the [`Window`] of that size around the
+    /// robot. Cells of the window outside the world are blocked, with no
+    /// entropy. The state's position is relative to the window, as it is to
+    /// the world in the paper's, so a policy trained there sees what it
+    /// knows.
     fn windowed(
         world: &World,
         robot: &RobotConfig,
@@ -293,31 +326,17 @@ impl PolicyObservation {
         local_grid: &LocalGrid,
         side: usize,
     ) -> Self {
-        let lattice = world.lattice();
-        let q = (state.position - lattice.origin) / lattice.cell_m;
-        let start = |at: f64, cells: usize| -> isize {
-            let (cells, side) = (cells as isize, side as isize);
-            if cells >= side {
-                (at.floor() as isize - side / 2).clamp(0, cells - side)
-            } else {
-                -(side - cells) / 2
-            }
-        };
-        let (col0, row0) = (start(q.x, lattice.width), start(q.y, lattice.height));
-        let world_cell = |r: usize, c: usize| -> Option<usize> {
-            let (row, col) = (row0 + r as isize, col0 + c as isize);
-            let inside = (0..lattice.height as isize).contains(&row)
-                && (0..lattice.width as isize).contains(&col);
-            inside.then(|| row as usize * lattice.width + col as usize)
-        };
-        let here = lattice.cell_of(state.position);
+        let window = Window::around(world, state.position, side);
+        let here = world.lattice().cell_of(state.position);
         let cells = side * side;
         let (mut entropy, mut position, mut blocked) =
             (vec![0.0; cells], vec![0.0; cells], vec![1.0; cells]);
         let mut robot_cell = None;
         for r in 0..side {
             for c in 0..side {
-                let Some(w) = world_cell(r, c) else { continue };
+                let Some(w) = window.world_cell(world, r as isize, c as isize) else {
+                    continue;
+                };
                 let k = r * side + c;
                 if world.free_cells().contains(w) {
                     entropy[k] = crate::belief::entropy_bits(belief.logodds()[w]) as f32;
@@ -329,13 +348,7 @@ impl PolicyObservation {
                 }
             }
         }
-        let corner = |col: isize, row: isize| {
-            lattice.origin + Vec2::new(col as f64, row as f64) * lattice.cell_m
-        };
-        let (lo, hi) = (
-            corner(col0, row0),
-            corner(col0 + side as isize, row0 + side as isize),
-        );
+        let (lo, hi) = window.corners(world);
         Self {
             entropy,
             position,
@@ -344,7 +357,85 @@ impl PolicyObservation {
             local_grid: local_grid.occupied.clone(),
             state: state_features(robot, state, lo, hi),
             feasible_actions: None,
+            extra_maps: Vec::new(),
         }
+    }
+}
+
+/// The belief cells the policy's `side` × `side` maps show: the whole
+/// world when its lattice is that size (the paper's), else a window
+/// centred on the robot's cell and kept inside the world along an axis
+/// where the world is larger, centred on the world where it is smaller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// World lattice column and row of the window's first cell (negative
+    /// when the window starts outside the world).
+    pub col0: isize,
+    pub row0: isize,
+    /// Cells per side.
+    pub side: usize,
+}
+
+impl Window {
+    /// The window of `side` cells the maps of a robot at `position` show.
+    pub fn around(world: &World, position: Vec2, side: usize) -> Self {
+        let lattice = world.lattice();
+        if (lattice.width, lattice.height) == (side, side) {
+            return Self {
+                col0: 0,
+                row0: 0,
+                side,
+            };
+        }
+        let q = (position - lattice.origin) / lattice.cell_m;
+        let start = |at: f64, cells: usize| -> isize {
+            let (cells, side) = (cells as isize, side as isize);
+            if cells >= side {
+                (at.floor() as isize - side / 2).clamp(0, cells - side)
+            } else {
+                -(side - cells) / 2
+            }
+        };
+        Self {
+            col0: start(q.x, lattice.width),
+            row0: start(q.y, lattice.height),
+            side,
+        }
+    }
+
+    /// The world lattice cell at window row `r` and column `c` (either may
+    /// lie outside the window, as for a coarser scale), or `None` outside
+    /// the world.
+    pub fn world_cell(&self, world: &World, r: isize, c: isize) -> Option<usize> {
+        let lattice = world.lattice();
+        let (row, col) = (self.row0 + r, self.col0 + c);
+        let inside = (0..lattice.height as isize).contains(&row)
+            && (0..lattice.width as isize).contains(&col);
+        inside.then(|| row as usize * lattice.width + col as usize)
+    }
+
+    /// Window row and column of the belief cell holding `p` (outside the
+    /// window when `p` is).
+    pub fn cell_of(&self, world: &World, p: Vec2) -> (isize, isize) {
+        let lattice = world.lattice();
+        let q = (p - lattice.origin) / lattice.cell_m;
+        (
+            q.y.floor() as isize - self.row0,
+            q.x.floor() as isize - self.col0,
+        )
+    }
+
+    /// The window's lower-left and upper-right corners, m.
+    pub fn corners(&self, world: &World) -> (Vec2, Vec2) {
+        let lattice = world.lattice();
+        let corner = |col: isize, row: isize| {
+            lattice.origin + Vec2::new(col as f64, row as f64) * lattice.cell_m
+        };
+        let side = self.side as isize;
+        (
+            corner(self.col0, self.row0),
+            corner(self.col0 + side, self.row0 + side),
+        )
     }
 }
 
