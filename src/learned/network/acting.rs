@@ -657,4 +657,79 @@ mod tests {
             assert_eq!(again, seen[0]);
         }
     }
+
+    /// Weights grown into a network with four more map channels act as
+    /// they did: the same action on the channels they share, whatever the
+    /// new channels hold. Loaded without growing, they are refused.
+    #[test]
+    fn a_grown_network_acts_as_the_one_it_grew_from() {
+        let exp = ExperimentConfig::default();
+        let small_cfg = NetworkConfig {
+            action_head: ActionHead::Grid(ActionGrid {
+                points_per_side: 17,
+            }),
+            ..NetworkConfig::default()
+        };
+        let big_cfg = NetworkConfig {
+            context_cells: Some(4),
+            frontier_path: true,
+            ..small_cfg.clone()
+        };
+        tch::manual_seed(5);
+        let (small_shape, big_shape) = (
+            ObservationShape::of(&exp, &small_cfg),
+            ObservationShape::of(&exp, &big_cfg),
+        );
+        let small_vs = nn::VarStore::new(Device::Cpu);
+        let small = PolicyNet::new(&small_vs.root(), &small_cfg, small_shape, 4.0);
+        tch::no_grad(|| {
+            let mut ws = small.actor.ws.shallow_clone();
+            ws.copy_(&(Tensor::randn(ws.size(), FLOAT) * 0.3));
+        });
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("small.safetensors");
+        crate::learned::network::save_weights(&small_vs, &file).unwrap();
+        let big_vs = nn::VarStore::new(Device::Cpu);
+        let big = PolicyNet::new(&big_vs.root(), &big_cfg, big_shape, 4.0);
+        let refused = crate::learned::network::load_weights(&big_vs, &file).unwrap_err();
+        assert!(
+            format!("{refused:#}").contains("the network needs"),
+            "{refused:#}"
+        );
+        let grown = crate::learned::network::grow_weights(&big_vs, &file).unwrap();
+        assert!(
+            grown.contains(&"map_encoder.conv0.weight".to_string()),
+            "{grown:?}"
+        );
+        let (mut small_acting, mut big_acting) = (ActingNet::new(&small), ActingNet::new(&big));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for step in 0..4 {
+            let obs = observation(big_shape, 41 * step + 3, &mut rng);
+            let plain = PolicyObservation {
+                extra_maps: Vec::new(),
+                ..obs.clone()
+            };
+            let (want, got) = (
+                small_acting.act(&plain).unwrap(),
+                big_acting.act(&obs).unwrap(),
+            );
+            assert!(
+                (got - want).norm() < 1e-6,
+                "step {step}: {got} against {want}"
+            );
+        }
+        // A network may grow, never shrink.
+        let shrunk =
+            crate::learned::network::grow_weights(&small_vs, &dir.path().join("big.safetensors"));
+        assert!(shrunk.is_err());
+        crate::learned::network::save_weights(&big_vs, &dir.path().join("big.safetensors"))
+            .unwrap();
+        let shrunk =
+            crate::learned::network::grow_weights(&small_vs, &dir.path().join("big.safetensors"))
+                .unwrap_err();
+        assert!(
+            format!("{shrunk:#}").contains("only be larger"),
+            "{shrunk:#}"
+        );
+    }
 }

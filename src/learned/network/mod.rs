@@ -46,4 +46,4 @@ pub use config::{ActionHead, GaussianHead, NetworkConfig};
 pub use heads::{gaussian_entropy, gaussian_log_prob, ActionDistribution, Heads, LstmState};
 pub use net::PolicyNet;
 pub use shape::ObservationShape;
-pub use weights::{load_weights, save_weights, write_safetensors_atomic};
+pub use weights::{grow_weights, load_weights, save_weights, write_safetensors_atomic};

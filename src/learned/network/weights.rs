@@ -11,6 +11,20 @@ use tch::{Kind, Tensor};
 /// it holds exactly the variables of the network, with the same shapes,
 /// float values and no NaN or infinity. Every error names the file.
 pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
+    copy_weights(vs, path, false).map(|_| ())
+}
+
+/// As [`load_weights`], into a network grown from the file's: a tensor may
+/// be larger than the file's along any axis (more map channels in, more
+/// reconstructed channels out), and the file's values then fill its
+/// leading part and zeros the rest. With zero weights on the new inputs
+/// the grown network acts exactly as the file's on the inputs they share.
+/// Returns the names of the grown tensors.
+pub fn grow_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<Vec<String>> {
+    copy_weights(vs, path, true)
+}
+
+fn copy_weights(vs: &nn::VarStore, path: &Path, grow: bool) -> anyhow::Result<Vec<String>> {
     let shown = path.display();
     if !path.is_file() {
         bail!("policy weights {shown}: no such file");
@@ -24,17 +38,22 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
     let vars = vs.variables();
     let mut names: Vec<&String> = vars.keys().collect();
     names.sort();
+    let mut grown = Vec::new();
     for name in &names {
         let var = &vars[*name];
         let Some(src) = tensors.get(*name) else {
             bail!("policy weights {shown}: tensor `{name}` is missing; the file does not hold this network (see planners/learned.toml [network])");
         };
-        if src.size() != var.size() {
-            bail!(
-                "policy weights {shown}: tensor `{name}` has shape {:?}, the network needs {:?} (the observation or the [network] settings — sizes, obstacle_map, map_frame, action_grid — differ from the ones it was trained with)",
-                src.size(),
-                var.size()
-            );
+        let (have, need) = (src.size(), var.size());
+        if have != need {
+            let fits = have.len() == need.len() && have.iter().zip(&need).all(|(h, n)| h <= n);
+            if !grow || !fits {
+                bail!(
+                    "policy weights {shown}: tensor `{name}` has shape {have:?}, the network needs {need:?} (the observation or the [network] settings — sizes, obstacle_map, map_frame, context_cells, frontier_path, action_grid — differ from the ones it was trained with){}",
+                    if grow { "; a grown network may only be larger along an axis" } else { "" }
+                );
+            }
+            grown.push(name.to_string());
         }
         if !matches!(
             src.kind(),
@@ -55,12 +74,25 @@ pub fn load_weights(vs: &nn::VarStore, path: &Path) -> anyhow::Result<()> {
     }
     tch::no_grad(|| -> anyhow::Result<()> {
         for name in names {
+            let src = tensors[name].to_kind(Kind::Float);
             let mut var = vars[name].shallow_clone();
-            var.f_copy_(&tensors[name].to_kind(Kind::Float))
-                .with_context(|| format!("policy weights {shown}: copying `{name}`"))?;
+            let copied = if src.size() == var.size() {
+                var.f_copy_(&src)
+            } else {
+                // The file's tensor into the leading block, zeros around it.
+                var.f_zero_().and_then(|_| {
+                    let mut block = var.shallow_clone();
+                    for (axis, &len) in src.size().iter().enumerate() {
+                        block = block.f_narrow(axis as i64, 0, len)?;
+                    }
+                    block.f_copy_(&src)
+                })
+            };
+            copied.with_context(|| format!("policy weights {shown}: copying `{name}`"))?;
         }
         Ok(())
-    })
+    })?;
+    Ok(grown)
 }
 
 /// Saves the variables of `vs` as safetensors (see [`write_safetensors_atomic`]).

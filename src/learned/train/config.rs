@@ -36,6 +36,13 @@ pub struct TrainConfig {
     /// to the working directory like `scenario`. With no cloning epochs and
     /// no aggregation rounds the run is PPO alone.
     pub initial_weights: Option<PathBuf>,
+    /// Whether `initial_weights` are those of a smaller network that this
+    /// one grows (more map channels: `network.context_cells`,
+    /// `network.frontier_path`, `network.obstacle_map`): they fill the
+    /// leading part of each tensor and the new weights start at zero, so
+    /// that training starts from exactly the smaller network's policy.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub grow_initial_weights: bool,
     pub network: NetworkConfig,
     pub cloning: CloningConfig,
     pub ppo: PpoConfig,
@@ -53,6 +60,7 @@ impl Default for TrainConfig {
             obstacle_counts: vec![1, 2, 3],
             threads: 2,
             initial_weights: None,
+            grow_initial_weights: false,
             network: NetworkConfig::default(),
             cloning: CloningConfig::default(),
             ppo: PpoConfig::default(),
@@ -332,6 +340,12 @@ impl TrainConfig {
             return Err(Invalid::new(
                 "obstacle_counts",
                 "must list at least one count",
+            ));
+        }
+        if self.grow_initial_weights && self.initial_weights.is_none() {
+            return Err(Invalid::new(
+                "grow_initial_weights",
+                "is true, but no initial_weights are named: give the smaller network's weights, or remove the key",
             ));
         }
         self.network.validate()?;

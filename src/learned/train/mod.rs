@@ -377,7 +377,21 @@ fn network(
 
 /// The recipe's `initial_weights`, if it names any, into `vs`.
 fn load_initial_weights(cfg: &TrainConfig, vs: &nn::VarStore) -> anyhow::Result<()> {
-    if let Some(path) = &cfg.initial_weights {
+    let Some(path) = &cfg.initial_weights else {
+        return Ok(());
+    };
+    if cfg.grow_initial_weights {
+        let grown = crate::learned::network::grow_weights(vs, path)?;
+        eprintln!(
+            "starting from {}, grown at {}",
+            path.display(),
+            if grown.is_empty() {
+                "no tensor".to_string()
+            } else {
+                grown.join(", ")
+            }
+        );
+    } else {
         crate::learned::network::load_weights(vs, path)?;
         eprintln!("starting from {}", path.display());
     }
