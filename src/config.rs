@@ -18,6 +18,7 @@ mod comms;
 mod control;
 pub mod floorplan;
 mod overrides;
+pub mod pocket;
 mod start_rule;
 mod world;
 
@@ -514,6 +515,9 @@ pub struct ExperimentConfig {
 impl ExperimentConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
         self.world.validate()?;
+        if let Some(pocket) = &self.world.pocket {
+            pocket.validate(self.world.inner_half_m(), self.robot.radius_m)?;
+        }
         self.sensor.validate()?;
         self.reward.validate()?;
         self.robot.validate()?;

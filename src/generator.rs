@@ -32,6 +32,9 @@ pub fn generate(
     obstacles: usize,
     index: usize,
 ) -> Result<Scene, GenerationError> {
+    if let Some(pocket) = &config.world.pocket {
+        return crate::maps::pocket::generate(config, pocket, scenario_seed, obstacles, index);
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(map_seed(scenario_seed, obstacles, index));
     let w = &config.world;
     for _ in 0..w.max_map_draws {
@@ -136,7 +139,7 @@ const TEAM_STREAM: u64 = 0x7465_616d; // "team"
 
 /// A rectangle of integer width and height, turned by 0° or 90°, centred
 /// uniformly so that it lies inside the world.
-fn draw_obstacle(config: &ExperimentConfig, rng: &mut ChaCha8Rng) -> ConvexPolygon {
+pub(crate) fn draw_obstacle(config: &ExperimentConfig, rng: &mut ChaCha8Rng) -> ConvexPolygon {
     let w = &config.world;
     let width = rng.random_range(w.obstacle_width_min_m..=w.obstacle_width_max_m) as f64;
     let height = rng.random_range(w.obstacle_height_min_m..=w.obstacle_height_max_m) as f64;
@@ -177,7 +180,11 @@ fn draw_near(
 /// A start or target position: uniform in the spawn square, redrawn while
 /// inside an obstacle's bounding box grown by the robot radius plus margin.
 /// `None` when no position is found (the map is then redrawn).
-fn draw_spawn(config: &ExperimentConfig, world: &World, rng: &mut ChaCha8Rng) -> Option<Vec2> {
+pub(crate) fn draw_spawn(
+    config: &ExperimentConfig,
+    world: &World,
+    rng: &mut ChaCha8Rng,
+) -> Option<Vec2> {
     const TRIES: usize = 1000;
     let e = config.world.spawn_half_extent_m;
     let grow = config.robot.radius_m + config.world.spawn_margin_m;

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::pocket::PocketConfig;
 use super::{check, Invalid, MAX_GRID_SIDE};
 
 /// The world and its random maps.
@@ -39,6 +40,10 @@ pub struct WorldConfig {
     /// Maps are redrawn until every free belief cell is observable from a
     /// reachable pose (our decision, docs/experiment.md); at most this many draws per map.
     pub max_map_draws: usize,
+    /// Random maps that start the robot in a walled pocket with one exit
+    /// (`src/maps/pocket.rs`); `None` for the paper's maps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pocket: Option<PocketConfig>,
 }
 
 impl Default for WorldConfig {
@@ -58,6 +63,7 @@ impl Default for WorldConfig {
             targets: 3,
             target_radius_m: 0.2,
             max_map_draws: 10_000,
+            pocket: None,
         }
     }
 }
@@ -166,6 +172,11 @@ impl WorldConfig {
             }
         }
         Ok(())
+    }
+
+    /// Half-width of the free square inside the boundary walls, m.
+    pub fn inner_half_m(&self) -> f64 {
+        self.size_m / 2.0 - self.wall_thickness_m
     }
 
     /// Cells per side of the belief map.

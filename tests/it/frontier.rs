@@ -389,6 +389,36 @@ fn only_frontier_exploration_leaves_the_pocket() {
     }
 }
 
+/// The seeded pocket maps (`scenarios/pockets.toml`) hold the paper's
+/// greedy planner as the hand-made pocket does, and frontier leaves them:
+/// of the first eight maps without boxes, frontier covers every one and
+/// greedy times out in at least three.
+#[test]
+fn frontier_leaves_the_seeded_pockets_that_hold_greedy() {
+    let scenario = wtln::config::Scenario::load(&root().join("scenarios/pockets.toml")).unwrap();
+    let cfg = &scenario.experiment;
+    let files = wtln::planners::PlannerFiles::default();
+    let mut held = 0;
+    for map in 0..8 {
+        let scene = generator::generate(cfg, scenario.seed, 0, map).unwrap();
+        let run = |planner: &str| {
+            wtln::planners::run_episode(planner, "mpc", &files, &scene, cfg, false)
+                .unwrap()
+                .0
+        };
+        let frontier = run("frontier");
+        assert!(
+            frontier.outcome.succeeded() && frontier.min_clearance_m > 0.0,
+            "pocket map {map}: frontier {}",
+            frontier.outcome_in_words()
+        );
+        if run("greedy").outcome == wtln::episode::Outcome::TimedOut {
+            held += 1;
+        }
+    }
+    assert!(held >= 3, "greedy held in {held} of 8 pockets");
+}
+
 /// Where the path leads back behind a robot at rest beside a wall, the
 /// reference is turned to at most `max_bearing_deg` off its heading: with
 /// the path's own reference the MPC's horizon is too short to turn the
