@@ -34,48 +34,134 @@ use crate::recommender::{PlanningContext, ViewpointRecommender};
 use crate::robot::RobotState;
 use crate::world::Scene;
 
-/// Maps drawn up front, per obstacle count (training's fixed map sets).
+/// Maps drawn up front (training's fixed map sets), in groups: one per
+/// obstacle count of the recipe's random maps, then those of its other
+/// families (another scenario's random maps or floor plans), each with
+/// the settings its episodes run under.
 pub struct MapPool {
-    /// `scenes[k]` holds the maps with `counts[k]` obstacles.
-    pub counts: Vec<usize>,
-    pub scenes: Vec<Vec<Arc<Scene>>>,
+    pub groups: Vec<MapGroup>,
+}
+
+/// The maps of one obstacle count of one family.
+pub struct MapGroup {
+    /// "n=2" for the recipe's own maps; "FAMILY n=2", or the family's
+    /// name for floor plans.
+    pub label: String,
+    /// Obstacle count of its maps (0 for floor plans).
+    pub count: usize,
+    /// The family it belongs to, as an index into the recipe's families;
+    /// `None` for the recipe's own maps.
+    pub family: Option<usize>,
+    pub config: Arc<ExperimentConfig>,
+    pub scenes: Vec<Arc<Scene>>,
 }
 
 impl MapPool {
-    /// Draws `per_count` maps of every count with the generator's `seed`, in parallel.
+    /// Draws `per_count` random maps of every count with the generator's
+    /// `seed` under `config`, in parallel.
     pub fn generate(
         config: &ExperimentConfig,
         seed: u64,
         counts: &[usize],
         per_count: usize,
     ) -> anyhow::Result<Self> {
-        use rayon::prelude::*;
-        let scenes = counts
+        let config = Arc::new(config.clone());
+        let groups = counts
             .iter()
             .map(|&n| {
-                (0..per_count)
-                    .into_par_iter()
-                    .map(|i| Ok(Arc::new(crate::generator::generate(config, seed, n, i)?)))
-                    .collect::<anyhow::Result<Vec<_>>>()
+                Ok(MapGroup {
+                    label: format!("n={n}"),
+                    count: n,
+                    family: None,
+                    config: Arc::clone(&config),
+                    scenes: Self::scenes(per_count, |i| {
+                        Ok(crate::generator::generate(&config, seed, n, i)?)
+                    })?,
+                })
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
-        Ok(Self {
-            counts: counts.to_vec(),
-            scenes,
-        })
+        Ok(Self { groups })
     }
 
-    /// A uniformly drawn map with one of `allowed` obstacle counts, which
-    /// must be counts of the pool.
-    pub fn draw(&self, allowed: &[usize], rng: &mut ChaCha8Rng) -> anyhow::Result<Arc<Scene>> {
-        let n = allowed[rng.random_range(0..allowed.len())];
-        let k = self
-            .counts
+    /// Adds family `family` (named `name`): `maps` maps of every obstacle
+    /// count of `scenario`'s random maps, or `maps` of its floor plans,
+    /// under generator seed `seed` and its settings, single-robot.
+    pub fn add_family(
+        &mut self,
+        family: usize,
+        name: &str,
+        scenario: &Scenario,
+        seed: u64,
+        maps: usize,
+    ) -> anyhow::Result<()> {
+        let scenario = Scenario {
+            seed,
+            ..scenario.clone()
+        };
+        let (source, counts) = if scenario.floorplan.is_some() {
+            (MapSource::FloorPlans, vec![0])
+        } else {
+            (MapSource::Random, scenario.obstacle_counts.clone())
+        };
+        let config = Arc::new(scenario.experiment.clone());
+        for n in counts {
+            let label = match source {
+                MapSource::FloorPlans => name.to_string(),
+                _ => format!("{name} n={n}"),
+            };
+            let scenes = Self::scenes(maps, |i| source.scene(&scenario, n, i, 1))?;
+            self.groups.push(MapGroup {
+                label,
+                count: n,
+                family: Some(family),
+                config: Arc::clone(&config),
+                scenes,
+            });
+        }
+        Ok(())
+    }
+
+    fn scenes(
+        count: usize,
+        make: impl Fn(usize) -> anyhow::Result<Scene> + Sync,
+    ) -> anyhow::Result<Vec<Arc<Scene>>> {
+        use rayon::prelude::*;
+        (0..count)
+            .into_par_iter()
+            .map(|i| make(i).map(Arc::new))
+            .collect()
+    }
+
+    /// Every map with its group, group by group.
+    pub fn maps(&self) -> impl Iterator<Item = (&MapGroup, &Arc<Scene>)> {
+        self.groups
             .iter()
-            .position(|&c| c == n)
-            .with_context(|| format!("no maps with {n} obstacles in the pool"))?;
-        let maps = &self.scenes[k];
-        Ok(Arc::clone(&maps[rng.random_range(0..maps.len())]))
+            .flat_map(|g| g.scenes.iter().map(move |s| (g, s)))
+    }
+
+    /// A uniformly drawn map of a uniformly drawn group: one of the
+    /// recipe's own counts in `allowed` (which must be counts of the pool)
+    /// or of another family (always allowed).
+    pub fn draw(&self, allowed: &[usize], rng: &mut ChaCha8Rng) -> anyhow::Result<&MapGroup> {
+        let own = |n: usize| {
+            self.groups
+                .iter()
+                .find(|g| g.family.is_none() && g.count == n)
+                .with_context(|| format!("no maps with {n} obstacles in the pool"))
+        };
+        let families: Vec<&MapGroup> = self.groups.iter().filter(|g| g.family.is_some()).collect();
+        let k = rng.random_range(0..allowed.len() + families.len());
+        match allowed.get(k) {
+            Some(&n) => own(n),
+            None => Ok(families[k - allowed.len()]),
+        }
+    }
+}
+
+impl MapGroup {
+    /// A uniformly drawn map of the group.
+    pub fn draw(&self, rng: &mut ChaCha8Rng) -> Arc<Scene> {
+        Arc::clone(&self.scenes[rng.random_range(0..self.scenes.len())])
     }
 }
 
@@ -219,7 +305,8 @@ impl ExplorationEnv {
         &self.episode.borrow_owner().scene
     }
 
-    pub fn config(&self) -> &ExperimentConfig {
+    /// The settings its episodes run under.
+    pub fn config(&self) -> &Arc<ExperimentConfig> {
         &self.episode.borrow_owner().config
     }
 

@@ -119,8 +119,9 @@ impl TrainEnv {
     }
 
     /// Moves towards robot position + `delta` (m, world frame) for one
-    /// policy step; on the end of the episode starts a new one on a map with
-    /// one of the `allowed` obstacle counts.
+    /// policy step; on the end of the episode starts a new one on a map
+    /// drawn from `pool` ([`MapPool::draw`] with the `allowed` counts), under
+    /// its group's settings.
     pub fn step(
         &mut self,
         delta: Vec2,
@@ -133,9 +134,14 @@ impl TrainEnv {
             succeeded: outcome.succeeded(),
         });
         if ended.is_some() {
-            let scene = pool.draw(allowed, &mut self.rng)?;
+            let group = pool.draw(allowed, &mut self.rng)?;
+            let scene = group.draw(&mut self.rng);
             self.observer.reset(&scene.world)?;
-            self.env.restart(scene);
+            if Arc::ptr_eq(self.env.config(), &group.config) {
+                self.env.restart(scene);
+            } else {
+                self.env = ExplorationEnv::new(Arc::clone(&group.config), scene, false)?;
+            }
         }
         Ok(EnvStep {
             reward: step.reward,

@@ -848,6 +848,64 @@ fn a_run_resumed_across_sittings_is_the_uninterrupted_run_bit_for_bit() {
     assert_same_run(&whole, &split, "ppo,4,");
 }
 
+/// A recipe with a family of pocket maps (labelled by frontier) and a
+/// network grown by the coarse scale and frontier's path from a smaller
+/// one's weights: it trains on both families, evaluates each, and resumed
+/// across sittings it is the run made in one go, bit for bit.
+#[test]
+fn a_recipe_with_pocket_maps_grown_from_a_smaller_network_resumes_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (small, _) = short_recipe(dir.path(), SHORT_SCENARIO, SHORT_RECIPE);
+    train_process(&small, &[]).unwrap();
+    let pockets = dir.path().join("pockets.toml");
+    std::fs::write(
+        &pockets,
+        "name = \"pockets\"\nseed = 1\nmaps_per_count = 1\nobstacle_counts = [0]\n[episode]\nt_max_s = 12.0\n[world.pocket]\n",
+    )
+    .unwrap();
+    let recipe = format!(
+        "initial_weights = \"{}\"\ngrow_initial_weights = true\n{}\n[network]\ncontext_cells = 4\nfrontier_path = true\n[[families]]\nname = \"pockets\"\nscenario = \"{}\"\ntrain_map_seed = 5\ntrain_maps = 3\neval_map_seed = 6\neval_maps = 1\nexpert = \"frontier\"\n",
+        small.out.join("policy.safetensors").display(),
+        SHORT_RECIPE,
+        pockets.display()
+    );
+    let scenario = dir.path().join("scenario.toml");
+    let whole = TrainOptions {
+        config: recipe_file(dir.path(), &scenario, "families.toml", &recipe),
+        out: dir.path().join("whole"),
+        checkpoints: dir.path().join("whole-checkpoint"),
+        ..small.clone()
+    };
+    let split = TrainOptions {
+        out: dir.path().join("split"),
+        checkpoints: dir.path().join("split-checkpoint"),
+        ..whole.clone()
+    };
+    let log = train_process(&whole, &[]).unwrap();
+    assert!(
+        log.contains("grown at") && log.contains("map_encoder.conv0.weight"),
+        "{log}"
+    );
+    assert!(
+        log.contains("pockets n=0: "),
+        "the family is evaluated: {log}"
+    );
+    let state: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(whole.checkpoints.join("state.json")).unwrap(),
+    )
+    .unwrap();
+    let family = &state["best"]["eval"]["per_family"][0];
+    assert_eq!(family[0], "pockets n=0", "{state}");
+    let mut sittings = 0;
+    while !split.out.join("policy.safetensors").exists() {
+        let resume: &[&str] = if sittings > 0 { &["--resume"] } else { &[] };
+        let log = train_process(&split, &[&["--sitting-s", "0"], resume].concat()).unwrap();
+        sittings += 1;
+        assert!(sittings <= 8, "more sittings than checkpoints: {log}");
+    }
+    assert_same_run(&whole, &split, "ppo,3,");
+}
+
 /// A run still in its cloning stage resumed with a recipe that has one
 /// more aggregation round (and the map it needs) ends with the bits of the
 /// longer recipe run in one go; any other change to the recipe is refused.

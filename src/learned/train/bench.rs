@@ -11,11 +11,9 @@ use super::adam::Adam;
 use super::checkpoint::Checkpoint;
 use super::ppo::Rollout;
 use super::{
-    load_initial_weights, network, training_maps, EvalSummary, Phase, TrainConfig, TrainState,
-    Trainer,
+    load_initial_weights, map_pools, network, EvalSummary, Phase, TrainConfig, TrainState, Trainer,
 };
 use crate::config::Scenario;
-use crate::env::MapPool;
 use crate::learned::env::TrainEnv;
 use crate::learned::network::LstmState;
 use crate::planners::PlannerFiles;
@@ -104,26 +102,25 @@ pub fn with_ppo_bench(recipe: &Path, f: impl FnOnce(&mut PpoBench<'_>)) -> anyho
         .build_global();
     tch::set_num_threads(cfg.threads as i32);
     tch::manual_seed(cfg.seed as i64);
-    let train_pool = training_maps(&cfg, config)?;
-    let no_maps = MapPool::generate(config, cfg.eval_map_seed, &cfg.obstacle_counts, 0)?;
+    let (train_pool, eval_pool) = map_pools(&cfg, config)?;
     let (shape, vs, net) = network(&cfg, config);
     load_initial_weights(&cfg, &vs)?;
     let unevaluated = EvalSummary {
         reward_mean: 0.0,
         failure_pct: 0.0,
         per_count: Vec::new(),
+        per_family: Vec::new(),
     };
     let mut state = TrainState::fresh(&cfg, unevaluated);
     state.phase = Phase::Ppo;
     let trainer = Trainer {
         recipe: &cfg,
-        experiment: config,
         files: PlannerFiles::default(),
         shape,
         vs,
         net,
         train_pool: &train_pool,
-        eval_pool: &no_maps,
+        eval_pool: &eval_pool,
         checkpoint: Checkpoint {
             dir: PathBuf::new(),
         },

@@ -143,6 +143,7 @@ mod tests {
             reward_mean: 18.0,
             failure_pct: 3.0,
             per_count: Vec::new(),
+            per_family: Vec::new(),
         };
         let mut state = TrainState::fresh(&TrainConfig::default(), greedy);
         state.cloning_epochs_done = 1;

@@ -11,12 +11,13 @@ use tch::nn;
 use tch::{Device, Kind, Tensor};
 
 use super::adam::Adam;
-use super::config::{ActionLoss, CloningConfig};
+use super::config::{ActionLoss, CloningConfig, TrainConfig};
 use super::curve::CurveRow;
 use super::lockstep::{lockstep, Labeller};
 use super::store::StoredEpisode;
 use super::{Phase, Trainer};
 use crate::config::ExperimentConfig;
+use crate::env::MapGroup;
 use crate::learned::env::{demonstrate, Labelling};
 use crate::learned::network::{save_weights, Heads, LstmState, ObservationBatch, PolicyNet};
 use crate::learned::symmetry::Symmetry;
@@ -200,21 +201,24 @@ impl<'a> Trainer<'a> {
         self.progress
             .doing(format!("aggregation round {}", round + 1));
         let first = c.episodes_per_count + round * c.dagger_episodes_per_count;
-        let scenes: Vec<&Scene> = self
+        let scenes: Vec<(&Scene, &MapGroup)> = self
             .train_pool
-            .scenes
+            .groups
             .iter()
-            .flat_map(|maps| &maps[first..first + c.dagger_episodes_per_count])
-            .map(|s| &**s)
+            .flat_map(|g| {
+                g.scenes[first..first + c.dagger_episodes_per_count]
+                    .iter()
+                    .map(move |s| (&**s, g))
+            })
             .collect();
-        let (files, config) = (&self.files, self.experiment);
-        let make = || make_expert(c, files, config);
+        let (recipe, files) = (self.recipe, &self.files);
+        let make = |group: &MapGroup| expert_for(recipe, files, group);
         let labeller = Labeller {
             make: &make,
             labelling: self.labelling(),
             takeover: c.takeover.as_ref(),
         };
-        let runs = lockstep(net, self.experiment, &scenes, Some(&labeller))?;
+        let runs = lockstep(net, &scenes, Some(&labeller))?;
         let demos: Vec<StoredEpisode> = runs.into_iter().filter_map(|r| r.demonstration).collect();
         let reward = mean_reward(&demos);
         let expert_steps: usize = demos
@@ -243,22 +247,20 @@ impl<'a> Trainer<'a> {
         }
     }
 
-    /// Expert episodes on the first `episodes_per_count` training maps of every count.
+    /// Expert episodes on the first `episodes_per_count` training maps of every group.
     pub(super) fn demonstrations(&self) -> anyhow::Result<Vec<StoredEpisode>> {
-        let (c, files, config, pool) = (
-            &self.recipe.cloning,
-            &self.files,
-            self.experiment,
-            self.train_pool,
-        );
-        let jobs: Vec<(usize, usize)> = (0..pool.counts.len())
-            .flat_map(|k| (0..c.episodes_per_count).map(move |i| (k, i)))
+        let (recipe, files) = (self.recipe, &self.files);
+        let (c, pool) = (&recipe.cloning, self.train_pool);
+        let jobs: Vec<(&MapGroup, usize)> = pool
+            .groups
+            .iter()
+            .flat_map(|g| (0..c.episodes_per_count).map(move |i| (g, i)))
             .collect();
         let labelling = self.labelling();
         jobs.par_iter()
-            .map(|&(k, i)| {
-                let mut expert = make_expert(c, files, config)?;
-                demonstrate(&pool.scenes[k][i], config, expert.as_mut(), labelling)
+            .map(|&(group, i)| {
+                let mut expert = expert_for(recipe, files, group)?;
+                demonstrate(&group.scenes[i], &group.config, expert.as_mut(), labelling)
                     .map(StoredEpisode::new)
             })
             .collect()
@@ -497,12 +499,27 @@ fn with_length(delta: [f32; 2], length: Option<f64>, half_extent_m: f32) -> [f32
 }
 
 /// The cloning expert: a registered planner, the greedy one possibly with more candidates.
+/// The expert of `group`'s episodes: its family's, or the recipe's.
+fn expert_for(
+    recipe: &TrainConfig,
+    files: &PlannerFiles,
+    group: &MapGroup,
+) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
+    let c = &recipe.cloning;
+    let name = group
+        .family
+        .and_then(|f| recipe.families[f].expert.as_deref())
+        .unwrap_or(&c.expert);
+    make_expert(c, name, files, &group.config)
+}
+
 pub(super) fn make_expert(
     c: &CloningConfig,
+    expert: &str,
     files: &PlannerFiles,
     config: &ExperimentConfig,
 ) -> anyhow::Result<Box<dyn ViewpointRecommender>> {
-    match (c.expert.as_str(), c.expert_greedy_samples) {
+    match (expert, c.expert_greedy_samples) {
         (names::GREEDY, Some(samples)) => {
             let mut g = GreedyConfig::load(&files.path(planners::GREEDY_TOML))?;
             g.samples = samples;

@@ -44,8 +44,42 @@ pub struct TrainConfig {
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub grow_initial_weights: bool,
     pub network: NetworkConfig,
+    /// Training maps beyond the scenario's random boxes: other scenarios'
+    /// random maps (pockets) or floor plans, each under its own settings.
+    /// Their maps join the cloning episodes, the aggregation rounds, the
+    /// PPO environments' draws and the held-out evaluation, group by group
+    /// as the obstacle counts do.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub families: Vec<FamilyConfig>,
     pub cloning: CloningConfig,
     pub ppo: PpoConfig,
+}
+
+/// `[[families]]` of a recipe: one more family of training maps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FamilyConfig {
+    /// Its name in the log and the training curve.
+    pub name: String,
+    /// Its settings and maps: random maps at the scenario's
+    /// `obstacle_counts` (pocket maps with `[world.pocket]`), or its
+    /// `[floorplan]` family; relative to the working directory. Its map
+    /// seed is not used.
+    pub scenario: PathBuf,
+    /// Generator seed of its training maps (not the seed of any table).
+    pub train_map_seed: u64,
+    /// Training maps per obstacle count (of floor plans: in all). At least
+    /// the cloning episodes and aggregation rounds use, as for the
+    /// recipe's own maps.
+    pub train_maps: usize,
+    /// Generator seed and number of its held-out evaluation maps.
+    pub eval_map_seed: u64,
+    pub eval_maps: usize,
+    /// The expert of its cloning episodes and aggregation rounds (default:
+    /// `cloning.expert`): where the recipe's expert fails, as MCTS does in
+    /// buildings, the labels come from one that does not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expert: Option<String>,
 }
 
 impl Default for TrainConfig {
@@ -62,6 +96,7 @@ impl Default for TrainConfig {
             initial_weights: None,
             grow_initial_weights: false,
             network: NetworkConfig::default(),
+            families: Vec::new(),
             cloning: CloningConfig::default(),
             ppo: PpoConfig::default(),
         }
@@ -354,7 +389,44 @@ impl TrainConfig {
             validate_takeover(t)?;
         }
         self.validate_ppo()?;
+        self.validate_families()?;
         self.validate_curriculum()
+    }
+
+    /// The `[[families]]`: named once each, with the maps the cloning
+    /// stage uses and an expert that can label.
+    fn validate_families(&self) -> Result<(), Invalid> {
+        let c = &self.cloning;
+        let maps_needed = c.episodes_per_count + c.dagger_rounds * c.dagger_episodes_per_count;
+        for (k, f) in self.families.iter().enumerate() {
+            let key = |field: &str| format!("families[{k}].{field}");
+            if f.name.trim().is_empty() || self.families[..k].iter().any(|g| g.name == f.name) {
+                return Err(Invalid::new(
+                    key("name"),
+                    format!("\"{}\" must be a name no other family has", f.name),
+                ));
+            }
+            if f.train_maps < maps_needed.max(1) {
+                return Err(Invalid::new(
+                    key("train_maps"),
+                    format!(
+                        "is {}; cloning and its aggregation rounds use {maps_needed} maps per count",
+                        f.train_maps
+                    ),
+                ));
+            }
+            check::at_least(&key("eval_maps"), f.eval_maps, 1)?;
+            let experts = [names::GREEDY, names::MCTS, names::FRONTIER];
+            if let Some(e) = &f.expert {
+                if !experts.contains(&e.as_str()) {
+                    return Err(Invalid::new(
+                        key("expert"),
+                        format!("must be one of {experts:?}, got \"{e}\""),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The `[cloning]` settings, against the network's head and the map pool.

@@ -8,9 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use super::lockstep::lockstep;
 use super::{Best, Phase, Trainer};
-use crate::config::ExperimentConfig;
 use crate::control;
-use crate::env::MapPool;
+use crate::env::{MapGroup, MapPool};
 use crate::learned::network::{save_weights, PolicyNet};
 use crate::planners::{self, PlannerFiles};
 use crate::world::Scene;
@@ -20,12 +19,16 @@ use crate::world::Scene;
 pub struct EvalSummary {
     pub reward_mean: f64,
     pub failure_pct: f64,
-    /// (obstacle count, mean reward, failure %) per count.
+    /// (obstacle count, mean reward, failure %) per count of the recipe's own maps.
     pub per_count: Vec<(usize, f64, f64)>,
+    /// (group, mean reward, failure %) per group of the other families.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_family: Vec<(String, f64, f64)>,
 }
 
 impl EvalSummary {
-    fn of(results: &[(usize, f64, bool)], counts: &[usize]) -> Self {
+    /// From (group index into `pool`, reward, succeeded) of every episode.
+    fn of(results: &[(usize, f64, bool)], pool: &MapPool) -> Self {
         let stats = |rs: Vec<&(usize, f64, bool)>| {
             let n = rs.len().max(1) as f64;
             let reward = rs.iter().map(|r| r.1).sum::<f64>() / n;
@@ -33,17 +36,21 @@ impl EvalSummary {
             (reward, failed)
         };
         let (reward_mean, failure_pct) = stats(results.iter().collect());
-        let per_count = counts
-            .iter()
-            .map(|&c| {
-                let (r, f) = stats(results.iter().filter(|r| r.0 == c).collect());
-                (c, r, f)
-            })
-            .collect();
+        let of_group = |k: usize| stats(results.iter().filter(|r| r.0 == k).collect());
+        let mut per_count = Vec::new();
+        let mut per_family = Vec::new();
+        for (k, group) in pool.groups.iter().enumerate() {
+            let (r, f) = of_group(k);
+            match group.family {
+                None => per_count.push((group.count, r, f)),
+                Some(_) => per_family.push((group.label.clone(), r, f)),
+            }
+        }
         Self {
             reward_mean,
             failure_pct,
             per_count,
+            per_family,
         }
     }
 }
@@ -57,7 +64,7 @@ impl Trainer<'_> {
     ) -> anyhow::Result<EvalSummary> {
         let started = Instant::now();
         self.progress.doing("held-out evaluation");
-        let eval = evaluate_network(&self.net, self.experiment, self.eval_pool)?;
+        let eval = evaluate_network(&self.net, self.eval_pool)?;
         self.progress.doing("");
         let better = self
             .state
@@ -71,6 +78,11 @@ impl Trainer<'_> {
             eval.per_count
                 .iter()
                 .map(|(n, r, f)| format!("n={n}: {r:.2}/{f:.0} %"))
+                .chain(
+                    eval.per_family
+                        .iter()
+                        .map(|(g, r, f)| format!("{g}: {r:.2}/{f:.0} %"))
+                )
                 .collect::<Vec<_>>()
                 .join(", "),
             self.state.greedy_eval.reward_mean,
@@ -92,44 +104,46 @@ impl Trainer<'_> {
 }
 
 /// The network's mean action on every held-out map.
-pub fn evaluate_network(
-    net: &PolicyNet,
-    config: &ExperimentConfig,
-    pool: &MapPool,
-) -> anyhow::Result<EvalSummary> {
-    let scenes: Vec<&Scene> = pool.scenes.iter().flatten().map(|s| &**s).collect();
-    let results: Vec<(usize, f64, bool)> = lockstep(net, config, &scenes, None)?
+pub fn evaluate_network(net: &PolicyNet, pool: &MapPool) -> anyhow::Result<EvalSummary> {
+    let (scenes, groups) = scenes_of(pool);
+    let results: Vec<(usize, f64, bool)> = lockstep(net, &scenes, None)?
         .iter()
-        .map(|r| {
-            (
-                r.episode.scene().obstacle_count,
-                r.reward,
-                r.episode.status().succeeded(),
-            )
-        })
+        .zip(groups)
+        .map(|(r, k)| (k, r.reward, r.episode.status().succeeded()))
         .collect();
-    Ok(EvalSummary::of(&results, &pool.counts))
+    Ok(EvalSummary::of(&results, pool))
+}
+
+/// Every map of `pool` with its group, and the group's index.
+fn scenes_of(pool: &MapPool) -> (Vec<(&Scene, &MapGroup)>, Vec<usize>) {
+    pool.groups
+        .iter()
+        .enumerate()
+        .flat_map(|(k, g)| g.scenes.iter().map(move |s| ((&**s, g), k)))
+        .unzip()
 }
 
 /// Runs a registered planner on every held-out map (in parallel).
 pub fn evaluate_planner(
     name: &str,
     files: &PlannerFiles,
-    config: &ExperimentConfig,
     pool: &MapPool,
 ) -> anyhow::Result<EvalSummary> {
-    let scenes: Vec<&crate::world::Scene> = pool.scenes.iter().flatten().map(|s| &**s).collect();
+    let (scenes, groups) = scenes_of(pool);
     let results = scenes
         .par_iter()
-        .map(|scene| {
-            let (record, _) =
-                planners::run_episode(name, control::names::MPC, files, scene, config, false)?;
-            Ok((
-                scene.obstacle_count,
-                record.reward,
-                record.outcome.succeeded(),
-            ))
+        .zip(groups)
+        .map(|(&(scene, group), k)| {
+            let (record, _) = planners::run_episode(
+                name,
+                control::names::MPC,
+                files,
+                scene,
+                &group.config,
+                false,
+            )?;
+            Ok((k, record.reward, record.outcome.succeeded()))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    Ok(EvalSummary::of(&results, &pool.counts))
+    Ok(EvalSummary::of(&results, pool))
 }

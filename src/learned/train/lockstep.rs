@@ -10,6 +10,7 @@ use super::store::{PackedObservation, StoredEpisode};
 use super::takeover::{Driver, StallWatch};
 use crate::config::ExperimentConfig;
 use crate::control::{Controller, MpcController};
+use crate::env::MapGroup;
 use crate::episode::{planner_seed, Episode, Status};
 use crate::geometry::Vec2;
 use crate::learned::env::{Alternatives, CloningLabel, Labelling, PlanEndRecorder};
@@ -21,7 +22,9 @@ use crate::world::Scene;
 /// The expert of an aggregation round: its factory, the label kind, and
 /// whether it takes over where the policy stalls.
 pub(super) struct Labeller<'f> {
-    pub(super) make: &'f (dyn Fn() -> anyhow::Result<Box<dyn ViewpointRecommender>> + Sync),
+    /// The expert of a map group's episodes.
+    pub(super) make:
+        &'f (dyn Fn(&MapGroup) -> anyhow::Result<Box<dyn ViewpointRecommender>> + Sync),
     pub(super) labelling: Labelling,
     pub(super) takeover: Option<&'f TakeoverConfig>,
 }
@@ -156,25 +159,26 @@ pub(super) fn displacements(actions: &Tensor, half_extent_m: f64) -> anyhow::Res
         .collect())
 }
 
-/// Runs the network's mean action on every scene, all episodes in lockstep
-/// so that each policy step is one batched forward pass. With a labeller,
+/// Runs the network's mean action on every scene (under its group's
+/// settings), all episodes in lockstep so that each policy step is one
+/// batched forward pass. With a labeller,
 /// every visited state is also labelled: by the expert, or with takeover
 /// by the expert where it drives and by the policy's own action elsewhere.
 pub(super) fn lockstep<'s>(
     net: &PolicyNet,
-    config: &'s ExperimentConfig,
-    scenes: &[&'s Scene],
+    scenes: &[(&'s Scene, &'s MapGroup)],
     labeller: Option<&Labeller<'_>>,
 ) -> anyhow::Result<Vec<Run<'s>>> {
     let shape = net.shape();
     let mut runs: Vec<Run<'s>> = scenes
         .iter()
-        .map(|s| {
+        .map(|&(s, group)| {
+            let config: &'s ExperimentConfig = &group.config;
             let mut mpc = MpcController::for_experiment(config)?;
             mpc.reset(&s.world, s.start());
             let expert = match labeller {
                 Some(l) => {
-                    let mut e = (l.make)()?;
+                    let mut e = (l.make)(group)?;
                     e.reset(&s.world, planner_seed(s, e.family()))?;
                     let mut shadow = PlanEndRecorder::new(config)?;
                     shadow.reset(&s.world, s.start());

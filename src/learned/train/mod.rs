@@ -158,7 +158,6 @@ struct TrainingRecord<'a> {
 /// Everything a run works with.
 struct Trainer<'a> {
     recipe: &'a TrainConfig,
-    experiment: &'a ExperimentConfig,
     files: PlannerFiles,
     shape: ObservationShape,
     vs: nn::VarStore,
@@ -213,13 +212,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         "drawing {} training and {} evaluation maps per count",
         cfg.train_maps_per_count, cfg.eval_maps_per_count
     );
-    let train_pool = training_maps(cfg, config)?;
-    let eval_pool = MapPool::generate(
-        config,
-        cfg.eval_map_seed,
-        &cfg.obstacle_counts,
-        cfg.eval_maps_per_count,
-    )?;
+    let (train_pool, eval_pool) = map_pools(cfg, config)?;
 
     let (shape, vs, net) = network(cfg, config);
     let state = if opts.resume {
@@ -244,7 +237,7 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
         state
     } else {
         load_initial_weights(cfg, &vs)?;
-        let greedy_eval = evaluate_planner(names::GREEDY, &files, config, &eval_pool)?;
+        let greedy_eval = evaluate_planner(names::GREEDY, &files, &eval_pool)?;
         eprintln!(
             "greedy on the held-out maps: {:.2} reward, {:.1} % failures",
             greedy_eval.reward_mean, greedy_eval.failure_pct
@@ -254,7 +247,6 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
     let wall_before_s = state.wall_s;
     let mut trainer = Trainer {
         recipe: cfg,
-        experiment: config,
         files,
         shape,
         vs,
@@ -271,6 +263,16 @@ fn train(cfg: &TrainConfig, config: &ExperimentConfig, opts: &TrainOptions) -> a
     };
     if trainer.state.phase == Phase::Cloning {
         trainer.clone_expert()?;
+        if trainer.state.phase == Phase::Ppo && !trainer.paused {
+            // PPO starts from the cloned weights in a network of its own,
+            // as a resumed run does: the cloned network's tensors (their
+            // gradients) left PPO's first update a float rounding off the
+            // resumed run's for the coarse-scale maps.
+            let (_, mut vs, net) = network(cfg, config);
+            vs.copy(&trainer.vs)
+                .map_err(|e| anyhow!("cannot hand the cloned weights to PPO: {e}"))?;
+            (trainer.vs, trainer.net) = (vs, net);
+        }
     }
     if trainer.state.phase == Phase::Ppo && !trainer.paused {
         trainer.ppo()?;
@@ -349,7 +351,50 @@ impl TrainState {
     }
 }
 
-/// The recipe's training maps.
+/// The recipe's training and held-out maps: its scenario's random maps,
+/// then its families'. Every family must give the network the same
+/// observation and action sizes.
+fn map_pools(cfg: &TrainConfig, config: &ExperimentConfig) -> anyhow::Result<(MapPool, MapPool)> {
+    let mut train = training_maps(cfg, config)?;
+    let mut eval = MapPool::generate(
+        config,
+        cfg.eval_map_seed,
+        &cfg.obstacle_counts,
+        cfg.eval_maps_per_count,
+    )?;
+    let shape = ObservationShape::of(config, &cfg.network);
+    for (k, family) in cfg.families.iter().enumerate() {
+        let scenario = Scenario::load(&family.scenario)?;
+        let theirs = &scenario.experiment;
+        if ObservationShape::of(theirs, &cfg.network) != shape
+            || theirs.episode.action_half_extent_m != config.episode.action_half_extent_m
+        {
+            bail!(
+                "family `{}` ({}): its world, egocentric grid or action square give the network other sizes than {} does; the policy sees one observation in every family",
+                family.name,
+                family.scenario.display(),
+                cfg.scenario.display()
+            );
+        }
+        train.add_family(
+            k,
+            &family.name,
+            &scenario,
+            family.train_map_seed,
+            family.train_maps,
+        )?;
+        eval.add_family(
+            k,
+            &family.name,
+            &scenario,
+            family.eval_map_seed,
+            family.eval_maps,
+        )?;
+    }
+    Ok((train, eval))
+}
+
+/// The recipe's own training maps.
 fn training_maps(cfg: &TrainConfig, config: &ExperimentConfig) -> anyhow::Result<MapPool> {
     MapPool::generate(
         config,

@@ -124,7 +124,6 @@ impl<'a> Trainer<'a> {
         iteration: usize,
     ) -> anyhow::Result<(Vec<TrainEnv>, LstmState, Vec<f32>)> {
         let allowed = self.recipe.curriculum_at(iteration);
-        let config = Arc::new(self.experiment.clone());
         let envs = (0..self.recipe.ppo.envs)
             .map(|e| {
                 let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[
@@ -133,9 +132,10 @@ impl<'a> Trainer<'a> {
                     iteration as u64,
                     e as u64,
                 ]));
-                let scene = self.train_pool.draw(allowed, &mut rng)?;
+                let group = self.train_pool.draw(allowed, &mut rng)?;
+                let scene = group.draw(&mut rng);
                 let observer = PolicyObserver::new(self.shape.extras, self.shape.action_grid);
-                TrainEnv::new(Arc::clone(&config), scene, observer, rng)
+                TrainEnv::new(Arc::clone(&group.config), scene, observer, rng)
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
         let lstm = LstmState::zeros(envs.len() as i64, self.recipe.network.lstm_hidden);
