@@ -41,7 +41,7 @@ pub struct WorldConfig {
     /// reachable pose (our decision, docs/experiment.md); at most this many draws per map.
     pub max_map_draws: usize,
     /// Random maps that start the robot in a walled pocket with one exit
-    /// (`src/maps/pocket.rs`); `None` for the paper's maps.
+    /// (`src/generator/pocket.rs`); `None` for the paper's maps.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pocket: Option<PocketConfig>,
 }

@@ -8,13 +8,11 @@
 //! - [`rectangles`]: a grid's blocked cells as the world's shapes.
 //! - [`scene`]: a grid as a [`World`](crate::world::World), and the starts
 //!   and targets placed on it.
-//! - [`pocket`]: random maps that start the robot in a walled pocket.
 //! - [`MapSource`]: which of these (or the paper's random boxes) a sweep or
 //!   an environment draws its maps from.
 
 pub mod floorplan;
 pub mod occupancy;
-pub mod pocket;
 pub mod rectangles;
 pub mod ros;
 pub mod scene;

@@ -11,9 +11,12 @@ use wtln::config::ExperimentConfig;
 use wtln::control::MpcController;
 use wtln::episode::{Episode, Status};
 use wtln::geometry::{ConvexPolygon, Vec2};
+use wtln::observation::{ActionGrid, MapExtras, PolicyObservation, Window};
 use wtln::recommender::frontier::map::FrontierMap;
 use wtln::recommender::frontier::GoalRule;
-use wtln::recommender::{FrontierConfig, FrontierRecommender, ViewpointRecommender};
+use wtln::recommender::{
+    FrontierConfig, FrontierRecommender, PolicyObserver, ViewpointRecommender,
+};
 use wtln::world::{Scene, World};
 use wtln::{generator, mapfile};
 
@@ -452,4 +455,80 @@ fn a_robot_at_a_wall_with_the_path_behind_it_turns_and_goes_on() {
             "{map}: no turn"
         );
     }
+}
+
+/// Without extras the observer gives the paper's observation; with
+/// them, its paper channels are the same and the path channels mark
+/// exactly the cells of frontier's path, at both scales.
+#[test]
+fn the_path_channels_mark_frontiers_path_and_the_paper_channels_stay() {
+    let cfg = ExperimentConfig::default();
+    let side = cfg.world.belief_side();
+    let extent = wtln::geometry::Aabb {
+        min: Vec2::new(0.0, 0.0),
+        max: Vec2::new(60.0, 20.0),
+    };
+    // A wall across the building with a door at its north end.
+    let wall = ConvexPolygon::rectangle(Vec2::new(8.0, 8.0), 0.4, 16.0, 0.0);
+    let scene = Scene {
+        world: World::build(&cfg.world, extent, vec![wall]),
+        starts: vec![wtln::robot::RobotState::at_rest(Vec2::new(4.0, 4.0), 0.0)],
+        targets: vec![Vec2::new(1.0, 1.0)],
+        obstacle_count: 0,
+        map_index: 0,
+        label: "test".into(),
+    };
+    let episode = Episode::new(&scene, &cfg, false);
+    let ctx = episode.context();
+    let grid = ActionGrid {
+        points_per_side: 17,
+    };
+    let mut plain = PolicyObserver::new(MapExtras::default(), Some(grid));
+    plain.reset(&scene.world).unwrap();
+    let paper = plain.observe(&ctx).unwrap();
+    assert_eq!(paper, ctx.policy_observation(Some(&grid)));
+
+    let extras = MapExtras {
+        context_factor: Some(4),
+        frontier_path: true,
+    };
+    let mut observer = PolicyObserver::new(extras, Some(grid));
+    observer.reset(&scene.world).unwrap();
+    let obs = observer.observe(&ctx).unwrap();
+    assert_eq!(obs.extra_maps.len(), 4 * side * side);
+    assert_eq!(
+        PolicyObservation {
+            extra_maps: Vec::new(),
+            ..obs.clone()
+        },
+        paper
+    );
+    // Frontier's own plan in the same situation.
+    let mut frontier = FrontierRecommender::new(FrontierConfig::default());
+    frontier.reset(&scene.world, 0).unwrap();
+    frontier.recommend(&ctx).unwrap();
+    let plan = frontier.last_plan().unwrap();
+    assert!(plan.path.len() > 1, "frontier has somewhere to go");
+    let window = Window::around(&scene.world, ctx.state.position, side);
+    let grid_map = frontier.map().unwrap().grid();
+    let mut fine = vec![0.0f32; side * side];
+    for &g in &plan.path {
+        let (r, c) = window.cell_of(&scene.world, grid_map.center(g));
+        fine[r as usize * side + c as usize] = 1.0;
+    }
+    let path_fine = &obs.extra_maps[2 * side * side..3 * side * side];
+    assert_eq!(path_fine, &fine[..]);
+    let (r, c) = window.cell_of(&scene.world, ctx.state.position);
+    assert_eq!(
+        path_fine[r as usize * side + c as usize],
+        1.0,
+        "from the robot"
+    );
+    // The robot's coarse cell, and no more cells than the fine ones.
+    let path_coarse = &obs.extra_maps[3 * side * side..];
+    let offset = wtln::observation::context::coarse_offset(side, 4);
+    let (cr, cc) = ((r - offset) / 4, (c - offset) / 4);
+    assert_eq!(path_coarse[cr as usize * side + cc as usize], 1.0);
+    let marked = |m: &[f32]| m.iter().filter(|&&v| v == 1.0).count();
+    assert!(marked(path_coarse) >= 1 && marked(path_coarse) <= marked(path_fine));
 }

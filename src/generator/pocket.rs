@@ -12,9 +12,9 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::{draw_obstacle, draw_spawn, map_seed, GenerationError};
 use crate::config::pocket::PocketConfig;
 use crate::config::ExperimentConfig;
-use crate::generator::{draw_obstacle, draw_spawn, map_seed, GenerationError};
 use crate::geometry::{Aabb, ConvexPolygon, Vec2};
 use crate::robot::RobotState;
 use crate::util::mix_seed;

@@ -1,6 +1,9 @@
-//! Random maps by the paper's rules (docs/experiment.md). Map `i` of obstacle count `n` is a pure
-//! function of (scenario seed, n, i): the same map for every planner, run,
-//! thread count and machine.
+//! Random maps by the paper's rules (docs/experiment.md), or with the
+//! robot in a walled pocket ([`pocket`], `[world.pocket]`). Map `i` of
+//! obstacle count `n` is a pure function of (scenario seed, n, i): the
+//! same map for every planner, run, thread count and machine.
+
+pub mod pocket;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -33,7 +36,7 @@ pub fn generate(
     index: usize,
 ) -> Result<Scene, GenerationError> {
     if let Some(pocket) = &config.world.pocket {
-        return crate::maps::pocket::generate(config, pocket, scenario_seed, obstacles, index);
+        return pocket::generate(config, pocket, scenario_seed, obstacles, index);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(map_seed(scenario_seed, obstacles, index));
     let w = &config.world;
@@ -139,7 +142,7 @@ const TEAM_STREAM: u64 = 0x7465_616d; // "team"
 
 /// A rectangle of integer width and height, turned by 0° or 90°, centred
 /// uniformly so that it lies inside the world.
-pub(crate) fn draw_obstacle(config: &ExperimentConfig, rng: &mut ChaCha8Rng) -> ConvexPolygon {
+fn draw_obstacle(config: &ExperimentConfig, rng: &mut ChaCha8Rng) -> ConvexPolygon {
     let w = &config.world;
     let width = rng.random_range(w.obstacle_width_min_m..=w.obstacle_width_max_m) as f64;
     let height = rng.random_range(w.obstacle_height_min_m..=w.obstacle_height_max_m) as f64;
@@ -180,11 +183,7 @@ fn draw_near(
 /// A start or target position: uniform in the spawn square, redrawn while
 /// inside an obstacle's bounding box grown by the robot radius plus margin.
 /// `None` when no position is found (the map is then redrawn).
-pub(crate) fn draw_spawn(
-    config: &ExperimentConfig,
-    world: &World,
-    rng: &mut ChaCha8Rng,
-) -> Option<Vec2> {
+fn draw_spawn(config: &ExperimentConfig, world: &World, rng: &mut ChaCha8Rng) -> Option<Vec2> {
     const TRIES: usize = 1000;
     let e = config.world.spawn_half_extent_m;
     let grow = config.robot.radius_m + config.world.spawn_margin_m;
