@@ -272,7 +272,7 @@ impl PolicyNet {
     /// starts at that step (the LSTM state is reset before it) and 1.0
     /// elsewhere. Returns the heads of every step (time-major) and the
     /// per-observation reconstruction loss, [T·B] (binary cross-entropy of
-    /// both decoders, mean over pixels).
+    /// both decoders, mean over pixels; zeros without `reconstruct`).
     pub fn sequence(
         &self,
         obs: &ObservationBatch,
@@ -280,12 +280,18 @@ impl PolicyNet {
         b: i64,
         init: &LstmState,
         keep: &Tensor,
+        reconstruct: bool,
     ) -> anyhow::Result<(Heads, Tensor)> {
         let (x, zm, zl) = self.features(obs);
         let h = self
             .lstm_sequence(&x.view([t, b, -1]), init, keep)?
             .view([t * b, -1]);
-        let recon = self.reconstruction_loss(obs, &zm, &zl);
+        // A loss that weighs the decoders at 0 need not run them.
+        let recon = if reconstruct {
+            self.reconstruction_loss(obs, &zm, &zl)
+        } else {
+            Tensor::zeros([t * b], (Kind::Float, Device::Cpu))
+        };
         Ok((self.heads(&h, obs.feasible.as_ref())?, recon))
     }
 

@@ -284,7 +284,10 @@ impl<'a> Trainer<'a> {
         let keep = Tensor::ones([steps, b], (Kind::Float, Device::Cpu));
         let _ = keep.get(0).fill_(0.0);
         let init = LstmState::zeros(b, self.recipe.network.lstm_hidden);
-        let (heads, recon) = self.net.sequence(&batch_obs, steps, b, &init, &keep)?;
+        let reconstruct = c.reconstruction_weight > 0.0;
+        let (heads, recon) = self
+            .net
+            .sequence(&batch_obs, steps, b, &init, &keep, reconstruct)?;
         let valid = Tensor::from_slice(&data.valid);
         let n = valid.sum(Kind::Float);
         let labels = symmetry.vectors(&Tensor::from_slice(&data.labels).view([steps * b, 2]));

@@ -315,7 +315,9 @@ impl<'a> Trainer<'a> {
             c: r.initial.c.index_select(0, idx),
         };
         let keep = r.keep.index_select(1, idx);
-        let (heads, recon) = self.net.sequence(&obs, t, per, &init, &keep)?;
+        let (heads, recon) =
+            self.net
+                .sequence(&obs, t, per, &init, &keep, p.reconstruction_weight > 0.0)?;
         let actions = r.actions.index_select(1, idx).reshape([n, 2]);
         let old_log_prob = r.log_probs.index_select(1, idx).reshape([n]);
         let adv = r.advantages.index_select(1, idx).reshape([n]);
