@@ -48,30 +48,48 @@ pub fn generate(
         let Some(start) = draw_spawn(config, &world, &mut rng) else {
             continue;
         };
-        let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-        let targets: Option<Vec<Vec2>> = (0..w.targets)
-            .map(|_| draw_spawn(config, &world, &mut rng))
-            .collect();
-        let Some(targets) = targets else { continue };
-        if world
-            .first_unobservable_cell(start, &config.robot, &config.sensor)
-            .is_some()
-        {
-            continue;
+        let label = || format!("random map {index} with {obstacles} obstacles");
+        if let Some(scene) = complete(config, world, start, &mut rng, (obstacles, index), label) {
+            return Ok(scene);
         }
-        return Ok(Scene {
-            world,
-            starts: vec![RobotState::at_rest(start, heading)],
-            targets,
-            obstacle_count: obstacles,
-            map_index: index,
-            label: format!("random map {index} with {obstacles} obstacles"),
-        });
     }
     Err(GenerationError {
         obstacles,
         index,
         draws: w.max_map_draws,
+    })
+}
+
+/// The rest of a draw once its world and start are drawn: a heading, the
+/// targets, and the check that every free cell is observable from where
+/// the robot can go. `None` when the map is to be drawn again. `map` is
+/// (obstacle count, index).
+fn complete(
+    config: &ExperimentConfig,
+    world: World,
+    start: Vec2,
+    rng: &mut ChaCha8Rng,
+    map: (usize, usize),
+    label: impl FnOnce() -> String,
+) -> Option<Scene> {
+    let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    let targets: Option<Vec<Vec2>> = (0..config.world.targets)
+        .map(|_| draw_spawn(config, &world, rng))
+        .collect();
+    let targets = targets?;
+    if world
+        .first_unobservable_cell(start, &config.robot, &config.sensor)
+        .is_some()
+    {
+        return None;
+    }
+    Some(Scene {
+        world,
+        starts: vec![RobotState::at_rest(start, heading)],
+        targets,
+        obstacle_count: map.0,
+        map_index: map.1,
+        label: label(),
     })
 }
 

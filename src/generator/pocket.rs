@@ -12,11 +12,10 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{draw_obstacle, draw_spawn, map_seed, GenerationError};
+use super::{complete, draw_obstacle, map_seed, GenerationError};
 use crate::config::pocket::PocketConfig;
 use crate::config::ExperimentConfig;
 use crate::geometry::{Aabb, ConvexPolygon, Vec2};
-use crate::robot::RobotState;
 use crate::util::mix_seed;
 use crate::world::{Scene, World};
 
@@ -103,26 +102,11 @@ pub fn generate(
             continue;
         }
         let start = to_world(rng.random_range(us.0..us.1), rng.random_range(vs.0..vs.1));
-        let heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-        let targets: Option<Vec<Vec2>> = (0..w.targets)
-            .map(|_| draw_spawn(config, &world, &mut rng))
-            .collect();
-        let Some(targets) = targets else { continue };
-        // Every free cell seen from where the robot can go: the exit is passable.
-        if world
-            .first_unobservable_cell(start, &config.robot, &config.sensor)
-            .is_some()
-        {
-            continue;
+        // Observable everywhere from where the robot can go: the exit is passable.
+        let label = || format!("pocket map {index} with {obstacles} obstacles");
+        if let Some(scene) = complete(config, world, start, &mut rng, (obstacles, index), label) {
+            return Ok(scene);
         }
-        return Ok(Scene {
-            world,
-            starts: vec![RobotState::at_rest(start, heading)],
-            targets,
-            obstacle_count: obstacles,
-            map_index: index,
-            label: format!("pocket map {index} with {obstacles} obstacles"),
-        });
     }
     Err(GenerationError {
         obstacles,
