@@ -94,7 +94,7 @@ type Sizes = ((usize, usize, usize), (usize, usize), usize, usize, f64);
 #[pymethods]
 impl VecCore {
     #[new]
-    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames, robots=1, map_file=None, comms=None))]
+    #[pyo3(signature = (num_envs, threads, scenario, planners_dir, obstacles, map_seed, map_count, action, grid_points_per_side, map_frame, obstacle_map, planner_name, record_frames, robots=1, map_file=None, comms=None, context_cells=None, frontier_path=false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -114,6 +114,8 @@ impl VecCore {
         robots: usize,
         map_file: Option<PathBuf>,
         comms: Option<String>,
+        context_cells: Option<usize>,
+        frontier_path: bool,
     ) -> PyResult<Self> {
         let scenario = match (&scenario, &map_file) {
             (Some(path), _) => {
@@ -171,8 +173,10 @@ impl VecCore {
             layout: MapLayout {
                 frame,
                 obstacle_channel: obstacle_map,
-                // The coarse scale and frontier's path are the Rust trainer's for now.
-                extras: MapExtras::default(),
+                extras: MapExtras {
+                    context_factor: context_cells,
+                    frontier_path,
+                },
             },
             planner_name,
             record_frames,

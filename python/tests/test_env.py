@@ -44,6 +44,24 @@ def test_robot_frame_and_obstacle_channel_change_the_maps_shape():
     assert obs["maps"][1, 19, 19] == 1.0
 
 
+def test_the_coarse_scale_and_frontiers_path_are_four_more_channels():
+    env = wtln.ExploreEnv(context_cells=4, frontier_path=True)
+    obs, _ = env.reset(seed=0)
+    maps = obs["maps"]
+    assert maps.shape == (6, 20, 20)
+    assert env.observation_space.contains(obs)
+    # The paper's channels are the plain environment's.
+    plain, _ = wtln.ExploreEnv().reset(seed=0)
+    np.testing.assert_array_equal(maps[:2], plain["maps"])
+    # 80 m at 4 m around the 20 m world: its corner cells lie outside it, blocked.
+    assert maps[3, 0, 0] == 1.0 and maps[2, 0, 0] == 0.0
+    # Frontier's path starts in the robot's cell.
+    robot = np.unravel_index(np.argmax(maps[1]), maps[1].shape)
+    assert maps[4][robot] == 1.0
+    with pytest.raises(ValueError, match="world frame"):
+        wtln.ExploreEnv(context_cells=4, map_frame="robot")
+
+
 def test_same_seed_same_observations_other_seed_other_maps():
     def rollout(seed):
         envs = wtln.ExploreVectorEnv(num_envs=2, threads=2)

@@ -32,6 +32,8 @@ _OPTION_NAMES = (
     "grid_points_per_side",
     "map_frame",
     "obstacle_map",
+    "context_cells",
+    "frontier_path",
     "planner_name",
 )
 
@@ -90,6 +92,8 @@ def _core(
         robots,
         None if options.get("map") is None else os.fspath(options["map"]),
         None if options.get("comms") is None else str(options["comms"]),
+        None if options.get("context_cells") is None else int(options["context_cells"]),
+        bool(options.get("frontier_path", False)),
     )
 
 

@@ -8,7 +8,7 @@
 //! being robot r of environment i; rewards and endings stay per
 //! environment (the team's).
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use anyhow::{bail, ensure, Context};
 use rand::{Rng, SeedableRng};
@@ -20,8 +20,10 @@ use crate::config::{ExperimentConfig, Scenario};
 use crate::episode::{EpisodeRecord, Outcome};
 use crate::geometry::Vec2;
 use crate::maps::MapSource;
-use crate::observation::{ActionGrid, MapLayout, PolicyObservation, STATE_FEATURES};
-use crate::recommender::ViewpointRecommender;
+use crate::observation::{
+    ActionGrid, MapExtras, MapFrame, MapLayout, PolicyObservation, STATE_FEATURES,
+};
+use crate::recommender::{PolicyObserver, ViewpointRecommender};
 use crate::util::mix_seed;
 
 /// How agents act.
@@ -118,10 +120,18 @@ struct Expert {
 struct Slot {
     env: ExplorationEnv,
     rng: ChaCha8Rng,
-    /// Counts episodes, so experts know when to reset.
+    /// Counts episodes, so experts and observers know when to reset.
     episode: u64,
+    /// One per robot: builds its observations (the layout's extra channels).
+    observers: Vec<Mutex<Observer>>,
     /// The last step ended the episode: the next is a reset step.
     ended: bool,
+}
+
+/// A robot's [`PolicyObserver`] and the episode it was last reset for.
+struct Observer {
+    episode: Option<u64>,
+    observer: PolicyObserver,
 }
 
 /// `num_envs` environments over one map set, stepped in parallel.
@@ -175,6 +185,18 @@ impl BatchEnv {
                 g.points_per_side
             );
         }
+        let extras = options.layout.extras;
+        if let Some(k) = extras.context_factor {
+            ensure!(k >= 2, "context_cells must be at least 2, got {k}");
+        }
+        ensure!(
+            extras == MapExtras::default() || options.layout.frame == MapFrame::World,
+            "context_cells and frontier_path are laid over the world frame's maps: use map_frame = \"world\""
+        );
+        let grid = match options.actions {
+            ActionForm::Delta => None,
+            ActionForm::Grid(g) => Some(g),
+        };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -206,6 +228,14 @@ impl BatchEnv {
                         )?,
                         rng,
                         episode: 0,
+                        observers: (0..options.robots)
+                            .map(|_| {
+                                Mutex::new(Observer {
+                                    episode: None,
+                                    observer: PolicyObserver::new(options.layout.extras, grid),
+                                })
+                            })
+                            .collect(),
                         ended: false,
                     })
                 })
@@ -311,7 +341,6 @@ impl BatchEnv {
                 n * want
             );
         }
-        let grid = self.action_grid();
         let layout = self.options.layout;
         let belief_side = self.config.world.belief_side();
         let feasible: Vec<&mut [f32]> = if sizes.feasible > 0 {
@@ -323,29 +352,30 @@ impl BatchEnv {
         self.pool.install(|| {
             (0..n)
                 .into_par_iter()
-                .map(|k| (&slots[k / robots].env, k % robots))
+                .map(|k| (&slots[k / robots], k % robots))
                 .zip(out.maps.par_chunks_mut(maps_len))
                 .zip(out.local.par_chunks_mut(local_len))
                 .zip(out.state.par_chunks_mut(sizes.state))
                 .zip(feasible)
-                .for_each(|(((((env, robot), maps), local), state), feasible)| {
-                    let obs: PolicyObservation = env.observation_of(robot, grid.as_ref());
+                .try_for_each(|(((((slot, robot), maps), local), state), feasible)| {
+                    // One agent's observer is only ever locked by its own task.
+                    let mut o = slot.observers[robot]
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner());
+                    if o.episode != Some(slot.episode) {
+                        o.observer.reset(&slot.env.scene().world)?;
+                        o.episode = Some(slot.episode);
+                    }
+                    let obs: PolicyObservation = slot.env.observe_with(robot, &mut o.observer)?;
                     layout.write(&obs, belief_side, maps);
                     local.copy_from_slice(&obs.local_grid);
                     state.copy_from_slice(&obs.state);
                     if let Some(f) = &obs.feasible_actions {
                         feasible.copy_from_slice(f);
                     }
-                });
-        });
-        Ok(())
-    }
-
-    fn action_grid(&self) -> Option<ActionGrid> {
-        match self.options.actions {
-            ActionForm::Delta => None,
-            ActionForm::Grid(g) => Some(g),
-        }
+                    anyhow::Ok(())
+                })
+        })
     }
 
     /// The displacement of each agent's action, m, world frame.

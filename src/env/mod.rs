@@ -29,8 +29,8 @@ use crate::control::{Controller, MpcController};
 use crate::episode::{self, robot_seed, Episode, EpisodeRecord, Intent, Outcome, Status, TeamTalk};
 use crate::geometry::Vec2;
 use crate::maps::MapSource;
-use crate::observation::{ActionGrid, PolicyObservation};
-use crate::recommender::{PlanningContext, ViewpointRecommender};
+use crate::observation::PolicyObservation;
+use crate::recommender::{PlanningContext, PolicyObserver, ViewpointRecommender};
 use crate::robot::RobotState;
 use crate::world::Scene;
 
@@ -352,19 +352,15 @@ impl ExplorationEnv {
             .collect()
     }
 
-    /// The policy input of robot 0 now, with the feasibility of `action_grid`'s points.
-    pub fn observation(&self, action_grid: Option<&ActionGrid>) -> PolicyObservation {
-        self.observation_of(0, action_grid)
-    }
-
-    /// The policy input of robot `robot` now, from its own pose on the
-    /// team's belief, with the feasibility of `action_grid`'s points.
-    pub fn observation_of(
+    /// The policy input of robot `robot` now, built by `observer` (with
+    /// the channels beyond the paper's that it makes); the observer must
+    /// have been reset for this episode.
+    pub fn observe_with(
         &self,
         robot: usize,
-        action_grid: Option<&ActionGrid>,
-    ) -> PolicyObservation {
-        self.with_context_of(robot, &[], |ctx| ctx.policy_observation(action_grid))
+        observer: &mut PolicyObserver,
+    ) -> anyhow::Result<PolicyObservation> {
+        self.with_context_of(robot, &[], |ctx| observer.observe(ctx))
     }
 
     /// Runs one policy step of a single robot towards its position +
