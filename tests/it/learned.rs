@@ -906,6 +906,73 @@ fn a_recipe_with_pocket_maps_grown_from_a_smaller_network_resumes_bit_for_bit() 
     assert_same_run(&whole, &split, "ppo,3,");
 }
 
+/// `ppo.train_encoders = false`: PPO trains the fully connected layers,
+/// the LSTM and the heads on the rollout's codes, and leaves both encoders
+/// as it found them; the decoders' loss is refused with it.
+#[test]
+fn ppo_with_frozen_encoders_trains_only_what_follows_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloning_only = SHORT_RECIPE.replace("iterations = 3\n", "iterations = 0\n");
+    let (cloned, scenario) = short_recipe(dir.path(), SHORT_SCENARIO, &cloning_only);
+    train::run(&cloned).unwrap();
+    let start = cloned.checkpoints.join("weights.safetensors");
+    let ppo_only = SHORT_RECIPE
+        .replace("epochs = 2\n", "epochs = 0\n")
+        .replace("dagger_rounds = 1\n", "dagger_rounds = 0\n")
+        .replace(
+            "[ppo]\n",
+            "[ppo]\ntrain_encoders = false\nreconstruction_weight = 0.0\n",
+        );
+    let recipe = format!("initial_weights = \"{}\"\n{ppo_only}", start.display());
+    let frozen = TrainOptions {
+        config: recipe_file(dir.path(), &scenario, "frozen.toml", &recipe),
+        out: dir.path().join("frozen"),
+        checkpoints: dir.path().join("frozen-checkpoint"),
+        ..cloned.clone()
+    };
+    train::run(&frozen).unwrap();
+    let read = |path: &Path| -> std::collections::BTreeMap<String, Tensor> {
+        Tensor::read_safetensors(path)
+            .unwrap()
+            .into_iter()
+            .collect()
+    };
+    let (before, after) = (
+        read(&start),
+        read(&frozen.checkpoints.join("weights.safetensors")),
+    );
+    assert_eq!(
+        before.keys().collect::<Vec<_>>(),
+        after.keys().collect::<Vec<_>>()
+    );
+    for (name, w) in &before {
+        let same = w.equal(&after[name]);
+        let encoder = name.starts_with("map_encoder.") || name.starts_with("local_encoder.");
+        let decoder = name.contains("decoder.");
+        if encoder || decoder {
+            assert!(same, "{name} must stay as PPO found it");
+        } else if name.starts_with("fc1.")
+            || name.starts_with("lstm.")
+            || name.starts_with("critic.")
+        {
+            assert!(!same, "{name} must train");
+        }
+    }
+
+    let refused = recipe.replace("reconstruction_weight = 0.0", "reconstruction_weight = 0.1");
+    let bad = recipe_file(dir.path(), &scenario, "refused.toml", &refused);
+    let e = error_of(train::run(&TrainOptions {
+        config: bad,
+        ..frozen.clone()
+    }));
+    assert!(
+        e.contains("refused.toml")
+            && e.contains("ppo.reconstruction_weight")
+            && e.contains("train_encoders"),
+        "{e}"
+    );
+}
+
 /// A run still in its cloning stage resumed with a recipe that has one
 /// more aggregation round (and the map it needs) ends with the bits of the
 /// longer recipe run in one go; any other change to the recipe is refused.

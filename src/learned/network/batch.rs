@@ -42,14 +42,7 @@ impl ObservationBatch {
     /// Of `steps` × `envs` observations, step by step, the whole sequences
     /// of the environments `idx`, step by step: `[steps · |idx|, …]`.
     pub fn sequences(&self, steps: i64, envs: i64, idx: &Tensor) -> Self {
-        let pick = |x: &Tensor| {
-            let item = x.size()[1..].to_vec();
-            let by_env: Vec<i64> = [steps, envs].iter().chain(&item).copied().collect();
-            let flat: Vec<i64> = std::iter::once(-1).chain(item.iter().copied()).collect();
-            x.view(by_env.as_slice())
-                .index_select(1, idx)
-                .reshape(flat.as_slice())
-        };
+        let pick = |x: &Tensor| sequence_rows(x, steps, envs, idx);
         Self {
             maps: pick(&self.maps),
             local: pick(&self.local),
@@ -140,4 +133,15 @@ impl ObservationBatch {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+}
+
+/// Of `x`, `[steps · envs, …]` step by step, the rows of the environments
+/// `idx` at every step, step by step: `[steps · |idx|, …]`.
+pub fn sequence_rows(x: &Tensor, steps: i64, envs: i64, idx: &Tensor) -> Tensor {
+    let item = x.size()[1..].to_vec();
+    let by_env: Vec<i64> = [steps, envs].iter().chain(&item).copied().collect();
+    let flat: Vec<i64> = std::iter::once(-1).chain(item.iter().copied()).collect();
+    x.view(by_env.as_slice())
+        .index_select(1, idx)
+        .reshape(flat.as_slice())
 }

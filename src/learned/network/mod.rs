@@ -40,7 +40,7 @@ mod weights;
 
 pub use crate::observation::MapFrame;
 pub use acting::ActingNet;
-pub use batch::ObservationBatch;
+pub use batch::{sequence_rows, ObservationBatch};
 pub use coders::conv_side;
 pub use config::{ActionHead, GaussianHead, NetworkConfig};
 pub use heads::{gaussian_entropy, gaussian_log_prob, ActionDistribution, Heads, LstmState};

@@ -142,16 +142,28 @@ impl PolicyNet {
         self.action_half_extent_m
     }
 
-    /// The LSTM input of every observation, [N, hidden[1]], and the two codes.
-    fn features(&self, obs: &ObservationBatch) -> (Tensor, Tensor, Tensor) {
-        let zm = self.map_encoder.forward(&obs.maps);
-        let zl = self.local_encoder.forward(&obs.local);
-        let x = Tensor::cat(&[&zm, &zl, &obs.state], 1)
+    /// The two encoders' codes of every observation, map code then local
+    /// code: [N, 2 · latent].
+    pub fn codes(&self, obs: &ObservationBatch) -> Tensor {
+        let (zm, zl) = self.encode(obs);
+        Tensor::cat(&[zm, zl], 1)
+    }
+
+    /// The map and the local encoder's codes.
+    fn encode(&self, obs: &ObservationBatch) -> (Tensor, Tensor) {
+        (
+            self.map_encoder.forward(&obs.maps),
+            self.local_encoder.forward(&obs.local),
+        )
+    }
+
+    /// The LSTM input, [N, hidden[1]], from the `codes` and the robot `state` [N, 6].
+    fn features(&self, codes: &Tensor, state: &Tensor) -> Tensor {
+        Tensor::cat(&[codes, state], 1)
             .apply(&self.fc1)
             .relu()
             .apply(&self.fc2)
-            .relu();
-        (x, zm, zl)
+            .relu()
     }
 
     /// One LSTM step (input-, forget-, cell-, output-gate order).
@@ -263,7 +275,18 @@ impl PolicyNet {
 
     /// One policy step for a batch of N independent episodes.
     pub fn step(&self, obs: &ObservationBatch, state: &LstmState) -> Stepped<Heads> {
-        let next = self.lstm_step(&self.features(obs).0, state);
+        self.step_on_codes(&self.codes(obs), obs, state)
+    }
+
+    /// [`Self::step`] on the [`codes`](Self::codes) of `obs`, computed
+    /// before: `obs` gives the robot state and the action mask.
+    pub fn step_on_codes(
+        &self,
+        codes: &Tensor,
+        obs: &ObservationBatch,
+        state: &LstmState,
+    ) -> Stepped<Heads> {
+        let next = self.lstm_step(&self.features(codes, &obs.state), state);
         Ok((self.heads(&next.h, obs.feasible.as_ref())?, next))
     }
 
@@ -282,17 +305,38 @@ impl PolicyNet {
         keep: &Tensor,
         reconstruct: bool,
     ) -> anyhow::Result<(Heads, Tensor)> {
-        let (x, zm, zl) = self.features(obs);
-        let h = self
-            .lstm_sequence(&x.view([t, b, -1]), init, keep)?
-            .view([t * b, -1]);
+        let (zm, zl) = self.encode(obs);
         // A loss that weighs the decoders at 0 need not run them.
         let recon = if reconstruct {
             self.reconstruction_loss(obs, &zm, &zl)
         } else {
             Tensor::zeros([t * b], (Kind::Float, Device::Cpu))
         };
-        Ok((self.heads(&h, obs.feasible.as_ref())?, recon))
+        let codes = Tensor::cat(&[zm, zl], 1);
+        let heads =
+            self.sequence_on_codes(&codes, &obs.state, obs.feasible.as_ref(), t, b, init, keep)?;
+        Ok((heads, recon))
+    }
+
+    /// [`Self::sequence`]'s heads from the observations' [`codes`](Self::codes),
+    /// robot `state` [T·B, 6] and action mask `feasible` [T·B, G, G]
+    /// (for a grid head), time-major as there: the encoders do not run.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sequence_on_codes(
+        &self,
+        codes: &Tensor,
+        state: &Tensor,
+        feasible: Option<&Tensor>,
+        t: i64,
+        b: i64,
+        init: &LstmState,
+        keep: &Tensor,
+    ) -> anyhow::Result<Heads> {
+        let x = self.features(codes, state);
+        let h = self
+            .lstm_sequence(&x.view([t, b, -1]), init, keep)?
+            .view([t * b, -1]);
+        self.heads(&h, feasible)
     }
 
     fn reconstruction_loss(&self, obs: &ObservationBatch, zm: &Tensor, zl: &Tensor) -> Tensor {

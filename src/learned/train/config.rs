@@ -276,6 +276,12 @@ pub struct PpoConfig {
     pub entropy_weight: f64,
     /// Weight of the decoders' reconstruction loss.
     pub reconstruction_weight: f64,
+    /// Whether PPO trains the map and local encoders. With `false` they
+    /// keep the weights PPO starts from (cloned or loaded): the update runs
+    /// the fully connected layers, the LSTM and the heads on the codes the
+    /// rollout computed, and no convolution, forward or backward. Needs
+    /// `reconstruction_weight = 0` (the decoders train only the encoders).
+    pub train_encoders: bool,
     /// Gradients are clipped to this global norm.
     pub max_grad_norm: f64,
     /// First iterations that train only the critic and the decoders.
@@ -308,6 +314,7 @@ impl Default for PpoConfig {
             value_weight: 0.5,
             entropy_weight: 0.0,
             reconstruction_weight: 0.1,
+            train_encoders: true,
             max_grad_norm: 0.5,
             critic_warmup_iterations: 5,
             eval_every_iterations: 20,
@@ -515,6 +522,13 @@ impl TrainConfig {
         check::non_negative("ppo.value_weight", p.value_weight)?;
         check::non_negative("ppo.entropy_weight", p.entropy_weight)?;
         check::non_negative("ppo.reconstruction_weight", p.reconstruction_weight)?;
+        if !p.train_encoders && p.reconstruction_weight > 0.0 {
+            return Err(Invalid::new(
+                "ppo.reconstruction_weight",
+                "the decoders train only the encoders, which ppo.train_encoders = false keeps \
+                 as they are: set it to 0",
+            ));
+        }
         check::positive("ppo.max_grad_norm", p.max_grad_norm)?;
         check::at_least("ppo.eval_every_iterations", p.eval_every_iterations, 1)?;
         if p.stop_when_flat_steps == Some(0) {

@@ -12,10 +12,10 @@ use tch::{Device, Kind, Tensor};
 
 use super::adam::Adam;
 use super::curve::{plateau_row, CurveRow};
-use super::lockstep::{displacements, policy_step};
+use super::lockstep::displacements;
 use super::{Phase, Trainer};
 use crate::learned::env::{EnvStep, TrainEnv};
-use crate::learned::network::{Heads, LstmState, ObservationBatch};
+use crate::learned::network::{sequence_rows, Heads, LstmState, ObservationBatch};
 use crate::observation::PolicyObservation;
 use crate::recommender::PolicyObserver;
 use crate::util::mix_seed;
@@ -144,22 +144,26 @@ impl<'a> Trainer<'a> {
     }
 
     /// Every environment's observation and one batched forward pass from
-    /// `lstm`, zeroed where `keep` is 0.0: the batch, the heads and the next state.
+    /// `lstm`, zeroed where `keep` is 0.0: the batch, its codes, the heads
+    /// and the next state.
     pub(super) fn act(
         &self,
         envs: &mut [TrainEnv],
         lstm: &LstmState,
         keep: &[f32],
-    ) -> anyhow::Result<(ObservationBatch, Heads, LstmState)> {
+    ) -> anyhow::Result<(ObservationBatch, Tensor, Heads, LstmState)> {
         let observations: Vec<PolicyObservation> = envs
             .par_iter_mut()
             .map(TrainEnv::observation)
             .collect::<anyhow::Result<_>>()?;
-        policy_step(
-            &self.net,
-            &observations,
-            &lstm.masked(&Tensor::from_slice(keep)),
-        )
+        let refs: Vec<&PolicyObservation> = observations.iter().collect();
+        let obs = ObservationBatch::from_observations(self.net.shape(), &refs)?;
+        let lstm = lstm.masked(&Tensor::from_slice(keep));
+        tch::no_grad(|| {
+            let codes = self.net.codes(&obs);
+            let (heads, next) = self.net.step_on_codes(&codes, &obs, &lstm)?;
+            Ok((obs, codes, heads, next))
+        })
     }
 
     /// One lockstep step: every environment's observation, one batched
@@ -173,7 +177,7 @@ impl<'a> Trainer<'a> {
         keep: &mut [f32],
         allowed: &[usize],
     ) -> anyhow::Result<(StepRecord, Vec<EnvStep>)> {
-        let (obs, heads, next) = self.act(envs, lstm, keep)?;
+        let (obs, codes, heads, next) = self.act(envs, lstm, keep)?;
         *lstm = next;
         let action = heads.sample();
         let log_prob = heads.log_prob(&action);
@@ -189,6 +193,7 @@ impl<'a> Trainer<'a> {
         }
         let record = StepRecord {
             obs,
+            codes,
             action,
             log_prob,
             value: heads.value,
@@ -227,7 +232,7 @@ impl<'a> Trainer<'a> {
             steps.push(record);
         }
         // The value after the last step bootstraps the unfinished episodes.
-        let (_, heads, _) = self.act(envs, lstm, keep)?;
+        let (_, _, heads, _) = self.act(envs, lstm, keep)?;
         let values: Vec<f32> = Vec::<f32>::try_from(
             Tensor::stack(
                 &steps
@@ -255,10 +260,19 @@ impl<'a> Trainer<'a> {
         let stack = |f: &dyn Fn(&StepRecord) -> Tensor| {
             Tensor::stack(&steps.iter().map(f).collect::<Vec<_>>(), 0)
         };
+        let observations =
+            ObservationBatch::concat(&steps.iter().map(|r| &r.obs).collect::<Vec<_>>());
+        let inputs = if p.train_encoders {
+            UpdateInputs::Observations(observations)
+        } else {
+            UpdateInputs::Codes {
+                codes: stack(&|r| r.codes.shallow_clone()).flatten(0, 1),
+                state: observations.state,
+                feasible: observations.feasible,
+            }
+        };
         Ok(Rollout {
-            observations: ObservationBatch::concat(
-                &steps.iter().map(|r| &r.obs).collect::<Vec<_>>(),
-            ),
+            inputs,
             actions: stack(&|r| r.action.shallow_clone()).view([t, en, 2]),
             log_probs: stack(&|r| r.log_prob.shallow_clone()).view([t, en]),
             keep: Tensor::from_slice(&keeps).view([t, en]),
@@ -309,15 +323,37 @@ impl<'a> Trainer<'a> {
         let t = p.horizon_steps as i64;
         let per = idx.size()[0];
         let n = t * per;
-        let obs = r.observations.sequences(t, p.envs as i64, idx);
+        let envs = p.envs as i64;
         let init = LstmState {
             h: r.initial.h.index_select(0, idx),
             c: r.initial.c.index_select(0, idx),
         };
         let keep = r.keep.index_select(1, idx);
-        let (heads, recon) =
-            self.net
-                .sequence(&obs, t, per, &init, &keep, p.reconstruction_weight > 0.0)?;
+        let (heads, recon) = match &r.inputs {
+            UpdateInputs::Observations(observations) => {
+                let obs = observations.sequences(t, envs, idx);
+                self.net
+                    .sequence(&obs, t, per, &init, &keep, p.reconstruction_weight > 0.0)?
+            }
+            UpdateInputs::Codes {
+                codes,
+                state,
+                feasible,
+            } => {
+                let rows = |x: &Tensor| sequence_rows(x, t, envs, idx);
+                let feasible = feasible.as_ref().map(rows);
+                let heads = self.net.sequence_on_codes(
+                    &rows(codes),
+                    &rows(state),
+                    feasible.as_ref(),
+                    t,
+                    per,
+                    &init,
+                    &keep,
+                )?;
+                (heads, Tensor::zeros([n], (Kind::Float, Device::Cpu)))
+            }
+        };
         let actions = r.actions.index_select(1, idx).reshape([n, 2]);
         let old_log_prob = r.log_probs.index_select(1, idx).reshape([n]);
         let adv = r.advantages.index_select(1, idx).reshape([n]);
@@ -348,6 +384,8 @@ impl<'a> Trainer<'a> {
 /// One policy step of the rollout, for all environments.
 pub(super) struct StepRecord {
     obs: ObservationBatch,
+    /// The encoders' codes of `obs`, [E, 2 · latent].
+    codes: Tensor,
     /// Sampled δ before clipping to the square, [E, 2], m.
     action: Tensor,
     log_prob: Tensor,
@@ -356,8 +394,7 @@ pub(super) struct StepRecord {
 
 /// A rollout, time-major: `[S, E, …]`.
 pub(super) struct Rollout {
-    /// Every step's observations, `[S · E, …]` (step by step).
-    observations: ObservationBatch,
+    inputs: UpdateInputs,
     actions: Tensor,
     log_probs: Tensor,
     /// 0.0 where an episode starts at that step.
@@ -368,6 +405,19 @@ pub(super) struct Rollout {
     initial: LstmState,
     /// Rewards of the episodes that ended.
     ended: Vec<f64>,
+}
+
+/// What the update runs the network on, every step's, `[S · E, …]` (step by step).
+enum UpdateInputs {
+    /// The observations, when PPO trains the encoders.
+    Observations(ObservationBatch),
+    /// The frozen encoders' codes, with the observations' robot state and
+    /// action mask.
+    Codes {
+        codes: Tensor,
+        state: Tensor,
+        feasible: Option<Tensor>,
+    },
 }
 
 /// Generalised advantage estimation over a time-major [S, E] rollout; an
