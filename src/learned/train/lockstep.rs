@@ -205,10 +205,28 @@ pub(super) fn lockstep<'s>(
     let scale = net.action_half_extent_m();
     let takeover = labeller.and_then(|l| l.takeover);
     while runs.iter().any(|r| r.episode.status() == Status::Running) {
-        let observations: Vec<PolicyObservation> = runs
+        // An ended run's row of the batch is not read, and no row of a
+        // forward pass depends on another's values: it repeats a running
+        // run's observation instead of building its own (frontier's search
+        // for the path channel, every step until the longest run ends).
+        let built: Vec<Option<PolicyObservation>> = runs
             .par_iter_mut()
-            .map(|r| r.observer.observe(&r.episode.context()))
+            .map(|r| {
+                (r.episode.status() == Status::Running)
+                    .then(|| r.observer.observe(&r.episode.context()))
+                    .transpose()
+            })
             .collect::<anyhow::Result<_>>()?;
+        let filler = built
+            .iter()
+            .flatten()
+            .next()
+            .cloned()
+            .ok_or_else(|| anyhow!("lockstep: no run is running, yet the loop goes on"))?;
+        let observations: Vec<PolicyObservation> = built
+            .into_iter()
+            .map(|o| o.unwrap_or_else(|| filler.clone()))
+            .collect();
         let (_, heads, next) = policy_step(net, &observations, &lstm)?;
         lstm = next;
         let deltas = displacements(&heads.mode, scale)?;
