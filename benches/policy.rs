@@ -8,7 +8,11 @@
 //! (`policy_network`). Beside them, the floor of a call through libtorch
 //! on one core: its matrix products alone, on operands of the same shapes
 //! (`policy_products`), and the rate of one large product
-//! (`matmul_512`, 512³ multiply-adds).
+//! (`matmul_512`, 512³ multiply-adds). And one call in generated
+//! buildings of 20 to 130 m (`policy_scale`): the shipped policy, and the
+//! network of the buildings stages (the coarse scale and frontier's path
+//! channel, `planners/learned/building_dagger/`), whose observation runs
+//! frontier's search.
 
 mod common;
 
@@ -16,7 +20,7 @@ use std::time::Duration;
 
 use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
 use tch::{Device, Kind, Tensor};
-use wtln::config::ExperimentConfig;
+use wtln::config::{ExperimentConfig, Overrides};
 use wtln::control::MpcController;
 use wtln::episode::Episode;
 use wtln::generator;
@@ -163,5 +167,47 @@ fn policy_floor(c: &mut Criterion) {
     c.bench_function("matmul_512", |b| b.iter(|| black_box(a.mm_out(&out, &b_))));
 }
 
-criterion_group!(benches, policy_step, policy_floor);
+/// The buildings stages' network and weights, as `learned.toml` overrides.
+const BUILDING_POLICY: &str = "weights=learned/building_dagger/policy.safetensors:network.context_cells=4:network.frontier_path=true";
+
+fn policy_scale(c: &mut Criterion) {
+    let config_file = PlannerFiles::default().path("learned.toml");
+    for (width_m, height_m) in common::BUILDING_SIZES_M {
+        let scenario = common::floorplans_of_size(width_m, height_m);
+        let cfg = &scenario.experiment;
+        let scenes: Vec<Scene> = (0..3)
+            .map(|i| wtln::maps::floorplan_scene(&scenario, i, 1, 0).unwrap())
+            .collect();
+        let mut mpc = MpcController::for_experiment(cfg).unwrap();
+        let episodes: Vec<Episode> = scenes
+            .iter()
+            .map(|s| common::part_way(s, cfg, 20, &mut mpc))
+            .collect();
+        for (row, settings) in [
+            ("learned", None),
+            ("building_dagger", Some(BUILDING_POLICY)),
+        ] {
+            let overrides = settings.map_or_else(Overrides::none, |s| Overrides::parse(s).unwrap());
+            let mut policies: Vec<LearnedRecommender> = scenes
+                .iter()
+                .map(|s| {
+                    let mut p = LearnedRecommender::from_config_with(&config_file, &overrides, cfg)
+                        .unwrap_or_else(|e| panic!("{row} loads: {e:#}"));
+                    p.reset(&s.world, 0).unwrap();
+                    p
+                })
+                .collect();
+            c.bench_function(&format!("policy_scale/{row}/{width_m}x{height_m}m"), |b| {
+                let mut k = 0;
+                b.iter(|| {
+                    let i = k % episodes.len();
+                    k += 1;
+                    black_box(policies[i].recommend(&episodes[i].context()).unwrap())
+                })
+            });
+        }
+    }
+}
+
+criterion_group!(benches, policy_step, policy_floor, policy_scale);
 criterion_main!(benches);

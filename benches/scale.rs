@@ -10,32 +10,20 @@ mod common;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use wtln::belief::BeliefMap;
-use wtln::config::Scenario;
 use wtln::control::{Controller, MpcController};
 use wtln::geometry::Vec2;
 use wtln::recommender::{GreedyConfig, GreedyRecommender, ViewpointRecommender};
 use wtln::robot::RobotState;
 use wtln::world::Scene;
 
-/// Building sizes, m (width, height).
-const SIZES_M: [(f64, f64); 4] = [(20.0, 20.0), (40.0, 40.0), (80.0, 80.0), (130.0, 100.0)];
 /// Floor plans per size.
 const PLANS: usize = 3;
 /// Greedy policy steps before the states are taken.
 const WARM_UP_STEPS: usize = 20;
 
-fn family(width_m: f64, height_m: f64) -> Scenario {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/floorplans.toml");
-    let mut scenario = Scenario::load(&path).unwrap();
-    let plan = scenario.floorplan.as_mut().unwrap();
-    (plan.building_width_min_m, plan.building_width_max_m) = (width_m, width_m);
-    (plan.building_height_min_m, plan.building_height_max_m) = (height_m, height_m);
-    scenario
-}
-
 fn scale(c: &mut Criterion) {
-    for (width_m, height_m) in SIZES_M {
-        let scenario = family(width_m, height_m);
+    for (width_m, height_m) in common::BUILDING_SIZES_M {
+        let scenario = common::floorplans_of_size(width_m, height_m);
         let cfg = &scenario.experiment;
         let name = format!("{width_m}x{height_m}m");
         let scenes: Vec<Scene> = (0..PLANS)

@@ -3,7 +3,7 @@
 // Each bench uses some of these helpers, and would warn of the rest.
 #![allow(dead_code)]
 
-use wtln::config::ExperimentConfig;
+use wtln::config::{ExperimentConfig, Scenario};
 use wtln::control::{Controller, MpcController};
 use wtln::episode::{planner_seed, Episode, Status};
 use wtln::recommender::{
@@ -59,4 +59,18 @@ pub fn explorers(scenes: &[Scene], episodes: &[Episode<'_>]) -> Vec<FrontierReco
             f
         })
         .collect()
+}
+
+/// Building sizes of the scale benches, m (width, height).
+pub const BUILDING_SIZES_M: [(f64, f64); 4] =
+    [(20.0, 20.0), (40.0, 40.0), (80.0, 80.0), (130.0, 100.0)];
+
+/// `scenarios/floorplans.toml` with every building `width_m` × `height_m`.
+pub fn floorplans_of_size(width_m: f64, height_m: f64) -> Scenario {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/floorplans.toml");
+    let mut scenario = Scenario::load(&path).unwrap();
+    let plan = scenario.floorplan.as_mut().unwrap();
+    (plan.building_width_min_m, plan.building_width_max_m) = (width_m, width_m);
+    (plan.building_height_min_m, plan.building_height_max_m) = (height_m, height_m);
+    scenario
 }
