@@ -67,22 +67,63 @@ pub(super) fn titled_in<DB: DrawingBackend>(
     root.fill(&WHITE)?;
     let (top, rest) = root.split_vertically(band_px);
     let (w, h) = top.dim_in_pixel();
-    // A long title on a narrow chart takes a smaller font rather than being cut.
-    let fits = |px: u32| {
+    // A long title on a narrow chart takes a smaller font rather than being
+    // cut, and one too long even then loses its middle to an ellipsis.
+    let fits = |text: &str, px: u32| {
         ("sans-serif", px)
             .into_font()
-            .box_size(caption)
+            .box_size(text)
             .is_ok_and(|(tw, _)| tw + TITLE_MARGIN_PX <= w)
     };
     let smallest = MIN_TITLE_PX.min(max_px);
     let px = (smallest..=max_px)
         .rev()
-        .find(|&px| fits(px))
+        .find(|&px| fits(caption, px))
         .unwrap_or(smallest);
+    let caption = elided(caption, |text| fits(text, px));
     let font = ("sans-serif", px)
         .into_font()
         .color(&BLACK)
         .pos(Pos::new(HPos::Center, VPos::Center));
     top.draw(&Text::new(caption, (w as i32 / 2, h as i32 / 2), font))?;
     Ok(rest)
+}
+
+/// `text`, or, where it does not `fit`, its start and end around an
+/// ellipsis, as much of both as fits (the start gets the odd character).
+fn elided(text: &str, fit: impl Fn(&str) -> bool) -> String {
+    if fit(text) {
+        return text.to_string();
+    }
+    let chars: Vec<char> = text.chars().collect();
+    let around = |keep: usize| -> String {
+        let head = keep.div_ceil(2);
+        let tail = keep - head;
+        let mut s: String = chars[..head].iter().collect();
+        s.push('…');
+        s.extend(&chars[chars.len() - tail..]);
+        s
+    };
+    (0..chars.len())
+        .rev()
+        .map(around)
+        .find(|s| fit(s))
+        .unwrap_or_else(|| "…".to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::elided;
+
+    #[test]
+    fn a_title_too_long_keeps_its_start_and_end_around_an_ellipsis() {
+        let at_most = |n: usize| move |s: &str| s.chars().count() <= n;
+        assert_eq!(elided("floor plan 5", at_most(20)), "floor plan 5");
+        let title =
+            "learned:weights=learned/building_dagger/policy.safetensors, floor plan 5: timeout";
+        let short = elided(title, at_most(31));
+        assert_eq!(short.chars().count(), 31);
+        assert_eq!(short, "learned:weights…plan 5: timeout");
+        assert_eq!(elided(title, at_most(0)), "…");
+    }
 }
