@@ -197,14 +197,8 @@ fn policy_scale(c: &mut Criterion) {
                     p
                 })
                 .collect();
-            c.bench_function(&format!("policy_scale/{row}/{width_m}x{height_m}m"), |b| {
-                let mut k = 0;
-                b.iter(|| {
-                    let i = k % episodes.len();
-                    k += 1;
-                    black_box(policies[i].recommend(&episodes[i].context()).unwrap())
-                })
-            });
+            let name = format!("policy_scale/{row}/{width_m}x{height_m}m");
+            common::bench_calls(c, &name, &mut policies, &episodes);
         }
     }
 }

@@ -84,23 +84,14 @@ fn scale(c: &mut Criterion) {
         });
 
         let mut trees = common::trees(&scenes);
-        c.bench_function(&format!("scale/mcts/{name}"), |b| {
-            let mut k = 0;
-            b.iter(|| {
-                let i = k % episodes.len();
-                k += 1;
-                black_box(trees[i].recommend(&episodes[i].context()).unwrap())
-            })
-        });
+        common::bench_calls(c, &format!("scale/mcts/{name}"), &mut trees, &episodes);
         let mut explorers = common::explorers(&scenes, &episodes);
-        c.bench_function(&format!("scale/frontier/{name}"), |b| {
-            let mut k = 0;
-            b.iter(|| {
-                let i = k % episodes.len();
-                k += 1;
-                black_box(explorers[i].recommend(&episodes[i].context()).unwrap())
-            })
-        });
+        common::bench_calls(
+            c,
+            &format!("scale/frontier/{name}"),
+            &mut explorers,
+            &episodes,
+        );
     }
 }
 

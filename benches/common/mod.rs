@@ -3,6 +3,7 @@
 // Each bench uses some of these helpers, and would warn of the rest.
 #![allow(dead_code)]
 
+use criterion::{black_box, Criterion};
 use wtln::config::{ExperimentConfig, Scenario};
 use wtln::control::{Controller, MpcController};
 use wtln::episode::{planner_seed, Episode, Status};
@@ -73,4 +74,22 @@ pub fn floorplans_of_size(width_m: f64, height_m: f64) -> Scenario {
     (plan.building_width_min_m, plan.building_width_max_m) = (width_m, width_m);
     (plan.building_height_min_m, plan.building_height_max_m) = (height_m, height_m);
     scenario
+}
+
+/// Benches `name`: one call of `planners[i]` on `episodes[i]`, cycling
+/// through the episodes.
+pub fn bench_calls<R: ViewpointRecommender>(
+    c: &mut Criterion,
+    name: &str,
+    planners: &mut [R],
+    episodes: &[Episode<'_>],
+) {
+    c.bench_function(name, |b| {
+        let mut k = 0;
+        b.iter(|| {
+            let i = k % episodes.len();
+            k += 1;
+            black_box(planners[i].recommend(&episodes[i].context()).unwrap())
+        })
+    });
 }
