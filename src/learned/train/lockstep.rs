@@ -131,16 +131,20 @@ impl Run<'_> {
 }
 
 /// One batched forward pass of the policy on one observation per
-/// environment (without gradients): the batch, the heads and the next LSTM state.
+/// environment (without gradients): the batch, its encoders' codes, the
+/// heads and the next LSTM state.
 pub(super) fn policy_step(
     net: &PolicyNet,
     observations: &[PolicyObservation],
     lstm: &LstmState,
-) -> anyhow::Result<(ObservationBatch, Heads, LstmState)> {
+) -> anyhow::Result<(ObservationBatch, Tensor, Heads, LstmState)> {
     let refs: Vec<&PolicyObservation> = observations.iter().collect();
     let obs = ObservationBatch::from_observations(net.shape(), &refs)?;
-    let (heads, next) = tch::no_grad(|| net.step(&obs, lstm))?;
-    Ok((obs, heads, next))
+    tch::no_grad(|| {
+        let codes = net.codes(&obs);
+        let (heads, next) = net.step_on_codes(&codes, &obs, lstm)?;
+        Ok((obs, codes, heads, next))
+    })
 }
 
 /// Actions [N, 2] as displacements, clamped to the action square of half
@@ -227,7 +231,7 @@ pub(super) fn lockstep<'s>(
             .into_iter()
             .map(|o| o.unwrap_or_else(|| filler.clone()))
             .collect();
-        let (_, heads, next) = policy_step(net, &observations, &lstm)?;
+        let (_, _, heads, next) = policy_step(net, &observations, &lstm)?;
         lstm = next;
         let deltas = displacements(&heads.mode, scale)?;
         runs.par_iter_mut()

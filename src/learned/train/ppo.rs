@@ -12,7 +12,7 @@ use tch::{Device, Kind, Tensor};
 
 use super::adam::Adam;
 use super::curve::{plateau_row, CurveRow};
-use super::lockstep::displacements;
+use super::lockstep::{displacements, policy_step};
 use super::{Phase, Trainer};
 use crate::learned::env::{EnvStep, TrainEnv};
 use crate::learned::network::{sequence_rows, Heads, LstmState, ObservationBatch};
@@ -156,14 +156,11 @@ impl<'a> Trainer<'a> {
             .par_iter_mut()
             .map(TrainEnv::observation)
             .collect::<anyhow::Result<_>>()?;
-        let refs: Vec<&PolicyObservation> = observations.iter().collect();
-        let obs = ObservationBatch::from_observations(self.net.shape(), &refs)?;
-        let lstm = lstm.masked(&Tensor::from_slice(keep));
-        tch::no_grad(|| {
-            let codes = self.net.codes(&obs);
-            let (heads, next) = self.net.step_on_codes(&codes, &obs, &lstm)?;
-            Ok((obs, codes, heads, next))
-        })
+        policy_step(
+            &self.net,
+            &observations,
+            &lstm.masked(&Tensor::from_slice(keep)),
+        )
     }
 
     /// One lockstep step: every environment's observation, one batched
